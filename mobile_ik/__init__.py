@@ -1,0 +1,54 @@
+"""mobile_ik: repeatable extended-Jacobian inverse kinematics for mobile manipulators.
+
+The unknowns are the platform's band-limited controls over ``[0, T]`` and the arm's joint
+positions (the endogenous configuration); a solution drives the tool to the target at T.
+"""
+
+from __future__ import annotations
+
+from .algorithms import solve
+from .arm import Arm
+from .controls import FourierBasis
+from .engine import SingularError, extended_inverse, extended_jacobian
+from .errors import MobileIKError, ProblemError, ResultFileError, UnknownNameError, URDFError
+from .kinematics import Evaluation, IntegrationError, Kinematics
+from .maps import MAPS, AugmentingMap, Layout, make_map, register_map
+from .platforms import PLATFORMS, Platform, make_platform, register_platform
+from .problem import ALGORITHMS, Problem, SolverSettings, load_problem
+from .results import Result, Status, trajectory, verify
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ALGORITHMS",
+    "MAPS",
+    "PLATFORMS",
+    "Arm",
+    "AugmentingMap",
+    "Evaluation",
+    "FourierBasis",
+    "IntegrationError",
+    "Kinematics",
+    "Layout",
+    "MobileIKError",
+    "Platform",
+    "Problem",
+    "ProblemError",
+    "Result",
+    "ResultFileError",
+    "SingularError",
+    "SolverSettings",
+    "Status",
+    "URDFError",
+    "UnknownNameError",
+    "extended_inverse",
+    "extended_jacobian",
+    "load_problem",
+    "make_map",
+    "make_platform",
+    "register_map",
+    "register_platform",
+    "solve",
+    "trajectory",
+    "verify",
+]

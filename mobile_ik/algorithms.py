@@ -1,0 +1,257 @@
+"""The iterative algorithms: ``discrete`` (eq. 19), ``continuous`` (eq. 15/16), ``reduced`` (eq. 17)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import solve_ivp
+
+from .engine import SingularError, direction, solve_checked
+from .errors import ProblemError
+from .kinematics import Evaluation, IntegrationError, Kinematics
+from .problem import Problem, SolverSettings
+from .results import Result, Status
+
+__all__ = ["solve", "Progress"]
+
+FloatArray = NDArray[np.float64]
+
+#: Iterates whose error exceeds this many times the initial error count as diverged.
+DIVERGENCE_FACTOR = 1e6
+
+#: ``progress(iteration, error)`` called after every iterate.
+Progress = Callable[[int, float], None]
+
+
+class _Stop(Exception):
+    def __init__(self, status: Status, message: str) -> None:
+        self.status = status
+        self.message = message
+
+
+@dataclass
+class _Run:
+    """Bookkeeping shared by the algorithms: iterates, errors, drift, and the last good one."""
+
+    problem: Problem
+    kin: Kinematics
+    h0: FloatArray
+    progress: Progress | None
+    flow: bool = False
+    evaluation: Evaluation | None = None
+    events: list[str] = field(default_factory=list)
+    iterates: list[FloatArray] = field(default_factory=list)
+    errors: list[float] = field(default_factory=list)
+    drift: list[float] = field(default_factory=list)
+
+    def evaluate(self, z: FloatArray) -> Evaluation:
+        if not np.all(np.isfinite(z)):
+            raise _Stop(Status.DIVERGED, "the iterate became non-finite")
+        domain_error = getattr(self.problem.map, "domain_error", None)
+        reason = domain_error(z) if domain_error is not None else None
+        if reason:
+            raise _Stop(Status.ZERO_JOINT, reason)
+        crossing = getattr(self.problem.map, "crossing", None)
+        if crossing is not None and self.iterates:
+            reason = crossing(self.iterates[-1], z)
+            if reason and self.flow:
+                raise _Stop(Status.ZERO_JOINT, reason)
+            if reason:
+                self.events.append(f"iteration {len(self.iterates)}: {reason}")
+        try:
+            return self.kin.evaluate(z)
+        except IntegrationError as exc:
+            raise _Stop(Status.DIVERGED, str(exc)) from None
+
+    def accept(self, evaluation: Evaluation) -> float:
+        err = float(np.linalg.norm(evaluation.y - self.problem.target))
+        if self.errors and not err < DIVERGENCE_FACTOR * max(self.errors[0], 1.0):
+            raise _Stop(Status.DIVERGED, f"the task error grew to {err:.3g}")
+        self.evaluation = evaluation
+        self.iterates.append(evaluation.z)
+        self.errors.append(err)
+        drift = np.asarray(self.problem.map.value(evaluation.z)) - self.h0
+        self.drift.append(float(np.max(np.abs(drift))) if drift.size else 0.0)
+        if self.progress is not None:
+            self.progress(len(self.errors) - 1, err)
+        return err
+
+    def error_vector(self) -> FloatArray:
+        assert self.evaluation is not None
+        return self.evaluation.y - self.problem.target
+
+
+def _discrete(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
+    hmap = run.problem.map
+    step = getattr(hmap, "discrete_step", None)
+    err = run.accept(run.evaluate(run.problem.z0))
+    for _ in range(settings.max_iterations):
+        if err < settings.tolerance:
+            return Status.CONVERGED, f"converged in {len(run.errors) - 1} iterations"
+        ev, e = run.evaluation, run.error_vector()
+        assert ev is not None
+        if step is not None:
+            z_new = step(ev, e, settings.gamma)
+        else:
+            z_new = ev.z - settings.gamma * direction(hmap, ev, e)
+        err = run.accept(run.evaluate(z_new))
+    if err < settings.tolerance:
+        return Status.CONVERGED, f"converged in {len(run.errors) - 1} iterations"
+    return Status.MAX_ITERATIONS, f"error {err:.3g} after {settings.max_iterations} iterations"
+
+
+def _reduced(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
+    hmap = run.problem.map
+    on_manifold = getattr(hmap, "on_manifold", None)
+    reduced_matrix = getattr(hmap, "reduced_matrix", None)
+    if on_manifold is None or reduced_matrix is None:
+        raise ProblemError(
+            "algorithm 'reduced' needs a map with on_manifold(c, x) and reduced_matrix(evaluation)",
+            key="solver.algorithm",
+            value="reduced",
+        )
+    s = run.problem.basis.size
+    c = run.h0
+    err = run.accept(run.evaluate(run.problem.z0))
+    for _ in range(settings.max_iterations):
+        if err < settings.tolerance:
+            return Status.CONVERGED, f"converged in {len(run.errors) - 1} iterations"
+        ev = run.evaluation
+        assert ev is not None
+        E = reduced_matrix(ev)
+        x_new = ev.z[s:] - settings.gamma * solve_checked(E, run.error_vector(), "the matrix E of eq. (17)")
+        z_new = np.concatenate([on_manifold(c, x_new), x_new])
+        err = run.accept(run.evaluate(z_new))
+    if err < settings.tolerance:
+        return Status.CONVERGED, f"converged in {len(run.errors) - 1} iterations"
+    return Status.MAX_ITERATIONS, f"error {err:.3g} after {settings.max_iterations} iterations"
+
+
+def _continuous(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
+    hmap = run.problem.map
+    target = run.problem.target
+    err0 = run.accept(run.evaluate(run.problem.z0))
+    if err0 < settings.tolerance:
+        return Status.CONVERGED, "converged at the initial configuration"
+    gamma = settings.gamma
+    stop: list[_Stop] = []
+    last: dict[str, Any] = {}
+
+    def rhs(_theta: float, z: FloatArray) -> FloatArray:
+        if stop:
+            return np.zeros_like(z)
+        try:
+            ev = run.evaluate(z) if not run.iterates or np.any(z != run.iterates[-1]) else run.evaluation
+            assert ev is not None
+            last["ev"] = ev
+            return -gamma * direction(hmap, ev, ev.y - target)
+        except (_Stop, SingularError) as exc:
+            stop.append(exc if isinstance(exc, _Stop) else _Stop(Status.SINGULAR, str(exc)))
+            return np.zeros_like(z)
+
+    def reached(_theta: float, z: FloatArray) -> float:
+        ev = last.get("ev")
+        if ev is None or np.any(ev.z != z):
+            try:
+                ev = run.kin.evaluate(z)
+            except IntegrationError:
+                return 1.0
+        return float(np.linalg.norm(ev.y - target)) - 0.5 * settings.tolerance
+
+    reached.terminal = True  # type: ignore[attr-defined]
+    theta_end = 2.0 * np.log(max(err0, settings.tolerance) / settings.tolerance) / gamma + 10.0 / gamma
+    sol = solve_ivp(rhs, (0.0, theta_end), run.problem.z0, method="RK45", rtol=1e-9, atol=1e-12,
+                    events=reached, dense_output=False)
+    # record the accepted steps (skip the initial point, recorded above)
+    for k in range(1, sol.t.size):
+        if stop:
+            break
+        z = sol.y[:, k]
+        try:
+            err = run.accept(run.evaluate(z))
+        except _Stop as exc:
+            stop.append(exc)
+            break
+        if len(run.errors) - 1 >= settings.max_iterations:
+            break
+    if stop:
+        raise stop[0]
+    if sol.t_events and sol.t_events[0].size:
+        z = sol.y_events[0][0]
+        if np.any(z != run.iterates[-1]):
+            run.accept(run.evaluate(z))
+    err = run.errors[-1]
+    if err < settings.tolerance:
+        return Status.CONVERGED, f"converged at θ = {sol.t[-1]:.4g} after {len(run.errors) - 1} steps ({sol.nfev} evaluations)"
+    if len(run.errors) - 1 >= settings.max_iterations:
+        return Status.MAX_ITERATIONS, f"error {err:.3g} after {settings.max_iterations} steps"
+    return Status.DIVERGED, f"the flow stopped at error {err:.3g}: {sol.message}"
+
+
+_ALGORITHMS = {"discrete": _discrete, "continuous": _continuous, "reduced": _reduced}
+
+
+def solve(
+    problem: Problem,
+    settings: SolverSettings | None = None,
+    *,
+    progress: Progress | None = None,
+    **overrides: Any,
+) -> Result:
+    """Solve an inverse kinematics problem.
+
+    Args:
+        problem: the problem.
+        settings: solver settings (defaults: :class:`SolverSettings`).
+        progress: called as ``progress(iteration, error)`` after every iterate.
+        **overrides: fields of :class:`SolverSettings` to change, e.g. ``gamma=0.05``.
+
+    Returns:
+        The result; its status says how the solve ended, and its fields hold the last
+        good iterate.  Numerical trouble (a singular extended Jacobian, a coupled joint
+        crossing zero, a blow-up) ends the solve with the matching status, not an
+        exception.
+    """
+    settings = settings or SolverSettings()
+    if overrides:
+        settings = SolverSettings(**{**settings.to_dict(), **overrides})
+    kin = problem.kinematics(rtol=settings.rtol, atol=settings.atol)
+    h0 = np.asarray(problem.map.value(problem.z0), dtype=float)
+    run = _Run(problem, kin, h0, progress, flow=settings.algorithm != "discrete")
+    kin.evaluate(problem.z0)  # loads the compiled kernel outside the timed solve
+    start = time.perf_counter()
+    try:
+        status, message = _ALGORITHMS[settings.algorithm](run, settings)
+    except _Stop as exc:
+        status, message = exc.status, exc.message
+    except SingularError as exc:
+        status, message = Status.SINGULAR, str(exc)
+    seconds = time.perf_counter() - start
+    if run.evaluation is None:
+        raise ProblemError(f"the initial configuration cannot be evaluated: {message}", key="arm.x0")
+    ev = run.evaluation
+    s = problem.basis.size
+    problem_dict = problem.to_dict()
+    problem_dict["urdf_text"] = problem.arm.text
+    return Result(
+        status=status,
+        iterations=len(run.errors) - 1,
+        error=run.errors[-1],
+        error_history=np.asarray(run.errors),
+        lam=ev.z[:s].copy(),
+        x=ev.z[s:].copy(),
+        q_final=ev.q_final.copy(),
+        manifold_drift=max(run.drift),
+        drift_history=np.asarray(run.drift),
+        iterates=np.asarray(run.iterates),
+        message=message,
+        events=tuple(run.events),
+        seconds=seconds,
+        problem=problem_dict,
+        settings=settings.to_dict(),
+    )

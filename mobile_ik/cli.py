@@ -1,0 +1,126 @@
+"""The ``mobile-ik`` command line: ``solve`` a problem file, ``verify`` a result file."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from .errors import MobileIKError
+
+EXIT_OK = 0
+EXIT_NOT_CONVERGED = 1
+EXIT_USAGE = 2
+
+
+def _fmt(values: np.ndarray) -> str:
+    return "[" + ", ".join(f"{v:.10g}" for v in values) + "]"
+
+
+def _summary(result: object) -> str:
+    from .results import Result
+
+    assert isinstance(result, Result)
+    verified = "not run" if result.verified_error is None else f"{result.verified_error:.6g}"
+    lines = [
+        f"status:         {result.status.value} ({result.message})",
+        f"iterations:     {result.iterations}",
+        f"error:          {result.error:.6g}",
+        f"verified error: {verified}  (SciPy DOP853, rtol = atol = 1e-13)",
+        f"lambda:         {_fmt(result.lam)}",
+        f"x:              {_fmt(result.x)}",
+        f"q(T):           {_fmt(result.q_final)}",
+        f"manifold drift: {result.manifold_drift:.6g}  (max |H(z) - H(z0)|)",
+        f"solve time:     {result.seconds:.4f} s",
+    ]
+    lines += [f"note:           {event}" for event in result.events[:5]]
+    if len(result.events) > 5:
+        lines.append(f"note:           … and {len(result.events) - 5} more events")
+    return "\n".join(lines)
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    from .algorithms import solve
+    from .problem import load_problem
+    from .results import verify
+
+    problem, settings = load_problem(args.file)
+    progress = None
+    if not args.quiet and sys.stderr.isatty():
+
+        def progress(iteration: int, error: float) -> None:
+            if iteration % 25 == 0:
+                print(f"\riteration {iteration:6d}  error {error:.3e}", end="", file=sys.stderr, flush=True)
+
+    result = verify(solve(problem, settings, progress=progress))
+    if progress is not None:
+        print("\r" + " " * 40 + "\r", end="", file=sys.stderr, flush=True)
+    if args.out:
+        try:
+            result.save(args.out)
+        except OSError as exc:
+            raise MobileIKError(f"{args.out}: cannot write the result: {exc.strerror}") from None
+    print(result.to_json() if args.json else _summary(result))
+    return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
+
+
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from .results import Result, verify
+
+    result = verify(Result.load(args.file))
+    if args.json:
+        print(result.to_json())
+    else:
+        print(_summary(result))
+    ok = result.verified_error is not None and result.verified_error <= 10 * float(result.settings["tolerance"])
+    return EXIT_OK if ok else EXIT_NOT_CONVERGED
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    from .maps import MAPS
+    from .platforms import PLATFORMS
+
+    print("platforms: " + ", ".join(PLATFORMS.names()))
+    print("maps:      " + ", ".join(MAPS.names()))
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``mobile-ik``."""
+    parser = argparse.ArgumentParser(
+        prog="mobile-ik",
+        description="Extended-Jacobian inverse kinematics for nonholonomic mobile manipulators.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    p_solve = sub.add_parser("solve", help="solve a TOML problem file")
+    p_solve.add_argument("file", help="problem file (TOML)")
+    p_solve.add_argument("--json", action="store_true", help="print the result as JSON")
+    p_solve.add_argument("--out", metavar="RESULT.json", help="write the result file")
+    p_solve.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p_solve.set_defaults(run=_cmd_solve)
+    p_verify = sub.add_parser("verify", help="re-check a saved result by an independent integration")
+    p_verify.add_argument("file", help="result file (JSON)")
+    p_verify.add_argument("--json", action="store_true", help="print the re-checked result as JSON")
+    p_verify.set_defaults(run=_cmd_verify)
+    p_list = sub.add_parser("list", help="list the registered platforms and maps")
+    p_list.set_defaults(run=_cmd_list)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit status (2 for a user mistake, without a traceback)."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.run(args))
+    except MobileIKError as exc:
+        print(f"mobile-ik: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("mobile-ik: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,100 @@
+"""Band-limited controls ``u(t) = P(t) λ`` (§3 of the paper)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import ProblemError
+
+__all__ = ["FourierBasis"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class FourierBasis:
+    """Truncated Fourier series per control over the horizon ``[0, T]``.
+
+    Control i has ``1 + 2 s_i`` coefficients in the paper's order
+    ``λ^i = (λ0, λ1, λ2, …)`` multiplying ``[1, sin ωt, cos ωt, sin 2ωt, cos 2ωt, …]``,
+    ``ω = 2π/T``; ``λ = (λ^1, …, λ^m)`` has ``s = Σ(1 + 2 s_i)`` entries.
+
+    Args:
+        harmonics: ``s_i`` for each control.
+        horizon: ``T`` in seconds.
+    """
+
+    harmonics: tuple[int, ...]
+    horizon: float = 1.0
+    _offsets: tuple[int, ...] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        harmonics = tuple(self.harmonics)
+        for i, h in enumerate(harmonics):
+            if isinstance(h, bool) or not isinstance(h, (int, np.integer)) or h < 0:
+                raise ProblemError(
+                    "harmonics must be whole numbers ≥ 0", key=f"harmonics[{i}]", value=h
+                )
+        if not harmonics:
+            raise ProblemError("at least one control is needed", key="harmonics", value=[])
+        horizon = float(self.horizon)
+        if not np.isfinite(horizon) or horizon <= 0:
+            raise ProblemError("the horizon must be a finite number > 0", key="horizon", value=self.horizon)
+        object.__setattr__(self, "harmonics", tuple(int(h) for h in harmonics))
+        object.__setattr__(self, "horizon", horizon)
+        sizes = [1 + 2 * h for h in self.harmonics]
+        object.__setattr__(self, "_offsets", tuple(int(o) for o in np.cumsum([0, *sizes])))
+
+    @property
+    def m(self) -> int:
+        """Number of controls."""
+        return len(self.harmonics)
+
+    @property
+    def size(self) -> int:
+        """``s``, the number of coefficients."""
+        return self._offsets[-1]
+
+    @property
+    def omega(self) -> float:
+        """``ω = 2π / T``."""
+        return 2.0 * np.pi / self.horizon
+
+    def block(self, i: int) -> slice:
+        """Slice of ``λ`` holding the coefficients ``λ^i`` of control i."""
+        return slice(self._offsets[i], self._offsets[i + 1])
+
+    def blocks(self) -> list[slice]:
+        """All control blocks, in order."""
+        return [self.block(i) for i in range(self.m)]
+
+    def row(self, t: float) -> FloatArray:
+        """The stacked basis values ``[P_{s_1}(t), …, P_{s_m}(t)]``, shape (s,)."""
+        out = np.empty(self.size)
+        for i, h in enumerate(self.harmonics):
+            k = self._offsets[i]
+            out[k] = 1.0
+            j = np.arange(1, h + 1)
+            out[k + 1 : k + 1 + 2 * h : 2] = np.sin(j * self.omega * t)
+            out[k + 2 : k + 2 + 2 * h : 2] = np.cos(j * self.omega * t)
+        return out
+
+    def matrix(self, t: float) -> FloatArray:
+        """The block-diagonal ``P(t)``, shape (m, s)."""
+        row = self.row(t)
+        P = np.zeros((self.m, self.size))
+        for i in range(self.m):
+            b = self.block(i)
+            P[i, b] = row[b]
+        return P
+
+    def controls(self, lam: Sequence[float] | FloatArray, t: float | FloatArray) -> FloatArray:
+        """``u(t) = P(t) λ``; shape (m,) for scalar t, (len(t), m) for an array of times."""
+        lam = np.asarray(lam, dtype=float)
+        if np.ndim(t) == 0:
+            return self.matrix(float(t)) @ lam
+        return np.array([self.matrix(float(ti)) @ lam for ti in np.asarray(t)])

@@ -1,0 +1,324 @@
+"""Platform kinematics ``q̇ = G(q) u`` (eq. 1) and the planar pose of the arm mount.
+
+A platform plugin is a short subclass of :class:`Platform` that states its vector
+fields and mount pose symbolically (with SymPy functions)::
+
+    @register_platform("unicycle")
+    class Unicycle(Platform):
+        state = ("x", "y", "theta")
+        controls = ("v", "omega")
+
+        def fields(self, q, p):
+            return [[sp.cos(q[2]), 0], [sp.sin(q[2]), 0], [0, 1]]
+
+        def pose(self, q, p):
+            return q[0], q[1], q[2]
+
+From that, mobile_ik derives ``A = ∂(G(q)u)/∂q`` and the pose Jacobian exactly, prints
+plain-Python functions for both and a numba-compiled right-hand side of the platform and
+its variational system (DESIGN.md §1), and caches the generated module on disk.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import math
+import os
+import sys
+import tempfile
+import types
+from collections.abc import Mapping, Sequence
+from functools import cached_property
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import ProblemError
+from .registry import Registry
+
+__all__ = ["Platform", "PLATFORMS", "register_platform", "make_platform", "cache_dir"]
+
+FloatArray = NDArray[np.float64]
+
+#: Registry of platform classes (entry-point group ``mobile_ik.platforms``).
+PLATFORMS: Registry[type[Platform]] = Registry("platform", "mobile_ik.platforms")
+
+_GENERATOR_VERSION = "1"
+
+
+def register_platform(name: str):  # type: ignore[no-untyped-def]
+    """Class decorator: register a :class:`Platform` subclass under ``name``."""
+
+    def decorate(cls: type[Platform]) -> type[Platform]:
+        cls.name = name
+        PLATFORMS.add(name, cls)
+        return cls
+
+    return decorate
+
+
+def make_platform(name: str, **parameters: float) -> Platform:
+    """Instantiate the platform registered as ``name`` with the given parameters."""
+    return PLATFORMS.get(name)(**parameters)
+
+
+def cache_dir() -> Path:
+    """Folder of generated kernels: ``$MOBILE_IK_CACHE_DIR`` or the user cache folder."""
+    env = os.environ.get("MOBILE_IK_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "mobile_ik"
+
+
+class Platform:
+    """A wheeled platform: vector fields ``G(q)`` and the planar pose of the arm mount.
+
+    Subclasses set :attr:`state`, :attr:`controls`, optionally :attr:`parameters`
+    (name → default), and implement :meth:`fields` and :meth:`pose` with SymPy
+    expressions.  Instances hold parameter values and evaluate numerically.
+    """
+
+    name: ClassVar[str] = ""
+    state: ClassVar[tuple[str, ...]] = ()
+    controls: ClassVar[tuple[str, ...]] = ()
+    parameters: ClassVar[Mapping[str, float]] = {}
+
+    def __init__(self, **parameters: float) -> None:
+        values = dict(self.parameters)
+        for key, value in parameters.items():
+            if key not in self.parameters:
+                known = ", ".join(self.parameters) or "none"
+                raise ProblemError(
+                    f"unknown parameter of platform '{self.name}' (parameters: {known})",
+                    key=key,
+                    value=value,
+                )
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise ProblemError("must be a number", key=key, value=value) from None
+            if not math.isfinite(number):
+                raise ProblemError("must be finite", key=key, value=value)
+            values[key] = number
+        self.values: dict[str, float] = values
+        self._prm = np.array([values[k] for k in self.parameters], dtype=float)
+
+    # -- what a plugin writes -------------------------------------------------------------
+    def fields(self, q: Sequence[Any], p: Any) -> Sequence[Sequence[Any]]:
+        """The n × m matrix ``G(q)`` as SymPy expressions of ``q`` and ``p.<parameter>``."""
+        raise NotImplementedError
+
+    def pose(self, q: Sequence[Any], p: Any) -> tuple[Any, Any, Any]:
+        """Planar pose ``(x, y, heading)`` of the arm mount, as SymPy expressions."""
+        raise NotImplementedError
+
+    # -- sizes ----------------------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        """Dimension of the platform state ``q``."""
+        return len(self.state)
+
+    @property
+    def m(self) -> int:
+        """Number of controls ``u``."""
+        return len(self.controls)
+
+    # -- numerics -------------------------------------------------------------------------
+    @cached_property
+    def _generated(self) -> types.ModuleType:
+        return _generated_module(type(self))
+
+    @property
+    def rhs(self) -> Any:
+        """The compiled right-hand side of the platform and its variational system."""
+        return self._generated.rhs
+
+    @property
+    def parameter_vector(self) -> FloatArray:
+        """Parameter values in declaration order (as the generated code reads them)."""
+        return self._prm
+
+    def G(self, q: FloatArray) -> FloatArray:  # noqa: N802 (the paper's name)
+        """Vector fields ``G(q)``, shape (n, m)."""
+        return np.asarray(self._generated.fields(q, self._prm), dtype=float)
+
+    def A(self, q: FloatArray, u: FloatArray) -> FloatArray:  # noqa: N802
+        """``A = ∂(G(q) u)/∂q``, shape (n, n) (eq. 4)."""
+        return np.asarray(self._generated.drift_jacobian(q, u, self._prm), dtype=float)
+
+    def mount_pose(self, q: FloatArray) -> FloatArray:
+        """Planar pose ``(x, y, heading)`` of the arm mount."""
+        return np.asarray(self._generated.pose(q, self._prm), dtype=float)
+
+    def mount_pose_jacobian(self, q: FloatArray) -> FloatArray:
+        """``∂ pose / ∂q``, shape (3, n)."""
+        return np.asarray(self._generated.pose_jacobian(q, self._prm), dtype=float)
+
+    def velocity(self, q: FloatArray, u: FloatArray) -> FloatArray:
+        """``q̇ = G(q) u``."""
+        return self.G(q) @ u
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.values.items())
+        return f"{type(self).__name__}({args})"
+
+
+# -- code generation ----------------------------------------------------------------------
+
+_TEMPLATE = '''\
+# Generated by mobile_ik from {qualname}; do not edit (regenerated when the class changes).
+import math
+
+import numba
+from numba import carray
+
+from mobile_ik._kernel import RHS_SIGNATURE, controls, fourier_basis, variational_rhs
+
+N = {n}
+M = {m}
+NP = {np_}
+
+
+def fields(q, prm):
+{fields_body}
+
+
+def drift_jacobian(q, u, prm):
+{drift_body}
+
+
+def pose(q, prm):
+{pose_body}
+
+
+def pose_jacobian(q, prm):
+{pose_jac_body}
+
+
+@numba.cfunc(RHS_SIGNATURE, cache=True, error_model="numpy")
+def rhs(t, y_ptr, prm_ptr, dy_ptr, work_ptr):
+    s = int(prm_ptr[1])
+    y = carray(y_ptr, N + N * s)
+    dy = carray(dy_ptr, N + N * s)
+    prm_all = carray(prm_ptr, 2 + M + NP + s)
+    work = carray(work_ptr, s + M + N * M + N * N)
+    harmonics = prm_all[2 : 2 + M]
+    prm = prm_all[2 + M : 2 + M + NP]
+    lam = prm_all[2 + M + NP :]
+    basis = work[0:s]
+    u = work[s : s + M]
+    g = work[s + M : s + M + N * M]
+    a = work[s + M + N * M :]
+    fourier_basis(t, prm_all[0], harmonics, basis)
+    controls(harmonics, basis, lam, u)
+    q = y
+{rhs_body}
+    variational_rhs(N, M, s, harmonics, g, a, basis, u, y, dy)
+'''
+
+
+def _class_fingerprint(cls: type[Platform]) -> str | None:
+    try:
+        source = inspect.getsource(cls)
+    except (OSError, TypeError):
+        return None
+    text = "\n".join([_GENERATOR_VERSION, cls.__module__, cls.__qualname__, source])
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _generate_source(cls: type[Platform]) -> str:
+    import sympy as sp
+
+    n, m = len(cls.state), len(cls.controls)
+    if n == 0 or m == 0:
+        raise ProblemError(f"platform {cls.__qualname__} declares no state or no controls")
+    q = sp.symbols(f"q_0:{n}", real=True)
+    u = sp.symbols(f"u_0:{m}", real=True)
+    psyms = {name: sp.Symbol(f"p_{i}", real=True) for i, name in enumerate(cls.parameters)}
+    ns = types.SimpleNamespace(**psyms)
+    probe = cls.__new__(cls)
+    G = sp.Matrix(cls.fields(probe, q, ns))
+    if G.shape != (n, m):
+        raise ProblemError(
+            f"platform {cls.__qualname__}.fields returned shape {G.shape}, expected ({n}, {m})"
+        )
+    A = (G * sp.Matrix(u)).jacobian(q)
+    P = sp.Matrix(list(cls.pose(probe, q, ns)))
+    if P.shape != (3, 1):
+        raise ProblemError(f"platform {cls.__qualname__}.pose must return (x, y, heading)")
+    PJ = P.jacobian(q)
+
+    def subs_names(i: str) -> str:
+        return i
+
+    def rename(expr: Any, u_name: str) -> str:
+        mapping = {s_: sp.Symbol(f"q[{i}]") for i, s_ in enumerate(q)}
+        mapping.update({s_: sp.Symbol(f"{u_name}[{i}]") for i, s_ in enumerate(u)})
+        mapping.update({s_: sp.Symbol(f"prm[{i}]") for i, s_ in enumerate(psyms.values())})
+        return sp.pycode(expr.xreplace(mapping), fully_qualified_modules=True)
+
+    def body(exprs: list[Any], assign: list[str], u_name: str = "u", indent: str = "    ") -> str:
+        temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("c_"))
+        lines = [f"{indent}{name} = {rename(e, u_name)}" for name, e in temps]
+        lines += [f"{indent}{target} = {rename(e, u_name)}" for target, e in zip(assign, reduced)]
+        return "\n".join(lines)
+
+    def matrix_function(M_: Any, u_name: str = "u") -> str:
+        rows, cols = M_.shape
+        code = body(list(M_), [f"out_{i}_{j}" for i in range(rows) for j in range(cols)], u_name)
+        rows_txt = ", ".join(
+            "[" + ", ".join(f"out_{i}_{j}" for j in range(cols)) + "]" for i in range(rows)
+        )
+        return code + f"\n    return [{rows_txt}]"
+
+    pose_code = body(list(P), ["out_0", "out_1", "out_2"]) + "\n    return [out_0, out_1, out_2]"
+    assign = [f"g[{i * m + j}]" for i in range(n) for j in range(m)]
+    assign += [f"a[{i * n + j}]" for i in range(n) for j in range(n)]
+    rhs_code = body(list(G) + list(A), assign)
+    return _TEMPLATE.format(
+        qualname=f"{cls.__module__}.{cls.__qualname__}",
+        n=n,
+        m=m,
+        np_=len(psyms),
+        fields_body=matrix_function(G),
+        drift_body=matrix_function(A),
+        pose_body=pose_code,
+        pose_jac_body=matrix_function(PJ),
+        rhs_body=rhs_code,
+    )
+
+
+_MODULES: dict[type, types.ModuleType] = {}
+
+
+def _generated_module(cls: type[Platform]) -> types.ModuleType:
+    if cls in _MODULES:
+        return _MODULES[cls]
+    folder = cache_dir()
+    fingerprint = _class_fingerprint(cls)
+    stem = f"{cls.__name__.lower()}_{fingerprint}" if fingerprint else None
+    path = folder / f"{stem}.py" if stem else None
+    if path is None or not path.exists():
+        source = _generate_source(cls)
+        if path is None:
+            digest = hashlib.sha256(source.encode()).hexdigest()[:16]
+            path = folder / f"{cls.__name__.lower()}_{digest}.py"
+        if not path.exists():
+            folder.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+            with os.fdopen(fd, "w") as fh:
+                fh.write(source)
+            os.replace(tmp, path)
+    module_name = f"mobile_ik_generated.{path.stem}"
+    spec = importlib.util.spec_from_file_location(module_name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[module_name] = module
+    spec.loader.exec_module(module)
+    _MODULES[cls] = module
+    return module

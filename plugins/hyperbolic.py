@@ -1,0 +1,178 @@
+"""The hyperbolic augmenting map of the paper (eq. 7, §3) and its ε-regularised variant.
+
+Control i is coupled to joint ``j_i``: ``H(λ, x) = (w(x_{j_1}) λ^1, …, w(x_{j_m}) λ^m)``
+with ``w(x) = x`` (hyperbolic) or ``w(x) = x² + ε`` (the paper's fix for ``x = 0``).
+On a level set ``λ^i = c_i / w(x_{j_i})``: for ``w(x) = x`` the invariant manifolds
+``x_i λ^i = c_i`` are hyperbolas.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mobile_ik.engine import solve_checked
+from mobile_ik.errors import ProblemError
+from mobile_ik.kinematics import Evaluation
+from mobile_ik.maps import Layout, coupled_joints, register_map
+
+FloatArray = NDArray[np.float64]
+
+
+class CouplingMap:
+    """``H = (w(x_{j_i}) λ^i)_i`` for a scalar weight ``w``; needs ``p = r``.
+
+    Args:
+        layout: shape of ``z``.
+        joints: the joint (index or URDF name) coupled to each control; default the first m.
+    """
+
+    def __init__(self, layout: Layout, joints: Sequence[int | str] | None = None) -> None:
+        if layout.p != layout.r:
+            raise ProblemError(
+                f"this map needs as many joints as task coordinates (p = r = {layout.r}), "
+                f"the arm has p = {layout.p}",
+                key="map.name",
+                value=type(self).__name__,
+            )
+        self.layout = layout
+        self.joints = coupled_joints(layout, joints)
+        self.blocks = layout.basis.blocks()
+        self.rows = layout.s
+
+    # weight and its derivative --------------------------------------------------------
+    def weight(self, x: FloatArray) -> FloatArray:
+        """``w(x_j)`` for the coupled joints."""
+        raise NotImplementedError
+
+    def weight_derivative(self, x: FloatArray) -> FloatArray:
+        """``w'(x_j)`` for the coupled joints."""
+        raise NotImplementedError
+
+    # the protocol ---------------------------------------------------------------------
+    def value(self, z: FloatArray) -> FloatArray:
+        """``H(z)``: block i is ``w(x_{j_i}) λ^i``."""
+        s = self.layout.s
+        lam, w = z[:s], self.weight(z[s:])
+        out = np.empty(s)
+        for i, b in enumerate(self.blocks):
+            out[b] = w[i] * lam[b]
+        return out
+
+    def jacobian(self, z: FloatArray) -> FloatArray:
+        """``DH(z)`` (eq. 9): ``w`` on the λ-block diagonal, ``λ^i w'`` in joint j_i's column."""
+        s = self.layout.s
+        lam, x = z[:s], z[s:]
+        w, dw = self.weight(x), self.weight_derivative(x)
+        out = np.zeros((s, self.layout.dim))
+        for i, b in enumerate(self.blocks):
+            idx = np.arange(b.start, b.stop)
+            out[idx, idx] = w[i]
+            out[idx, s + self.joints[i]] = lam[b] * dw[i]
+        return out
+
+    # capabilities ---------------------------------------------------------------------
+    def domain_error(self, z: FloatArray) -> str | None:
+        """Why ``z`` is outside the domain (a coupled weight ``w(x_j)`` at zero), or None."""
+        w = self.weight(z[self.layout.s :])
+        for i, wi in enumerate(w):
+            if wi == 0.0 or not np.isfinite(wi):
+                return f"coupled joint '{self.layout.joint_names[self.joints[i]]}' reached w(x) = 0"
+        return None
+
+    def crossing(self, previous: FloatArray, z: FloatArray) -> str | None:
+        """A coupled weight that changed sign from ``previous`` to ``z``, or None.
+
+        A flow (continuous, reduced) cannot pass ``w = 0``, the pole of ``λ = c / w``;
+        a discrete step of eq. (19) can jump over it, leaving the invariant manifold.
+        """
+        s = self.layout.s
+        w, w_prev = self.weight(z[s:]), self.weight(previous[s:])
+        for i in range(len(w)):
+            if np.sign(w[i]) != np.sign(w_prev[i]):
+                name = self.layout.joint_names[self.joints[i]]
+                return f"coupled joint '{name}' crossed w(x) = 0 (from {w_prev[i]:.6g} to {w[i]:.6g})"
+        return None
+
+    def _ratios(self, z: FloatArray) -> list[FloatArray]:
+        """``ρ_i = λ^i w'(x_{j_i}) / w(x_{j_i})`` per block (the λ-direction is −ρ_i w_{j_i})."""
+        s = self.layout.s
+        lam, x = z[:s], z[s:]
+        w, dw = self.weight(x), self.weight_derivative(x)
+        return [lam[b] * (dw[i] / w[i]) for i, b in enumerate(self.blocks)]
+
+    def reduced_matrix(self, evaluation: Evaluation) -> FloatArray:
+        """``E = [−C S diag{ρ_i} + D_m, D_{r−m}]`` (eq. 16), the Jacobian of ``x ↦ K(λ(x), x)``."""
+        JS = evaluation.J[:, : self.layout.s]
+        E = evaluation.D.copy()
+        for i, (b, rho) in enumerate(zip(self.blocks, self._ratios(evaluation.z))):
+            E[:, self.joints[i]] -= JS[:, b] @ rho
+        return E
+
+    def structured_direction(self, evaluation: Evaluation, eta: FloatArray) -> FloatArray:
+        """``J^{E#} η`` by eq. (13/16): ``w = E⁻¹ η``, λ-block i is ``−ρ_i w_{j_i}``."""
+        w = solve_checked(self.reduced_matrix(evaluation), eta, "the matrix E of eq. (16)")
+        out = np.empty(self.layout.dim)
+        out[self.layout.s :] = w
+        for i, (b, rho) in enumerate(zip(self.blocks, self._ratios(evaluation.z))):
+            out[b] = -rho * w[self.joints[i]]
+        return out
+
+    def on_manifold(self, c: FloatArray, x: FloatArray) -> FloatArray:
+        """``λ`` on the level set ``H = c`` at joints ``x``: ``λ^i = c_i / w(x_{j_i})``."""
+        w = self.weight(x)
+        lam = np.empty(self.layout.s)
+        for i, b in enumerate(self.blocks):
+            lam[b] = c[b] / w[i]
+        return lam
+
+
+@register_map("hyperbolic")
+class HyperbolicMap(CouplingMap):
+    """The paper's map, ``w(x) = x`` (eq. 7); undefined where a coupled joint is 0."""
+
+    def weight(self, x: FloatArray) -> FloatArray:
+        return x[list(self.joints)]
+
+    def weight_derivative(self, x: FloatArray) -> FloatArray:
+        return np.ones(len(self.joints))
+
+    def discrete_step(self, evaluation: Evaluation, error: FloatArray, gamma: float) -> FloatArray:
+        """The paper's eq. (19): ``x ← x − γ E⁻¹ e``, ``λ^i ← λ^i (2 − x⁺_{j_i} / x_{j_i})``."""
+        s = self.layout.s
+        lam, x = evaluation.z[:s], evaluation.z[s:]
+        E = self.reduced_matrix(evaluation)
+        x_new = x - gamma * solve_checked(E, error, "the matrix E of eq. (16)")
+        lam_new = np.empty(s)
+        for i, b in enumerate(self.blocks):
+            j = self.joints[i]
+            lam_new[b] = lam[b] * (2.0 - x_new[j] / x[j])
+        return np.concatenate([lam_new, x_new])
+
+
+@register_map("hyperbolic-eps")
+class HyperbolicEpsMap(CouplingMap):
+    """``w(x) = x² + ε`` (the paper's §5): defined everywhere, no longer hyperbolic.
+
+    Args:
+        layout: shape of ``z``.
+        joints: the joint coupled to each control; default the first m.
+        eps: ε > 0.
+    """
+
+    def __init__(
+        self, layout: Layout, joints: Sequence[int | str] | None = None, eps: float = 0.1
+    ) -> None:
+        super().__init__(layout, joints)
+        if not (isinstance(eps, (int, float)) and np.isfinite(eps) and eps > 0):
+            raise ProblemError("eps must be a finite number > 0", key="map.eps", value=eps)
+        self.eps = float(eps)
+
+    def weight(self, x: FloatArray) -> FloatArray:
+        xj = x[list(self.joints)]
+        return xj * xj + self.eps
+
+    def weight_derivative(self, x: FloatArray) -> FloatArray:
+        return 2.0 * x[list(self.joints)]
