@@ -50,12 +50,12 @@ class _Run:
     drift: list[float] = field(default_factory=list)
 
     def evaluate(self, z: FloatArray) -> Evaluation:
-        if not np.all(np.isfinite(z)):
-            raise _Stop(Status.DIVERGED, "the iterate became non-finite")
         domain_error = getattr(self.problem.map, "domain_error", None)
         reason = domain_error(z) if domain_error is not None else None
         if reason:
             raise _Stop(Status.ZERO_JOINT, reason)
+        if not np.all(np.isfinite(z)):
+            raise _Stop(Status.DIVERGED, "the iterate became non-finite")
         crossing = getattr(self.problem.map, "crossing", None)
         if crossing is not None and self.iterates:
             reason = crossing(self.iterates[-1], z)
@@ -125,7 +125,8 @@ def _reduced(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
         assert ev is not None
         E = reduced_matrix(ev)
         x_new = ev.z[s:] - settings.gamma * solve_checked(E, run.error_vector(), "the matrix E of eq. (17)")
-        z_new = np.concatenate([on_manifold(c, x_new), x_new])
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            z_new = np.concatenate([on_manifold(c, x_new), x_new])
         err = run.accept(run.evaluate(z_new))
     if err < settings.tolerance:
         return Status.CONVERGED, f"converged in {len(run.errors) - 1} iterations"

@@ -1,0 +1,93 @@
+"""Shared fixtures: the RTR arm, the paper's problems, helpers to write problem files."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mobile_ik as mi
+
+ROOT = Path(__file__).resolve().parents[1]
+RTR = ROOT / "urdf" / "rtr.urdf"
+EXAMPLES = ROOT / "examples"
+X0 = [math.pi / 2, 0.5, math.pi / 2]
+
+
+@pytest.fixture(scope="session")
+def rtr() -> mi.Arm:
+    return mi.Arm(RTR, "tool")
+
+
+@pytest.fixture(scope="session")
+def fig2() -> tuple[mi.Problem, mi.SolverSettings]:
+    return mi.load_problem(EXAMPLES / "paper_fig2.toml")
+
+
+@pytest.fixture(scope="session")
+def fig3() -> tuple[mi.Problem, mi.SolverSettings]:
+    return mi.load_problem(EXAMPLES / "paper_fig3.toml")
+
+
+@pytest.fixture(scope="session")
+def fig2_result(fig2: tuple[mi.Problem, mi.SolverSettings]) -> mi.Result:
+    return mi.verify(mi.solve(*fig2))
+
+
+@pytest.fixture(scope="session")
+def fig3_result(fig3: tuple[mi.Problem, mi.SolverSettings]) -> mi.Result:
+    return mi.verify(mi.solve(*fig3))
+
+
+def car_problem(harmonics=(1, 1), lam=None, q0=(-9.0, 3.0, 0.0, 0.0), **kw) -> mi.Problem:
+    s = sum(1 + 2 * h for h in harmonics)
+    if lam is None:
+        lam = np.linspace(0.7, -0.2, s)
+    return mi.Problem.create(
+        platform="car", q0=q0, urdf=RTR, x0=kw.pop("x0", X0), harmonics=harmonics, lambda0=lam,
+        target=[0.0, 0.0, 1.0], **kw,
+    )
+
+
+def toml_text(**tables: dict) -> str:
+    """A problem file from tables (values as TOML literals via repr of lists/numbers/strings)."""
+
+    def lit(v: object) -> str:
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(lit(x) for x in v) + "]"
+        if isinstance(v, float) and math.isnan(v):
+            return "nan"
+        if isinstance(v, float) and math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+
+    out = []
+    for name, table in tables.items():
+        out.append(f"[{name}]")
+        out += [f"{k} = {lit(v)}" for k, v in table.items()]
+        out.append("")
+    return "\n".join(out)
+
+
+def paper_tables(**changes: dict) -> dict[str, dict]:
+    """The Fig. 2 problem as tables, URDF path absolute, with per-table changes merged in."""
+    tables = {
+        "platform": {"name": "car", "q0": [-9.0, 0.0, 0.0, 0.0]},
+        "arm": {"urdf": str(RTR), "tip": "tool", "x0": X0},
+        "controls": {"horizon": 1.0, "harmonics": [0, 0], "lambda0": [1.0, -0.1]},
+        "task": {"target": [0.0, 0.0, 1.0]},
+        "map": {"name": "hyperbolic", "joints": [0, 1]},
+        "solver": {"algorithm": "discrete", "gamma": 0.4, "tolerance": 1e-10, "max_iterations": 1000},
+    }
+    for table, values in changes.items():
+        if values is None:
+            tables.pop(table)
+        else:
+            tables.setdefault(table, {}).update(values)
+    return tables

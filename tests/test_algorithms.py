@@ -1,0 +1,132 @@
+"""The paper's two experiments, the three algorithms, and honest statuses."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mobile_ik as mi
+
+from .conftest import RTR, X0, car_problem
+
+
+def test_fig2_converges_in_the_papers_order_and_verifies(fig2_result: mi.Result) -> None:
+    r = fig2_result
+    assert r.status is mi.Status.CONVERGED
+    assert r.error < 1e-10
+    assert 40 <= r.iterations <= 80  # the paper reports 50
+    assert r.verified_error is not None and r.verified_error < 1e-9
+    assert abs(r.verified_error - r.error) < 1e-11
+    # the discrete scheme (19) leaves the invariant manifold, and says so
+    assert r.manifold_drift > 1.0
+    assert any("crossed" in e for e in r.events)
+
+
+def test_fig3_converges_in_the_papers_order_and_verifies(fig3_result: mi.Result) -> None:
+    r = fig3_result
+    assert r.status is mi.Status.CONVERGED
+    assert r.error < 1e-10
+    assert 400 <= r.iterations <= 600  # the paper reports 500
+    assert r.verified_error is not None and r.verified_error < 1e-9
+    assert abs(r.verified_error - r.error) < 1e-11
+    assert r.error_history.size == r.iterations + 1
+    assert r.iterates.shape == (r.iterations + 1, 9)
+
+
+def test_reported_drift_is_the_distance_from_the_initial_manifold(fig3_result: mi.Result, fig3) -> None:
+    problem, _ = fig3
+    h0 = problem.map.value(problem.z0)
+    drift = [np.max(np.abs(problem.map.value(z) - h0)) for z in fig3_result.iterates]
+    np.testing.assert_allclose(fig3_result.drift_history, drift, rtol=1e-12, atol=0)
+    assert fig3_result.manifold_drift == pytest.approx(max(drift), rel=1e-12)
+
+
+@pytest.mark.parametrize("harmonics", [(0, 0), (1, 1)])
+def test_reduced_stays_on_the_invariant_manifold(harmonics) -> None:
+    lam = [1.0, -0.1] if harmonics == (0, 0) else [1, 1, 1, -0.1, -0.1, -0.1]
+    problem = car_problem(harmonics=harmonics, lam=lam, q0=(-1.0, 0.5, 0.0, 0.0))
+    r = mi.verify(mi.solve(problem, algorithm="reduced", gamma=0.5))
+    assert r.status is mi.Status.CONVERGED
+    assert r.iterations > 5
+    assert r.verified_error < 1e-9
+    h0 = problem.map.value(problem.z0)
+    for z in r.iterates:
+        assert np.max(np.abs(problem.map.value(z) - h0)) < 1e-12
+    assert r.manifold_drift < 1e-12
+
+
+def test_reduced_on_fig2_stops_at_the_pole_and_says_so(fig2) -> None:
+    problem, settings = fig2
+    r = mi.solve(problem, settings, algorithm="reduced")
+    assert r.status is mi.Status.ZERO_JOINT
+    assert "x1" in r.message
+    assert r.manifold_drift < 1e-12
+
+
+def test_continuous_flow_follows_the_exponential_decay() -> None:
+    problem = car_problem(harmonics=(0, 0), lam=[1.0, -0.1], q0=(-1.0, 0.5, 0.0, 0.0))
+    r = mi.verify(mi.solve(problem, algorithm="continuous", gamma=1.0, max_iterations=5000))
+    assert r.status is mi.Status.CONVERGED
+    assert r.verified_error < 1e-9
+    assert r.manifold_drift < 1e-6  # repeatable up to the ODE tolerance
+    # e(θ) = e(0) exp(−γθ): the task point moves on the segment from K(z0) to y_d
+    kin = problem.kinematics()
+    y0 = kin(problem.z0)
+    for z in r.iterates[1:]:
+        y = kin(z)
+        d = (y - problem.target) / np.linalg.norm(y0 - problem.target)
+        u = (y0 - problem.target) / np.linalg.norm(y0 - problem.target)
+        np.testing.assert_allclose(d, np.dot(d, u) * u, atol=1e-6)
+
+
+def test_running_out_of_iterations_keeps_the_last_iterate(fig3) -> None:
+    problem, settings = fig3
+    r = mi.solve(problem, settings, max_iterations=10)
+    assert r.status is mi.Status.MAX_ITERATIONS
+    assert r.iterations == 10
+    np.testing.assert_array_equal(r.z, r.iterates[-1])
+    assert np.isfinite(r.error)
+
+
+def test_wild_gain_ends_with_a_status_not_an_exception(fig2) -> None:
+    problem, settings = fig2
+    for gamma in (1.0, 1.9, 3.0):
+        r = mi.solve(problem, settings, gamma=gamma, max_iterations=300)
+        assert isinstance(r.status, mi.Status)
+        assert np.all(np.isfinite(r.z)) and np.isfinite(r.error)
+        if r.status is mi.Status.CONVERGED:
+            assert r.error < 1e-10
+
+
+def test_singular_extended_jacobian_is_reported() -> None:
+    # reach l2 + l3 cos x3 = 0 and no platform motion: ∂k/∂x1 = 0, E = D loses rank
+    problem = car_problem(harmonics=(0, 0), lam=[0.0, 0.0], x0=[1.0, 0.5, 2 * np.pi / 3])
+    r = mi.solve(problem, gamma=0.5)
+    assert r.status is mi.Status.SINGULAR
+    assert "singular" in r.message
+    np.testing.assert_array_equal(r.z, problem.z0)
+
+
+def test_zero_joint_in_a_flow_is_reported() -> None:
+    problem = car_problem(harmonics=(0, 0), lam=[1.0, -0.1], q0=(-9.0, 0.0, 0.0, 0.0))
+    r = mi.solve(problem, algorithm="reduced", gamma=1.0, max_iterations=50)
+    assert r.status in (mi.Status.ZERO_JOINT, mi.Status.SINGULAR, mi.Status.DIVERGED)
+    assert np.all(np.isfinite(r.z))
+
+
+@pytest.mark.parametrize("q0", [(-9.0, 0.0, 0.0), (-9.0, 3.0, 0.0)])
+@pytest.mark.parametrize("harmonics", [(0, 0), (1, 1)])
+def test_unicycle_with_rtr_solves(q0, harmonics) -> None:
+    lam = [1.0, -0.1] if harmonics == (0, 0) else [1, 1, 1, -0.1, -0.1, -0.1]
+    problem = mi.Problem.create(platform="unicycle", q0=q0, urdf=RTR, x0=X0, harmonics=harmonics,
+                                lambda0=lam, target=[0, 0, 1], map_options={"joints": [1, 0]})
+    r = mi.verify(mi.solve(problem, gamma=0.7))
+    assert r.status is mi.Status.CONVERGED
+    assert r.iterations < 100
+    assert r.verified_error < 1e-9
+
+
+def test_solve_is_deterministic(fig2) -> None:
+    a = mi.solve(*fig2)
+    b = mi.solve(*fig2)
+    np.testing.assert_array_equal(a.iterates, b.iterates)

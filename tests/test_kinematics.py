@@ -1,0 +1,66 @@
+"""K and J from one integration: closed forms, an independent integration, finite differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import mobile_ik as mi
+
+from .conftest import RTR, X0, car_problem
+
+
+def test_straight_drive_and_constant_turn_closed_forms() -> None:
+    # constant speed v, steering fixed at φ0: a circle of radius L/sin φ0 (φ0 = 0: a line)
+    for phi0 in (0.0, 0.3):
+        kin = car_problem(harmonics=(0, 0), lam=[2.0, 0.0], q0=(1.0, -1.0, 0.5, phi0)).kinematics()
+        q_T, _, _ = kin.integrate(np.array([2.0, 0.0]))
+        omega = 2.0 * np.sin(phi0)
+        theta = 0.5 + omega
+        if phi0 == 0.0:
+            expected = [1.0 + 2.0 * np.cos(0.5), -1.0 + 2.0 * np.sin(0.5), 0.5, 0.0]
+        else:
+            R = np.cos(phi0) / np.sin(phi0)
+            expected = [1.0 + R * (np.sin(theta) - np.sin(0.5)), -1.0 - R * (np.cos(theta) - np.cos(0.5)), theta, phi0]
+        np.testing.assert_allclose(q_T, expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("platform", ["car", "unicycle"])
+def test_final_state_matches_independent_integration(platform: str) -> None:
+    q0 = (-9.0, 3.0, 0.0, 0.0) if platform == "car" else (-9.0, 3.0, 0.0)
+    lam = np.array([1.0, 2.0, -1.5, -0.1, 0.8, 0.3])
+    problem = mi.Problem.create(platform=platform, q0=q0, urdf=RTR, x0=X0, harmonics=(1, 1),
+                                lambda0=lam, target=[0, 0, 1])
+    kin = problem.kinematics()
+    q_T, S, _ = kin.integrate(lam)
+    plat, basis = problem.platform, problem.basis
+    sol = solve_ivp(lambda t, q: plat.G(q) @ basis.matrix(t) @ lam, (0, 1), q0,
+                    method="DOP853", rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(q_T, sol.y[:, -1], atol=1e-11)
+
+
+@pytest.mark.parametrize("harmonics", [(0, 0), (1, 1), (2, 1)])
+def test_jacobian_matches_central_differences(harmonics: tuple[int, int]) -> None:
+    s = sum(1 + 2 * h for h in harmonics)
+    rng = np.random.default_rng(s)
+    problem = car_problem(harmonics=harmonics, lam=rng.uniform(-1, 1, s))
+    kin = problem.kinematics(rtol=1e-13, atol=1e-13)
+    z = problem.z0
+    ev = kin.evaluate(z)
+    h = 1e-5
+    J_fd = np.column_stack([(kin(z + h * e) - kin(z - h * e)) / (2 * h) for e in np.eye(z.size)])
+    scale = np.abs(ev.J).max()
+    np.testing.assert_allclose(ev.J, J_fd, rtol=0, atol=1e-6 * scale)
+
+
+def test_evaluation_is_read_only() -> None:
+    ev = car_problem().kinematics().evaluate(car_problem().z0)
+    with pytest.raises(ValueError):
+        ev.J[0, 0] = 1.0
+
+
+def test_blow_up_is_reported_not_nan() -> None:
+    kin = car_problem(harmonics=(0, 0), lam=[1.0, 0.0]).kinematics()
+    with pytest.raises(mi.IntegrationError):
+        kin.integrate(np.array([1e300, 1e300]))

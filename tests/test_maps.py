@@ -1,0 +1,112 @@
+"""Augmenting maps and the engine: eq. (14) for every shipped map, DH against differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mobile_ik as mi
+from mobile_ik.engine import direction
+
+from .conftest import car_problem
+
+SHIPPED = [("hyperbolic", {}), ("hyperbolic-eps", {"eps": 0.2}), ("hyperbolic", {"joints": [2, 0]})]
+
+
+def _evaluations(name: str, options: dict):
+    rng = np.random.default_rng(11)
+    for harmonics in [(0, 0), (1, 1), (2, 0)]:
+        s = sum(1 + 2 * h for h in harmonics)
+        problem = car_problem(harmonics=harmonics, lam=rng.uniform(-1, 1, s), map=name, map_options=options)
+        kin = problem.kinematics()
+        for _ in range(3):
+            z = problem.z0 + np.concatenate([np.zeros(s), rng.uniform(-0.3, 0.3, 3)])
+            yield problem.map, kin.evaluate(z)
+
+
+@pytest.mark.parametrize(("name", "options"), SHIPPED)
+def test_extended_inverse_is_a_right_inverse_on_the_level_set(name: str, options: dict) -> None:
+    for hmap, ev in _evaluations(name, options):
+        inverse = np.column_stack([mi.extended_inverse(hmap, ev, e) for e in np.eye(3)])
+        np.testing.assert_allclose(ev.J @ inverse, np.eye(3), atol=1e-10)
+        np.testing.assert_allclose(hmap.jacobian(ev.z) @ inverse, 0.0, atol=1e-10)
+
+
+@pytest.mark.parametrize(("name", "options"), SHIPPED)
+def test_structured_inverse_agrees_with_the_generic_engine(name: str, options: dict) -> None:
+    for hmap, ev in _evaluations(name, options):
+        for e in np.eye(3):
+            np.testing.assert_allclose(hmap.structured_direction(ev, e), mi.extended_inverse(hmap, ev, e),
+                                       rtol=1e-9, atol=1e-10)
+
+
+@pytest.mark.parametrize(("name", "options"), SHIPPED)
+def test_map_jacobian_matches_central_differences(name: str, options: dict) -> None:
+    h = 1e-6
+    for hmap, ev in _evaluations(name, options):
+        z = ev.z
+        DH_fd = np.column_stack([(hmap.value(z + h * e) - hmap.value(z - h * e)) / (2 * h) for e in np.eye(z.size)])
+        np.testing.assert_allclose(hmap.jacobian(z), DH_fd, atol=1e-8)
+
+
+def test_eq19_is_the_discrete_extended_jacobian_step() -> None:
+    for hmap, ev in _evaluations("hyperbolic", {}):
+        e = ev.y - np.array([0.0, 0.0, 1.0])
+        generic = ev.z - 0.3 * mi.extended_inverse(hmap, ev, e)
+        np.testing.assert_allclose(hmap.discrete_step(ev, e, 0.3), generic, rtol=1e-9, atol=1e-10)
+
+
+class HoldExtraJoint:
+    """A user map: hyperbolic on joints 0, 1 plus x3 held fixed; DH is generic."""
+
+    def __init__(self, layout: mi.Layout) -> None:
+        self.s = layout.s
+        self.blocks = layout.basis.blocks()
+
+    def value(self, z):
+        lam, x = z[: self.s], z[self.s :]
+        return np.concatenate([x[i] * lam[b] for i, b in enumerate(self.blocks)])
+
+    def jacobian(self, z):
+        lam, x = z[: self.s], z[self.s :]
+        out = np.zeros((self.s, z.size))
+        for i, b in enumerate(self.blocks):
+            idx = np.arange(b.start, b.stop)
+            out[idx, idx] = x[i]
+            out[idx, self.s + i] = lam[b]
+        return out
+
+
+def test_engine_runs_a_user_object_without_knowing_it() -> None:
+    problem = car_problem(harmonics=(0, 0), lam=[1.0, -0.1], q0=(-9.0, 0.0, 0.0, 0.0))
+    user = HoldExtraJoint(problem.layout)
+    custom = car_problem(harmonics=(0, 0), lam=[1.0, -0.1], q0=(-9.0, 0.0, 0.0, 0.0), map=user)
+    ev = custom.kinematics().evaluate(custom.z0)
+    e = np.array([0.3, -0.2, 0.1])
+    np.testing.assert_allclose(direction(user, ev, e), direction(problem.map, ev, e), rtol=1e-9, atol=1e-12)
+    result = mi.solve(custom, gamma=0.4)
+    reference = mi.solve(problem, gamma=0.4)
+    assert result.status is mi.Status.CONVERGED
+    assert result.iterations == reference.iterations
+    np.testing.assert_allclose(result.x, reference.x, atol=1e-8)
+
+
+def test_map_of_wrong_shape_is_refused() -> None:
+    class Bad:
+        def value(self, z):
+            return z[:1]
+
+        def jacobian(self, z):
+            return np.ones((1, z.size))
+
+    with pytest.raises(mi.ProblemError, match="shape"):
+        car_problem(map=Bad())
+
+
+def test_hyperbolic_needs_p_equal_r_and_distinct_joints() -> None:
+    with pytest.raises(mi.ProblemError, match="own joint"):
+        car_problem(map="hyperbolic", map_options={"joints": [1, 1]})
+    with pytest.raises(mi.ProblemError, match="one joint per control"):
+        car_problem(map="hyperbolic", map_options={"joints": [0]})
+    with pytest.raises(mi.ProblemError, match="reached w"):
+        car_problem(x0=[0.0, 0.5, 1.0])
