@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .controls import FourierBasis
-from .errors import ProblemError
+from .errors import ProblemError, UnknownNameError
 from .registry import Registry
 
 __all__ = ["AugmentingMap", "Layout", "MAPS", "register_map", "make_map"]
@@ -114,7 +114,10 @@ def make_map(name: str, layout: Layout, **options: Any) -> AugmentingMap:
     Raises:
         ProblemError: for an unknown name or option, or a map of the wrong shape.
     """
-    factory = MAPS.get(name)
+    try:
+        factory = MAPS.get(name)
+    except UnknownNameError as exc:
+        raise exc.located("", "map.name") from None
     try:
         built = factory(layout, **options)
     except TypeError as exc:

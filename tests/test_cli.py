@@ -1,0 +1,189 @@
+"""The command line: same numbers as Python, JSON keys, result files, and clear errors."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mobile_ik as mi
+from mobile_ik.cli import main
+
+from .conftest import EXAMPLES, paper_tables, toml_text
+
+JSON_KEYS = {"status", "iterations", "error", "lambda", "x", "q_final", "verified_error", "seconds"}
+
+
+def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    env = dict(os.environ)
+    return subprocess.run([sys.executable, "-m", "mobile_ik", *args], capture_output=True, text=True,
+                          cwd=cwd, env=env, timeout=300)
+
+
+def test_cli_json_matches_python(fig2_result: mi.Result) -> None:
+    proc = run_cli("solve", str(EXAMPLES / "paper_fig2.toml"), "--json")
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    assert JSON_KEYS <= set(data)
+    assert data["status"] == "converged"
+    assert data["iterations"] == fig2_result.iterations
+    assert data["error"] == fig2_result.error
+    np.testing.assert_array_equal(data["lambda"], fig2_result.lam)
+    np.testing.assert_array_equal(data["x"], fig2_result.x)
+    np.testing.assert_array_equal(data["q_final"], fig2_result.q_final)
+    assert data["verified_error"] == pytest.approx(fig2_result.verified_error, rel=1e-6)
+    assert 0 < data["seconds"] < 60
+
+
+def test_summary_out_and_verify(tmp_path: Path, fig3_result: mi.Result) -> None:
+    out = tmp_path / "fig3.json"
+    assert main(["solve", str(EXAMPLES / "paper_fig3.toml"), "--out", str(out), "--quiet"]) == 0
+    saved = mi.Result.load(out)
+    assert saved.iterations == fig3_result.iterations
+    np.testing.assert_array_equal(saved.z, fig3_result.z)
+    proc = run_cli("verify", str(out), "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["verified_error"] < 1e-9
+    proc = run_cli("solve", str(EXAMPLES / "paper_fig2.toml"))
+    assert "status:         converged" in proc.stdout
+    assert "verified error" in proc.stdout
+
+
+def test_result_file_round_trips(tmp_path: Path, fig2_result: mi.Result) -> None:
+    path = tmp_path / "r.json"
+    fig2_result.save(path)
+    back = mi.Result.load(path)
+    assert back.status is fig2_result.status
+    np.testing.assert_array_equal(back.iterates, fig2_result.iterates)
+    np.testing.assert_array_equal(back.error_history, fig2_result.error_history)
+    assert back.problem == json.loads(json.dumps(fig2_result.problem))
+    # the result re-checks without its URDF file: it carries the URDF text
+    back.problem["arm"]["urdf"] = str(tmp_path / "moved.urdf")
+    assert mi.verify(back).verified_error == pytest.approx(fig2_result.verified_error, rel=1e-6)
+
+
+def test_result_file_is_written_whole_or_not_at_all(tmp_path: Path, fig2_result: mi.Result, monkeypatch) -> None:
+    path = tmp_path / "r.json"
+    path.write_text("previous")
+
+    def broken(*_args, **_kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", broken)
+    with pytest.raises(OSError):
+        fig2_result.save(path)
+    assert path.read_text() == "previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]
+
+
+def _bad(tmp_path: Path, text: str) -> tuple[int, str, str]:
+    path = tmp_path / "problem.toml"
+    path.write_text(text)
+    proc = run_cli("solve", str(path))
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+def _bad_inprocess(tmp_path: Path, text: str, capsys) -> tuple[int, str]:
+    path = tmp_path / "problem.toml"
+    path.write_text(text)
+    code = main(["solve", str(path), "--quiet"])
+    return code, capsys.readouterr().err
+
+
+CASES = [
+    # (changes to the Fig. 2 tables, words the one-line message must contain)
+    ({"solver": {"gama": 0.4}}, ["solver.gama", "0.4", "unknown key"]),
+    ({"task": None}, ["missing table [task]"]),
+    ({"arm": {"x0": None}}, None),  # placeholder replaced below
+    ({"platform": {"name": "tank"}}, ["platform.name", "'tank'", "car", "unicycle"]),
+    ({"map": {"name": "elliptic"}}, ["map.name", "'elliptic'", "hyperbolic", "hyperbolic-eps"]),
+    ({"arm": {"urdf": "/nonexistent/arm.urdf"}}, ["arm.urdf", "/nonexistent/arm.urdf", "not found"]),
+    ({"arm": {"tip": "gripper"}}, ["arm.tip", "'gripper'", "frames:", "tool"]),
+    ({"platform": {"q0": [-9.0, 0.0, 0.0]}}, ["platform.q0", "needs 4 entries"]),
+    ({"arm": {"x0": [1.0, 0.5]}}, ["arm.x0", "needs 3 entries"]),
+    ({"controls": {"lambda0": [1.0, 1.0, 1.0]}}, ["controls.lambda0", "needs 2 entries", "harmonics [0, 0]"]),
+    ({"controls": {"harmonics": [0, 0, 0]}}, ["controls.harmonics", "2 controls"]),
+    ({"arm": {"x0": [0.0, 0.5, 1.0]}}, ["arm.x0", "x1", "w(x) = 0"]),
+    ({"arm": {"x0": [1.0, math.nan, 1.0]}}, ["arm.x0", "finite"]),
+    ({"task": {"target": [0.0, math.inf, 1.0]}}, ["task.target", "finite"]),
+    ({"solver": {"gamma": -1.0}}, ["solver.gamma", "-1.0", "> 0"]),
+    ({"solver": {"algorithm": "newton"}}, ["solver.algorithm", "'newton'", "discrete", "continuous", "reduced"]),
+    ({"platform": {"width": 2.0}}, ["platform.width", "parameters: length"]),
+    ({"map": {"joints": [0, 7]}}, ["map.joints", "7", "0..2"]),
+    ({"map": {"joints": ["x1", "wrist"]}}, ["map.joints", "'wrist'", "x1, x2, x3"]),
+]
+
+
+@pytest.mark.parametrize(("changes", "words"), [c for c in CASES if c[1] is not None])
+def test_bad_input_exits_2_with_one_clear_line(tmp_path: Path, capsys, changes, words) -> None:
+    tables = paper_tables(**{k: v for k, v in changes.items() if v is not None})
+    for table, value in changes.items():
+        if value is None:
+            tables.pop(table)
+    code, err = _bad_inprocess(tmp_path, toml_text(**tables), capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "problem.toml" in lines[0]
+    for word in words:
+        assert word in lines[0], (word, lines[0])
+
+
+def test_missing_key_and_invalid_files(tmp_path: Path, capsys) -> None:
+    tables = paper_tables()
+    del tables["arm"]["x0"]
+    code, err = _bad_inprocess(tmp_path, toml_text(**tables), capsys)
+    assert code == 2 and "arm.x0" in err and "missing key" in err
+    code, err = _bad_inprocess(tmp_path, "[platform\nname = 1", capsys)
+    assert code == 2 and "not valid TOML" in err
+    bad_urdf = tmp_path / "bad.urdf"
+    bad_urdf.write_text("<robot name='r'><link name='a'>")
+    code, err = _bad_inprocess(tmp_path, toml_text(**paper_tables(arm={"urdf": str(bad_urdf)})), capsys)
+    assert code == 2 and "arm.urdf" in err and "bad.urdf" in err
+    assert main(["solve", str(tmp_path / "absent.toml")]) == 2
+    assert "absent.toml" in capsys.readouterr().err
+
+
+def test_p_not_equal_r_with_the_hyperbolic_map(tmp_path: Path, capsys) -> None:
+    four = tmp_path / "rrrr.urdf"
+    joints = "".join(
+        f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
+        f'<origin xyz="0.3 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
+        for i in range(4)
+    )
+    links = "".join(f'<link name="l{i}"/>' for i in range(5))
+    four.write_text(f'<?xml version="1.0"?><robot name="r4">{links}{joints}</robot>')
+    tables = paper_tables(arm={"urdf": str(four), "tip": "l4", "x0": [1.0, 1.0, 1.0, 1.0]})
+    code, err = _bad_inprocess(tmp_path, toml_text(**tables), capsys)
+    assert code == 2
+    assert "map.name" in err and "p = r = 3" in err and "p = 4" in err
+
+
+def test_no_traceback_from_the_real_process(tmp_path: Path) -> None:
+    code, out, err = _bad(tmp_path, toml_text(**paper_tables(platform={"name": "tank"})))
+    assert code == 2
+    assert "Traceback" not in err and out == ""
+    proc = run_cli("verify", str(EXAMPLES / "paper_fig2.toml"))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and "not a JSON result" in proc.stderr
+
+
+def test_not_converged_exits_1_and_still_reports(tmp_path: Path) -> None:
+    path = tmp_path / "short.toml"
+    path.write_text(toml_text(**paper_tables(solver={"max_iterations": 3})))
+    proc = run_cli("solve", str(path), "--json")
+    assert proc.returncode == 1
+    data = json.loads(proc.stdout)
+    assert data["status"] == "max_iterations" and data["iterations"] == 3
+
+
+def test_relative_urdf_path_resolves_against_the_problem_file(tmp_path: Path) -> None:
+    text = (EXAMPLES / "paper_fig2.toml").read_text()
+    proc = run_cli("solve", str(EXAMPLES / "paper_fig2.toml"), "--json", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert 'urdf = "../urdf/rtr.urdf"' in text
