@@ -8,8 +8,11 @@ the independent check in :func:`mobile_ik.verify` share coefficients, not code.
 
 A platform contributes one compiled right-hand side with the fixed C signature
 :data:`RHS_SIGNATURE`, generated from its symbolic vector fields (see
-:mod:`mobile_ik.platforms`).  Passing it as a first-class function keeps this module
-generic and lets numba cache both sides on disk.
+:mod:`mobile_ik.platforms`).  :func:`integrate` takes it by its address (an integer,
+``cfunc.address``) and calls it through that C signature: the integrator is compiled
+once for every platform, numba caches it on disk, and a call costs no typing of a
+function object.  A first-class ``cfunc`` is accepted too (numba types it on each call,
+a few microseconds).
 """
 
 from __future__ import annotations
@@ -18,7 +21,10 @@ import math
 
 import numba
 import numpy as np
+from llvmlite import ir
 from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic, overload
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 #: ``rhs(t, y, prm, dy, work)``: state, parameters, derivative out, scratch space.
@@ -40,6 +46,27 @@ _SAFETY = 0.9
 _MIN_FACTOR = 0.2
 _MAX_FACTOR = 10.0
 
+
+def _nonzero_rows(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """CSR form ``(start, column, value)`` of the rows of ``matrix`` (zeros dropped)."""
+    start, column, value = [0], [], []
+    for row in matrix:
+        for j, a in enumerate(row):
+            if a != 0.0:
+                column.append(j)
+                value.append(a)
+        start.append(len(column))
+    return np.array(start), np.array(column), np.array(value)
+
+
+# The tableau has many zeros (50 of 66 entries of A below the diagonal are used, 8 of 12
+# weights): the stage sums run over the non-zero entries only.
+_A_START, _A_COL, _A_VAL = _nonzero_rows(_A)
+_, _B_COL, _B_VAL = _nonzero_rows(_B[None, :])
+_E_COL = np.array([j for j in range(_N_STAGES + 1) if _E5[j] != 0.0 or _E3[j] != 0.0])
+_E5_VAL = _E5[_E_COL].copy()
+_E3_VAL = _E3[_E_COL].copy()
+
 #: Status codes returned by :func:`integrate`.
 OK = 0
 TOO_SMALL_STEP = 1
@@ -47,16 +74,72 @@ TOO_MANY_STEPS = 2
 NOT_FINITE = 3
 
 
+# -- calling the right-hand side ----------------------------------------------------------
+
+
+@intrinsic
+def _call_address(typingctx, address, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
+    """Call the C function at ``address`` with :data:`RHS_SIGNATURE` on the arrays' data."""
+    if not isinstance(address, types.Integer):
+        return None
+    sig = types.void(address, t, y, prm, dy, work)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        double = ir.DoubleType()
+        fnty = ir.FunctionType(ir.VoidType(), [double] + [double.as_pointer()] * 4)
+        fn = builder.inttoptr(args[0], fnty.as_pointer())
+        pointers = []
+        for ty, value in zip(signature.args[2:], args[2:]):
+            array = cgutils.create_struct_proxy(ty)(context, builder, value=value)
+            pointers.append(builder.bitcast(array.data, double.as_pointer()))
+        builder.call(fn, [args[1], *pointers])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+def _call_rhs(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
+    """``rhs(t, y, prm, dy, work)`` for an address or a first-class cfunc (compiled only)."""
+    raise NotImplementedError("only callable from compiled code")
+
+
+@overload(_call_rhs, inline="always")
+def _call_rhs_overload(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
+    if isinstance(rhs, types.Integer):
+
+        def by_address(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
+            _call_address(rhs, t, y, prm, dy, work)
+
+        return by_address
+
+    def first_class(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
+        rhs(t, y.ctypes, prm.ctypes, dy.ctypes, work.ctypes)
+
+    return first_class
+
+
+# -- helpers a generated right-hand side may use ------------------------------------------
+
+
 @numba.njit(cache=True)
 def fourier_basis(t, omega, harmonics, out):
-    """Fill ``out`` with the stacked blocks ``[1, sin ωt, cos ωt, …, sin s_i ωt, cos s_i ωt]``."""
+    """Fill ``out`` with the stacked blocks ``[1, sin ωt, cos ωt, …, sin s_i ωt, cos s_i ωt]``.
+
+    One ``sin``/``cos`` pair of ``ωt``; the higher harmonics follow by the angle-addition
+    recurrence ``sin (j+1)ωt = sin jωt cos ωt + cos jωt sin ωt`` (and its cosine).
+    """
+    s1 = math.sin(omega * t)
+    c1 = math.cos(omega * t)
     k = 0
     for i in range(harmonics.size):
         out[k] = 1.0
         k += 1
-        for j in range(1, int(harmonics[i]) + 1):
-            out[k] = math.sin(j * omega * t)
-            out[k + 1] = math.cos(j * omega * t)
+        sj = s1
+        cj = c1
+        for _ in range(int(harmonics[i])):
+            out[k] = sj
+            out[k + 1] = cj
+            sj, cj = sj * c1 + cj * s1, cj * c1 - sj * s1
             k += 2
 
 
@@ -94,34 +177,20 @@ def controls(harmonics, basis, lam, u):
         u[i] = acc
 
 
-@numba.njit(cache=True)
-def _rms_error(K, h, y, y_new, rtol, atol, acc5, acc3):
-    size = y.size
-    acc5[:] = 0.0
-    acc3[:] = 0.0
-    for j in range(_N_STAGES + 1):
-        w5 = _E5[j]
-        w3 = _E3[j]
-        for i in range(size):
-            acc5[i] += w5 * K[j, i]
-            acc3[i] += w3 * K[j, i]
-    e5 = 0.0
-    e3 = 0.0
-    for i in range(size):
-        scale = atol + rtol * max(abs(y[i]), abs(y_new[i]))
-        e5 += (acc5[i] / scale) ** 2
-        e3 += (acc3[i] / scale) ** 2
-    if e5 == 0.0 and e3 == 0.0:
-        return 0.0
-    return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * size)
+# -- the integrator -----------------------------------------------------------------------
 
 
 @numba.njit(cache=True)
 def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
     """Integrate ``ẏ = rhs(t, y)`` from 0 to ``t_end`` with adaptive DOP853.
 
+    Step-size control, initial step and error estimate are SciPy's ``DOP853``; the
+    result agrees with ``solve_ivp(..., method="DOP853")`` at the same tolerances to
+    rounding of the step sequence.
+
     Args:
-        rhs: compiled right-hand side with :data:`RHS_SIGNATURE`.
+        rhs: address (``cfunc.address``) of a compiled right-hand side with
+            :data:`RHS_SIGNATURE`, or the ``cfunc`` itself.
         y0: initial state.
         t_end: horizon T > 0.
         prm: parameter vector handed to ``rhs``.
@@ -132,7 +201,7 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
 
     Returns:
         ``(y(t_end), status, steps)`` with status one of ``OK``, ``TOO_SMALL_STEP``,
-        ``TOO_MANY_STEPS``, ``NOT_FINITE``.
+        ``TOO_MANY_STEPS``, ``NOT_FINITE`` (a non-finite state or error estimate).
     """
     size = y0.size
     y = y0.copy()
@@ -140,11 +209,7 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
     stage = np.empty(size)
     K = np.empty((_N_STAGES + 1, size))
     f = np.empty(size)
-    acc5 = np.empty(size)
-    acc3 = np.empty(size)
-    pp = prm.ctypes
-    wp = work.ctypes
-    rhs(0.0, y.ctypes, pp, f.ctypes, wp)
+    _call_rhs(rhs, 0.0, y, prm, f, work)
     # initial step (Hairer, Nørsett, Wanner, Sec. II.4), as scipy does
     d0 = 0.0
     d1 = 0.0
@@ -158,7 +223,7 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
     h0 = min(h0, t_end)
     for i in range(size):
         stage[i] = y[i] + h0 * f[i]
-    rhs(h0, stage.ctypes, pp, K[1].ctypes, wp)
+    _call_rhs(rhs, h0, stage, prm, K[1], work)
     d2 = 0.0
     for i in range(size):
         sc = atol + abs(y[i]) * rtol
@@ -184,23 +249,46 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
                 return y, TOO_SMALL_STEP, steps
             t_new = min(t + h_abs, t_end)
             h = t_new - t
-            K[0, :] = f
+            for i in range(size):
+                K[0, i] = f[i]
             for s in range(1, _N_STAGES):
-                stage[:] = y
-                for j in range(s):
-                    w = h * _A[s, j]
-                    if w != 0.0:
-                        for i in range(size):
-                            stage[i] += w * K[j, i]
-                rhs(t + _C[s] * h, stage.ctypes, pp, K[s].ctypes, wp)
-            y_new[:] = y
-            for j in range(_N_STAGES):
-                w = h * _B[j]
-                if w != 0.0:
+                for i in range(size):
+                    stage[i] = 0.0
+                for p in range(_A_START[s], _A_START[s + 1]):
+                    j = _A_COL[p]
+                    w = _A_VAL[p]
                     for i in range(size):
-                        y_new[i] += w * K[j, i]
-            rhs(t + h, y_new.ctypes, pp, K[_N_STAGES].ctypes, wp)
-            err = _rms_error(K, h, y, y_new, rtol, atol, acc5, acc3)
+                        stage[i] += w * K[j, i]
+                for i in range(size):
+                    stage[i] = y[i] + h * stage[i]
+                _call_rhs(rhs, t + _C[s] * h, stage, prm, K[s], work)
+            for i in range(size):
+                stage[i] = 0.0
+            for p in range(_B_COL.size):
+                j = _B_COL[p]
+                w = _B_VAL[p]
+                for i in range(size):
+                    stage[i] += w * K[j, i]
+            for i in range(size):
+                y_new[i] = y[i] + h * stage[i]
+            _call_rhs(rhs, t + h, y_new, prm, K[_N_STAGES], work)
+            # error estimate of scipy's DOP853 (the 5th- and 3rd-order embedded pairs)
+            e5 = 0.0
+            e3 = 0.0
+            for i in range(size):
+                acc5 = 0.0
+                acc3 = 0.0
+                for p in range(_E_COL.size):
+                    k = K[_E_COL[p], i]
+                    acc5 += _E5_VAL[p] * k
+                    acc3 += _E3_VAL[p] * k
+                scale = atol + rtol * max(abs(y[i]), abs(y_new[i]))
+                e5 += (acc5 / scale) ** 2
+                e3 += (acc3 / scale) ** 2
+            if e5 == 0.0 and e3 == 0.0:
+                err = 0.0
+            else:
+                err = h * e5 / math.sqrt((e5 + 0.01 * e3) * size)
             if not math.isfinite(err):
                 return y, NOT_FINITE, steps
             if err < 1.0:
@@ -212,6 +300,10 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
             h_abs *= max(_MIN_FACTOR, _SAFETY * err**exponent)
             rejected = True
         t = t_new
-        y[:] = y_new
-        f[:] = K[_N_STAGES]
+        for i in range(size):
+            y[i] = y_new[i]
+            f[i] = K[_N_STAGES, i]
+    for i in range(size):
+        if not math.isfinite(y[i]):
+            return y, NOT_FINITE, steps
     return y, OK, steps

@@ -114,6 +114,10 @@ class Kinematics:
         self._prm = np.concatenate([head, platform.parameter_vector, np.zeros(s)])
         self._lam_at = len(head) + platform.parameter_vector.size
         self._work = np.zeros(s + platform.m + n * platform.m + n * n)
+        # the compiled right-hand side, called by its address (no per-call typing)
+        self._rhs = int(platform.rhs.address)
+        self._horizon = float(basis.horizon)
+        self._n, self._s = n, s
 
     @property
     def s(self) -> int:
@@ -154,17 +158,17 @@ class Kinematics:
         """
         self._prm[self._lam_at :] = lam
         out, status, steps = _kernel.integrate(
-            self.platform.rhs, self._y0, self.basis.horizon, self._prm, self._work,
-            self.rtol, self.atol, _MAX_STEPS,
+            self._rhs, self._y0, self._horizon, self._prm, self._work, self.rtol, self.atol, _MAX_STEPS
         )
-        n = self.platform.n
-        if status != _kernel.OK or not np.all(np.isfinite(out)):
+        if status != _kernel.OK:
             reason = {
                 _kernel.TOO_SMALL_STEP: "the step size underflowed",
                 _kernel.TOO_MANY_STEPS: f"more than {_MAX_STEPS} steps were needed",
             }.get(status, "the state became non-finite")
             raise IntegrationError(f"platform integration failed: {reason}")
-        return out[:n].copy(), out[n:].reshape(n, self.s).copy(), int(steps)
+        n = self._n
+        # ``out`` is a fresh array: its two views are handed out without copying
+        return out[:n], out[n:].reshape(n, self._s), steps
 
     def evaluate(self, z: Sequence[float] | FloatArray) -> Evaluation:
         """Evaluate ``K``, ``J`` and their parts at ``z = (λ, x)``."""

@@ -47,7 +47,7 @@ FloatArray = NDArray[np.float64]
 #: Registry of platform classes (entry-point group ``mobile_ik.platforms``).
 PLATFORMS: Registry[type[Platform]] = Registry("platform", "mobile_ik.platforms")
 
-_GENERATOR_VERSION = "1"
+_GENERATOR_VERSION = "2"
 
 
 def register_platform(name: str):  # type: ignore[no-untyped-def]
@@ -63,7 +63,9 @@ def register_platform(name: str):  # type: ignore[no-untyped-def]
 
 def make_platform(name: str, **parameters: float) -> Platform:
     """Instantiate the platform registered as ``name`` with the given parameters."""
-    return PLATFORMS.get(name)(**parameters)
+    platform = PLATFORMS.get(name)(**parameters)
+    platform.name = name  # a class found through an entry point may not know its name
+    return platform
 
 
 def cache_dir() -> Path:
@@ -175,14 +177,14 @@ _TEMPLATE = '''\
 import math
 
 import numba
-from numba import carray
+import numpy as np
 
-from mobile_ik._kernel import RHS_SIGNATURE, controls, fourier_basis, variational_rhs
+from mobile_ik._kernel import RHS_SIGNATURE
 
 N = {n}
 M = {m}
 NP = {np_}
-
+{constants}
 
 def fields(q, prm):
 {fields_body}
@@ -201,24 +203,22 @@ def pose_jacobian(q, prm):
 
 
 @numba.cfunc(RHS_SIGNATURE, cache=True, error_model="numpy")
-def rhs(t, y_ptr, prm_ptr, dy_ptr, work_ptr):
-    s = int(prm_ptr[1])
-    y = carray(y_ptr, N + N * s)
-    dy = carray(dy_ptr, N + N * s)
-    prm_all = carray(prm_ptr, 2 + M + NP + s)
-    work = carray(work_ptr, s + M + N * M + N * N)
-    harmonics = prm_all[2 : 2 + M]
-    prm = prm_all[2 + M : 2 + M + NP]
-    lam = prm_all[2 + M + NP :]
-    basis = work[0:s]
-    u = work[s : s + M]
-    g = work[s + M : s + M + N * M]
-    a = work[s + M + N * M :]
-    fourier_basis(t, prm_all[0], harmonics, basis)
-    controls(harmonics, basis, lam, u)
-    q = y
+def rhs(t, y, prm_all, dy, work):
+    \"\"\"q' = G(q) u and S' = A S + G P (eq. 4) at time t; y = (q, S row-major).
+
+    prm_all = (omega, s, harmonics[M], parameters[NP], lambda[s]); work[0:s] gets P(t).
+    Only the non-zero entries of G and A are generated.
+    \"\"\"
+    s = int(prm_all[1])
+    omega_t = prm_all[0] * t
+    sin_1 = math.sin(omega_t)
+    cos_1 = math.cos(omega_t)
+{controls_body}
+{q_body}
 {rhs_body}
-    variational_rhs(N, M, s, harmonics, g, a, basis, u, y, dy)
+    for c in range(s):
+{sensitivity_body}
+{input_body}
 '''
 
 
@@ -252,44 +252,104 @@ def _generate_source(cls: type[Platform]) -> str:
     if P.shape != (3, 1):
         raise ProblemError(f"platform {cls.__qualname__}.pose must return (x, y, heading)")
     PJ = P.jacobian(q)
+    constants: list[str] = []
 
-    def subs_names(i: str) -> str:
-        return i
-
-    def rename(expr: Any, u_name: str) -> str:
-        mapping = {s_: sp.Symbol(f"q[{i}]") for i, s_ in enumerate(q)}
-        mapping.update({s_: sp.Symbol(f"{u_name}[{i}]") for i, s_ in enumerate(u)})
+    def rename(expr: Any, q_name: str, u_name: str) -> str:
+        mapping = {s_: sp.Symbol(q_name.format(i)) for i, s_ in enumerate(q)}
+        mapping.update({s_: sp.Symbol(u_name.format(i)) for i, s_ in enumerate(u)})
         mapping.update({s_: sp.Symbol(f"prm[{i}]") for i, s_ in enumerate(psyms.values())})
         return sp.pycode(expr.xreplace(mapping), fully_qualified_modules=True)
 
-    def body(exprs: list[Any], assign: list[str], u_name: str = "u", indent: str = "    ") -> str:
+    def body(
+        exprs: list[Any], assign: list[str], q_name: str = "q[{}]", u_name: str = "u[{}]"
+    ) -> str:
         temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("c_"))
-        lines = [f"{indent}{name} = {rename(e, u_name)}" for name, e in temps]
-        lines += [f"{indent}{target} = {rename(e, u_name)}" for target, e in zip(assign, reduced)]
+        lines = [f"    {name} = {rename(e, q_name, u_name)}" for name, e in temps]
+        lines += [f"    {t} = {rename(e, q_name, u_name)}" for t, e in zip(assign, reduced)]
         return "\n".join(lines)
 
-    def matrix_function(M_: Any, u_name: str = "u") -> str:
+    def matrix_function(M_: Any, name: str) -> str:
         rows, cols = M_.shape
-        code = body(list(M_), [f"out_{i}_{j}" for i in range(rows) for j in range(cols)], u_name)
+        if not M_.free_symbols:  # a constant matrix: built once, copied per call
+            values = [[float(M_[i, j]) for j in range(cols)] for i in range(rows)]
+            constants.append(f"_{name.upper()} = np.array({values!r})")
+            return f"    return _{name.upper()}.copy()"
+        code = body(list(M_), [f"out_{i}_{j}" for i in range(rows) for j in range(cols)])
         rows_txt = ", ".join(
             "[" + ", ".join(f"out_{i}_{j}" for j in range(cols)) + "]" for i in range(rows)
         )
         return code + f"\n    return [{rows_txt}]"
 
     pose_code = body(list(P), ["out_0", "out_1", "out_2"]) + "\n    return [out_0, out_1, out_2]"
-    assign = [f"g[{i * m + j}]" for i in range(n) for j in range(m)]
-    assign += [f"a[{i * n + j}]" for i in range(n) for j in range(n)]
-    rhs_code = body(list(G) + list(A), assign)
+
+    # -- the compiled right-hand side: controls, then q' = G u, then S' = A S + G P ----
+    lam_at = 2 + m + len(psyms)
+    ctl: list[str] = []
+    offsets = ["0"]
+    for i in range(m):
+        o = offsets[i]
+        ctl += [
+            f"    # control {i}: basis [1, sin ωt, cos ωt, ...] in work[o_{i}:], u_{i} = P_{i}(t) λ^{i}",
+            f"    h_{i} = int(prm_all[{2 + i}])",
+            f"    o_{i} = {o}",
+            f"    work[o_{i}] = 1.0",
+            f"    u_{i} = prm_all[{lam_at} + o_{i}]",
+            "    sin_j = sin_1",
+            "    cos_j = cos_1",
+            f"    for j in range(h_{i}):",
+            f"        k = o_{i} + 1 + 2 * j",
+            "        work[k] = sin_j",
+            "        work[k + 1] = cos_j",
+            f"        u_{i} += prm_all[{lam_at} + k] * sin_j + prm_all[{lam_at} + k + 1] * cos_j",
+            "        sin_j, cos_j = sin_j * cos_1 + cos_j * sin_1, cos_j * cos_1 - sin_j * sin_1",
+        ]
+        offsets.append(f"o_{i} + 1 + 2 * h_{i}")
+    q_lines = [f"    q_{i} = y[{i}]" for i in range(n)]
+    q_lines += [f"    prm_{i} = prm_all[{2 + m + i}]" for i in range(len(psyms))]
+
+    def rhs_rename(expr: Any) -> Any:
+        return expr.xreplace({s_: sp.Symbol(f"prm_{i}") for i, s_ in enumerate(psyms.values())})
+
+    qdot = G * sp.Matrix(u)
+    g_nonzero = [(i, j) for i in range(n) for j in range(m) if G[i, j] != 0]
+    a_nonzero = [(i, j) for i in range(n) for j in range(n) if A[i, j] != 0]
+    exprs = [rhs_rename(qdot[i]) for i in range(n)]
+    exprs += [rhs_rename(G[i, j]) for i, j in g_nonzero]
+    exprs += [rhs_rename(A[i, j]) for i, j in a_nonzero]
+    assign = [f"dy[{i}]" for i in range(n)]
+    assign += [f"g_{i}_{j}" for i, j in g_nonzero]
+    assign += [f"a_{i}_{j}" for i, j in a_nonzero]
+    rhs_code = body(exprs, assign, q_name="q_{}", u_name="u_{}")
+
+    used_rows = sorted({j for _, j in a_nonzero})
+    sens = [f"        s_{k} = y[{n} + {k} * s + c]" for k in used_rows]
+    for i in range(n):
+        terms = [f"a_{i}_{k} * s_{k}" for ii, k in a_nonzero if ii == i]
+        sens.append(f"        dy[{n} + {i} * s + c] = {' + '.join(terms) if terms else '0.0'}")
+    inputs = []
+    for j in range(m):
+        rows = [i for i, jj in g_nonzero if jj == j]
+        if not rows:
+            continue
+        inputs.append(f"    for c in range(o_{j}, {offsets[j + 1]}):")
+        inputs.append("        b = work[c]")
+        for i in rows:
+            inputs.append(f"        dy[{n} + {i} * s + c] += g_{i}_{j} * b")
     return _TEMPLATE.format(
         qualname=f"{cls.__module__}.{cls.__qualname__}",
         n=n,
         m=m,
         np_=len(psyms),
-        fields_body=matrix_function(G),
-        drift_body=matrix_function(A),
+        fields_body=matrix_function(G, "fields"),
+        drift_body=matrix_function(A, "drift_jacobian"),
         pose_body=pose_code,
-        pose_jac_body=matrix_function(PJ),
+        pose_jac_body=matrix_function(PJ, "pose_jacobian"),
+        constants="".join(f"{line}\n" for line in constants),
+        controls_body="\n".join(ctl),
+        q_body="\n".join(q_lines),
         rhs_body=rhs_code,
+        sensitivity_body="\n".join(sens),
+        input_body="\n".join(inputs),
     )
 
 

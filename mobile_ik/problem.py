@@ -17,7 +17,7 @@ from .controls import FourierBasis
 from .errors import ProblemError, UnknownNameError
 from .kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Kinematics
 from .maps import MAPS, AugmentingMap, Layout, check_shape, make_map
-from .platforms import PLATFORMS, Platform
+from .platforms import Platform, make_platform
 
 __all__ = ["Problem", "SolverSettings", "load_problem", "ALGORITHMS"]
 
@@ -154,7 +154,7 @@ class Problem:
             ProblemError: naming the offending key and value.
         """
         if isinstance(platform, str):
-            plat = PLATFORMS.get(platform)(**dict(platform_options or {}))
+            plat = make_platform(platform, **dict(platform_options or {}))
         else:
             plat = platform
         arm = urdf if isinstance(urdf, Arm) else Arm(urdf, tip)
@@ -278,7 +278,7 @@ def problem_from_dict(data: Mapping[str, Any], *, base: Path, source: str) -> tu
             raise ProblemError("must be a string", key="platform.name", value=name)
         q0 = plat.pop("q0")
         try:
-            platform = PLATFORMS.get(name)(**plat)
+            platform = make_platform(name, **plat)
         except UnknownNameError as exc:
             raise exc.located(source, "platform.name") from None
         except ProblemError as exc:

@@ -189,14 +189,14 @@ def _rebuild(result: Result) -> Any:
     """Platform, arm and basis of a result (the URDF from the text the result carries)."""
     from .arm import Arm
     from .controls import FourierBasis
-    from .platforms import PLATFORMS
+    from .platforms import make_platform
 
     prob = result.problem
     try:
         plat_t = dict(prob["platform"])
         name = plat_t.pop("name")
         plat_t.pop("q0")
-        platform = PLATFORMS.get(name)(**plat_t)
+        platform = make_platform(name, **plat_t)
         arm = Arm(prob["arm"]["urdf"], prob["arm"]["tip"], text=prob.get("urdf_text"))
         ctl = prob["controls"]
         basis = FourierBasis(tuple(ctl["harmonics"]), ctl["horizon"])
