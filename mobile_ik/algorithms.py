@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
-from .engine import SingularError, direction, solve_checked
+from .engine import SingularError, direction, extended_jacobian, solve_checked
 from .errors import ProblemError
 from .kinematics import Evaluation, IntegrationError, Kinematics
 from .problem import Problem, SolverSettings
@@ -23,6 +23,10 @@ FloatArray = NDArray[np.float64]
 
 #: Iterates whose error exceeds this many times the initial error count as diverged.
 DIVERGENCE_FACTOR = 1e6
+
+#: A continuous flow that stalls where the extended Jacobian's condition number exceeds
+#: this has run into a singularity (det E changes sign across it).
+STALL_CONDITION = 1e6
 
 #: ``progress(iteration, error)`` called after every iterate.
 Progress = Callable[[int, float], None]
@@ -191,6 +195,13 @@ def _continuous(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
         return Status.CONVERGED, f"converged at θ = {sol.t[-1]:.4g} after {len(run.errors) - 1} steps ({sol.nfev} evaluations)"
     if len(run.errors) - 1 >= settings.max_iterations:
         return Status.MAX_ITERATIONS, f"error {err:.3g} after {settings.max_iterations} steps"
+    assert run.evaluation is not None
+    condition = float(np.linalg.cond(extended_jacobian(hmap, run.evaluation)))
+    if condition > STALL_CONDITION:
+        return Status.SINGULAR, (
+            f"the flow ran into a singularity of the extended Jacobian "
+            f"(condition number {condition:.3g} at error {err:.3g})"
+        )
     return Status.DIVERGED, f"the flow stopped at error {err:.3g}: {sol.message}"
 
 

@@ -130,3 +130,13 @@ def test_solve_is_deterministic(fig2) -> None:
     a = mi.solve(*fig2)
     b = mi.solve(*fig2)
     np.testing.assert_array_equal(a.iterates, b.iterates)
+
+
+def test_continuous_flow_on_fig2_runs_into_a_singularity_and_says_so(fig2) -> None:
+    problem, settings = fig2
+    r = mi.solve(problem, settings, algorithm="continuous", gamma=1.0, max_iterations=5000)
+    assert r.status is mi.Status.SINGULAR
+    assert "condition number" in r.message
+    assert r.manifold_drift < 1e-9  # the flow itself stayed on the manifold
+    ev = problem.kinematics().evaluate(r.z)
+    assert np.linalg.cond(mi.extended_jacobian(problem.map, ev)) > 1e6
