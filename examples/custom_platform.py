@@ -42,5 +42,7 @@ if __name__ == "__main__":
         map_options={"joints": [0, 2]},  # v ↔ the base rotation x1, ω ↔ the elevation x3
     )
     result = mi.verify(mi.solve(problem, gamma=0.7))
-    print(f"{result.status.value}: {result.iterations} iterations, "
-          f"error {result.error:.3g}, verified {result.verified_error:.3g}")
+    print(
+        f"{result.status.value}: {result.iterations} iterations, "
+        f"error {result.error:.3g}, verified {result.verified_error:.3g}"
+    )

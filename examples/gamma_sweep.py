@@ -22,5 +22,7 @@ if __name__ == "__main__":
         problem, settings = mi.load_problem(HERE / name)
         for gamma in gammas:
             r = mi.verify(mi.solve(problem, settings, gamma=gamma, max_iterations=2000))
-            print(f"| {name} | {gamma} | {r.status.value} | {r.iterations} | {r.verified_error:.3g} "
-                  f"| {np.abs(r.lam).max():.4g} | {r.manifold_drift:.3g} |")
+            print(
+                f"| {name} | {gamma} | {r.status.value} | {r.iterations} | {r.verified_error:.3g} "
+                f"| {np.abs(r.lam).max():.4g} | {r.manifold_drift:.3g} |"
+            )

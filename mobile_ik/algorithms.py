@@ -17,7 +17,7 @@ from .kinematics import Evaluation, IntegrationError, Kinematics
 from .problem import Problem, SolverSettings
 from .results import Result, Status
 
-__all__ = ["solve", "Progress"]
+__all__ = ["Progress", "solve"]
 
 FloatArray = NDArray[np.float64]
 
@@ -32,7 +32,7 @@ STALL_CONDITION = 1e6
 Progress = Callable[[int, float], None]
 
 
-class _Stop(Exception):
+class _StopError(Exception):
     def __init__(self, status: Status, message: str) -> None:
         self.status = status
         self.message = message
@@ -57,25 +57,25 @@ class _Run:
         domain_error = getattr(self.problem.map, "domain_error", None)
         reason = domain_error(z) if domain_error is not None else None
         if reason:
-            raise _Stop(Status.ZERO_JOINT, reason)
+            raise _StopError(Status.ZERO_JOINT, reason)
         if not np.all(np.isfinite(z)):
-            raise _Stop(Status.DIVERGED, "the iterate became non-finite")
+            raise _StopError(Status.DIVERGED, "the iterate became non-finite")
         crossing = getattr(self.problem.map, "crossing", None)
         if crossing is not None and self.iterates:
             reason = crossing(self.iterates[-1], z)
             if reason and self.flow:
-                raise _Stop(Status.ZERO_JOINT, reason)
+                raise _StopError(Status.ZERO_JOINT, reason)
             if reason:
                 self.events.append(f"iteration {len(self.iterates)}: {reason}")
         try:
             return self.kin.evaluate(z)
         except IntegrationError as exc:
-            raise _Stop(Status.DIVERGED, str(exc)) from None
+            raise _StopError(Status.DIVERGED, str(exc)) from None
 
     def accept(self, evaluation: Evaluation) -> float:
         err = float(np.linalg.norm(evaluation.y - self.problem.target))
         if self.errors and not err < DIVERGENCE_FACTOR * max(self.errors[0], 1.0):
-            raise _Stop(Status.DIVERGED, f"the task error grew to {err:.3g}")
+            raise _StopError(Status.DIVERGED, f"the task error grew to {err:.3g}")
         self.evaluation = evaluation
         self.iterates.append(evaluation.z)
         self.errors.append(err)
@@ -144,7 +144,7 @@ def _continuous(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
     if err0 < settings.tolerance:
         return Status.CONVERGED, "converged at the initial configuration"
     gamma = settings.gamma
-    stop: list[_Stop] = []
+    stop: list[_StopError] = []
     last: dict[str, Any] = {}
 
     def rhs(_theta: float, z: FloatArray) -> FloatArray:
@@ -155,8 +155,8 @@ def _continuous(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
             assert ev is not None
             last["ev"] = ev
             return -gamma * direction(hmap, ev, ev.y - target)
-        except (_Stop, SingularError) as exc:
-            stop.append(exc if isinstance(exc, _Stop) else _Stop(Status.SINGULAR, str(exc)))
+        except (_StopError, SingularError) as exc:
+            stop.append(exc if isinstance(exc, _StopError) else _StopError(Status.SINGULAR, str(exc)))
             return np.zeros_like(z)
 
     def reached(_theta: float, z: FloatArray) -> float:
@@ -170,8 +170,16 @@ def _continuous(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
 
     reached.terminal = True  # type: ignore[attr-defined]
     theta_end = 2.0 * np.log(max(err0, settings.tolerance) / settings.tolerance) / gamma + 10.0 / gamma
-    sol = solve_ivp(rhs, (0.0, theta_end), run.problem.z0, method="RK45", rtol=1e-9, atol=1e-12,
-                    events=reached, dense_output=False)
+    sol = solve_ivp(
+        rhs,
+        (0.0, theta_end),
+        run.problem.z0,
+        method="RK45",
+        rtol=1e-9,
+        atol=1e-12,
+        events=reached,
+        dense_output=False,
+    )
     # record the accepted steps (skip the initial point, recorded above)
     for k in range(1, sol.t.size):
         if stop:
@@ -179,7 +187,7 @@ def _continuous(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
         z = sol.y[:, k]
         try:
             err = run.accept(run.evaluate(z))
-        except _Stop as exc:
+        except _StopError as exc:
             stop.append(exc)
             break
         if len(run.errors) - 1 >= settings.max_iterations:
@@ -192,7 +200,10 @@ def _continuous(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
             run.accept(run.evaluate(z))
     err = run.errors[-1]
     if err < settings.tolerance:
-        return Status.CONVERGED, f"converged at θ = {sol.t[-1]:.4g} after {len(run.errors) - 1} steps ({sol.nfev} evaluations)"
+        return (
+            Status.CONVERGED,
+            f"converged at θ = {sol.t[-1]:.4g} after {len(run.errors) - 1} steps ({sol.nfev} evaluations)",
+        )
     if len(run.errors) - 1 >= settings.max_iterations:
         return Status.MAX_ITERATIONS, f"error {err:.3g} after {settings.max_iterations} steps"
     assert run.evaluation is not None
@@ -239,7 +250,7 @@ def solve(
     start = time.perf_counter()
     try:
         status, message = _ALGORITHMS[settings.algorithm](run, settings)
-    except _Stop as exc:
+    except _StopError as exc:
         status, message = exc.status, exc.message
     except SingularError as exc:
         status, message = Status.SINGULAR, str(exc)

@@ -68,7 +68,9 @@ class Arm:
         try:
             self.model = pin.buildModelFromXML(text)
         except (RuntimeError, ValueError) as exc:
-            raise URDFError(f"Pinocchio cannot read it: {exc}", key="arm.urdf", value=str(self.path)) from None
+            raise URDFError(
+                f"Pinocchio cannot read it: {exc}", key="arm.urdf", value=str(self.path)
+            ) from None
         self.data = self.model.createData()
         for j in range(1, self.model.njoints):
             joint = self.model.joints[j]
@@ -117,9 +119,7 @@ class Arm:
         """Index in ``x`` of a joint given by index or URDF name."""
         if isinstance(joint, str):
             if joint not in self.joint_names:
-                raise URDFError(
-                    f"no joint '{joint}'; joints: {', '.join(self.joint_names)}", value=joint
-                )
+                raise URDFError(f"no joint '{joint}'; joints: {', '.join(self.joint_names)}", value=joint)
             return self.joint_names.index(joint)
         if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) or not 0 <= joint < self.p:
             raise URDFError(f"joint index must be in 0..{self.p - 1}", value=joint)

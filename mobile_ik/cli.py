@@ -75,7 +75,9 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         print(result.to_json())
     else:
         print(_summary(result))
-    ok = result.verified_error is not None and result.verified_error <= 10 * float(result.settings["tolerance"])
+    ok = result.verified_error is not None and result.verified_error <= 10 * float(
+        result.settings["tolerance"]
+    )
     return EXIT_OK if ok else EXIT_NOT_CONVERGED
 
 

@@ -36,9 +36,7 @@ class FourierBasis:
         harmonics = tuple(self.harmonics)
         for i, h in enumerate(harmonics):
             if isinstance(h, bool) or not isinstance(h, (int, np.integer)) or h < 0:
-                raise ProblemError(
-                    "harmonics must be whole numbers ≥ 0", key=f"harmonics[{i}]", value=h
-                )
+                raise ProblemError("harmonics must be whole numbers ≥ 0", key=f"harmonics[{i}]", value=h)
         if not harmonics:
             raise ProblemError("at least one control is needed", key="harmonics", value=[])
         horizon = float(self.horizon)

@@ -6,6 +6,8 @@ map it runs.
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -13,7 +15,7 @@ from .errors import MobileIKError
 from .kinematics import Evaluation
 from .maps import AugmentingMap
 
-__all__ = ["SingularError", "extended_jacobian", "extended_inverse", "SINGULAR_CONDITION"]
+__all__ = ["SINGULAR_CONDITION", "SingularError", "extended_inverse", "extended_jacobian"]
 
 FloatArray = NDArray[np.float64]
 
@@ -36,7 +38,7 @@ def solve_checked(matrix: FloatArray, rhs: FloatArray, what: str) -> FloatArray:
     condition = float(np.linalg.cond(matrix))
     if not condition < SINGULAR_CONDITION:
         raise SingularError(what, condition)
-    return np.linalg.solve(matrix, rhs)
+    return cast(FloatArray, np.linalg.solve(matrix, rhs))
 
 
 def extended_jacobian(hmap: AugmentingMap, evaluation: Evaluation) -> FloatArray:

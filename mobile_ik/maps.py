@@ -32,7 +32,7 @@ from .controls import FourierBasis
 from .errors import ProblemError, UnknownNameError
 from .registry import Registry
 
-__all__ = ["AugmentingMap", "Layout", "MAPS", "register_map", "make_map"]
+__all__ = ["MAPS", "AugmentingMap", "Layout", "make_map", "register_map"]
 
 FloatArray = NDArray[np.float64]
 

@@ -19,7 +19,7 @@ from .kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Kinematics
 from .maps import MAPS, AugmentingMap, Layout, check_shape, make_map
 from .platforms import Platform, make_platform
 
-__all__ = ["Problem", "SolverSettings", "load_problem", "ALGORITHMS"]
+__all__ = ["ALGORITHMS", "Problem", "SolverSettings", "load_problem"]
 
 FloatArray = NDArray[np.float64]
 
@@ -143,7 +143,7 @@ class Problem:
         target: Sequence[float],
         horizon: float = 1.0,
         mount: Sequence[float] = (0.0, 0.0, 0.0),
-        map: AugmentingMap | str = "hyperbolic",  # noqa: A002 (the paper's word)
+        map: AugmentingMap | str = "hyperbolic",
         map_options: Mapping[str, Any] | None = None,
         platform_options: Mapping[str, float] | None = None,
         source: str = "<python>",
@@ -184,8 +184,11 @@ class Problem:
         domain_error = getattr(hmap, "domain_error", None)
         reason = domain_error(z0) if domain_error is not None else None
         if reason:
-            raise ProblemError(f"the initial configuration is outside the map's domain: {reason}",
-                               key="arm.x0", value=x0_.tolist())
+            raise ProblemError(
+                f"the initial configuration is outside the map's domain: {reason}",
+                key="arm.x0",
+                value=x0_.tolist(),
+            )
         return cls(plat, arm, basis, q0_, x0_, lam_, target_, mount_, hmap, spec, source)
 
     @property
@@ -200,14 +203,20 @@ class Problem:
 
     def kinematics(self, *, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL) -> Kinematics:
         """The kinematics of this problem at the given integrator accuracy."""
-        return Kinematics(self.platform, self.arm, self.basis, self.q0, mount=self.mount, rtol=rtol, atol=atol)
+        return Kinematics(
+            self.platform, self.arm, self.basis, self.q0, mount=self.mount.tolist(), rtol=rtol, atol=atol
+        )
 
-    def with_start(self, *, x0: Sequence[float] | None = None, lambda0: Sequence[float] | None = None) -> Problem:
+    def with_start(
+        self, *, x0: Sequence[float] | None = None, lambda0: Sequence[float] | None = None
+    ) -> Problem:
         """The same problem from another initial configuration."""
         return replace(
             self,
             x0=self.x0 if x0 is None else _vector(x0, "arm.x0", self.arm.p),
-            lambda0=self.lambda0 if lambda0 is None else _vector(lambda0, "controls.lambda0", self.basis.size),
+            lambda0=self.lambda0
+            if lambda0 is None
+            else _vector(lambda0, "controls.lambda0", self.basis.size),
         )
 
     def to_dict(self) -> dict[str, Any]:

@@ -7,7 +7,7 @@ import math
 import os
 import tempfile
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 
 from .errors import ResultFileError
 
-__all__ = ["Status", "Result", "verify", "trajectory", "VERIFY_TOLERANCE"]
+__all__ = ["VERIFY_TOLERANCE", "Result", "Status", "trajectory", "verify"]
 
 FloatArray = NDArray[np.float64]
 
@@ -27,7 +27,7 @@ VERIFY_TOLERANCE = 1e-13
 FORMAT = "mobile_ik.result/1"
 
 
-class Status(str, Enum):
+class Status(StrEnum):
     """How a solve ended."""
 
     CONVERGED = "converged"

@@ -162,9 +162,7 @@ class HyperbolicEpsMap(CouplingMap):
         eps: ε > 0.
     """
 
-    def __init__(
-        self, layout: Layout, joints: Sequence[int | str] | None = None, eps: float = 0.1
-    ) -> None:
+    def __init__(self, layout: Layout, joints: Sequence[int | str] | None = None, eps: float = 0.1) -> None:
         super().__init__(layout, joints)
         if not (isinstance(eps, (int, float)) and np.isfinite(eps) and eps > 0):
             raise ProblemError("eps must be a finite number > 0", key="map.eps", value=eps)

@@ -46,8 +46,14 @@ def car_problem(harmonics=(1, 1), lam=None, q0=(-9.0, 3.0, 0.0, 0.0), **kw) -> m
     if lam is None:
         lam = np.linspace(0.7, -0.2, s)
     return mi.Problem.create(
-        platform="car", q0=q0, urdf=RTR, x0=kw.pop("x0", X0), harmonics=harmonics, lambda0=lam,
-        target=[0.0, 0.0, 1.0], **kw,
+        platform="car",
+        q0=q0,
+        urdf=RTR,
+        x0=kw.pop("x0", X0),
+        harmonics=harmonics,
+        lambda0=lam,
+        target=[0.0, 0.0, 1.0],
+        **kw,
     )
 
 

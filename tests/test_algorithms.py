@@ -118,8 +118,16 @@ def test_zero_joint_in_a_flow_is_reported() -> None:
 @pytest.mark.parametrize("harmonics", [(0, 0), (1, 1)])
 def test_unicycle_with_rtr_solves(q0, harmonics) -> None:
     lam = [1.0, -0.1] if harmonics == (0, 0) else [1, 1, 1, -0.1, -0.1, -0.1]
-    problem = mi.Problem.create(platform="unicycle", q0=q0, urdf=RTR, x0=X0, harmonics=harmonics,
-                                lambda0=lam, target=[0, 0, 1], map_options={"joints": [1, 0]})
+    problem = mi.Problem.create(
+        platform="unicycle",
+        q0=q0,
+        urdf=RTR,
+        x0=X0,
+        harmonics=harmonics,
+        lambda0=lam,
+        target=[0, 0, 1],
+        map_options={"joints": [1, 0]},
+    )
     r = mi.verify(mi.solve(problem, gamma=0.7))
     assert r.status is mi.Status.CONVERGED
     assert r.iterations < 100

@@ -12,11 +12,13 @@ from .conftest import RTR, car_problem
 
 def eq18(q: np.ndarray, x: np.ndarray, l2: float = 0.5, l3: float = 1.0) -> np.ndarray:
     reach = l2 + l3 * np.cos(x[2])
-    return np.array([
-        q[0] + reach * np.cos(q[2] + x[0]),
-        q[1] + reach * np.sin(q[2] + x[0]),
-        x[1] + l3 * np.sin(x[2]),
-    ])
+    return np.array(
+        [
+            q[0] + reach * np.cos(q[2] + x[0]),
+            q[1] + reach * np.sin(q[2] + x[0]),
+            x[1] + l3 * np.sin(x[2]),
+        ]
+    )
 
 
 def test_rtr_on_car_equals_eq18_at_random_configurations() -> None:
@@ -60,7 +62,7 @@ def test_arm_lists_joints_and_frames(rtr: mi.Arm) -> None:
 
 
 def test_missing_tip_frame_lists_the_frames() -> None:
-    with pytest.raises(mi.URDFError, match="frames: .*tool") as info:
+    with pytest.raises(mi.URDFError, match=r"frames: .*tool") as info:
         mi.Arm(RTR, "gripper")
     assert info.value.key == "arm.tip"
     assert info.value.value == "gripper"
@@ -71,5 +73,5 @@ def test_missing_and_invalid_urdf(tmp_path) -> None:
         mi.Arm(tmp_path / "nope.urdf", "tool")
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot name='x'><link name='a'></robot>")
-    with pytest.raises(mi.URDFError, match="valid URDF|Pinocchio"):
+    with pytest.raises(mi.URDFError, match=r"valid URDF|Pinocchio"):
         mi.Arm(bad, "a")

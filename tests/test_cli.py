@@ -22,8 +22,14 @@ JSON_KEYS = {"status", "iterations", "error", "lambda", "x", "q_final", "verifie
 
 def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     env = dict(os.environ)
-    return subprocess.run([sys.executable, "-m", "mobile_ik", *args], capture_output=True, text=True,
-                          cwd=cwd, env=env, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "mobile_ik", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env=env,
+        timeout=300,
+    )
 
 
 def test_cli_json_matches_python(fig2_result: mi.Result) -> None:
@@ -68,7 +74,9 @@ def test_result_file_round_trips(tmp_path: Path, fig2_result: mi.Result) -> None
     assert mi.verify(back).verified_error == pytest.approx(fig2_result.verified_error, rel=1e-6)
 
 
-def test_result_file_is_written_whole_or_not_at_all(tmp_path: Path, fig2_result: mi.Result, monkeypatch) -> None:
+def test_result_file_is_written_whole_or_not_at_all(
+    tmp_path: Path, fig2_result: mi.Result, monkeypatch
+) -> None:
     path = tmp_path / "r.json"
     path.write_text("previous")
 
@@ -113,7 +121,10 @@ CASES = [
     ({"arm": {"x0": [1.0, math.nan, 1.0]}}, ["arm.x0", "finite"]),
     ({"task": {"target": [0.0, math.inf, 1.0]}}, ["task.target", "finite"]),
     ({"solver": {"gamma": -1.0}}, ["solver.gamma", "-1.0", "> 0"]),
-    ({"solver": {"algorithm": "newton"}}, ["solver.algorithm", "'newton'", "discrete", "continuous", "reduced"]),
+    (
+        {"solver": {"algorithm": "newton"}},
+        ["solver.algorithm", "'newton'", "discrete", "continuous", "reduced"],
+    ),
     ({"platform": {"width": 2.0}}, ["platform.width", "parameters: length"]),
     ({"map": {"joints": [0, 7]}}, ["map.joints", "7", "0..2"]),
     ({"map": {"joints": ["x1", "wrist"]}}, ["map.joints", "'wrist'", "x1, x2, x3"]),
@@ -154,7 +165,8 @@ def test_p_not_equal_r_with_the_hyperbolic_map(tmp_path: Path, capsys) -> None:
     four = tmp_path / "rrrr.urdf"
     joints = "".join(
         f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
-        f'<origin xyz="0.3 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
+        f'<origin xyz="0.3 0 0"/><axis xyz="0 0 1"/>'
+        f'<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
         for i in range(4)
     )
     links = "".join(f'<link name="l{i}"/>' for i in range(5))

@@ -15,7 +15,9 @@ def test_coefficient_order_and_blocks() -> None:
     t = 0.3
     w = 2 * np.pi / 2.0
     row = basis.row(t)
-    np.testing.assert_allclose(row[:5], [1, np.sin(w * t), np.cos(w * t), np.sin(2 * w * t), np.cos(2 * w * t)])
+    np.testing.assert_allclose(
+        row[:5], [1, np.sin(w * t), np.cos(w * t), np.sin(2 * w * t), np.cos(2 * w * t)]
+    )
     np.testing.assert_allclose(row[5:], [1, 1, np.sin(w * t), np.cos(w * t)])
     lam = np.arange(1.0, 10.0)
     u = basis.controls(lam, t)

@@ -35,5 +35,5 @@ def test_custom_map_example_object_and_name_agree() -> None:
 @pytest.mark.parametrize("name", ["solve_fig2.py"])
 def test_python_api_example(name: str) -> None:
     out = run(name)
-    status, iterations, error, verified = out.splitlines()[0].split()
+    status, _iterations, error, verified = out.splitlines()[0].split()
     assert status == "converged" and float(error) < 1e-10 and float(verified) < 1e-9

@@ -22,7 +22,12 @@ def test_straight_drive_and_constant_turn_closed_forms() -> None:
             expected = [1.0 + 2.0 * np.cos(0.5), -1.0 + 2.0 * np.sin(0.5), 0.5, 0.0]
         else:
             R = np.cos(phi0) / np.sin(phi0)
-            expected = [1.0 + R * (np.sin(theta) - np.sin(0.5)), -1.0 - R * (np.cos(theta) - np.cos(0.5)), theta, phi0]
+            expected = [
+                1.0 + R * (np.sin(theta) - np.sin(0.5)),
+                -1.0 - R * (np.cos(theta) - np.cos(0.5)),
+                theta,
+                phi0,
+            ]
         np.testing.assert_allclose(q_T, expected, atol=1e-12)
 
 
@@ -30,13 +35,15 @@ def test_straight_drive_and_constant_turn_closed_forms() -> None:
 def test_final_state_matches_independent_integration(platform: str) -> None:
     q0 = (-9.0, 3.0, 0.0, 0.0) if platform == "car" else (-9.0, 3.0, 0.0)
     lam = np.array([1.0, 2.0, -1.5, -0.1, 0.8, 0.3])
-    problem = mi.Problem.create(platform=platform, q0=q0, urdf=RTR, x0=X0, harmonics=(1, 1),
-                                lambda0=lam, target=[0, 0, 1])
+    problem = mi.Problem.create(
+        platform=platform, q0=q0, urdf=RTR, x0=X0, harmonics=(1, 1), lambda0=lam, target=[0, 0, 1]
+    )
     kin = problem.kinematics()
-    q_T, S, _ = kin.integrate(lam)
+    q_T, _, _ = kin.integrate(lam)
     plat, basis = problem.platform, problem.basis
-    sol = solve_ivp(lambda t, q: plat.G(q) @ basis.matrix(t) @ lam, (0, 1), q0,
-                    method="DOP853", rtol=1e-13, atol=1e-13)
+    sol = solve_ivp(
+        lambda t, q: plat.G(q) @ basis.matrix(t) @ lam, (0, 1), q0, method="DOP853", rtol=1e-13, atol=1e-13
+    )
     np.testing.assert_allclose(q_T, sol.y[:, -1], atol=1e-11)
 
 

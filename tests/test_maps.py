@@ -36,8 +36,9 @@ def test_extended_inverse_is_a_right_inverse_on_the_level_set(name: str, options
 def test_structured_inverse_agrees_with_the_generic_engine(name: str, options: dict) -> None:
     for hmap, ev in _evaluations(name, options):
         for e in np.eye(3):
-            np.testing.assert_allclose(hmap.structured_direction(ev, e), mi.extended_inverse(hmap, ev, e),
-                                       rtol=1e-9, atol=1e-10)
+            np.testing.assert_allclose(
+                hmap.structured_direction(ev, e), mi.extended_inverse(hmap, ev, e), rtol=1e-9, atol=1e-10
+            )
 
 
 @pytest.mark.parametrize(("name", "options"), SHIPPED)
@@ -45,7 +46,9 @@ def test_map_jacobian_matches_central_differences(name: str, options: dict) -> N
     h = 1e-6
     for hmap, ev in _evaluations(name, options):
         z = ev.z
-        DH_fd = np.column_stack([(hmap.value(z + h * e) - hmap.value(z - h * e)) / (2 * h) for e in np.eye(z.size)])
+        DH_fd = np.column_stack(
+            [(hmap.value(z + h * e) - hmap.value(z - h * e)) / (2 * h) for e in np.eye(z.size)]
+        )
         np.testing.assert_allclose(hmap.jacobian(z), DH_fd, atol=1e-8)
 
 

@@ -61,7 +61,7 @@ class CubicCoupling:
         return out
 '''
 
-PROBLEM = '''
+PROBLEM = """
 [platform]
 name = "trailer"
 q0 = [-9.0, 3.0, 0.0]
@@ -85,7 +85,7 @@ joints = ["x1", "x3"]
 [solver]
 gamma = 0.7
 max_iterations = 500
-'''
+"""
 
 
 @pytest.fixture()
@@ -97,14 +97,16 @@ def plugin_path(tmp_path: Path) -> Path:
     dist = site / "acme_mobile-1.0.dist-info"
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: acme-mobile\nVersion: 1.0\n")
-    (dist / "entry_points.txt").write_text(textwrap.dedent("""
+    (dist / "entry_points.txt").write_text(
+        textwrap.dedent("""
         [mobile_ik.platforms]
         trailer = acme_mobile:AckermannTrailer
 
         [mobile_ik.maps]
         cubic = acme_mobile:CubicCoupling
         broken = acme_mobile:DoesNotExist
-    """))
+    """)
+    )
     return site
 
 
@@ -112,13 +114,19 @@ def test_third_party_plugin_is_used_by_name_from_toml(tmp_path: Path, plugin_pat
     problem = tmp_path / "trailer.toml"
     problem.write_text(PROBLEM.format(urdf=RTR))
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(plugin_path), os.environ.get("PYTHONPATH", "")]))
-    listing = subprocess.run([sys.executable, "-m", "mobile_ik", "list"], capture_output=True, text=True,
-                             env=env, timeout=120)
+    listing = subprocess.run(
+        [sys.executable, "-m", "mobile_ik", "list"], capture_output=True, text=True, env=env, timeout=120
+    )
     assert listing.returncode == 0, listing.stderr
     assert "trailer" in listing.stdout and "cubic" in listing.stdout
     assert "could not load map plugin 'broken'" in listing.stderr  # a warning, not a crash
-    proc = subprocess.run([sys.executable, "-m", "mobile_ik", "solve", str(problem), "--json"],
-                          capture_output=True, text=True, env=env, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "mobile_ik", "solve", str(problem), "--json"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     data = json.loads(proc.stdout)
     assert data["status"] == "converged"
