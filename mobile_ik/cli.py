@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import TextIO
 
 import numpy as np
 
@@ -42,22 +44,60 @@ def _summary(result: object) -> str:
     return "\n".join(lines)
 
 
+class ProgressLine:
+    """Iteration and error on one self-overwriting line, once a solve has run ``delay`` seconds.
+
+    Only for a terminal: :meth:`for_stream` gives None for a pipe or a file, so JSON on
+    stdout and logs on stderr never mix with it.
+    """
+
+    def __init__(
+        self,
+        stream: TextIO,
+        *,
+        delay: float = 1.0,
+        interval: float = 0.1,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.stream = stream
+        self.delay = delay
+        self.interval = interval
+        self.clock = clock
+        self.start = clock()
+        self.last = -float("inf")
+        self.shown = False
+
+    @classmethod
+    def for_stream(cls, stream: TextIO) -> ProgressLine | None:
+        """A progress line on ``stream`` if it is a terminal, else None."""
+        return cls(stream) if stream.isatty() else None
+
+    def __call__(self, iteration: int, error: float) -> None:
+        now = self.clock()
+        if now - self.start < self.delay or now - self.last < self.interval:
+            return
+        self.last = now
+        self.shown = True
+        self.stream.write(f"\riteration {iteration:6d}  error {error:.3e}")
+        self.stream.flush()
+
+    def close(self) -> None:
+        """Erase the line if anything was shown."""
+        if self.shown:
+            self.stream.write("\r" + " " * 40 + "\r")
+            self.stream.flush()
+
+
 def _cmd_solve(args: argparse.Namespace) -> int:
     from .algorithms import solve
     from .problem import load_problem
     from .results import verify
 
     problem, settings = load_problem(args.file)
-    progress = None
-    if not args.quiet and sys.stderr.isatty():
-
-        def progress(iteration: int, error: float) -> None:
-            if iteration % 25 == 0:
-                print(f"\riteration {iteration:6d}  error {error:.3e}", end="", file=sys.stderr, flush=True)
-
+    progress = None if args.quiet else ProgressLine.for_stream(sys.stderr)
     result = verify(solve(problem, settings, progress=progress))
     if progress is not None:
-        print("\r" + " " * 40 + "\r", end="", file=sys.stderr, flush=True)
+        progress.close()
     if args.out:
         try:
             result.save(args.out)

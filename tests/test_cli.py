@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -199,3 +200,34 @@ def test_relative_urdf_path_resolves_against_the_problem_file(tmp_path: Path) ->
     proc = run_cli("solve", str(EXAMPLES / "paper_fig2.toml"), "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert 'urdf = "../urdf/rtr.urdf"' in text
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_only_on_a_terminal_and_only_after_a_second() -> None:
+    from mobile_ik.cli import ProgressLine
+
+    assert ProgressLine.for_stream(io.StringIO()) is None
+    now = [0.0]
+    stream = _Terminal()
+    line = ProgressLine(stream, clock=lambda: now[0])
+    line(1, 0.5)
+    assert stream.getvalue() == ""  # a short solve shows nothing
+    now[0] = 1.5
+    line(40, 2.5e-3)
+    assert "iteration     40  error 2.500e-03" in stream.getvalue()
+    now[0] = 1.52
+    line(41, 2.0e-3)
+    assert "41" not in stream.getvalue()  # throttled
+    line.close()
+    assert stream.getvalue().endswith("\r")
+
+
+def test_json_on_stdout_is_never_mixed_with_progress(tmp_path: Path) -> None:
+    proc = run_cli("solve", str(EXAMPLES / "paper_fig3.toml"), "--json")
+    assert proc.returncode == 0
+    json.loads(proc.stdout)
+    assert "iteration" not in proc.stderr  # stderr is a pipe here
