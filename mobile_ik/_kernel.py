@@ -47,25 +47,26 @@ _MIN_FACTOR = 0.2
 _MAX_FACTOR = 10.0
 
 
-def _nonzero_rows(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """CSR form ``(start, column, value)`` of the rows of ``matrix`` (zeros dropped)."""
-    start, column, value = [0], [], []
-    for row in matrix:
-        for j, a in enumerate(row):
-            if a != 0.0:
-                column.append(j)
-                value.append(a)
-        start.append(len(column))
-    return np.array(start), np.array(column), np.array(value)
+def _check_tableau() -> None:
+    """The stages of :func:`integrate` are written out over these non-zero entries."""
+    if _N_STAGES != 12:
+        raise ImportError("scipy's DOP853 tableau changed its number of stages; update _kernel.integrate")
+    used = np.zeros(_A.shape, dtype=bool)
+    for row, columns in {1: [0], 2: [0, 1], 3: [0, 2], 4: [0, 2, 3]}.items():
+        used[row, columns] = True
+    for row in range(5, _N_STAGES):
+        used[row, [0, *range(3, row)]] = True
+    unused_weights = [1, 2, 3, 4]
+    if (
+        np.any(_A[~used] != 0.0)
+        or np.any(_B[unused_weights] != 0.0)
+        or np.any(_E5[[*unused_weights, _N_STAGES]] != 0.0)
+        or np.any(_E3[[*unused_weights, _N_STAGES]] != 0.0)
+    ):
+        raise ImportError("scipy's DOP853 tableau changed its pattern of zeros; update _kernel.integrate")
 
 
-# The tableau has many zeros (50 of 66 entries of A below the diagonal are used, 8 of 12
-# weights): the stage sums run over the non-zero entries only.
-_A_START, _A_COL, _A_VAL = _nonzero_rows(_A)
-_, _B_COL, _B_VAL = _nonzero_rows(_B[None, :])
-_E_COL = np.array([j for j in range(_N_STAGES + 1) if _E5[j] != 0.0 or _E3[j] != 0.0])
-_E5_VAL = _E5[_E_COL].copy()
-_E3_VAL = _E3[_E_COL].copy()
+_check_tableau()
 
 #: Status codes returned by :func:`integrate`.
 OK = 0
@@ -82,6 +83,9 @@ def _call_address(typingctx, address, t, y, prm, dy, work):  # type: ignore[no-u
     """Call the C function at ``address`` with :data:`RHS_SIGNATURE` on the arrays' data."""
     if not isinstance(address, types.Integer):
         return None
+    for array in (y, prm, dy, work):
+        if not (isinstance(array, types.Array) and array.dtype == types.float64 and array.layout == "C"):
+            raise numba.TypingError("the right-hand side takes C-contiguous float64 arrays")
     sig = types.void(address, t, y, prm, dy, work)
 
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
@@ -118,75 +122,16 @@ def _call_rhs_overload(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def
     return first_class
 
 
-# -- helpers a generated right-hand side may use ------------------------------------------
-
-
-@numba.njit(cache=True)
-def fourier_basis(t, omega, harmonics, out):
-    """Fill ``out`` with the stacked blocks ``[1, sin ωt, cos ωt, …, sin s_i ωt, cos s_i ωt]``.
-
-    One ``sin``/``cos`` pair of ``ωt``; the higher harmonics follow by the angle-addition
-    recurrence ``sin (j+1)ωt = sin jωt cos ωt + cos jωt sin ωt`` (and its cosine).
-    """
-    s1 = math.sin(omega * t)
-    c1 = math.cos(omega * t)
-    k = 0
-    for i in range(harmonics.size):
-        out[k] = 1.0
-        k += 1
-        sj = s1
-        cj = c1
-        for _ in range(int(harmonics[i])):
-            out[k] = sj
-            out[k + 1] = cj
-            sj, cj = sj * c1 + cj * s1, cj * c1 - sj * s1
-            k += 2
-
-
-@numba.njit(cache=True)
-def variational_rhs(n, m, s, harmonics, g, a, basis, u, y, dy):
-    """Write ``q̇ = G u`` and ``Ṡ = A S + G P`` into ``dy``; ``g``, ``a`` are row-major."""
-    for j in range(n):
-        acc = 0.0
-        for i in range(m):
-            acc += g[j * m + i] * u[i]
-        dy[j] = acc
-    for j in range(n):
-        for c in range(s):
-            acc = 0.0
-            for k in range(n):
-                acc += a[j * n + k] * y[n + k * s + c]
-            dy[n + j * s + c] = acc
-        c = 0
-        for i in range(m):
-            gji = g[j * m + i]
-            for _ in range(1 + 2 * int(harmonics[i])):
-                dy[n + j * s + c] += gji * basis[c]
-                c += 1
-
-
-@numba.njit(cache=True)
-def controls(harmonics, basis, lam, u):
-    """``u = P(t) λ`` from the basis values; block i of ``λ`` is control i."""
-    k = 0
-    for i in range(harmonics.size):
-        acc = 0.0
-        for _ in range(1 + 2 * int(harmonics[i])):
-            acc += basis[k] * lam[k]
-            k += 1
-        u[i] = acc
-
-
 # -- the integrator -----------------------------------------------------------------------
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
     """Integrate ``ẏ = rhs(t, y)`` from 0 to ``t_end`` with adaptive DOP853.
 
-    Step-size control, initial step and error estimate are SciPy's ``DOP853``; the
-    result agrees with ``solve_ivp(..., method="DOP853")`` at the same tolerances to
-    rounding of the step sequence.
+    Step-size control, initial step and error estimate are SciPy's ``DOP853``: it takes
+    the steps of ``solve_ivp(..., method="DOP853")`` at the same tolerances, up to
+    rounding.
 
     Args:
         rhs: address (``cfunc.address``) of a compiled right-hand side with
@@ -234,6 +179,8 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
     else:
         h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
     h_abs = min(100 * h0, h1, t_end)
+    if not (math.isfinite(d1) and math.isfinite(h_abs)):
+        return y, NOT_FINITE, 0
 
     t = 0.0
     steps = 0
@@ -251,40 +198,126 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
             h = t_new - t
             for i in range(size):
                 K[0, i] = f[i]
-            for s in range(1, _N_STAGES):
-                for i in range(size):
-                    stage[i] = 0.0
-                for p in range(_A_START[s], _A_START[s + 1]):
-                    j = _A_COL[p]
-                    w = _A_VAL[p]
-                    for i in range(size):
-                        stage[i] += w * K[j, i]
-                for i in range(size):
-                    stage[i] = y[i] + h * stage[i]
-                _call_rhs(rhs, t + _C[s] * h, stage, prm, K[s], work)
+            # the stages, written out over the non-zero entries of the tableau (50 of the
+            # 66 below the diagonal of A, 8 of the 12 weights and error weights)
             for i in range(size):
-                stage[i] = 0.0
-            for p in range(_B_COL.size):
-                j = _B_COL[p]
-                w = _B_VAL[p]
-                for i in range(size):
-                    stage[i] += w * K[j, i]
+                stage[i] = y[i] + h * (_A[1, 0] * K[0, i])
+            _call_rhs(rhs, t + _C[1] * h, stage, prm, K[1], work)
             for i in range(size):
-                y_new[i] = y[i] + h * stage[i]
+                stage[i] = y[i] + h * (_A[2, 0] * K[0, i] + _A[2, 1] * K[1, i])
+            _call_rhs(rhs, t + _C[2] * h, stage, prm, K[2], work)
+            for i in range(size):
+                stage[i] = y[i] + h * (_A[3, 0] * K[0, i] + _A[3, 2] * K[2, i])
+            _call_rhs(rhs, t + _C[3] * h, stage, prm, K[3], work)
+            for i in range(size):
+                stage[i] = y[i] + h * (_A[4, 0] * K[0, i] + _A[4, 2] * K[2, i] + _A[4, 3] * K[3, i])
+            _call_rhs(rhs, t + _C[4] * h, stage, prm, K[4], work)
+            for i in range(size):
+                stage[i] = y[i] + h * (_A[5, 0] * K[0, i] + _A[5, 3] * K[3, i] + _A[5, 4] * K[4, i])
+            _call_rhs(rhs, t + _C[5] * h, stage, prm, K[5], work)
+            for i in range(size):
+                stage[i] = y[i] + h * (
+                    _A[6, 0] * K[0, i] + _A[6, 3] * K[3, i] + _A[6, 4] * K[4, i] + _A[6, 5] * K[5, i]
+                )
+            _call_rhs(rhs, t + _C[6] * h, stage, prm, K[6], work)
+            for i in range(size):
+                stage[i] = y[i] + h * (
+                    _A[7, 0] * K[0, i]
+                    + _A[7, 3] * K[3, i]
+                    + _A[7, 4] * K[4, i]
+                    + _A[7, 5] * K[5, i]
+                    + _A[7, 6] * K[6, i]
+                )
+            _call_rhs(rhs, t + _C[7] * h, stage, prm, K[7], work)
+            for i in range(size):
+                stage[i] = y[i] + h * (
+                    _A[8, 0] * K[0, i]
+                    + _A[8, 3] * K[3, i]
+                    + _A[8, 4] * K[4, i]
+                    + _A[8, 5] * K[5, i]
+                    + _A[8, 6] * K[6, i]
+                    + _A[8, 7] * K[7, i]
+                )
+            _call_rhs(rhs, t + _C[8] * h, stage, prm, K[8], work)
+            for i in range(size):
+                stage[i] = y[i] + h * (
+                    _A[9, 0] * K[0, i]
+                    + _A[9, 3] * K[3, i]
+                    + _A[9, 4] * K[4, i]
+                    + _A[9, 5] * K[5, i]
+                    + _A[9, 6] * K[6, i]
+                    + _A[9, 7] * K[7, i]
+                    + _A[9, 8] * K[8, i]
+                )
+            _call_rhs(rhs, t + _C[9] * h, stage, prm, K[9], work)
+            for i in range(size):
+                stage[i] = y[i] + h * (
+                    _A[10, 0] * K[0, i]
+                    + _A[10, 3] * K[3, i]
+                    + _A[10, 4] * K[4, i]
+                    + _A[10, 5] * K[5, i]
+                    + _A[10, 6] * K[6, i]
+                    + _A[10, 7] * K[7, i]
+                    + _A[10, 8] * K[8, i]
+                    + _A[10, 9] * K[9, i]
+                )
+            _call_rhs(rhs, t + _C[10] * h, stage, prm, K[10], work)
+            for i in range(size):
+                stage[i] = y[i] + h * (
+                    _A[11, 0] * K[0, i]
+                    + _A[11, 3] * K[3, i]
+                    + _A[11, 4] * K[4, i]
+                    + _A[11, 5] * K[5, i]
+                    + _A[11, 6] * K[6, i]
+                    + _A[11, 7] * K[7, i]
+                    + _A[11, 8] * K[8, i]
+                    + _A[11, 9] * K[9, i]
+                    + _A[11, 10] * K[10, i]
+                )
+            _call_rhs(rhs, t + _C[11] * h, stage, prm, K[11], work)
+            for i in range(size):
+                y_new[i] = y[i] + h * (
+                    _B[0] * K[0, i]
+                    + _B[5] * K[5, i]
+                    + _B[6] * K[6, i]
+                    + _B[7] * K[7, i]
+                    + _B[8] * K[8, i]
+                    + _B[9] * K[9, i]
+                    + _B[10] * K[10, i]
+                    + _B[11] * K[11, i]
+                )
             _call_rhs(rhs, t + h, y_new, prm, K[_N_STAGES], work)
             # error estimate of scipy's DOP853 (the 5th- and 3rd-order embedded pairs)
             e5 = 0.0
             e3 = 0.0
             for i in range(size):
-                acc5 = 0.0
-                acc3 = 0.0
-                for p in range(_E_COL.size):
-                    k = K[_E_COL[p], i]
-                    acc5 += _E5_VAL[p] * k
-                    acc3 += _E3_VAL[p] * k
                 scale = atol + rtol * max(abs(y[i]), abs(y_new[i]))
-                e5 += (acc5 / scale) ** 2
-                e3 += (acc3 / scale) ** 2
+                e5 += (
+                    (
+                        _E5[0] * K[0, i]
+                        + _E5[5] * K[5, i]
+                        + _E5[6] * K[6, i]
+                        + _E5[7] * K[7, i]
+                        + _E5[8] * K[8, i]
+                        + _E5[9] * K[9, i]
+                        + _E5[10] * K[10, i]
+                        + _E5[11] * K[11, i]
+                    )
+                    / scale
+                ) ** 2
+                e3 += (
+                    (
+                        _E3[0] * K[0, i]
+                        + _E3[5] * K[5, i]
+                        + _E3[6] * K[6, i]
+                        + _E3[7] * K[7, i]
+                        + _E3[8] * K[8, i]
+                        + _E3[9] * K[9, i]
+                        + _E3[10] * K[10, i]
+                        + _E3[11] * K[11, i]
+                    )
+                    / scale
+                ) ** 2
             if e5 == 0.0 and e3 == 0.0:
                 err = 0.0
             else:
