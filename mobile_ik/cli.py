@@ -121,6 +121,16 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     return EXIT_OK if ok else EXIT_NOT_CONVERGED
 
 
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from . import plots
+    from .results import Result
+
+    result = Result.load(args.file)
+    out = plots.save(result, args.output)
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
 def _cmd_list(args: argparse.Namespace) -> int:
     from .maps import MAPS
     from .platforms import PLATFORMS
@@ -147,6 +157,10 @@ def build_parser() -> argparse.ArgumentParser:
     p_verify.add_argument("file", help="result file (JSON)")
     p_verify.add_argument("--json", action="store_true", help="print the re-checked result as JSON")
     p_verify.set_defaults(run=_cmd_verify)
+    p_plot = sub.add_parser("plot", help="paper-style figure of a result (PNG, SVG or PDF)")
+    p_plot.add_argument("file", help="result file (JSON)")
+    p_plot.add_argument("-o", "--output", required=True, metavar="FIG.png", help="figure file")
+    p_plot.set_defaults(run=_cmd_plot)
     p_list = sub.add_parser("list", help="list the registered platforms and maps")
     p_list.set_defaults(run=_cmd_list)
     return parser
