@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -53,14 +54,17 @@ class _Run:
     errors: list[float] = field(default_factory=list)
     drift: list[float] = field(default_factory=list)
 
+    def __post_init__(self) -> None:
+        self._domain_error = getattr(self.problem.map, "domain_error", None)
+        self._crossing = getattr(self.problem.map, "crossing", None)
+
     def evaluate(self, z: FloatArray) -> Evaluation:
-        domain_error = getattr(self.problem.map, "domain_error", None)
-        reason = domain_error(z) if domain_error is not None else None
+        reason = self._domain_error(z) if self._domain_error is not None else None
         if reason:
             raise _StopError(Status.ZERO_JOINT, reason)
-        if not np.all(np.isfinite(z)):
+        if not np.isfinite(z).all():
             raise _StopError(Status.DIVERGED, "the iterate became non-finite")
-        crossing = getattr(self.problem.map, "crossing", None)
+        crossing = self._crossing
         if crossing is not None and self.iterates:
             reason = crossing(self.iterates[-1], z)
             if reason and self.flow:
@@ -73,14 +77,15 @@ class _Run:
             raise _StopError(Status.DIVERGED, str(exc)) from None
 
     def accept(self, evaluation: Evaluation) -> float:
-        err = float(np.linalg.norm(evaluation.y - self.problem.target))
+        e = evaluation.y - self.problem.target
+        err = math.sqrt(float(e @ e))
         if self.errors and not err < DIVERGENCE_FACTOR * max(self.errors[0], 1.0):
             raise _StopError(Status.DIVERGED, f"the task error grew to {err:.3g}")
         self.evaluation = evaluation
         self.iterates.append(evaluation.z)
         self.errors.append(err)
-        drift = np.asarray(self.problem.map.value(evaluation.z)) - self.h0
-        self.drift.append(float(np.max(np.abs(drift))) if drift.size else 0.0)
+        drift = np.abs(np.asarray(self.problem.map.value(evaluation.z)) - self.h0)
+        self.drift.append(float(drift.max()) if drift.size else 0.0)
         if self.progress is not None:
             self.progress(len(self.errors) - 1, err)
         return err

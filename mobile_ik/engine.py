@@ -19,7 +19,7 @@ __all__ = ["SINGULAR_CONDITION", "SingularError", "extended_inverse", "extended_
 
 FloatArray = NDArray[np.float64]
 
-#: A square matrix whose 2-norm condition number exceeds this is treated as singular.
+#: A square matrix whose 1-norm condition number exceeds this is treated as singular.
 SINGULAR_CONDITION = 1e12
 
 
@@ -32,13 +32,19 @@ class SingularError(MobileIKError):
 
 
 def solve_checked(matrix: FloatArray, rhs: FloatArray, what: str) -> FloatArray:
-    """``matrix⁻¹ rhs``, raising :class:`SingularError` for an ill-conditioned matrix."""
-    if not np.all(np.isfinite(matrix)):
-        raise SingularError(what, float("inf"))
-    condition = float(np.linalg.cond(matrix))
+    """``matrix⁻¹ rhs``, raising :class:`SingularError` for an ill-conditioned matrix.
+
+    The test is the 1-norm condition number ``‖M‖₁ ‖M⁻¹‖₁`` against
+    :data:`SINGULAR_CONDITION` (non-finite entries count as singular).
+    """
+    try:
+        inverse = np.linalg.inv(matrix)
+    except np.linalg.LinAlgError:
+        raise SingularError(what, float("inf")) from None
+    condition = float(np.abs(matrix).sum(axis=0).max() * np.abs(inverse).sum(axis=0).max())
     if not condition < SINGULAR_CONDITION:
         raise SingularError(what, condition)
-    return cast(FloatArray, np.linalg.solve(matrix, rhs))
+    return cast(FloatArray, inverse @ rhs)
 
 
 def extended_jacobian(hmap: AugmentingMap, evaluation: Evaluation) -> FloatArray:

@@ -139,16 +139,19 @@ class Kinematics:
         return z[: self.s], z[self.s :]
 
     def tool(self, q: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """``k(q, x)`` with ``C = ∂k/∂q`` and ``D = ∂k/∂x``."""
-        pose = self.platform.mount_pose(q)
+        """``k(q, x)`` with ``C = ∂k/∂q`` and ``D = ∂k/∂x``.
+
+        The arm base sits at the planar mount pose ``(px, py, θ)`` shifted by the mount
+        offset: ``k = (px, py, 0) + R(θ) (offset + p_arm(x))``.
+        """
+        px, py, heading = self.platform.mount_pose(q)
         local, jac = self.arm.forward(x)
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        v = self.mount + local
-        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        y = np.array([pose[0], pose[1], 0.0]) + R @ v
-        d_pose = np.array([[1.0, 0.0, -s * v[0] - c * v[1]], [0.0, 1.0, c * v[0] - s * v[1]], [0.0, 0.0, 0.0]])
-        C = d_pose @ self.platform.mount_pose_jacobian(q)
-        return y, C, R @ jac
+        c, s = math.cos(heading), math.sin(heading)
+        R = np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
+        rv = R @ (self.mount + local)
+        y = rv + (px, py, 0.0)
+        d_pose = np.array(((1.0, 0.0, -rv[1]), (0.0, 1.0, rv[0]), (0.0, 0.0, 0.0)))
+        return y, d_pose @ self.platform.mount_pose_jacobian(q), R @ jac
 
     def integrate(self, lam: FloatArray) -> tuple[FloatArray, FloatArray, int]:
         """``q(T)`` and ``S(T) = ∂q(T)/∂λ`` under ``u = P(t) λ``.
@@ -176,7 +179,9 @@ class Kinematics:
         lam, x = self.split(z)
         q_final, S, steps = self.integrate(lam)
         y, C, D = self.tool(q_final, x)
-        J = np.hstack([C @ S, D])
+        J = np.empty((3, self._s + D.shape[1]))
+        np.matmul(C, S, out=J[:, : self._s])
+        J[:, self._s :] = D
         return Evaluation(z=z, y=y, J=J, q_final=q_final, S=S, C=C, D=D, steps=steps)
 
     def __call__(self, z: Sequence[float] | FloatArray) -> FloatArray:

@@ -41,6 +41,13 @@ class CouplingMap:
         self.joints = coupled_joints(layout, joints)
         self.blocks = layout.basis.blocks()
         self.rows = layout.s
+        sizes = [b.stop - b.start for b in self.blocks]
+        self._joints = np.array(self.joints, dtype=np.intp)
+        #: control of each coefficient of λ, and where each control's block starts
+        self._control_of = np.repeat(np.arange(len(sizes)), sizes)
+        self._starts = np.array([b.start for b in self.blocks], dtype=np.intp)
+        self._diagonal = np.arange(layout.s)
+        self._s = layout.s
 
     # weight and its derivative --------------------------------------------------------
     def weight(self, x: FloatArray) -> FloatArray:
@@ -54,33 +61,27 @@ class CouplingMap:
     # the protocol ---------------------------------------------------------------------
     def value(self, z: FloatArray) -> FloatArray:
         """``H(z)``: block i is ``w(x_{j_i}) λ^i``."""
-        s = self.layout.s
-        lam, w = z[:s], self.weight(z[s:])
-        out = np.empty(s)
-        for i, b in enumerate(self.blocks):
-            out[b] = w[i] * lam[b]
-        return out
+        s = self._s
+        return z[:s] * self.weight(z[s:])[self._control_of]
 
     def jacobian(self, z: FloatArray) -> FloatArray:
         """``DH(z)`` (eq. 9): ``w`` on the λ-block diagonal, ``λ^i w'`` in joint j_i's column."""
-        s = self.layout.s
+        s = self._s
         lam, x = z[:s], z[s:]
-        w, dw = self.weight(x), self.weight_derivative(x)
         out = np.zeros((s, self.layout.dim))
-        for i, b in enumerate(self.blocks):
-            idx = np.arange(b.start, b.stop)
-            out[idx, idx] = w[i]
-            out[idx, s + self.joints[i]] = lam[b] * dw[i]
+        out[self._diagonal, self._diagonal] = self.weight(x)[self._control_of]
+        out[self._diagonal, s + self._joints[self._control_of]] = lam * self.weight_derivative(x)[self._control_of]
         return out
 
     # capabilities ---------------------------------------------------------------------
     def domain_error(self, z: FloatArray) -> str | None:
         """Why ``z`` is outside the domain (a coupled weight ``w(x_j)`` at zero), or None."""
-        w = self.weight(z[self.layout.s :])
-        for i, wi in enumerate(w):
-            if wi == 0.0 or not np.isfinite(wi):
-                return f"coupled joint '{self.layout.joint_names[self.joints[i]]}' reached w(x) = 0"
-        return None
+        w = self.weight(z[self._s :])
+        if w.all() and np.isfinite(w).all():
+            return None
+        bad = (w == 0.0) | ~np.isfinite(w)
+        i = int(np.argmax(bad))
+        return f"coupled joint '{self.layout.joint_names[self.joints[i]]}' reached w(x) = 0"
 
     def crossing(self, previous: FloatArray, z: FloatArray) -> str | None:
         """A coupled weight that changed sign from ``previous`` to ``z``, or None.
@@ -88,45 +89,37 @@ class CouplingMap:
         A flow (continuous, reduced) cannot pass ``w = 0``, the pole of ``λ = c / w``;
         a discrete step of eq. (19) can jump over it, leaving the invariant manifold.
         """
-        s = self.layout.s
+        s = self._s
         w, w_prev = self.weight(z[s:]), self.weight(previous[s:])
-        for i in range(len(w)):
-            if np.sign(w[i]) != np.sign(w_prev[i]):
-                name = self.layout.joint_names[self.joints[i]]
-                return f"coupled joint '{name}' crossed w(x) = 0 (from {w_prev[i]:.6g} to {w[i]:.6g})"
-        return None
+        if ((w > 0.0) == (w_prev > 0.0)).all():
+            return None
+        changed = np.sign(w) != np.sign(w_prev)
+        i = int(np.argmax(changed))
+        name = self.layout.joint_names[self.joints[i]]
+        return f"coupled joint '{name}' crossed w(x) = 0 (from {w_prev[i]:.6g} to {w[i]:.6g})"
 
-    def _ratios(self, z: FloatArray) -> list[FloatArray]:
-        """``ρ_i = λ^i w'(x_{j_i}) / w(x_{j_i})`` per block (the λ-direction is −ρ_i w_{j_i})."""
-        s = self.layout.s
-        lam, x = z[:s], z[s:]
-        w, dw = self.weight(x), self.weight_derivative(x)
-        return [lam[b] * (dw[i] / w[i]) for i, b in enumerate(self.blocks)]
+    def _ratios(self, z: FloatArray) -> FloatArray:
+        """``ρ = λ^i w'(x_{j_i}) / w(x_{j_i})`` per coefficient (the λ-direction is −ρ w_{j_i})."""
+        s = self._s
+        x = z[s:]
+        return z[:s] * (self.weight_derivative(x) / self.weight(x))[self._control_of]
 
     def reduced_matrix(self, evaluation: Evaluation) -> FloatArray:
         """``E = [−C S diag{ρ_i} + D_m, D_{r−m}]`` (eq. 16), the Jacobian of ``x ↦ K(λ(x), x)``."""
-        JS = evaluation.J[:, : self.layout.s]
+        weighted = evaluation.J[:, : self._s] * self._ratios(evaluation.z)
         E = evaluation.D.copy()
-        for i, (b, rho) in enumerate(zip(self.blocks, self._ratios(evaluation.z))):
-            E[:, self.joints[i]] -= JS[:, b] @ rho
+        E[:, self._joints] -= np.add.reduceat(weighted, self._starts, axis=1)
         return E
 
     def structured_direction(self, evaluation: Evaluation, eta: FloatArray) -> FloatArray:
         """``J^{E#} η`` by eq. (13/16): ``w = E⁻¹ η``, λ-block i is ``−ρ_i w_{j_i}``."""
         w = solve_checked(self.reduced_matrix(evaluation), eta, "the matrix E of eq. (16)")
-        out = np.empty(self.layout.dim)
-        out[self.layout.s :] = w
-        for i, (b, rho) in enumerate(zip(self.blocks, self._ratios(evaluation.z))):
-            out[b] = -rho * w[self.joints[i]]
-        return out
+        lam_part = -self._ratios(evaluation.z) * w[self._joints][self._control_of]
+        return np.concatenate([lam_part, w])
 
     def on_manifold(self, c: FloatArray, x: FloatArray) -> FloatArray:
         """``λ`` on the level set ``H = c`` at joints ``x``: ``λ^i = c_i / w(x_{j_i})``."""
-        w = self.weight(x)
-        lam = np.empty(self.layout.s)
-        for i, b in enumerate(self.blocks):
-            lam[b] = c[b] / w[i]
-        return lam
+        return c / self.weight(x)[self._control_of]
 
 
 @register_map("hyperbolic")
@@ -134,21 +127,19 @@ class HyperbolicMap(CouplingMap):
     """The paper's map, ``w(x) = x`` (eq. 7); undefined where a coupled joint is 0."""
 
     def weight(self, x: FloatArray) -> FloatArray:
-        return x[list(self.joints)]
+        return x[self._joints]
 
     def weight_derivative(self, x: FloatArray) -> FloatArray:
         return np.ones(len(self.joints))
 
     def discrete_step(self, evaluation: Evaluation, error: FloatArray, gamma: float) -> FloatArray:
         """The paper's eq. (19): ``x ← x − γ E⁻¹ e``, ``λ^i ← λ^i (2 − x⁺_{j_i} / x_{j_i})``."""
-        s = self.layout.s
+        s = self._s
         lam, x = evaluation.z[:s], evaluation.z[s:]
         E = self.reduced_matrix(evaluation)
         x_new = x - gamma * solve_checked(E, error, "the matrix E of eq. (16)")
-        lam_new = np.empty(s)
-        for i, b in enumerate(self.blocks):
-            j = self.joints[i]
-            lam_new[b] = lam[b] * (2.0 - x_new[j] / x[j])
+        j = self._joints
+        lam_new = lam * (2.0 - x_new[j] / x[j])[self._control_of]
         return np.concatenate([lam_new, x_new])
 
 
@@ -169,8 +160,8 @@ class HyperbolicEpsMap(CouplingMap):
         self.eps = float(eps)
 
     def weight(self, x: FloatArray) -> FloatArray:
-        xj = x[list(self.joints)]
+        xj = x[self._joints]
         return xj * xj + self.eps
 
     def weight_derivative(self, x: FloatArray) -> FloatArray:
-        return 2.0 * x[list(self.joints)]
+        return 2.0 * x[self._joints]
