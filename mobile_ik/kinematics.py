@@ -15,7 +15,7 @@ from .controls import FourierBasis
 from .errors import MobileIKError, ProblemError
 from .platforms import Platform
 
-__all__ = ["Kinematics", "Evaluation", "IntegrationError", "DEFAULT_RTOL", "DEFAULT_ATOL"]
+__all__ = ["DEFAULT_ATOL", "DEFAULT_RTOL", "Evaluation", "IntegrationError", "Kinematics"]
 
 FloatArray = NDArray[np.float64]
 

@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from .errors import ProblemError
 from .registry import Registry
 
-__all__ = ["Platform", "PLATFORMS", "register_platform", "make_platform", "cache_dir"]
+__all__ = ["PLATFORMS", "Platform", "cache_dir", "make_platform", "register_platform"]
 
 FloatArray = NDArray[np.float64]
 
@@ -85,7 +85,7 @@ class Platform:
     expressions.  Instances hold parameter values and evaluate numerically.
     """
 
-    name: ClassVar[str] = ""
+    name: str = ""
     state: ClassVar[tuple[str, ...]] = ()
     controls: ClassVar[tuple[str, ...]] = ()
     parameters: ClassVar[Mapping[str, float]] = {}
@@ -145,11 +145,11 @@ class Platform:
         """Parameter values in declaration order (as the generated code reads them)."""
         return self._prm
 
-    def G(self, q: FloatArray) -> FloatArray:  # noqa: N802 (the paper's name)
+    def G(self, q: FloatArray) -> FloatArray:
         """Vector fields ``G(q)``, shape (n, m)."""
         return np.asarray(self._generated.fields(q, self._prm), dtype=float)
 
-    def A(self, q: FloatArray, u: FloatArray) -> FloatArray:  # noqa: N802
+    def A(self, q: FloatArray, u: FloatArray) -> FloatArray:
         """``A = ∂(G(q) u)/∂q``, shape (n, n) (eq. 4)."""
         return np.asarray(self._generated.drift_jacobian(q, u, self._prm), dtype=float)
 
