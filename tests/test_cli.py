@@ -231,3 +231,26 @@ def test_json_on_stdout_is_never_mixed_with_progress(tmp_path: Path) -> None:
     assert proc.returncode == 0
     json.loads(proc.stdout)
     assert "iteration" not in proc.stderr  # stderr is a pipe here
+
+
+def test_plot_command_writes_the_figure_and_refuses_bad_input(tmp_path: Path, fig2_result: mi.Result) -> None:
+    result_file = tmp_path / "fig2.json"
+    fig2_result.save(result_file)
+    png = tmp_path / "fig2.png"
+    proc = run_cli("plot", str(result_file), "-o", str(png))
+    assert proc.returncode == 0, proc.stderr
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for args, words in [
+        (("plot", str(EXAMPLES / "paper_fig2.toml"), "-o", str(tmp_path / "x.png")), "not a JSON result"),
+        (("plot", str(result_file), "-o", str(tmp_path / "x.bmp")), "unknown figure format"),
+    ]:
+        proc = run_cli(*args)
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr and words in proc.stderr
+    data = json.loads(result_file.read_text())
+    data["problem"]["platform"]["name"] = "hovercraft"
+    alien = tmp_path / "alien.json"
+    alien.write_text(json.dumps(data))
+    proc = run_cli("plot", str(alien), "-o", str(tmp_path / "alien.png"))
+    assert proc.returncode == 2 and "hovercraft" in proc.stderr and "car" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "alien.png").exists()
