@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import sympy as sp
+from numpy.typing import NDArray
 
 from mobile_ik.platforms import Platform, register_platform
+from mobile_ik.visuals import VisualPart, planar_transform, rotation_x, rotation_z
+
+_WHEELS = ("wheel_rear_left", "wheel_rear_right", "wheel_front_left", "wheel_front_right")
 
 
 @register_platform("car")
@@ -30,3 +37,31 @@ class Car(Platform):
 
     def pose(self, q, p):  # type: ignore[no-untyped-def]
         return q[0], q[1], q[2]
+
+    # -- drawing (mobile_ik.visuals protocol) ---------------------------------------------
+    def visual_parts(self) -> list[VisualPart]:
+        """Body and four wheels, scaled by ``length`` (the wheelbase)."""
+        size = self.values["length"]
+        radius, width = 0.18 * size, 0.08 * size
+        parts = [VisualPart("body", "box", (1.4 * size, 0.6 * size, 0.18 * size), (0.25, 0.45, 0.8, 1.0))]
+        parts += [VisualPart(name, "cylinder", (radius, width), (0.15, 0.15, 0.15, 1.0)) for name in _WHEELS]
+        return parts
+
+    def visual_poses(self, q: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
+        """World poses at ``q = (x, y, θ, φ)``: (x, y) is the rear axle's midpoint, the front
+        wheels (one wheelbase ahead) are steered by φ."""
+        size = self.values["length"]
+        radius, track = 0.18 * size, 0.35 * size
+        car = planar_transform(float(q[0]), float(q[1]), float(q[2]))
+        axle = rotation_x(math.pi / 2)  # a wheel's axis (local z of the cylinder) along the car's y
+        poses = {"body": car @ _translation(0.5 * size, 0.0, 0.21 * size)}
+        for name, (ahead, side) in zip(_WHEELS, [(0.0, track), (0.0, -track), (size, track), (size, -track)]):
+            steer = rotation_z(float(q[3])) if ahead else np.eye(4)
+            poses[name] = car @ _translation(ahead, side, radius) @ steer @ axle
+        return poses
+
+
+def _translation(x: float, y: float, z: float) -> NDArray[np.float64]:
+    out = np.eye(4)
+    out[:3, 3] = (x, y, z)
+    return out

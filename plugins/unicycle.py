@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import sympy as sp
+from numpy.typing import NDArray
 
 from mobile_ik.platforms import Platform, register_platform
+from mobile_ik.visuals import VisualPart, planar_transform, rotation_x
 
 
 @register_platform("unicycle")
@@ -20,3 +25,20 @@ class Unicycle(Platform):
 
     def pose(self, q, p):  # type: ignore[no-untyped-def]
         return q[0], q[1], q[2]
+
+    # -- drawing (mobile_ik.visuals protocol) ---------------------------------------------
+    def visual_parts(self) -> list[VisualPart]:
+        """A body (a box, longer along the heading) above its single wheel."""
+        return [
+            VisualPart("body", "box", (0.6, 0.3, 0.12), (0.3, 0.65, 0.45, 1.0)),
+            VisualPart("wheel", "cylinder", (0.2, 0.08), (0.15, 0.15, 0.15, 1.0)),
+        ]
+
+    def visual_poses(self, q: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
+        """World poses at ``q = (x, y, θ)``: the wheel's contact point is at (x, y)."""
+        frame = planar_transform(float(q[0]), float(q[1]), float(q[2]))
+        body = frame.copy()
+        body[:3, 3] += frame[:3, :3] @ np.array([0.0, 0.0, 0.46])
+        wheel = frame.copy()
+        wheel[:3, 3] += frame[:3, :3] @ np.array([0.0, 0.0, 0.2])
+        return {"body": body, "wheel": wheel @ rotation_x(math.pi / 2)}
