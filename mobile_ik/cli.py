@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
 from .errors import MobileIKError
+
+if TYPE_CHECKING:
+    from .results import Result
 
 EXIT_OK = 0
 EXIT_NOT_CONVERGED = 1
@@ -22,10 +26,7 @@ def _fmt(values: np.ndarray) -> str:
     return "[" + ", ".join(f"{v:.10g}" for v in values) + "]"
 
 
-def _summary(result: object) -> str:
-    from .results import Result
-
-    assert isinstance(result, Result)
+def _summary(result: Result) -> str:
     verified = "not run" if result.verified_error is None else f"{result.verified_error:.6g}"
     lines = [
         f"status:         {result.status.value} ({result.message})",
@@ -103,8 +104,53 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             result.save(args.out)
         except OSError as exc:
             raise MobileIKError(f"{args.out}: cannot write the result: {exc.strerror}") from None
-    print(result.to_json() if args.json else _summary(result))
+    print(result.to_json() if args.json else _summary(result), flush=True)
+    _show(result, args)
     return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
+
+
+def _show(result: Result, args: argparse.Namespace) -> None:
+    """Write ``--html`` and, with ``--view`` (or for ``view`` without ``--html``), serve."""
+    from . import viz
+
+    if args.html:
+        try:
+            path = viz.write_html(result, args.html)
+        except OSError as exc:
+            raise MobileIKError(f"{args.html}: cannot write the page: {exc.strerror}") from None
+        print(f"wrote {path}", file=sys.stderr if getattr(args, "json", False) else sys.stdout)
+    if args.view:
+        _serve(result, args.port)
+
+
+def _serve(result: Result, port: int | None) -> None:
+    """Serve the result on 127.0.0.1 until Ctrl-C or SIGTERM, then close cleanly."""
+    from . import viz
+
+    def stop(_signum: int, _frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    viewer = viz.serve(result, port=port)
+    try:
+        print(f"viewer: {viewer.url}  (Ctrl-C to stop)", file=sys.stderr, flush=True)
+        while viewer.wait(0.2):
+            pass
+    except KeyboardInterrupt:
+        pass
+    finally:
+        viewer.close()
+        signal.signal(signal.SIGTERM, previous)
+        print("viewer stopped", file=sys.stderr, flush=True)
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from .results import Result
+
+    result = Result.load(args.file)
+    args.view = not args.html
+    _show(result, args)
+    return EXIT_OK
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
@@ -152,7 +198,15 @@ def build_parser() -> argparse.ArgumentParser:
     p_solve.add_argument("--json", action="store_true", help="print the result as JSON")
     p_solve.add_argument("--out", metavar="RESULT.json", help="write the result file")
     p_solve.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p_solve.add_argument("--view", action="store_true", help="play the solution in a live meshcat viewer")
+    p_solve.add_argument("--html", metavar="OUT.html", help="write a standalone HTML playback")
+    p_solve.add_argument("--port", type=int, help="port of the live viewer (default: 7000 or the next free)")
     p_solve.set_defaults(run=_cmd_solve)
+    p_view = sub.add_parser("view", help="play a result in meshcat (live, or --html for a file)")
+    p_view.add_argument("file", help="result file (JSON)")
+    p_view.add_argument("--html", metavar="OUT.html", help="write a standalone HTML playback instead")
+    p_view.add_argument("--port", type=int, help="port of the live viewer (default: 7000 or the next free)")
+    p_view.set_defaults(run=_cmd_view)
     p_verify = sub.add_parser("verify", help="re-check a saved result by an independent integration")
     p_verify.add_argument("file", help="result file (JSON)")
     p_verify.add_argument("--json", action="store_true", help="print the re-checked result as JSON")

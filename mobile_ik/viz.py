@@ -338,9 +338,14 @@ class Viewer:
         for sock in self._sockets:
             sock.close()
 
-    def wait(self) -> None:
-        """Block until :meth:`close` is called from another thread (or the server stops)."""
-        self._thread.join()
+    def wait(self, timeout: float | None = None) -> bool:
+        """Block until the server stops (:meth:`close` from another thread) or ``timeout`` s.
+
+        Returns:
+            Whether the server is still running.
+        """
+        self._thread.join(timeout)
+        return self._thread.is_alive()
 
     def __enter__(self) -> Viewer:
         return self

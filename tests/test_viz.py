@@ -362,3 +362,70 @@ def test_live_viewer_on_loopback(browser: Any, unicycle_result: mi.Result, tmp_p
         again = viz.serve(unicycle_result, port=viewer.port)  # the port is free again
     again.close()
     assert again.port == viewer.port and again.note is None and not again.running
+
+
+@pytest.mark.slow
+@needs_browser
+def test_view_command_serves_on_loopback_and_exits_cleanly(
+    browser: Any, fig2_result: mi.Result, tmp_path: Path
+) -> None:
+    import signal
+    import socket
+    import subprocess
+    import sys
+
+    result_file = tmp_path / "fig2.json"
+    fig2_result.save(result_file)
+    busy = socket.socket()
+    busy.bind(("127.0.0.1", 0))
+    busy.listen()
+    taken = busy.getsockname()[1]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mobile_ik", "view", str(result_file), "--port", str(taken)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        warning = proc.stderr.readline()
+        assert "warning" in warning and str(taken) in warning  # the port was in use: said so
+        line = proc.stderr.readline()
+        url = line.split()[1]
+        assert url.startswith("http://127.0.0.1:") and f":{taken}/" not in url
+        browser.get(url)
+        _wait(browser, SCENE_LOADED)
+        duration = browser.execute_script("return viewer.animator.duration")
+        _check_two_times(browser, duration, tmp_path, "cli")
+    finally:
+        browser.get("about:blank")
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=30)
+        busy.close()
+    assert proc.returncode == 0
+    assert "viewer stopped" in err and "Traceback" not in err
+
+
+def test_view_command_writes_html_and_refuses_bad_input(fig2_result: mi.Result, tmp_path: Path) -> None:
+    from mobile_ik.cli import main
+
+    result_file = tmp_path / "fig2.json"
+    fig2_result.save(result_file)
+    page = tmp_path / "fig2.html"
+    assert main(["view", str(result_file), "--html", str(page)]) == 0
+    assert page.read_text().lstrip().lower().startswith("<!doctype html") or "<html" in page.read_text()[:200]
+    solved = tmp_path / "solved.html"
+    assert (
+        main(
+            [
+                "solve",
+                str(Path(__file__).parents[1] / "examples" / "paper_fig2.toml"),
+                "--quiet",
+                "--html",
+                str(solved),
+            ]
+        )
+        == 0
+    )
+    assert solved.stat().st_size > 10_000
+    assert main(["view", str(tmp_path / "absent.json")]) == 2
+    assert main(["view", str(result_file), "--port", "70000"]) == 2
