@@ -70,7 +70,8 @@ class CouplingMap:
         lam, x = z[:s], z[s:]
         out = np.zeros((s, self.layout.dim))
         out[self._diagonal, self._diagonal] = self.weight(x)[self._control_of]
-        out[self._diagonal, s + self._joints[self._control_of]] = lam * self.weight_derivative(x)[self._control_of]
+        columns = s + self._joints[self._control_of]
+        out[self._diagonal, columns] = lam * self.weight_derivative(x)[self._control_of]
         return out
 
     # capabilities ---------------------------------------------------------------------

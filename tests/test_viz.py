@@ -399,7 +399,7 @@ def test_view_command_serves_on_loopback_and_exits_cleanly(
     finally:
         browser.get("about:blank")
         proc.send_signal(signal.SIGTERM)
-        out, err = proc.communicate(timeout=30)
+        _out, err = proc.communicate(timeout=30)
         busy.close()
     assert proc.returncode == 0
     assert "viewer stopped" in err and "Traceback" not in err
