@@ -122,10 +122,15 @@ def _call_rhs_overload(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def
     return first_class
 
 
+#: Floating-point licences of the compiled code: fused multiply-add, reassociation of
+#: sums and the sign of zero.  No ``nnan``/``ninf``: the finiteness checks must hold.
+_FASTMATH = {"contract", "reassoc", "nsz"}
+
+
 # -- the integrator -----------------------------------------------------------------------
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
 def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
     """Integrate ``ẏ = rhs(t, y)`` from 0 to ``t_end`` with adaptive DOP853.
 

@@ -10,6 +10,7 @@ from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import lapack
 
 from .errors import MobileIKError
 from .kinematics import Evaluation
@@ -19,7 +20,7 @@ __all__ = ["SINGULAR_CONDITION", "SingularError", "extended_inverse", "extended_
 
 FloatArray = NDArray[np.float64]
 
-#: A square matrix whose 1-norm condition number exceeds this is treated as singular.
+#: A square matrix whose (estimated) 1-norm condition number exceeds this is singular.
 SINGULAR_CONDITION = 1e12
 
 
@@ -34,17 +35,18 @@ class SingularError(MobileIKError):
 def solve_checked(matrix: FloatArray, rhs: FloatArray, what: str) -> FloatArray:
     """``matrix⁻¹ rhs``, raising :class:`SingularError` for an ill-conditioned matrix.
 
-    The test is the 1-norm condition number ``‖M‖₁ ‖M⁻¹‖₁`` against
-    :data:`SINGULAR_CONDITION` (non-finite entries count as singular).
+    LAPACK's LU factorisation (``dgetrf``) and 1-norm condition estimate (``dgecon``):
+    a matrix whose estimated condition number exceeds :data:`SINGULAR_CONDITION`, or
+    with non-finite entries, is singular.
     """
-    try:
-        inverse = np.linalg.inv(matrix)
-    except np.linalg.LinAlgError:
-        raise SingularError(what, float("inf")) from None
-    condition = float(np.abs(matrix).sum(axis=0).max() * np.abs(inverse).sum(axis=0).max())
-    if not condition < SINGULAR_CONDITION:
-        raise SingularError(what, condition)
-    return cast(FloatArray, inverse @ rhs)
+    lu, piv, info = lapack.dgetrf(matrix)
+    if info > 0:
+        raise SingularError(what, float("inf"))
+    rcond, _ = lapack.dgecon(lu, lapack.dlange("1", matrix), norm="1")
+    if not rcond * SINGULAR_CONDITION > 1.0:
+        raise SingularError(what, 1.0 / rcond if rcond > 0 else float("inf"))
+    solution, _ = lapack.dgetrs(lu, piv, rhs)
+    return cast(FloatArray, solution)
 
 
 def extended_jacobian(hmap: AugmentingMap, evaluation: Evaluation) -> FloatArray:

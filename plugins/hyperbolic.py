@@ -45,7 +45,9 @@ class CouplingMap:
         self._joints = np.array(self.joints, dtype=np.intp)
         #: control of each coefficient of λ, and where each control's block starts
         self._control_of = np.repeat(np.arange(len(sizes)), sizes)
-        self._starts = np.array([b.start for b in self.blocks], dtype=np.intp)
+        #: ``Q[k, j] = 1`` where coefficient k's control is coupled to joint j (s × p)
+        self._to_joints = np.zeros((layout.s, layout.p))
+        self._to_joints[np.arange(layout.s), self._joints[self._control_of]] = 1.0
         self._diagonal = np.arange(layout.s)
         self._s = layout.s
 
@@ -108,9 +110,7 @@ class CouplingMap:
     def reduced_matrix(self, evaluation: Evaluation) -> FloatArray:
         """``E = [−C S diag{ρ_i} + D_m, D_{r−m}]`` (eq. 16), the Jacobian of ``x ↦ K(λ(x), x)``."""
         weighted = evaluation.J[:, : self._s] * self._ratios(evaluation.z)
-        E = evaluation.D.copy()
-        E[:, self._joints] -= np.add.reduceat(weighted, self._starts, axis=1)
-        return E
+        return evaluation.D - weighted @ self._to_joints
 
     def structured_direction(self, evaluation: Evaluation, eta: FloatArray) -> FloatArray:
         """``J^{E#} η`` by eq. (13/16): ``w = E⁻¹ η``, λ-block i is ``−ρ_i w_{j_i}``."""
