@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import sympy as sp
 from numpy.typing import NDArray
 
 from mobile_ik.platforms import Platform, register_platform
@@ -27,6 +26,8 @@ class Car(Platform):
     parameters = {"length": 1.0}
 
     def fields(self, q, p):  # type: ignore[no-untyped-def]
+        import sympy as sp  # only when the kernel is (re)generated, not at start-up
+
         _, _, theta, phi = q
         return [
             [sp.cos(theta) * sp.cos(phi), 0],

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import sympy as sp
 from numpy.typing import NDArray
 
 from mobile_ik.platforms import Platform, register_platform
@@ -20,6 +19,8 @@ class Unicycle(Platform):
     controls = ("v", "omega")
 
     def fields(self, q, p):  # type: ignore[no-untyped-def]
+        import sympy as sp  # only when the kernel is (re)generated, not at start-up
+
         theta = q[2]
         return [[sp.cos(theta), 0], [sp.sin(theta), 0], [0, 1]]
 
