@@ -95,26 +95,37 @@ class _Run:
         return self.evaluation.y - self.problem.target
 
 
-def _discrete(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
-    hmap = run.problem.map
-    step = getattr(hmap, "discrete_step", None)
+Step = Callable[[Evaluation, FloatArray], FloatArray]
+
+
+def _iterate(run: _Run, settings: SolverSettings, step: Step) -> tuple[Status, str]:
+    """``z ← step(evaluation(z), e(z))`` from ``z0`` until the tolerance or the iteration bound."""
     err = run.accept(run.evaluate(run.problem.z0))
     for _ in range(settings.max_iterations):
         if err < settings.tolerance:
-            return Status.CONVERGED, f"converged in {len(run.errors) - 1} iterations"
-        ev, e = run.evaluation, run.error_vector()
-        assert ev is not None
-        if step is not None:
-            z_new = step(ev, e, settings.gamma)
-        else:
-            z_new = ev.z - settings.gamma * direction(hmap, ev, e)
-        err = run.accept(run.evaluate(z_new))
+            break
+        assert run.evaluation is not None
+        err = run.accept(run.evaluate(step(run.evaluation, run.error_vector())))
     if err < settings.tolerance:
         return Status.CONVERGED, f"converged in {len(run.errors) - 1} iterations"
     return Status.MAX_ITERATIONS, f"error {err:.3g} after {settings.max_iterations} iterations"
 
 
+def _discrete(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
+    """``z ← z − γ J^{E#} e``, or the map's closed-form ``discrete_step`` (eq. 19)."""
+    hmap, gamma = run.problem.map, settings.gamma
+    closed_form = getattr(hmap, "discrete_step", None)
+
+    def step(ev: Evaluation, e: FloatArray) -> FloatArray:
+        if closed_form is not None:
+            return closed_form(ev, e, gamma)  # type: ignore[no-any-return]
+        return ev.z - gamma * direction(hmap, ev, e)
+
+    return _iterate(run, settings, step)
+
+
 def _reduced(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
+    """Eq. (17) iterated: ``x ← x − γ E⁻¹ e`` and ``λ = λ(c, x)`` on the initial manifold."""
     hmap = run.problem.map
     on_manifold = getattr(hmap, "on_manifold", None)
     reduced_matrix = getattr(hmap, "reduced_matrix", None)
@@ -124,22 +135,15 @@ def _reduced(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
             key="solver.algorithm",
             value="reduced",
         )
-    s = run.problem.basis.size
-    c = run.h0
-    err = run.accept(run.evaluate(run.problem.z0))
-    for _ in range(settings.max_iterations):
-        if err < settings.tolerance:
-            return Status.CONVERGED, f"converged in {len(run.errors) - 1} iterations"
-        ev = run.evaluation
-        assert ev is not None
+    s, c = run.problem.basis.size, run.h0
+
+    def step(ev: Evaluation, e: FloatArray) -> FloatArray:
         E = reduced_matrix(ev)
-        x_new = ev.z[s:] - settings.gamma * solve_checked(E, run.error_vector(), "the matrix E of eq. (17)")
+        x_new = ev.z[s:] - settings.gamma * solve_checked(E, e, "the matrix E of eq. (17)")
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            z_new = np.concatenate([on_manifold(c, x_new), x_new])
-        err = run.accept(run.evaluate(z_new))
-    if err < settings.tolerance:
-        return Status.CONVERGED, f"converged in {len(run.errors) - 1} iterations"
-    return Status.MAX_ITERATIONS, f"error {err:.3g} after {settings.max_iterations} iterations"
+            return np.concatenate([on_manifold(c, x_new), x_new])
+
+    return _iterate(run, settings, step)
 
 
 def _continuous(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
