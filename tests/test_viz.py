@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import json
 import os
 import re
 import shutil
@@ -429,3 +430,9 @@ def test_view_command_writes_html_and_refuses_bad_input(fig2_result: mi.Result, 
     assert solved.stat().st_size > 10_000
     assert main(["view", str(tmp_path / "absent.json")]) == 2
     assert main(["view", str(result_file), "--port", "70000"]) == 2
+    data = json.loads(result_file.read_text())
+    data["problem"]["platform"]["name"] = "hovercraft"
+    alien = tmp_path / "alien.json"
+    alien.write_text(json.dumps(data))
+    assert main(["view", str(alien), "--html", str(tmp_path / "alien.html")]) == 2
+    assert not (tmp_path / "alien.html").exists()
