@@ -18,14 +18,13 @@ Every artist a test may look for carries a ``gid`` (see :data:`GIDS`).
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ._io import atomic_writer
 from .errors import MobileIKError
 from .results import Result, _rebuild, trajectory
 
@@ -134,19 +133,8 @@ def save(result: Result, path: str | Path, *, title: str | None = None, dpi: flo
         known = ", ".join(FORMATS)
         raise PlotFormatError(f"{path}: unknown figure format '{path.suffix}' (use {known})")
     fig = figure(result, title=title)
-    folder = path.resolve().parent
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format=fmt, dpi=dpi, metadata=_metadata(fmt))
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_writer(path) as fh:
+        fig.savefig(fh, format=fmt, dpi=dpi, metadata=_metadata(fmt))
     return path
 
 
@@ -463,12 +451,6 @@ def _default_title(result: Result, platform: Any, basis: Any) -> str:
         f"{platform.name} + arm, q0 = {_vec(q0)}, s = {_vec(basis.harmonics, '{:d}')} ({how})\n"
         f"{result.status.value} in {result.iterations} iterations, error {result.error:.5g}"
     )
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
 
 
 def _metadata(fmt: str) -> dict[str, Any]:

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
@@ -15,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
+from ._io import atomic_writer
 from .errors import ResultFileError
 
 __all__ = ["VERIFY_TOLERANCE", "Result", "Status", "trajectory", "verify"]
@@ -116,20 +115,8 @@ class Result:
 
     def save(self, path: str | Path) -> None:
         """Write the JSON file whole or not at all (temporary file, then rename)."""
-        path = Path(path)
-        text = self.to_json()
-        folder = path.resolve().parent
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as fh:
-                fh.write(text)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        with atomic_writer(path) as fh:
+            fh.write(self.to_json().encode())
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, source: str = "") -> Result:

@@ -48,6 +48,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from ._io import atomic_writer
 from .errors import MobileIKError, ProblemError, ResultFileError
 from .results import Result, _rebuild, trajectory
 from .visuals import VisualPart, planar_transform, rotation_x
@@ -203,7 +204,7 @@ def write_html(result: Result, path: str | Path, **options: Any) -> Path:
 
     Args:
         result: a solve result.
-        path: the ``.html`` file to write (its folder must exist).
+        path: the ``.html`` file to write (its folder must exist); written whole or not at all.
         **options: passed to :func:`scene` (``duration``, ``samples``, ``max_iterates``,
             ``show_iterations``, ``play``).
 
@@ -214,7 +215,8 @@ def write_html(result: Result, path: str | Path, **options: Any) -> Path:
     vis, _ = _recorded(result, **options)
     text = vis.static_html()
     try:
-        path.write_text(text, encoding="utf-8")
+        with atomic_writer(path) as fh:
+            fh.write(text.encode("utf-8"))
     except OSError as exc:
         raise ViewerError(f"{path}: cannot write the HTML file ({exc.strerror or exc})") from None
     return path
