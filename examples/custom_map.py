@@ -41,26 +41,17 @@ mi.register_map("exponential")(ExponentialCoupling)
 
 if __name__ == "__main__":
     problem, settings = mi.load_problem(Path(__file__).with_name("paper_fig2.toml"))
-    as_object = mi.Problem.create(
-        platform=problem.platform,
-        q0=problem.q0,
-        urdf=problem.arm,
-        x0=problem.x0,
-        harmonics=problem.basis.harmonics,
-        lambda0=problem.lambda0,
-        target=problem.target,
-        map=ExponentialCoupling(problem.layout),
-    )
-    by_name = mi.Problem.create(
-        platform="car",
-        q0=problem.q0,
-        urdf=problem.arm,
-        x0=problem.x0,
-        harmonics=problem.basis.harmonics,
-        lambda0=problem.lambda0,
-        target=problem.target,
-        map="exponential",
-    )
+    same = {
+        "platform": "car",
+        "q0": problem.q0,
+        "urdf": problem.arm,
+        "x0": problem.x0,
+        "harmonics": problem.basis.harmonics,
+        "lambda0": problem.lambda0,
+        "target": problem.target,
+    }
+    as_object = mi.Problem.create(**same, map=ExponentialCoupling(problem.layout))
+    by_name = mi.Problem.create(**same, map="exponential")
     for label, p in (("object", as_object), ("by name", by_name)):
         r = mi.verify(mi.solve(p, settings, gamma=0.5))
         print(
