@@ -105,26 +105,6 @@ class Arm:
         """Number of joints."""
         return int(self.model.nq)
 
-    @property
-    def lower(self) -> FloatArray:
-        """Lower joint limits from the URDF (−inf where none)."""
-        return np.asarray(self.model.lowerPositionLimit, dtype=float)
-
-    @property
-    def upper(self) -> FloatArray:
-        """Upper joint limits from the URDF (+inf where none)."""
-        return np.asarray(self.model.upperPositionLimit, dtype=float)
-
-    def joint_index(self, joint: int | str) -> int:
-        """Index in ``x`` of a joint given by index or URDF name."""
-        if isinstance(joint, str):
-            if joint not in self.joint_names:
-                raise URDFError(f"no joint '{joint}'; joints: {', '.join(self.joint_names)}", value=joint)
-            return self.joint_names.index(joint)
-        if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) or not 0 <= joint < self.p:
-            raise URDFError(f"joint index must be in 0..{self.p - 1}", value=joint)
-        return int(joint)
-
     def forward(self, x: Sequence[float] | FloatArray) -> tuple[FloatArray, FloatArray]:
         """Tip position and its Jacobian ``∂p/∂x`` (3 × p), both in the arm's base frame."""
         x = np.asarray(x, dtype=float)

@@ -161,10 +161,6 @@ class Platform:
         """``∂ pose / ∂q``, shape (3, n)."""
         return np.asarray(self._generated.pose_jacobian(q, self._prm), dtype=float)
 
-    def velocity(self, q: FloatArray, u: FloatArray) -> FloatArray:
-        """``q̇ = G(q) u``."""
-        return self.G(q) @ u
-
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.values.items())
         return f"{type(self).__name__}({args})"

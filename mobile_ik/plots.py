@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from ._io import atomic_writer
 from .errors import MobileIKError
-from .results import Result, _rebuild, trajectory
+from .results import Result, rebuild, trajectory
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -84,7 +84,7 @@ def figure(result: Result, *, title: str | None = None, samples: int = SAMPLES) 
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    platform, arm, basis = _rebuild(result)
+    platform, arm, basis = rebuild(result)
     fig = Figure(figsize=(11.0, 8.6), layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(2, 2)
@@ -153,7 +153,7 @@ def invariants(result: Result) -> tuple[list[str], FloatArray] | None:
         becomes the gid ``invariant:<key>``; ``values`` has shape (iterations + 1, len(keys)).
         None when the map cannot be rebuilt (a map object that was not registered by name).
     """
-    _, arm, basis = _rebuild(result)
+    _, arm, basis = rebuild(result)
     found = _invariants(result, arm, basis)
     return None if found is None else (found[0], found[2])
 

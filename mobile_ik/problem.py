@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import tomllib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -205,18 +205,6 @@ class Problem:
         """The kinematics of this problem at the given integrator accuracy."""
         return Kinematics(
             self.platform, self.arm, self.basis, self.q0, mount=self.mount.tolist(), rtol=rtol, atol=atol
-        )
-
-    def with_start(
-        self, *, x0: Sequence[float] | None = None, lambda0: Sequence[float] | None = None
-    ) -> Problem:
-        """The same problem from another initial configuration."""
-        return replace(
-            self,
-            x0=self.x0 if x0 is None else _vector(x0, "arm.x0", self.arm.p),
-            lambda0=self.lambda0
-            if lambda0 is None
-            else _vector(lambda0, "controls.lambda0", self.basis.size),
         )
 
     def to_dict(self) -> dict[str, Any]:

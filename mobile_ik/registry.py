@@ -68,10 +68,6 @@ class Registry(Generic[T]):
                 continue
             self._items.setdefault(ep.name, obj)
 
-    def refresh(self) -> None:
-        """Look at the entry points again (after installing a plugin at run time)."""
-        self._loaded = False
-
     def get(self, name: str) -> T:
         """The object registered under ``name``.
 

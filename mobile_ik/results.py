@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -15,6 +15,11 @@ from scipy.integrate import solve_ivp
 
 from ._io import atomic_writer
 from .errors import ResultFileError
+
+if TYPE_CHECKING:
+    from .arm import Arm
+    from .controls import FourierBasis
+    from .platforms import Platform
 
 __all__ = ["VERIFY_TOLERANCE", "Result", "Status", "trajectory", "verify"]
 
@@ -172,8 +177,13 @@ def _finite_or_none(obj: Any) -> Any:
     return obj
 
 
-def _rebuild(result: Result) -> Any:
-    """Platform, arm and basis of a result (the URDF from the text the result carries)."""
+def rebuild(result: Result) -> tuple[Platform, Arm, FourierBasis]:
+    """Platform, arm and control basis of a result (the URDF from the text it carries).
+
+    Raises:
+        ResultFileError: the result's problem lacks a table or key.
+        UnknownNameError: its platform plugin is not installed.
+    """
     from .arm import Arm
     from .controls import FourierBasis
     from .platforms import make_platform
@@ -209,7 +219,7 @@ def trajectory(
     """
     from .arm import mount_transform
 
-    platform, arm, basis = _rebuild(result)
+    platform, arm, basis = rebuild(result)
     prob = result.problem
     q0 = np.asarray(prob["platform"]["q0"], dtype=float)
     mount = np.asarray(prob["arm"].get("mount", (0.0, 0.0, 0.0)), dtype=float)

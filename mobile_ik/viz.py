@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 
 from ._io import atomic_writer
 from .errors import MobileIKError, ProblemError, ResultFileError
-from .results import Result, _rebuild, trajectory
+from .results import Result, rebuild, trajectory
 from .visuals import VisualPart, planar_transform, rotation_x
 
 __all__ = [
@@ -443,7 +443,7 @@ class _Drawing:
     def __init__(self, result: Result) -> None:
         self.result = result
         try:
-            platform, arm, basis = _rebuild(result)
+            platform, arm, basis = rebuild(result)
         except ProblemError as exc:  # UnknownNameError (plugin not installed), URDFError, …
             raise ResultFileError(f"cannot draw this result: {exc}") from None
         self.platform = platform
@@ -484,8 +484,9 @@ class _Drawing:
     # -- platform
     def _parts(self) -> list[VisualPart]:
         plat = self.platform
-        if callable(getattr(plat, "visual_parts", None)) and callable(getattr(plat, "visual_poses", None)):
-            parts = list(plat.visual_parts())
+        visual_parts = getattr(plat, "visual_parts", None)
+        if callable(visual_parts) and callable(getattr(plat, "visual_poses", None)):
+            parts = list(visual_parts())
             names = [p.name for p in parts]
             if len(set(names)) != len(names):
                 raise ResultFileError(
@@ -497,8 +498,9 @@ class _Drawing:
 
     def platform_poses(self, q: FloatArray) -> dict[str, FloatArray]:
         plat = self.platform
-        if callable(getattr(plat, "visual_poses", None)) and callable(getattr(plat, "visual_parts", None)):
-            poses = {k: np.asarray(v, dtype=float) for k, v in plat.visual_poses(q).items()}
+        visual_poses = getattr(plat, "visual_poses", None)
+        if callable(visual_poses) and callable(getattr(plat, "visual_parts", None)):
+            poses = {k: np.asarray(v, dtype=float) for k, v in visual_poses(q).items()}
             missing = [p.name for p in self.parts if p.name not in poses]
             if missing:
                 raise ResultFileError(f"platform '{plat.name}': visual_poses() lacks {', '.join(missing)}")

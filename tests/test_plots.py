@@ -14,7 +14,7 @@ import pytest
 
 import mobile_ik as mi
 from mobile_ik import plots
-from mobile_ik.results import _rebuild
+from mobile_ik.results import rebuild
 
 from .conftest import EXAMPLES
 
@@ -63,7 +63,7 @@ def data(line: Any) -> tuple[np.ndarray, np.ndarray]:
 
 
 def coupled(result: mi.Result) -> list[int]:
-    _, arm, basis = _rebuild(result)
+    _, arm, basis = rebuild(result)
     joints = result.problem["map"].get("joints") or range(basis.m)
     return [arm.joint_names.index(j) if isinstance(j, str) else int(j) for j in joints]
 
@@ -88,7 +88,7 @@ def test_error_line_is_the_error_history(result: mi.Result) -> None:
 
 def test_invariant_lines_are_x_j_times_lambda_i(result: mi.Result) -> None:
     found = artists(figure_of(result))
-    _, _, basis = _rebuild(result)
+    _, _, basis = rebuild(result)
     s, joints = basis.size, coupled(result)
     lines = [gid for gid in found if gid.startswith("invariant:")]
     assert len(lines) == s
@@ -124,7 +124,7 @@ def _local(vertices: np.ndarray, x: float, y: float, heading: float) -> np.ndarr
 
 def test_outlines_are_at_q0_and_q_final(result: mi.Result) -> None:
     found = artists(figure_of(result))
-    platform, _, _ = _rebuild(result)
+    platform, _, _ = rebuild(result)
     q0 = np.asarray(result.problem["platform"]["q0"], dtype=float)
     for which, q in (("start", q0), ("final", result.q_final)):
         x, y, theta = q[0], q[1], q[2]
@@ -155,7 +155,7 @@ def test_outlines_are_at_q0_and_q_final(result: mi.Result) -> None:
 
 def test_controls_are_the_solution_controls(result: mi.Result) -> None:
     found = artists(figure_of(result))
-    _, _, basis = _rebuild(result)
+    _, _, basis = rebuild(result)
     for i in range(basis.m):
         t, u = data(found[f"control:{i}"])
         assert t[0] == 0.0 and t[-1] == basis.horizon
