@@ -255,7 +255,15 @@ def solve(
     kin = problem.kinematics(rtol=settings.rtol, atol=settings.atol)
     h0 = np.asarray(problem.map.value(problem.z0), dtype=float)
     run = _Run(problem, kin, h0, progress, flow=settings.algorithm != "discrete")
-    kin.evaluate(problem.z0)  # loads the compiled kernel outside the timed solve
+    try:  # also loads the compiled kernel outside the timed solve
+        kin.evaluate(problem.z0)
+    except IntegrationError as exc:
+        raise ProblemError(
+            f"the initial configuration cannot be integrated ({exc})",
+            key="controls.lambda0",
+            value=problem.lambda0.tolist(),
+            source=problem.source,
+        ) from None
     start = time.perf_counter()
     try:
         status, message = _ALGORITHMS[settings.algorithm](run, settings)

@@ -21,6 +21,7 @@ Maps are built for a :class:`Layout` by a factory registered by name, with
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
@@ -119,9 +120,20 @@ def make_map(name: str, layout: Layout, **options: Any) -> AugmentingMap:
     except UnknownNameError as exc:
         raise exc.located("", "map.name") from None
     try:
-        built = factory(layout, **options)
-    except TypeError as exc:
-        raise ProblemError(f"map '{name}' rejects its options: {exc}", key="map", value=options) from None
+        signature = inspect.signature(factory)
+    except (TypeError, ValueError):  # a builtin or C factory: let the call itself decide
+        signature = None
+    if signature is not None:
+        accepted = [p.name for p in list(signature.parameters.values())[1:]]
+        takes_any = any(p.kind is p.VAR_KEYWORD for p in signature.parameters.values())
+        for key, value in options.items():
+            if key not in accepted and not takes_any:
+                raise ProblemError(
+                    f"map '{name}' takes no option '{key}' (options: {', '.join(accepted) or 'none'})",
+                    key=f"map.{key}",
+                    value=value,
+                )
+    built = factory(layout, **options)
     check_shape(built, layout, name)
     return built
 

@@ -109,8 +109,12 @@ class Platform:
             values[key] = number
         self.values: dict[str, float] = values
         self._prm = np.array([values[k] for k in self.parameters], dtype=float)
+        self.check()
 
     # -- what a plugin writes -------------------------------------------------------------
+    def check(self) -> None:
+        """Reject parameter values outside the model (raise :class:`ProblemError`); optional."""
+
     def fields(self, q: Sequence[Any], p: Any) -> Sequence[Sequence[Any]]:
         """The n × m matrix ``G(q)`` as SymPy expressions of ``q`` and ``p.<parameter>``."""
         raise NotImplementedError

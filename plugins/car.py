@@ -7,6 +7,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from mobile_ik.errors import ProblemError
 from mobile_ik.platforms import Platform, register_platform
 from mobile_ik.visuals import VisualPart, planar_transform, rotation_x, rotation_z
 
@@ -24,6 +25,10 @@ class Car(Platform):
     state = ("x", "y", "theta", "phi")
     controls = ("v", "steering_rate")
     parameters = {"length": 1.0}
+
+    def check(self) -> None:
+        if not self.values["length"] > 0:
+            raise ProblemError("the car's length must be > 0", key="length", value=self.values["length"])
 
     def fields(self, q, p):  # type: ignore[no-untyped-def]
         import sympy as sp  # only when the kernel is (re)generated, not at start-up

@@ -254,3 +254,20 @@ def test_plot_command_writes_the_figure_and_refuses_bad_input(tmp_path: Path, fi
     assert proc.returncode == 2 and "hovercraft" in proc.stderr and "car" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "alien.png").exists()
+
+
+@pytest.mark.parametrize(
+    ("changes", "words"),
+    [
+        ({"map": {"foo": 1}}, ["map.foo", "no option 'foo'", "joints"]),
+        ({"platform": {"length": 0.0}}, ["platform.length", "0.0", "> 0"]),
+        ({"controls": {"lambda0": [1e300, 1e300]}}, ["controls.lambda0", "cannot be integrated"]),
+    ],
+)
+def test_bad_options_and_unintegrable_starts(tmp_path: Path, capsys, changes, words) -> None:
+    code, err = _bad_inprocess(tmp_path, toml_text(**paper_tables(**changes)), capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "problem.toml" in lines[0], err
+    for word in words:
+        assert word in lines[0], (word, lines[0])
