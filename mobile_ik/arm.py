@@ -15,6 +15,8 @@ from .errors import URDFError
 
 __all__ = ["Arm"]
 
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
 FloatArray = NDArray[np.float64]
 
 
@@ -107,14 +109,9 @@ class Arm:
 
     def forward(self, x: Sequence[float] | FloatArray) -> tuple[FloatArray, FloatArray]:
         """Tip position and its Jacobian ``∂p/∂x`` (3 × p), both in the arm's base frame."""
-        x = np.asarray(x, dtype=float)
-        pin.computeJointJacobians(self.model, self.data, x)
-        pin.updateFramePlacements(self.model, self.data)
-        position = self.data.oMf[self.frame_id].translation.copy()
-        jac = pin.getFrameJacobian(
-            self.model, self.data, self.frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        )[:3].copy()
-        return position, jac
+        jac = pin.computeFrameJacobian(self.model, self.data, np.asarray(x, dtype=float), self.frame_id, _LWA)
+        # computeFrameJacobian has placed the frame too (data.oMf[frame_id])
+        return self.data.oMf[self.frame_id].translation.copy(), jac[:3]
 
     def position(self, x: Sequence[float] | FloatArray) -> FloatArray:
         """Tip position in the arm's base frame."""

@@ -56,8 +56,8 @@ class Evaluation:
     steps: int
 
     def __post_init__(self) -> None:
-        for name in ("z", "y", "J", "q_final", "S", "C", "D"):
-            getattr(self, name).setflags(write=False)
+        for array in (self.z, self.y, self.J, self.q_final, self.S, self.C, self.D):
+            array.setflags(write=False)
 
 
 class Kinematics:

@@ -94,9 +94,11 @@ class CouplingMap:
         """
         s = self._s
         w, w_prev = self.weight(z[s:]), self.weight(previous[s:])
-        if ((w > 0.0) == (w_prev > 0.0)).all():
+        if (w * w_prev > 0.0).all():
             return None
         changed = np.sign(w) != np.sign(w_prev)
+        if not changed.any():  # a product that underflowed
+            return None
         i = int(np.argmax(changed))
         name = self.layout.joint_names[self.joints[i]]
         return f"coupled joint '{name}' crossed w(x) = 0 (from {w_prev[i]:.6g} to {w[i]:.6g})"
