@@ -265,9 +265,9 @@ def serve(result: Result, *, port: int | None = None, **options: Any) -> Viewer:
 
     Args:
         result: a solve result.
-        port: TCP port.  ``None`` tries 7000 and the next few; a requested port that is in
-            use is replaced by the next free one, with a :class:`VizWarning` (also in
-            :attr:`Viewer.note`).  0 lets the system choose.
+        port: TCP port, default 7000.  A port in use is replaced by the next free one,
+            with a :class:`VizWarning` (also in :attr:`Viewer.note`).  0 lets the system
+            choose.
         **options: passed to :func:`scene`.
 
     Returns:
@@ -1010,7 +1010,7 @@ def _bind(port: int | None) -> tuple[list[Any], int, str | None]:
             raise ViewerError(f"cannot listen on 127.0.0.1:{candidate}: {exc.strerror or exc}") from None
         actual = int(sockets[0].getsockname()[1])
         note = None
-        if port is not None and port != 0 and actual != port:
-            note = f"port {port} is in use; the viewer is on port {actual} instead"
+        if first != 0 and actual != first:
+            note = f"port {first} is in use; the viewer is on port {actual} instead"
         return sockets, actual, note
     raise ViewerError(f"no free port on 127.0.0.1 from {first}")
