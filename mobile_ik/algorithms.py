@@ -154,27 +154,31 @@ def _continuous(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
         return Status.CONVERGED, "converged at the initial configuration"
     gamma = settings.gamma
     stop: list[_StopError] = []
-    last: dict[str, Any] = {}
+    #: every evaluation of the flow, by z: RK45's accepted points (FSAL) and event checks
+    #: reuse them instead of integrating the platform again
+    seen: dict[bytes, Evaluation] = {}
+
+    def evaluation(z: FloatArray) -> Evaluation:
+        key = z.tobytes()
+        if key not in seen:
+            seen[key] = run.evaluate(z)
+        return seen[key]
 
     def rhs(_theta: float, z: FloatArray) -> FloatArray:
         if stop:
             return np.zeros_like(z)
         try:
-            ev = run.evaluate(z) if not run.iterates or np.any(z != run.iterates[-1]) else run.evaluation
-            assert ev is not None
-            last["ev"] = ev
+            ev = evaluation(z)
             return -gamma * direction(hmap, ev, ev.y - target)
         except (_StopError, SingularError) as exc:
             stop.append(exc if isinstance(exc, _StopError) else _StopError(Status.SINGULAR, str(exc)))
             return np.zeros_like(z)
 
     def reached(_theta: float, z: FloatArray) -> float:
-        ev = last.get("ev")
-        if ev is None or np.any(ev.z != z):
-            try:
-                ev = run.kin.evaluate(z)
-            except IntegrationError:
-                return 1.0
+        try:
+            ev = evaluation(z)
+        except _StopError:
+            return 1.0
         return float(np.linalg.norm(ev.y - target)) - 0.5 * settings.tolerance
 
     reached.terminal = True  # type: ignore[attr-defined]
@@ -193,9 +197,8 @@ def _continuous(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
     for k in range(1, sol.t.size):
         if stop:
             break
-        z = sol.y[:, k]
         try:
-            err = run.accept(run.evaluate(z))
+            run.accept(evaluation(sol.y[:, k]))
         except _StopError as exc:
             stop.append(exc)
             break
@@ -206,7 +209,7 @@ def _continuous(run: _Run, settings: SolverSettings) -> tuple[Status, str]:
     if sol.t_events and sol.t_events[0].size:
         z = sol.y_events[0][0]
         if np.any(z != run.iterates[-1]):
-            run.accept(run.evaluate(z))
+            run.accept(evaluation(z))
     err = run.errors[-1]
     if err < settings.tolerance:
         return (
