@@ -90,7 +90,7 @@ def figure(result: Result, *, title: str | None = None, samples: int = SAMPLES) 
     axes = fig.subplots(2, 2)
     ax_path, ax_error, ax_controls, ax_inv = axes[0, 0], axes[0, 1], axes[1, 0], axes[1, 1]
 
-    t, q, y = trajectory(result, int(samples))
+    t, q, y = trajectory(result, int(samples), models=(platform, arm, basis))
     _path_panel(ax_path, result, platform, q, y)
     _error_panel(ax_error, result)
     _controls_panel(ax_controls, result, platform, basis, t)

@@ -203,7 +203,11 @@ def rebuild(result: Result) -> tuple[Platform, Arm, FourierBasis]:
 
 
 def trajectory(
-    result: Result, times: FloatArray | int = 101, *, tolerance: float = VERIFY_TOLERANCE
+    result: Result,
+    times: FloatArray | int = 101,
+    *,
+    tolerance: float = VERIFY_TOLERANCE,
+    models: tuple[Platform, Arm, FourierBasis] | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Platform and tool trajectories of a result, for plots and playback.
 
@@ -213,13 +217,15 @@ def trajectory(
         result: a result.
         times: sample times in ``[0, T]``, or their number (evenly spaced).
         tolerance: rtol = atol of the integration.
+        models: the result's ``(platform, arm, basis)`` from :func:`rebuild`, when the
+            caller already has them (otherwise they are rebuilt from the result).
 
     Returns:
         ``(t, q(t), y(t))`` with shapes (k,), (k, n), (k, 3).
     """
     from .arm import mount_transform
 
-    platform, arm, basis = rebuild(result)
+    platform, arm, basis = models if models is not None else rebuild(result)
     prob = result.problem
     q0 = np.asarray(prob["platform"]["q0"], dtype=float)
     mount = np.asarray(prob["arm"].get("mount", (0.0, 0.0, 0.0)), dtype=float)

@@ -448,6 +448,7 @@ class _Drawing:
             raise ResultFileError(f"cannot draw this result: {exc}") from None
         self.platform = platform
         self.arm = arm
+        self.basis = basis
         self.horizon = float(basis.horizon)
         self.offset = _translation(
             *np.asarray(result.problem["arm"].get("mount", (0.0, 0.0, 0.0)), dtype=float)
@@ -468,7 +469,12 @@ class _Drawing:
         self, times: FloatArray, result: Result | None = None
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         try:
-            return trajectory(result or self.result, times, tolerance=_DRAW_TOLERANCE)
+            return trajectory(
+                result or self.result,
+                times,
+                tolerance=_DRAW_TOLERANCE,
+                models=(self.platform, self.arm, self.basis),
+            )
         except (ValueError, FloatingPointError, ResultFileError) as exc:
             raise ResultFileError(f"cannot integrate the result's controls for drawing: {exc}") from None
 
