@@ -343,10 +343,24 @@ class Arm:
 
     def forward(self, x: Sequence[float] | FloatArray) -> tuple[FloatArray, FloatArray]:
         """Tip position and its Jacobian ``∂p/∂x`` (3 × p), both in the arm's base frame."""
+        _, position, jac = self.frame(x)
+        return position, jac[:3]
+
+    def frame(self, x: Sequence[float] | FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Tip orientation, position and Jacobian (6 × p: tip point velocity, then angular
+        velocity), all in the arm's base axes (Pinocchio's ``LOCAL_WORLD_ALIGNED``)."""
         data = self.data
         jac = pin.computeFrameJacobian(self.model, data, self.configuration(x), self.frame_id, _LWA)
         # computeFrameJacobian has placed the frame too (data.oMf[frame_id])
-        return data.oMf[self.frame_id].translation.copy(), jac[:3]
+        placement = data.oMf[self.frame_id]
+        return placement.rotation.copy(), placement.translation.copy(), jac
+
+    def placement(self, x: Sequence[float] | FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Tip orientation and position in the arm's base frame."""
+        data = self.data
+        pin.framesForwardKinematics(self.model, data, self.configuration(x))
+        placement = data.oMf[self.frame_id]
+        return placement.rotation.copy(), placement.translation.copy()
 
     def position(self, x: Sequence[float] | FloatArray) -> FloatArray:
         """Tip position in the arm's base frame."""

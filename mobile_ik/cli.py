@@ -100,6 +100,7 @@ def _summary(result: Result) -> str:
         f"iterations:     {result.iterations}",
         f"error:          {result.error:.6g}",
         f"verified error: {verified}  (SciPy DOP853, rtol = atol = 1e-13)",
+        *_pose_lines(result),
         f"lambda:         {_fmt(result.lam)}",
         f"x:              {_fmt(result.x)}",
         f"q(T):           {_fmt(result.q_final)}",
@@ -112,6 +113,20 @@ def _summary(result: Result) -> str:
     if len(result.events) > 5:
         lines.append(f"note:           … and {len(result.events) - 5} more events")
     return "\n".join(lines)
+
+
+def _pose_lines(result: Result) -> list[str]:
+    """The position and orientation errors of a pose task, each with its re-check."""
+    if result.orientation_error is None:
+        return []
+
+    def checked(value: float | None) -> str:
+        return "" if value is None else f"  (verified {value:.6g})"
+
+    return [
+        f"position:       {result.position_error:.6g} m{checked(result.verified_position_error)}",
+        f"orientation:    {result.orientation_error:.6g} rad{checked(result.verified_orientation_error)}",
+    ]
 
 
 class ProgressLine:

@@ -94,6 +94,11 @@ class Entry:
     kind: str = ""
 
 
+def _rotation(problem: Problem) -> list[list[float]] | None:
+    """A pose task's orientation as written: its rotation matrix (any given form converts to it)."""
+    return None if problem.orientation is None else problem.orientation.tolist()
+
+
 #: The problem file's tables and keys (the ``[solver]`` table is the settings' fields).
 SCHEMA: tuple[Entry, ...] = (
     Entry("platform", "name", "platform", lambda p: p.platform.name, required=True, kind="string"),
@@ -108,6 +113,9 @@ SCHEMA: tuple[Entry, ...] = (
     Entry("controls", "harmonics", "harmonics", lambda p: list(p.basis.harmonics), required=True),
     Entry("controls", "lambda0", "lambda0", lambda p: p.lambda0.tolist(), required=True),
     Entry("task", "target", "target", lambda p: p.target.tolist(), required=True),
+    Entry("task", "quaternion", "quaternion", lambda p: None),
+    Entry("task", "rpy", "rpy", lambda p: None),
+    Entry("task", "rotation", "rotation", _rotation),
     Entry("map", "name", "map", lambda p: (p.map_spec or {}).get("name")),
 )
 #: Tables whose other keys are a plugin's options, and the argument that takes them.
@@ -303,6 +311,10 @@ def result_to_dict(result: Result) -> dict[str, Any]:
         "iterations": result.iterations,
         "error": result.error,
         "verified_error": result.verified_error,
+        "position_error": result.position_error,
+        "orientation_error": result.orientation_error,
+        "verified_position_error": result.verified_position_error,
+        "verified_orientation_error": result.verified_orientation_error,
         "seconds": result.seconds,
         "message": result.message,
         "events": list(result.events),
@@ -398,9 +410,17 @@ def result_from_dict(data: Any, *, source: str = "") -> Result:
             seconds=reader.real("seconds"),
             problem=problem,
             settings=settings,
-            verified_error=None if data.get("verified_error") is None else reader.real("verified_error"),
+            verified_error=reader.optional_real("verified_error"),
             iterate_index=index,
+            # results written before pose tasks: the error of a position task is its position error
+            position_error=reader.real("position_error" if "position_error" in data else "error"),
+            orientation_error=reader.optional_real("orientation_error"),
+            verified_position_error=reader.optional_real("verified_position_error"),
+            verified_orientation_error=reader.optional_real("verified_orientation_error"),
         )
+        if (result.orientation_error is None) != (problem.orientation is None):
+            what = "a pose task needs" if problem.orientation is not None else "a position task has no"
+            raise ProblemError(f"{what} an orientation error", key="orientation_error")
     except ProblemError as exc:
         value = "" if exc.value is None else f", value {exc.value!r}"
         raise ResultFileError(f"{where}: key '{exc.key}'{value}: {exc.reason}") from None
@@ -482,6 +502,10 @@ class _Reader:
             return float(value)
         except OverflowError:
             raise ProblemError("must be a finite number", key=key, value=value) from None
+
+    def optional_real(self, key: str) -> float | None:
+        """A number, or None where the key is absent or null."""
+        return None if self.data.get(key) is None else self.real(key)
 
     def _array(self, key: str, value: Any, allow_null: bool) -> FloatArray:
         if not isinstance(value, list) or len(value) > MAX_VECTOR_LENGTH * 100:

@@ -17,6 +17,7 @@ from .arm import Arm
 from .controls import FourierBasis
 from .errors import MobileIKError
 from .platforms import Platform
+from .tasks import Task
 
 if TYPE_CHECKING:
     from .problem import Problem
@@ -103,16 +104,43 @@ class MobileManipulator:
 
     def tool(self, q: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``k(q, x)`` with ``C = ∂k/∂q`` (3 × n) and ``D = ∂k/∂x`` (3 × p), world frame."""
+        _, y, C, D = self.tool_frame(q, x)
+        return y, C[:3], D[:3]
+
+    def tool_frame(
+        self, q: FloatArray, x: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The tool's orientation ``R`` and position ``k`` at ``(q, x)``, and the Jacobians of
+        its motion: ``(k̇; ω) = C q̇ + D ẋ`` in world axes, ``C`` 6 × n and ``D`` 6 × p.
+
+        The platform turns the arm base about the vertical only: ``ω = θ̇ e_z`` and
+        ``k̇ = (ṗx, ṗy, 0) + θ̇ e_z × (k − p)`` (docs/design.md §1.8).
+        """
         px, py, heading = self.platform.mount_pose(q)
-        local, jac = self.arm.forward(x)
+        rotation, local, jac = self.arm.frame(x)
         if self.mount_rotation is not None:
-            local, jac = self.mount_rotation @ local, self.mount_rotation @ jac
+            rotation = self.mount_rotation @ rotation
+            local = self.mount_rotation @ local
+            jac = np.vstack([self.mount_rotation @ jac[:3], self.mount_rotation @ jac[3:]])
         c, s = math.cos(heading), math.sin(heading)
         R = np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
         rv = R @ (self.mount + local)
         y = rv + (px, py, 0.0)
-        d_pose = np.array(((1.0, 0.0, -rv[1]), (0.0, 1.0, rv[0]), (0.0, 0.0, 0.0)))
-        return y, d_pose @ self.platform.mount_pose_jacobian(q), R @ jac
+        d_pose = np.zeros((6, 3))
+        d_pose[:3] = ((1.0, 0.0, -rv[1]), (0.0, 1.0, rv[0]), (0.0, 0.0, 0.0))
+        d_pose[5, 2] = 1.0
+        D = np.empty_like(jac)
+        D[:3], D[3:] = R @ jac[:3], R @ jac[3:]
+        return R @ rotation, y, d_pose @ self.platform.mount_pose_jacobian(q), D
+
+    def tool_poses(self, qs: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Tool orientations (k × 3 × 3) and positions (k × 3) for platform states ``qs`` and
+        fixed joints ``x``."""
+        rotation, local = self.arm.placement(x)
+        transforms = [self.base_transform(q) for q in qs]
+        rotations = np.array([T[:3, :3] @ rotation for T in transforms]).reshape(len(transforms), 3, 3)
+        positions = np.array([T[:3, :3] @ local + T[:3, 3] for T in transforms]).reshape(len(transforms), 3)
+        return rotations, positions
 
     def tool_positions(self, qs: FloatArray, x: FloatArray) -> FloatArray:
         """Tool positions for platform states ``qs`` (k × n) and fixed joints ``x``, shape (k, 3)."""
@@ -126,26 +154,31 @@ class Evaluation:
 
     Attributes:
         z: the endogenous configuration ``(λ, x)``.
-        y: ``K(z)``, the tool position at time T (world frame), shape (r,).
-        J: the analytic Jacobian ``[C S(T), D]``, shape (r, s + p) (eq. 3).
+        y: ``K(z)``, the tool position at time T (world frame), shape (3,).
+        e: the task error at time T, shape (r,): ``y − y_d`` for a position task,
+            ``log6(T_d⁻¹ T)`` for a pose task (:class:`mobile_ik.tasks.Task`).
+        J: its analytic Jacobian ``∂e/∂z = [C S(T), D]``, shape (r, s + p) (eq. 3).
         q_final: platform state ``q(T)``.
         S: sensitivity ``∂q(T)/∂λ``, shape (n, s).
-        C: ``∂k/∂q`` at ``q(T)``, shape (r, n).
-        D: ``∂k/∂x``, shape (r, p).
+        C: ``∂e/∂q`` at ``q(T)``, shape (r, n).
+        D: ``∂e/∂x``, shape (r, p).
         steps: integrator steps taken.
+        rotation: the tool orientation at time T (world frame), 3 × 3.
     """
 
     z: FloatArray
     y: FloatArray
+    e: FloatArray
     J: FloatArray
     q_final: FloatArray
     S: FloatArray
     C: FloatArray
     D: FloatArray
     steps: int
+    rotation: FloatArray
 
     def __post_init__(self) -> None:
-        for array in (self.z, self.y, self.J, self.q_final, self.S, self.C, self.D):
+        for array in (self.z, self.y, self.e, self.J, self.q_final, self.S, self.C, self.D, self.rotation):
             array.setflags(write=False)
 
 
@@ -160,6 +193,7 @@ class Kinematics:
         manipulator: platform, mount and arm.
         basis: the control basis (its ``m`` equals the platform's).
         q0: initial platform state.
+        task: the target at time T (its error and Jacobian are evaluated).
         rtol: relative local-error tolerance of the integrator.
         atol: absolute local-error tolerance of the integrator.
     """
@@ -170,6 +204,7 @@ class Kinematics:
         basis: FourierBasis,
         q0: Sequence[float] | FloatArray,
         *,
+        task: Task,
         rtol: float = DEFAULT_RTOL,
         atol: float = DEFAULT_ATOL,
     ) -> None:
@@ -179,6 +214,7 @@ class Kinematics:
         self.arm = manipulator.arm
         self.basis = basis
         self.q0 = np.asarray(q0, dtype=float)
+        self.task = task
         self.mount = manipulator.mount
         self.rtol = float(rtol)
         self.atol = float(atol)
@@ -210,8 +246,8 @@ class Kinematics:
 
     @property
     def r(self) -> int:
-        """Task dimension (tool position: 3)."""
-        return 3
+        """Task dimension: 3 (position) or 6 (pose)."""
+        return self.task.r
 
     def split(self, z: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``z ↦ (λ, x)``."""
@@ -244,15 +280,18 @@ class Kinematics:
         return out[:n], out[n:].reshape(n, self._s), steps
 
     def evaluate(self, z: Sequence[float] | FloatArray) -> Evaluation:
-        """Evaluate ``K``, ``J`` and their parts at ``z = (λ, x)``."""
+        """Evaluate ``K``, the task error, ``J`` and their parts at ``z = (λ, x)``."""
         z = np.array(z, dtype=float)
         lam, x = self.split(z)
         q_final, S, steps = self.integrate(lam)
-        y, C, D = self.manipulator.tool(q_final, x)
-        J = np.empty((3, self._s + D.shape[1]))
+        rotation, y, C6, D6 = self.manipulator.tool_frame(q_final, x)
+        n = self._n
+        e, motion = self.task.error(rotation, y, np.hstack([C6, D6]))
+        C, D = motion[:, :n], motion[:, n:]
+        J = np.empty((e.size, self._s + D.shape[1]))
         np.matmul(C, S, out=J[:, : self._s])
         J[:, self._s :] = D
-        return Evaluation(z=z, y=y, J=J, q_final=q_final, S=S, C=C, D=D, steps=steps)
+        return Evaluation(z=z, y=y, e=e, J=J, q_final=q_final, S=S, C=C, D=D, steps=steps, rotation=rotation)
 
     def __call__(self, z: Sequence[float] | FloatArray) -> FloatArray:
         """``K(z)``, the tool position at time T."""

@@ -290,11 +290,13 @@ def held_joints(layout: Layout, hold: Sequence[int | str] | None, coupled: Seque
     """
     extra = layout.p - layout.r
     if extra < 0:
+        remedy = "choose an arm with more joints ([arm] urdf)"
+        if layout.r == 6:
+            remedy += " or give the position alone (no [task] quaternion, rpy or rotation)"
         raise ProblemError(
-            f"the arm has p = {layout.p} joints, fewer than the task's r = {layout.r} coordinates: the "
-            "extended Jacobian cannot be square; choose an arm with more joints ([arm] urdf)",
+            f"the arm has p = {layout.p} joints, fewer than the task's r = {layout.r} coordinates: "
+            f"this map cannot make the extended Jacobian square; {remedy}",
             key="name",
-            value=layout.p,
         )
     uncoupled = [j for j in range(layout.p) if j not in coupled]
     if hold is None:

@@ -24,6 +24,7 @@ from .errors import ProblemError, UnknownNameError
 from .kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Kinematics, MobileManipulator
 from .maps import AugmentingMap, Layout, check_shape, make_map, map_spec
 from .platforms import Platform, make_platform
+from .tasks import Task, target_rotation
 from .validate import number, vector, whole_number
 
 __all__ = ["LIMITS", "Problem"]
@@ -65,6 +66,8 @@ class Problem:
         map: the augmenting map (an object with ``value`` and ``jacobian``); None only for
             a problem read back from a result whose map declared no spec.
         source: where the problem was read from.
+        orientation: desired tool orientation ``R_d`` (3 × 3, world frame) of a pose task,
+            or None for a position task.
     """
 
     platform: Platform
@@ -78,10 +81,13 @@ class Problem:
     map: AugmentingMap | None
     source: str = field(default="<python>", compare=False)
     mount_rpy: FloatArray = field(default_factory=lambda: np.zeros(3))
+    orientation: FloatArray | None = None
 
     def __post_init__(self) -> None:
         for array in (self.q0, self.x0, self.lambda0, self.target, self.mount, self.mount_rpy):
             array.setflags(write=False)
+        if self.orientation is not None:
+            self.orientation.setflags(write=False)
 
     @classmethod
     def create(
@@ -95,6 +101,9 @@ class Problem:
         harmonics: Sequence[int],
         lambda0: Sequence[float] | FloatArray,
         target: Sequence[float] | FloatArray,
+        quaternion: Sequence[float] | FloatArray | None = None,
+        rpy: Sequence[float] | FloatArray | None = None,
+        rotation: Sequence[Sequence[float]] | FloatArray | None = None,
         horizon: float = 1.0,
         mount: Sequence[float] | FloatArray = (0.0, 0.0, 0.0),
         mount_rpy: Sequence[float] | FloatArray = (0.0, 0.0, 0.0),
@@ -105,6 +114,10 @@ class Problem:
         source: str = "<python>",
     ) -> Problem:
         """Validate and assemble a problem.
+
+        ``target`` is the tool position at time T; an orientation — at most one of
+        ``quaternion`` ``(x, y, z, w)``, ``rpy`` (roll, pitch, yaw) or ``rotation`` (3 × 3) —
+        makes it a pose task (r = 6, :mod:`mobile_ik.tasks`).
 
         Raises:
             ProblemError: naming the offending argument (``key``) and value.
@@ -137,7 +150,8 @@ class Problem:
         target_ = vector(target, "target", 3)
         mount_ = vector(mount, "mount", 3, " (dx, dy, dz)")
         rpy_ = vector(mount_rpy, "mount_rpy", 3, " (roll, pitch, yaw)")
-        layout = Layout(basis, tuple(arm.joint_names))
+        orientation = target_rotation(quaternion, rpy, rotation)
+        layout = Layout(basis, tuple(arm.joint_names), 3 if orientation is None else 6)
         hmap: AugmentingMap | None
         if isinstance(map, str):
             try:
@@ -150,7 +164,7 @@ class Problem:
             with _argument("map_options"):
                 check_shape(map, layout)
             hmap = map
-        problem = cls(plat, arm, basis, q0_, x0_, lam_, target_, mount_, hmap, source, rpy_)
+        problem = cls(plat, arm, basis, q0_, x0_, lam_, target_, mount_, hmap, source, rpy_, orientation)
         domain_error = getattr(hmap, "domain_error", None)
         reason = domain_error(problem.z0) if domain_error is not None else None
         if reason:
@@ -161,12 +175,17 @@ class Problem:
     @property
     def layout(self) -> Layout:
         """Shape of ``z``."""
-        return Layout(self.basis, tuple(self.arm.joint_names))
+        return Layout(self.basis, tuple(self.arm.joint_names), self.task.r)
 
     @property
     def z0(self) -> FloatArray:
         """The initial endogenous configuration ``(λ0, x0)``."""
         return np.concatenate([self.lambda0, self.x0])
+
+    @cached_property
+    def task(self) -> Task:
+        """The target at time T: the position, and the orientation of a pose task."""
+        return Task(self.target, self.orientation)
 
     @cached_property
     def manipulator(self) -> MobileManipulator:
@@ -180,7 +199,7 @@ class Problem:
 
     def kinematics(self, *, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL) -> Kinematics:
         """The kinematics of this problem at the given integrator accuracy."""
-        return Kinematics(self.manipulator, self.basis, self.q0, rtol=rtol, atol=atol)
+        return Kinematics(self.manipulator, self.basis, self.q0, task=self.task, rtol=rtol, atol=atol)
 
     def replace(self, **changes: Any) -> Problem:
         """A problem with some arrays changed (``q0``, ``x0``, ``lambda0``, ``target``), re-validated."""
@@ -197,13 +216,15 @@ class Problem:
             mount=self.mount,
             mount_rpy=self.mount_rpy,
             map=self.map,
+            rotation=self.orientation,
             source=self.source,
             **args,
         )
 
     def structure(self) -> tuple[Any, ...]:
         """What this problem shares with every :meth:`replace` of it: all but ``q0``, ``x0``,
-        ``lambda0`` and ``target`` (hashable; equal for equal platforms, arms, bases, mounts, maps)."""
+        ``lambda0`` and ``target`` (hashable; equal for equal platforms, arms, bases, mounts,
+        target orientations and maps)."""
         plat = self.platform
         return (
             type(plat),
@@ -214,6 +235,7 @@ class Problem:
             self.basis,
             self.mount.tobytes(),
             self.mount_rpy.tobytes(),
+            None if self.orientation is None else self.orientation.tobytes(),
             repr(self.map_spec) if self.map_spec is not None else id(self.map),
         )
 

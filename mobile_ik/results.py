@@ -39,7 +39,8 @@ class Result:
     Attributes:
         status: how the solve ended.
         iterations: iterations done (accepted steps of the continuous algorithm).
-        error: ``|K(z) − y_d|`` at the returned iterate, by the solver's integrator.
+        error: ``|e|`` at the returned iterate, by the solver's integrator: ``|K(z) − y_d|``
+            for a position task, ``|log6(T_d⁻¹ T)|`` for a pose task (the tolerance applies to it).
         error_history: the error at every iterate, the initial one first.
         lam: control coefficients λ.
         x: joint positions.
@@ -57,6 +58,11 @@ class Result:
         verified_error: the error re-checked by :func:`verify`, when it ran.
         iterate_index: the iteration number of each row of ``iterates`` when a long solve
             kept only some of them (None: every iterate is kept, row k is iteration k).
+        position_error: ``|p − p_d|`` of the tool at the returned iterate, metres.
+        orientation_error: the angle between the tool's and the target's orientation,
+            radians (None for a position task).
+        verified_position_error: ``position_error`` re-checked by :func:`verify`.
+        verified_orientation_error: ``orientation_error`` re-checked by :func:`verify`.
     """
 
     status: Status
@@ -76,6 +82,10 @@ class Result:
     settings: SolverSettings = field(repr=False)
     verified_error: float | None = None
     iterate_index: NDArray[np.int64] | None = field(default=None, repr=False)
+    position_error: float = float("nan")
+    orientation_error: float | None = None
+    verified_position_error: float | None = None
+    verified_orientation_error: float | None = None
 
     @property
     def converged(self) -> bool:
@@ -150,11 +160,18 @@ def trajectory(
     return simulate(result.problem, result.z, times, tolerance=tolerance)
 
 
-def verified_error(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> tuple[float, FloatArray]:
-    """``|K(z) − y_d|`` and ``q(T)`` re-integrated independently (SciPy DOP853)."""
-    ends = np.array([0.0, result.problem.basis.horizon])
-    _, qs, ys = simulate(result.problem, result.z, ends, tolerance=tolerance)
-    return float(np.linalg.norm(ys[-1] - result.problem.target)), qs[-1]
+def verified_errors(
+    result: Result, *, tolerance: float = VERIFY_TOLERANCE
+) -> tuple[float, float, float | None, FloatArray]:
+    """The task error, position error, orientation error and ``q(T)``, re-integrated
+    independently (SciPy DOP853) and the tool placed by Pinocchio."""
+    problem = result.problem
+    ends = np.array([0.0, problem.basis.horizon])
+    _, qs, _ = simulate(problem, result.z, ends, tolerance=tolerance)
+    rotations, positions = problem.manipulator.tool_poses(qs[-1:], result.x)
+    task = problem.task
+    error = float(np.linalg.norm(task.residual(rotations[0], positions[0])))
+    return error, task.position_error(positions[0]), task.orientation_error(rotations[0]), qs[-1]
 
 
 def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
@@ -162,13 +179,23 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
 
     The platform is re-integrated with SciPy's DOP853 at ``rtol = atol = tolerance``
     from the plain-Python vector fields, and the tool placed by Pinocchio's forward
-    kinematics: no part of the solver's compiled kernel is used.  A configuration that
-    cannot be integrated (non-finite, or a blow-up) verifies as NaN.
+    kinematics: no part of the solver's compiled kernel is used.  The position and
+    orientation errors are re-checked too.  A configuration that cannot be integrated
+    (non-finite, or a blow-up) verifies as NaN.
     """
+    nan = float("nan")
+    orientation = None if result.problem.orientation is None else nan
     if not np.isfinite(result.z).all():
-        return replace(result, verified_error=float("nan"))
+        return replace(
+            result, verified_error=nan, verified_position_error=nan, verified_orientation_error=orientation
+        )
     try:
-        err, _ = verified_error(result, tolerance=tolerance)
+        error, position, orientation, _ = verified_errors(result, tolerance=tolerance)
     except IntegrationError:
-        err = float("nan")
-    return replace(result, verified_error=err)
+        error = position = nan
+    return replace(
+        result,
+        verified_error=error,
+        verified_position_error=position,
+        verified_orientation_error=orientation,
+    )

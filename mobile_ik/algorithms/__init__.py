@@ -298,4 +298,6 @@ def solve(
         problem=problem,
         settings=settings,
         iterate_index=index,
+        position_error=problem.task.position_error(ev.y),
+        orientation_error=problem.task.orientation_error(ev.rotation),
     )

@@ -73,7 +73,6 @@ class Run:
     def __post_init__(self) -> None:
         self.domain = self.hmap if isinstance(self.hmap, Domain) else None
         self.solve_extended: ExtendedSolver = solver_for(self.hmap)
-        self.target = self.problem.target
 
     @property
     def iterations(self) -> int:
@@ -87,10 +86,11 @@ class Run:
         return self.evaluation.z
 
     def error_vector(self, evaluation: Evaluation | None = None) -> FloatArray:
-        """``e = K(z) − y_d`` at ``evaluation`` (default: the last accepted one)."""
+        """The task error ``e`` at ``evaluation`` (default: the last accepted one): ``K(z) − y_d``
+        for a position task, ``log6(T_d⁻¹ T)`` for a pose task."""
         ev = evaluation or self.evaluation
         assert ev is not None
-        return ev.y - self.target
+        return ev.e
 
     def h_residual(self, z: FloatArray) -> FloatArray:
         """``H(z) − level``."""
@@ -121,7 +121,7 @@ class Run:
 
     def accept(self, evaluation: Evaluation) -> float:
         """Record ``evaluation`` as the next iterate; return its task error ``|e|``."""
-        e = evaluation.y - self.target
+        e = evaluation.e
         err = math.sqrt(float(e @ e))
         if self.errors and not err < DIVERGENCE_FACTOR * max(self.errors[0], 1.0):
             raise StopError(Status.DIVERGED, f"the task error grew to {err:.3g}")

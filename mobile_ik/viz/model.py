@@ -44,6 +44,12 @@ class _Model:
         self.platform: Any = problem.platform
         self.arm = problem.arm
         self.target = np.asarray(problem.target, dtype=float)
+        #: the target's 4 × 4 pose of a pose task, None for a position task
+        self.target_pose: FloatArray | None = None
+        if problem.orientation is not None:
+            self.target_pose = np.eye(4)
+            self.target_pose[:3, :3] = problem.orientation
+            self.target_pose[:3, 3] = self.target
         self.horizon = float(problem.basis.horizon)
         self.s = int(problem.basis.size)  # z[:s] is λ, z[s:] is x
         self.package_dirs = tuple(Path(d) for d in package_dirs)
@@ -86,6 +92,13 @@ class _Model:
         """The platform's mount pose on the ground (just above it, so that the grid does not hide it)."""
         poses = np.array([self.platform.mount_pose(q) for q in qs], dtype=float)
         return np.column_stack([poses[:, 0], poses[:, 1], np.full(len(poses), 0.005)])
+
+    def tip_placement(self, x: FloatArray) -> FloatArray:
+        """4 × 4 placement of the tip frame in the arm's base frame at joint positions ``x``."""
+        rotation, position = self.arm.placement(x)
+        out = np.eye(4)
+        out[:3, :3], out[:3, 3] = rotation, position
+        return out
 
     def joint_placements(self, x: FloatArray) -> list[FloatArray]:
         """4 × 4 placement of every joint (0 is the base) in the arm's base frame at joint positions ``x``."""

@@ -48,6 +48,8 @@ _VIEW = np.array([0.25, -1.0, 0.6]) / np.linalg.norm([0.25, -1.0, 0.6])
 _TOOL_PATH_COLOUR = 0xF28C28
 _PLATFORM_PATH_COLOUR = 0x2060C0
 _TARGET_COLOUR = 0xD02020
+#: Length of the axes drawn for a pose target and the tip frame, metres.
+_TRIAD_LENGTH = 0.25
 
 
 @dataclass(frozen=True)
@@ -181,6 +183,9 @@ class _SceneWriter:
         target = model.target
         self.sphere("target", 0.06, _TARGET_COLOUR, translation=target)
         self.line("target_drop", np.array([[target[0], target[1], 0.0], target]), _TARGET_COLOUR, opacity=0.5)
+        if model.target_pose is not None:  # a pose task: the target's axes, and the tip's along the motion
+            self.triad("target_frame", model.target_pose)
+            self.triad("motion/mount/tip_frame", model.tip_placement(model.result.x))
         t, qs, ys = model.motion(np.linspace(0.0, model.horizon, samples))
         ground = model.ground_path(qs)
         self.line("motion/tool_path", ys, _TOOL_PATH_COLOUR)
@@ -285,6 +290,13 @@ class _SceneWriter:
 
         self._set(path, mg.Sphere(radius), mg.MeshLambertMaterial(color=colour))
         self.transform(path, _translation(*translation))
+
+    def triad(self, path: str, pose: FloatArray) -> None:
+        """The axes of a frame (x red, y green, z blue), :data:`_TRIAD_LENGTH` long, at ``pose``."""
+        import meshcat.geometry as mg
+
+        self._set(path, mg.triad(_TRIAD_LENGTH))
+        self.transform(path, pose)
 
     def line(self, path: str, points: FloatArray, colour: int, *, opacity: float = 1.0) -> None:
         import meshcat.geometry as mg
