@@ -107,6 +107,7 @@ class _Base:
             "x0": problem.x0,
             "lambda0": problem.lambda0,
             "target": problem.target,
+            "rotation": problem.orientation,
             "source": problem.source,
         }
         return cls(args, str(problem.arm.path), problem.arm.tip, problem.arm.text, dict(problem.arm.lock))
