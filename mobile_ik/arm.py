@@ -303,6 +303,26 @@ class Arm:
         self._one_v = np.array([jt.idx_v for jt in joints if jt.nq == 1], dtype=np.intp)
         self._circle_q = np.array([jt.idx_q for jt in joints if jt.nq == 2], dtype=np.intp)
         self._circle_v = np.array([jt.idx_v for jt in joints if jt.nq == 2], dtype=np.intp)
+        #: the joints' position limits in the order of ``x`` (a continuous joint has none: ±∞)
+        self.lower = np.full(self.p, -np.inf)
+        self.upper = np.full(self.p, np.inf)
+        self.lower[self._one_v] = self.model.lowerPositionLimit[self._one_q]
+        self.upper[self._one_v] = self.model.upperPositionLimit[self._one_q]
+        for array in (self.lower, self.upper):
+            array.setflags(write=False)
+        #: which joints are continuous (their angles are reported wrapped to (−π, π])
+        self.continuous = np.zeros(self.p, dtype=bool)
+        self.continuous[self._circle_v] = True
+        self.continuous.setflags(write=False)
+        crossed = np.flatnonzero(self.lower > self.upper)
+        if crossed.size:
+            j = int(crossed[0])
+            raise URDFError(
+                f"joint '{self.joint_names[j]}' has lower limit {self.lower[j]:g} > upper limit "
+                f"{self.upper[j]:g}",
+                key="urdf",
+                value=str(self.path),
+            )
 
     @property
     def data(self) -> Any:

@@ -108,6 +108,7 @@ class _Base:
             "lambda0": problem.lambda0,
             "target": problem.target,
             "rotation": problem.orientation,
+            "limits": problem.limits,
             "source": problem.source,
         }
         return cls(args, str(problem.arm.path), problem.arm.tip, problem.arm.text, dict(problem.arm.lock))

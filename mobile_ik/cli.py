@@ -107,6 +107,7 @@ def _summary(result: Result) -> str:
         f"final drift:    {result.final_drift:.6g}  (|H(z) - H(z0)| at the solution: "
         f"{'repeatable' if result.repeatable else 'not repeatable'})",
         f"manifold drift: {result.manifold_drift:.6g}  (max |H(z) - H(z0)| over the iterates)",
+        *_limit_lines(result),
         f"solve time:     {result.seconds:.4f} s",
     ]
     lines += [f"note:           {printable(event)}" for event in result.events[:5]]
@@ -127,6 +128,16 @@ def _pose_lines(result: Result) -> list[str]:
         f"position:       {result.position_error:.6g} m{checked(result.verified_position_error)}",
         f"orientation:    {result.orientation_error:.6g} rad{checked(result.verified_orientation_error)}",
     ]
+
+
+def _limit_lines(result: Result) -> list[str]:
+    """What is outside the joint limits or the platform's state bounds (limits = ignore: nothing)."""
+    mode = result.limits_mode
+    if mode == "ignore":
+        return [f"limits:         not checked (limits = {mode})"]
+    if not result.limits:
+        return [f"limits:         all within (limits = {mode})"]
+    return [f"limits:         {printable(str(violation))}" for violation in result.limits]
 
 
 class ProgressLine:

@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 from ._io import atomic_writer
 from .arm import Arm
 from .errors import ProblemError, ResultFileError
+from .limits import MODES, Violation
 from .problem import Problem
 from .validate import MAX_VECTOR_LENGTH
 
@@ -109,6 +110,7 @@ SCHEMA: tuple[Entry, ...] = (
     Entry("arm", "mount", "mount", lambda p: p.mount.tolist()),
     Entry("arm", "mount_rpy", "mount_rpy", lambda p: p.mount_rpy.tolist() if p.mount_rpy.any() else None),
     Entry("arm", "lock", "lock", lambda p: dict(p.arm.lock) or None),
+    Entry("arm", "limits", "limits", lambda p: p.limits, kind="string"),
     Entry("controls", "horizon", "horizon", lambda p: p.basis.horizon),
     Entry("controls", "harmonics", "harmonics", lambda p: list(p.basis.harmonics), required=True),
     Entry("controls", "lambda0", "lambda0", lambda p: p.lambda0.tolist(), required=True),
@@ -315,6 +317,8 @@ def result_to_dict(result: Result) -> dict[str, Any]:
         "orientation_error": result.orientation_error,
         "verified_position_error": result.verified_position_error,
         "verified_orientation_error": result.verified_orientation_error,
+        "limits_mode": result.limits_mode,
+        "limits": [violation.to_dict() for violation in result.limits],
         "seconds": result.seconds,
         "message": result.message,
         "events": list(result.events),
@@ -417,6 +421,9 @@ def result_from_dict(data: Any, *, source: str = "") -> Result:
             orientation_error=reader.optional_real("orientation_error"),
             verified_position_error=reader.optional_real("verified_position_error"),
             verified_orientation_error=reader.optional_real("verified_orientation_error"),
+            # results written before limits were checked: the paper's algorithms' default
+            limits=_violations(data.get("limits", []), problem),
+            limits_mode=reader.choice("limits_mode", list(MODES)) if "limits_mode" in data else "check",
         )
         if (result.orientation_error is None) != (problem.orientation is None):
             what = "a pose task needs" if problem.orientation is not None else "a position task has no"
@@ -465,6 +472,35 @@ def _result_problem(data: Mapping[str, Any], where: str) -> tuple[Problem, Solve
     except ProblemError as exc:
         raise exc.with_key(f"solver.{exc.key}") from None
     return problem, settings
+
+
+def _violations(value: Any, problem: Problem) -> tuple[Violation, ...]:
+    """A result's ``limits`` entry, checked: a list of violations of the problem's joints and states."""
+    if not isinstance(value, list) or len(value) > problem.arm.p + problem.platform.n:
+        raise ProblemError("must be a list of violations, one per joint or state at most", key="limits")
+    out = []
+    for i, item in enumerate(value):
+        key = f"limits[{i}]"
+        if not isinstance(item, dict) or item.get("kind") not in ("joint", "state"):
+            raise ProblemError("must be a table with kind 'joint' or 'state'", key=key, value=item)
+        names = problem.arm.joint_names if item["kind"] == "joint" else list(problem.platform.state)
+        if item.get("name") not in names:
+            raise ProblemError(
+                f"names no {item['kind']} of the problem", key=f"{key}.name", value=item.get("name")
+            )
+        reader = _Reader(item)
+        time = reader.optional_real("time")
+        out.append(
+            Violation(
+                item["kind"],
+                item["name"],
+                reader.real("value"),
+                reader.real("lower"),
+                reader.real("upper"),
+                time,
+            )
+        )
+    return tuple(out)
 
 
 class _Reader:

@@ -279,6 +279,29 @@ class Kinematics:
         # ``out`` is a fresh array: its two views are handed out without copying
         return out[:n], out[n:].reshape(n, self._s), steps
 
+    def states(self, lam: FloatArray, times: FloatArray) -> FloatArray:
+        """Platform states ``q(t)`` at ``times`` (within ``[0, T]``) under ``u = P(t) λ``, by the
+        compiled integrator (one integration from 0 per time), shape (k, n).
+
+        Raises:
+            IntegrationError: as :meth:`integrate`.
+        """
+        prm = self._prm.copy()
+        prm[self._lam_at :] = lam
+        work = np.empty(self._work_size)
+        out = np.empty((len(times), self._n))
+        for k, t in enumerate(times):
+            if t <= 0.0:
+                out[k] = self.q0
+                continue
+            y, status, _ = _kernel.integrate(
+                self._rhs, self._y0, float(t), prm, work, self.rtol, self.atol, self.max_steps
+            )
+            if status != _kernel.OK:
+                raise IntegrationError(f"platform integration to t = {t:g} failed")
+            out[k] = y[: self._n]
+        return out
+
     def evaluate(self, z: Sequence[float] | FloatArray) -> Evaluation:
         """Evaluate ``K``, the task error, ``J`` and their parts at ``z = (λ, x)``."""
         z = np.array(z, dtype=float)

@@ -144,6 +144,11 @@ class Platform:
         """Planar pose ``(x, y, heading)`` of the arm mount, as SymPy expressions."""
         raise NotImplementedError
 
+    def state_bounds(self) -> Mapping[str, tuple[float, float]]:
+        """Bounds ``(lower, upper)`` on states, by state name, that the trajectory ``q(t)``
+        should respect (checked and reported, :mod:`mobile_ik.limits`); optional, default none."""
+        return {}
+
     # -- sizes ----------------------------------------------------------------------------
     @property
     def n(self) -> int:

@@ -22,6 +22,7 @@ from .arm import Arm
 from .controls import FourierBasis
 from .errors import ProblemError, UnknownNameError
 from .kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Kinematics, MobileManipulator
+from .limits import MODES
 from .maps import AugmentingMap, Layout, check_shape, make_map, map_spec
 from .platforms import Platform, make_platform
 from .tasks import Task, target_rotation
@@ -68,6 +69,8 @@ class Problem:
         source: where the problem was read from.
         orientation: desired tool orientation ``R_d`` (3 × 3, world frame) of a pose task,
             or None for a position task.
+        limits: how the joint limits are treated, one of :data:`mobile_ik.limits.MODES`, or
+            None for the algorithm's default (:mod:`mobile_ik.limits`).
     """
 
     platform: Platform
@@ -82,6 +85,7 @@ class Problem:
     source: str = field(default="<python>", compare=False)
     mount_rpy: FloatArray = field(default_factory=lambda: np.zeros(3))
     orientation: FloatArray | None = None
+    limits: str | None = None
 
     def __post_init__(self) -> None:
         for array in (self.q0, self.x0, self.lambda0, self.target, self.mount, self.mount_rpy):
@@ -111,13 +115,15 @@ class Problem:
         map_options: Mapping[str, Any] | None = None,
         platform_options: Mapping[str, Any] | None = None,
         lock: Mapping[str, float] | None = None,
+        limits: str | None = None,
         source: str = "<python>",
     ) -> Problem:
         """Validate and assemble a problem.
 
         ``target`` is the tool position at time T; an orientation — at most one of
         ``quaternion`` ``(x, y, z, w)``, ``rpy`` (roll, pitch, yaw) or ``rotation`` (3 × 3) —
-        makes it a pose task (r = 6, :mod:`mobile_ik.tasks`).
+        makes it a pose task (r = 6, :mod:`mobile_ik.tasks`).  ``limits`` is ``"enforce"``,
+        ``"check"`` or ``"ignore"`` (None: the algorithm's default, :mod:`mobile_ik.limits`).
 
         Raises:
             ProblemError: naming the offending argument (``key``) and value.
@@ -151,6 +157,8 @@ class Problem:
         mount_ = vector(mount, "mount", 3, " (dx, dy, dz)")
         rpy_ = vector(mount_rpy, "mount_rpy", 3, " (roll, pitch, yaw)")
         orientation = target_rotation(quaternion, rpy, rotation)
+        if limits is not None and limits not in MODES:
+            raise ProblemError(f"must be one of {', '.join(MODES)}", key="limits", value=limits)
         layout = Layout(basis, tuple(arm.joint_names), 3 if orientation is None else 6)
         hmap: AugmentingMap | None
         if isinstance(map, str):
@@ -164,7 +172,9 @@ class Problem:
             with _argument("map_options"):
                 check_shape(map, layout)
             hmap = map
-        problem = cls(plat, arm, basis, q0_, x0_, lam_, target_, mount_, hmap, source, rpy_, orientation)
+        problem = cls(
+            plat, arm, basis, q0_, x0_, lam_, target_, mount_, hmap, source, rpy_, orientation, limits
+        )
         domain_error = getattr(hmap, "domain_error", None)
         reason = domain_error(problem.z0) if domain_error is not None else None
         if reason:
@@ -217,6 +227,7 @@ class Problem:
             mount_rpy=self.mount_rpy,
             map=self.map,
             rotation=self.orientation,
+            limits=self.limits,
             source=self.source,
             **args,
         )
@@ -236,6 +247,7 @@ class Problem:
             self.mount.tobytes(),
             self.mount_rpy.tobytes(),
             None if self.orientation is None else self.orientation.tobytes(),
+            self.limits,
             repr(self.map_spec) if self.map_spec is not None else id(self.map),
         )
 

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate
+from .limits import Violation, joint_violations, state_violations
 
 if TYPE_CHECKING:
     from .algorithms import SolverSettings
@@ -63,6 +64,10 @@ class Result:
             radians (None for a position task).
         verified_position_error: ``position_error`` re-checked by :func:`verify`.
         verified_orientation_error: ``orientation_error`` re-checked by :func:`verify`.
+        limits: joints outside their limits at the solution and platform states outside
+            their bounds along ``q(t)`` (:class:`mobile_ik.limits.Violation`; empty when none,
+            and with ``limits_mode = "ignore"``).  :func:`verify` re-checks the states densely.
+        limits_mode: how the solve treated the joint limits (:data:`mobile_ik.limits.MODES`).
     """
 
     status: Status
@@ -86,6 +91,8 @@ class Result:
     orientation_error: float | None = None
     verified_position_error: float | None = None
     verified_orientation_error: float | None = None
+    limits: tuple[Violation, ...] = ()
+    limits_mode: str = "check"
 
     @property
     def converged(self) -> bool:
@@ -160,18 +167,28 @@ def trajectory(
     return simulate(result.problem, result.z, times, tolerance=tolerance)
 
 
+#: Times at which :func:`verify` re-checks the platform's state bounds along ``q(t)``.
+VERIFY_STATE_SAMPLES = 201
+
+
 def verified_errors(
     result: Result, *, tolerance: float = VERIFY_TOLERANCE
-) -> tuple[float, float, float | None, FloatArray]:
-    """The task error, position error, orientation error and ``q(T)``, re-integrated
-    independently (SciPy DOP853) and the tool placed by Pinocchio."""
+) -> tuple[float, float, float | None, tuple[Violation, ...]]:
+    """The task error, position error, orientation error and the limit violations,
+    re-integrated independently (SciPy DOP853) and the tool placed by Pinocchio."""
     problem = result.problem
-    ends = np.array([0.0, problem.basis.horizon])
-    _, qs, _ = simulate(problem, result.z, ends, tolerance=tolerance)
+    times = np.linspace(0.0, problem.basis.horizon, VERIFY_STATE_SAMPLES)
+    _, qs, _ = simulate(problem, result.z, times, tolerance=tolerance)
     rotations, positions = problem.manipulator.tool_poses(qs[-1:], result.x)
     task = problem.task
     error = float(np.linalg.norm(task.residual(rotations[0], positions[0])))
-    return error, task.position_error(positions[0]), task.orientation_error(rotations[0]), qs[-1]
+    violations: tuple[Violation, ...] = ()
+    if result.limits_mode != "ignore":
+        arm, platform = problem.arm, problem.platform
+        found = joint_violations(arm.joint_names, result.x, arm.lower, arm.upper)
+        found += state_violations(platform.state, platform.state_bounds(), times, qs)
+        violations = tuple(found)
+    return error, task.position_error(positions[0]), task.orientation_error(rotations[0]), violations
 
 
 def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
@@ -180,8 +197,9 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
     The platform is re-integrated with SciPy's DOP853 at ``rtol = atol = tolerance``
     from the plain-Python vector fields, and the tool placed by Pinocchio's forward
     kinematics: no part of the solver's compiled kernel is used.  The position and
-    orientation errors are re-checked too.  A configuration that cannot be integrated
-    (non-finite, or a blow-up) verifies as NaN.
+    orientation errors are re-checked too, and the limits: the returned result's ``limits``
+    are those of the re-integrated trajectory, sampled at :data:`VERIFY_STATE_SAMPLES` times.
+    A configuration that cannot be integrated (non-finite, or a blow-up) verifies as NaN.
     """
     nan = float("nan")
     orientation = None if result.problem.orientation is None else nan
@@ -189,8 +207,9 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
         return replace(
             result, verified_error=nan, verified_position_error=nan, verified_orientation_error=orientation
         )
+    limits = result.limits
     try:
-        error, position, orientation, _ = verified_errors(result, tolerance=tolerance)
+        error, position, orientation, limits = verified_errors(result, tolerance=tolerance)
     except IntegrationError:
         error = position = nan
     return replace(
@@ -198,4 +217,5 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
         verified_error=error,
         verified_position_error=position,
         verified_orientation_error=orientation,
+        limits=limits,
     )

@@ -24,11 +24,23 @@ class Car(Platform):
 
     state = ("x", "y", "theta", "phi")
     controls = ("v", "steering_rate")
-    parameters = {"length": 1.0}
+    #: ``max_steering``: the bound on ``|φ|`` along the trajectory (radians; at ±π/2 the
+    #: front wheels would stand across the car)
+    parameters = {"length": 1.0, "max_steering": math.pi / 2}
 
     def check(self) -> None:
         if not self.values["length"] > 0:
             raise ProblemError("the car's length must be > 0", key="length", value=self.values["length"])
+        steering = self.values["max_steering"]
+        if not 0 < steering <= math.pi / 2:
+            raise ProblemError(
+                "the car's max_steering must be in (0, π/2]", key="max_steering", value=steering
+            )
+
+    def state_bounds(self) -> dict[str, tuple[float, float]]:
+        """``|φ| ≤ max_steering``."""
+        steering = self.values["max_steering"]
+        return {"phi": (-steering, steering)}
 
     def fields(self, q, p):  # type: ignore[no-untyped-def]
         import sympy as sp  # only when the kernel is (re)generated, not at start-up

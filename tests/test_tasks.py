@@ -211,11 +211,13 @@ def test_default_algorithm_reaches_a_pose_verified(build, seed: int) -> None:  #
     assert np.linalg.norm(pin.log3(problem.orientation.T @ tool.rotation)) <= 1e-9
 
 
-def test_pose_example_solves_with_the_default_algorithm() -> None:
-    problem, settings = mi.load_problem(EXAMPLES / "ur5_car_pose.toml")
+@pytest.mark.parametrize("name", ["ur5_car_pose.toml", "panda_unicycle_pose.toml"])
+def test_pose_examples_solve_with_the_default_algorithm_within_limits(name: str) -> None:
+    problem, settings = mi.load_problem(EXAMPLES / name)
     assert problem.task.r == 6 and settings.algorithm == "auto"
     result = mi.verify(mi.solve(problem, settings))
-    assert result.converged
+    assert result.converged and result.limits_mode == "enforce" and result.limits == ()
+    assert np.all(result.x >= problem.arm.lower) and np.all(result.x <= problem.arm.upper)
     assert result.verified_position_error <= 1e-9 and result.verified_orientation_error <= 1e-9  # type: ignore[operator]
     assert result.error <= settings.tolerance
 

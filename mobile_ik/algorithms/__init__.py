@@ -32,7 +32,8 @@ from numpy.typing import NDArray
 
 from ..engine import SingularError
 from ..errors import ProblemError
-from ..kinematics import DEFAULT_ATOL, DEFAULT_RTOL, IntegrationError
+from ..kinematics import DEFAULT_ATOL, DEFAULT_RTOL, IntegrationError, Kinematics
+from ..limits import STATE_SAMPLES, Violation, joint_violations, state_violations, wrapped
 from ..maps import InvariantManifold, Projection
 from ..problem import Problem
 from ..results import Result, Status
@@ -83,6 +84,8 @@ class Algorithm:
         needs: map capabilities (protocols of :mod:`mobile_ik.maps`) it requires.
         flow: a pole of the map stops it (it cannot jump over one).
         uses_map: it steps by the map (iterates must stay in the map's domain).
+        bounded: it can keep its iterates within the joint limits (``[arm] limits =
+            "enforce"``, its default); the others only check them.
     """
 
     run: Callable[[Run, SolverSettings], tuple[Status, str]]
@@ -90,12 +93,13 @@ class Algorithm:
     needs: tuple[type, ...] = ()
     flow: bool = False
     uses_map: bool = True
+    bounded: bool = False
 
 
 _ALGORITHMS = {
-    "auto": Algorithm(auto),
-    "newton": Algorithm(newton),
-    "pseudoinverse": Algorithm(pseudoinverse, uses_map=False),
+    "auto": Algorithm(auto, bounded=True),
+    "newton": Algorithm(newton, bounded=True),
+    "pseudoinverse": Algorithm(pseudoinverse, uses_map=False, bounded=True),
     "discrete": Algorithm(discrete, frozenset({"gamma", "projection"})),
     "continuous": Algorithm(continuous, frozenset({"gamma"}), flow=True),
     "reduced": Algorithm(reduced, frozenset({"gamma"}), (InvariantManifold,), flow=True),
@@ -197,7 +201,39 @@ def settings_for(problem: Problem, settings: SolverSettings | None, **overrides:
             "this problem's map was not saved with it (it declared no spec); give a map", key="map"
         )
     _check_capabilities(problem, settings)
+    limits_mode(problem, settings)
     return settings
+
+
+def limits_mode(problem: Problem, settings: SolverSettings) -> str:
+    """How a solve of ``problem`` treats the joint limits: ``[arm] limits``, or the
+    algorithm's default (``enforce`` where it can keep iterates within them, else ``check``).
+
+    Raises:
+        ProblemError: ``enforce`` asked of an algorithm that cannot, or a start outside the
+            limits it would enforce.
+    """
+    bounded = _ALGORITHMS[settings.algorithm].bounded
+    mode = problem.limits or ("enforce" if bounded else "check")
+    if mode == "enforce" and not bounded:
+        able = ", ".join(name for name, a in _ALGORITHMS.items() if a.bounded)
+        raise ProblemError(
+            f"algorithm '{settings.algorithm}' cannot keep its iterates within the joint limits "
+            f'(algorithms that can: {able}); set limits = "check"',
+            key="limits",
+            value=mode,
+        )
+    if mode == "enforce":
+        arm = problem.arm
+        outside = joint_violations(arm.joint_names, problem.x0, arm.lower, arm.upper)
+        if outside:
+            raise ProblemError(
+                f"the start is outside the joint limits that are enforced: {outside[0]}; "
+                'start inside them, or set [arm] limits = "check"',
+                key="x0",
+                value=problem.x0.tolist(),
+            )
+    return mode
 
 
 def _check_capabilities(problem: Problem, settings: SolverSettings) -> None:
@@ -256,7 +292,13 @@ def solve(
     algorithm = _ALGORITHMS[settings.algorithm]
     kin = problem.kinematics(rtol=settings.rtol, atol=settings.atol)
     c = np.asarray(hmap.value(problem.z0) if level is None else level, dtype=float)
+    mode = limits_mode(problem, settings)
     run = Run(problem, kin, hmap, c, progress, flow=algorithm.flow, guard_domain=algorithm.uses_map)
+    if mode == "enforce":
+        s = problem.basis.size
+        lower, upper = np.full(problem.layout.dim, -np.inf), np.full(problem.layout.dim, np.inf)
+        lower[s:], upper[s:] = problem.arm.lower, problem.arm.upper
+        run.box = (lower, upper)
     try:  # also loads the compiled kernel outside the timed solve
         kin.max_steps = min(kin.max_steps, max(MIN_STEP_BOUND, STEP_GROWTH * kin.evaluate(problem.z0).steps))
     except IntegrationError as exc:
@@ -280,6 +322,8 @@ def solve(
         )
     ev = run.evaluation
     s = problem.basis.size
+    x = _reported_joints(problem, ev.z)
+    violations = () if mode == "ignore" else _violations(problem, kin, ev.z[:s], x)
     iterates, index = run.history()
     return Result(
         status=status,
@@ -287,7 +331,7 @@ def solve(
         error=run.errors[-1],
         error_history=np.asarray(run.errors),
         lam=ev.z[:s].copy(),
-        x=ev.z[s:].copy(),
+        x=x,
         q_final=ev.q_final.copy(),
         manifold_drift=max(run.drift),
         drift_history=np.asarray(run.drift),
@@ -300,4 +344,37 @@ def solve(
         iterate_index=index,
         position_error=problem.task.position_error(ev.y),
         orientation_error=problem.task.orientation_error(ev.rotation),
+        limits=violations,
+        limits_mode=mode,
     )
+
+
+def _reported_joints(problem: Problem, z: FloatArray) -> FloatArray:
+    """The joints of ``z``, continuous joints' angles wrapped to (−π, π] where that leaves
+    the map's value unchanged (the tool is where it was: the angle enters through cos, sin)."""
+    s = problem.basis.size
+    x = z[s:].copy()
+    turning = problem.arm.continuous
+    if turning.any():
+        turned = x.copy()
+        turned[turning] = wrapped(x[turning])
+        hmap = problem.map
+        assert hmap is not None
+        if np.array_equal(hmap.value(np.concatenate([z[:s], turned])), hmap.value(z)):
+            x = turned
+    return x
+
+
+def _violations(problem: Problem, kin: Kinematics, lam: FloatArray, x: FloatArray) -> tuple[Violation, ...]:
+    """Joints outside their limits at ``x``; platform states outside their bounds along
+    ``q(t)``, sampled at :data:`~mobile_ik.limits.STATE_SAMPLES` times."""
+    arm, platform = problem.arm, problem.platform
+    found = joint_violations(arm.joint_names, x, arm.lower, arm.upper)
+    bounds = platform.state_bounds()
+    if bounds:
+        times = np.linspace(0.0, problem.basis.horizon, STATE_SAMPLES)
+        try:
+            found += state_violations(platform.state, bounds, times, kin.states(lam, times))
+        except IntegrationError:  # a result that cannot be integrated is reported by its status
+            pass
+    return tuple(found)

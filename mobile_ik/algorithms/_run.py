@@ -50,6 +50,8 @@ class Run:
             it) instead of being recorded as an event.
         guard_domain: refuse iterates outside the map's domain (algorithms that use the map).
         budget: evaluations allowed (accepted or trial); exceeding it ends the solve.
+        box: lower and upper bounds on ``z`` (±∞ for λ): with ``[arm] limits = "enforce"``
+            every point evaluated is first projected onto them (:mod:`mobile_ik.limits`).
     """
 
     problem: Problem
@@ -60,6 +62,7 @@ class Run:
     flow: bool = False
     guard_domain: bool = True
     budget: int = 10**9
+    box: tuple[FloatArray, FloatArray] | None = None
     evaluation: Evaluation | None = None
     events: list[str] = field(default_factory=list)
     errors: list[float] = field(default_factory=list)
@@ -97,7 +100,8 @@ class Run:
         return np.asarray(self.hmap.value(z), dtype=float) - self.level
 
     def evaluate(self, z: FloatArray) -> Evaluation:
-        """``K``, ``J`` at ``z``, checked: inside the map's domain, finite, within the budget.
+        """``K``, ``J`` at ``z``, checked: inside the map's domain, finite, within the budget;
+        projected onto the joint limits first where they are enforced (:attr:`box`).
 
         Raises:
             StopError: zero_joint, diverged or max_iterations (budget spent).
@@ -107,6 +111,8 @@ class Run:
             raise StopError(Status.MAX_ITERATIONS, f"the solve spent its {self.budget} evaluations")
         if not np.isfinite(z).all():
             raise StopError(Status.DIVERGED, "the iterate became non-finite")
+        if self.box is not None:
+            z = np.clip(z, *self.box)
         if self.domain is not None and self.guard_domain:
             reason = self.domain.domain_error(z)
             if reason:

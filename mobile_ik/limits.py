@@ -1,0 +1,108 @@
+"""Joint limits and platform state bounds: how a solve treats them, and what a result reports.
+
+``[arm] limits`` (:data:`MODES`):
+
+* ``"enforce"``: iterates stay inside the joints' position limits (each trial point is
+  projected onto the box of the limits); the default of the algorithms that can
+  (``auto``, ``newton``, ``pseudoinverse``);
+* ``"check"``: the solve ignores them and the result reports the violations; the default of
+  the paper's algorithms (``discrete``, ``continuous``, ``reduced``), which cannot bound
+  their steps;
+* ``"ignore"``: neither (the result's ``limits`` entry stays empty).
+
+Joint limits come from the URDF (a continuous joint has none).  A platform may declare
+bounds on its state (:meth:`mobile_ik.Platform.state_bounds`, e.g. the car's steering
+angle); they are checked along the trajectory ``q(t)`` at :data:`STATE_SAMPLES` times by
+the solver and re-checked densely by :func:`mobile_ik.verify`, in every mode but
+``"ignore"``, and reported the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["MODES", "STATE_SAMPLES", "Violation", "joint_violations", "state_violations", "wrapped"]
+
+FloatArray = NDArray[np.float64]
+
+#: ``[arm] limits`` values.
+MODES = ("enforce", "check", "ignore")
+#: Times at which a solve checks the platform's state bounds along ``q(t)`` (ends included).
+STATE_SAMPLES = 21
+
+
+@dataclass(frozen=True)
+class Violation:
+    """A joint outside its limits at the solution, or a platform state outside its bounds.
+
+    Attributes:
+        kind: ``"joint"`` or ``"state"``.
+        name: the joint's URDF name, or the state's name (``"phi"``).
+        value: the joint position, or the state's worst value along the trajectory.
+        lower: the lower limit.
+        upper: the upper limit.
+        time: when a state is at its worst (None for a joint).
+    """
+
+    kind: str
+    name: str
+    value: float
+    lower: float
+    upper: float
+    time: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form (``time`` left out for a joint)."""
+        out: dict[str, Any] = {
+            "kind": self.kind,
+            "name": self.name,
+            "value": self.value,
+            "lower": self.lower,
+            "upper": self.upper,
+        }
+        if self.time is not None:
+            out["time"] = self.time
+        return out
+
+    def __str__(self) -> str:
+        when = "" if self.time is None else f" at t = {self.time:.4g} s"
+        return (
+            f"{self.kind} {self.name} = {self.value:.6g}{when} outside [{self.lower:.6g}, {self.upper:.6g}]"
+        )
+
+
+def joint_violations(
+    names: tuple[str, ...] | list[str], x: FloatArray, lower: FloatArray, upper: FloatArray
+) -> list[Violation]:
+    """The joints of ``x`` outside ``[lower, upper]``, in joint order."""
+    return [
+        Violation("joint", names[j], float(x[j]), float(lower[j]), float(upper[j]))
+        for j in np.flatnonzero((x < lower) | (x > upper))
+    ]
+
+
+def state_violations(
+    state: tuple[str, ...], bounds: Mapping[str, tuple[float, float]], times: FloatArray, qs: FloatArray
+) -> list[Violation]:
+    """Per bounded state, its worst excursion outside its bounds along ``q(t)``, if any."""
+    out = []
+    for name, (low, high) in bounds.items():
+        values = qs[:, state.index(name)]
+        beyond = np.maximum(low - values, values - high)
+        k = int(np.argmax(beyond))
+        if beyond[k] > 0.0:
+            out.append(Violation("state", name, float(values[k]), low, high, float(times[k])))
+    return out
+
+
+def wrapped(angle: FloatArray) -> FloatArray:
+    """Angles wrapped to (−π, π]."""
+    out = np.asarray(np.remainder(angle + math.pi, 2.0 * math.pi) - math.pi, dtype=float)
+    out[out == -math.pi] = math.pi
+    return out
