@@ -250,6 +250,9 @@ class Arm:
         urdf: path of the URDF file.
         tip: frame whose position is the task (a link or a fixed joint of the URDF).
         text: the URDF contents, when already read (a saved result carries them).
+        lock: joints frozen at a value (Pinocchio's reduced model).
+        package_dirs: folders holding the packages of ``package://NAME/…`` meshes, for
+            drawing (besides ``ROS_PACKAGE_PATH``; :mod:`mobile_ik.viz.meshes`).
 
     Raises:
         URDFError: with ``key`` ``"urdf"`` or ``"tip"`` (relative to a problem's ``[arm]``
@@ -258,9 +261,16 @@ class Arm:
     """
 
     def __init__(
-        self, urdf: str | Path, tip: str, *, text: str | None = None, lock: Mapping[str, float] | None = None
+        self,
+        urdf: str | Path,
+        tip: str,
+        *,
+        text: str | None = None,
+        lock: Mapping[str, float] | None = None,
+        package_dirs: Sequence[str | Path] = (),
     ) -> None:
         self.path = Path(urdf)
+        self.package_dirs = tuple(Path(folder) for folder in package_dirs)
         if text is None:
             if not self.path.is_file():
                 raise URDFError("URDF file not found", key="urdf", value=str(self.path))

@@ -111,6 +111,7 @@ SCHEMA: tuple[Entry, ...] = (
     Entry("arm", "mount_rpy", "mount_rpy", lambda p: p.mount_rpy.tolist() if p.mount_rpy.any() else None),
     Entry("arm", "lock", "lock", lambda p: dict(p.arm.lock) or None),
     Entry("arm", "limits", "limits", lambda p: p.limits, kind="string"),
+    Entry("arm", "package_dirs", "package_dirs", lambda p: [str(d) for d in p.arm.package_dirs] or None),
     Entry("controls", "horizon", "horizon", lambda p: p.basis.horizon),
     Entry("controls", "harmonics", "harmonics", lambda p: list(p.basis.harmonics), required=True),
     Entry("controls", "lambda0", "lambda0", lambda p: p.lambda0.tolist(), required=True),
@@ -168,12 +169,7 @@ def problem_from_tables(
     try:
         arguments = _arguments(data, base)
         if urdf_text is not None:
-            arguments["urdf"] = Arm(
-                arguments["urdf"],
-                arguments.pop("tip", "tool"),
-                text=urdf_text,
-                lock=arguments.pop("lock", None),
-            )
+            arguments["urdf"] = _arm(arguments, urdf_text)
         problem = Problem.create(**arguments, source=source)
     except ProblemError as exc:
         raise _located(exc, source) from None
@@ -182,6 +178,17 @@ def problem_from_tables(
     except ProblemError as exc:
         raise exc.with_key(f"solver.{exc.key}").located(source) from None
     return problem, settings
+
+
+def _arm(arguments: dict[str, Any], text: str) -> Arm:
+    """The arm of a problem's arguments from the URDF text it carries (its arm keys taken out)."""
+    return Arm(
+        arguments["urdf"],
+        arguments.pop("tip", "tool"),
+        text=text,
+        lock=arguments.pop("lock", None),
+        package_dirs=arguments.pop("package_dirs", ()),
+    )
 
 
 def located(exc: ProblemError, source: str = "") -> ProblemError:
@@ -236,6 +243,17 @@ def _arguments(data: Mapping[str, Any], base: Path | None) -> dict[str, Any]:
     if base is not None and not urdf.is_absolute():
         urdf = base / urdf
     arguments["urdf"] = urdf
+    if "package_dirs" in arguments:  # relative folders resolve like the URDF
+        dirs = arguments["package_dirs"]
+        if isinstance(dirs, (str, bytes)) or not isinstance(dirs, list) or len(dirs) > 100:
+            raise ProblemError("must be a list of folder names", key="arm.package_dirs", value=dirs)
+        for i, folder in enumerate(dirs):
+            if not isinstance(folder, str) or not folder:
+                raise ProblemError("must be a folder name", key=f"arm.package_dirs[{i}]", value=folder)
+        arguments["package_dirs"] = [
+            base / folder if base is not None and not Path(folder).is_absolute() else Path(folder)
+            for folder in dirs
+        ]
     return arguments
 
 
@@ -456,9 +474,7 @@ def _result_problem(data: Mapping[str, Any], where: str) -> tuple[Problem, Solve
         arguments = _arguments(tables, None)
         if no_map:
             arguments["map"] = None
-        arguments["urdf"] = Arm(
-            arguments["urdf"], arguments.pop("tip", "tool"), text=text, lock=arguments.pop("lock", None)
-        )
+        arguments["urdf"] = _arm(arguments, text)
         problem = Problem.create(**arguments, source=where)
     except ProblemError as exc:
         raise _located(exc, "", "problem") from None

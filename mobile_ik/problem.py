@@ -115,6 +115,7 @@ class Problem:
         map_options: Mapping[str, Any] | None = None,
         platform_options: Mapping[str, Any] | None = None,
         lock: Mapping[str, float] | None = None,
+        package_dirs: Sequence[str | Path] | None = None,
         limits: str | None = None,
         source: str = "<python>",
     ) -> Problem:
@@ -139,9 +140,14 @@ class Problem:
         if isinstance(urdf, Arm):
             if lock is not None and dict(lock) != urdf.lock:
                 raise ProblemError("lock the joints when the Arm is built: Arm(..., lock=...)", key="lock")
+            if package_dirs is not None and tuple(Path(d) for d in package_dirs) != urdf.package_dirs:
+                raise ProblemError(
+                    "give the package folders when the Arm is built: Arm(..., package_dirs=...)",
+                    key="package_dirs",
+                )
             arm = urdf
         else:
-            arm = Arm(urdf, tip, lock=lock)
+            arm = Arm(urdf, tip, lock=lock, package_dirs=package_dirs or ())
         basis = _basis(harmonics, horizon)
         if basis.m != plat.m:
             raise ProblemError(

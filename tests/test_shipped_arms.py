@@ -52,6 +52,22 @@ PANDA_JOINTS = [f"panda_joint{i}" for i in range(1, 8)] + ["panda_finger_joint1"
 PANDA_LOWER = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973, 0.0, 0.0])
 PANDA_UPPER = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973, 0.04, 0.04])
 
+#: Kinova's classic DH table of the Gen3 7-DoF (user guide): rows (α_i, d_i, θ offset), after a
+#: base frame turned by π about x; a_i = 0 throughout.
+GEN3 = ROOT / "urdf" / "gen3.urdf"
+GEN3_DH = np.array(
+    [
+        [math.pi / 2, -(0.1564 + 0.1284), 0.0],
+        [math.pi / 2, -(0.0054 + 0.0064), math.pi],
+        [math.pi / 2, -(0.2104 + 0.2104), math.pi],
+        [math.pi / 2, -(0.0064 + 0.0064), math.pi],
+        [math.pi / 2, -(0.2084 + 0.1059), math.pi],
+        [math.pi / 2, 0.0, math.pi],
+        [math.pi, -(0.1059 + 0.0615), math.pi],
+    ]
+)
+GEN3_LIMITED = {1: 2.41, 3: 2.66, 5: 2.23}  # joints 2, 4, 6; the others are continuous
+
 
 def rot_x(t: float) -> np.ndarray:
     c, s = math.cos(t), math.sin(t)
@@ -83,6 +99,19 @@ def panda_mdh(x: np.ndarray) -> np.ndarray:
     for theta, (a, d, alpha) in zip([*x[:7], 0.0], PANDA_MDH, strict=True):  # the flange: θ = 0
         T = T @ rot_x(alpha) @ trans(x=a) @ rot_z(theta) @ trans(z=d)
     return T @ rot_z(PANDA_HAND_YAW) @ trans(z=PANDA_TCP)  # the fingers do not move the tool
+
+
+def gen3_dh(x: np.ndarray) -> np.ndarray:
+    """Tool pose (4 × 4) by classic DH after the base turn: T_i = Rz(θ_i) Tz(d_i) Rx(α_i)."""
+    T = rot_x(math.pi)
+    for q, (alpha, d, offset) in zip(x, GEN3_DH, strict=True):
+        T = T @ rot_z(q + offset) @ trans(z=d) @ rot_x(alpha)
+    return T
+
+
+@pytest.fixture(scope="module")
+def gen3() -> mi.Arm:
+    return mi.Arm(GEN3, "tool")
 
 
 @pytest.fixture(scope="module")
@@ -233,3 +262,84 @@ def test_the_panda_example_solves_with_the_default_algorithm_and_round_trips(tmp
     back = mi.Result.load(tmp_path / "r.json")
     assert back.problem == problem and back.problem.arm.lock == problem.arm.lock
     assert mi.verify(back).verified_error == pytest.approx(result.verified_error, rel=1e-9, abs=1e-15)
+
+
+# -- the Gen3-class arm: four continuous joints ---------------------------------------------------
+
+
+def test_gen3_joints_are_continuous_but_three(gen3: mi.Arm) -> None:
+    assert gen3.p == 7 and gen3.model.nq == 11  # four (cos, sin) pairs
+    np.testing.assert_array_equal(gen3.continuous, [True, False, True, False, True, False, True])
+    for j in range(7):
+        bound = GEN3_LIMITED.get(j, math.inf)
+        assert (gen3.lower[j], gen3.upper[j]) == (-bound, bound)
+
+
+def test_gen3_at_zero_stands_straight_up(gen3: mi.Arm) -> None:
+    # the lateral offsets of joints 2 and 4 add up; the heights are the sum of the |d_i|
+    expected = np.array([0.0, -(0.0054 + 0.0064 + 0.0064 + 0.0064), 1.1873])
+    np.testing.assert_allclose(gen3.position(np.zeros(7)), expected, rtol=0, atol=1e-12)
+
+
+def test_gen3_tool_pose_equals_its_dh_table_beyond_a_turn(gen3: mi.Arm) -> None:
+    lower = np.array([-3 * math.pi if j not in GEN3_LIMITED else -GEN3_LIMITED[j] for j in range(7)])
+    for x in _samples(lower, -lower, seed=9):
+        T = gen3_dh(x)
+        rotation, position = gen3.placement(x)
+        np.testing.assert_allclose(position, T[:3, 3], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(rotation, T[:3, :3], rtol=0, atol=1e-12)
+
+
+def test_gen3_jacobian_matches_central_differences(gen3: mi.Arm) -> None:
+    h = 1e-6
+    for x in _samples(np.full(7, -2.2), np.full(7, 2.2), seed=10, n=10):
+        _, J = gen3.forward(x)
+        J_fd = np.column_stack(
+            [(gen3.position(x + h * e) - gen3.position(x - h * e)) / (2 * h) for e in np.eye(7)]
+        )
+        np.testing.assert_allclose(J, J_fd, rtol=0, atol=1e-7)
+
+
+# -- every shipped real arm on both platforms, position and pose, with the default algorithm -------
+
+REAL_ARMS = {
+    "ur5": (UR5, [0.4, -1.2, 1.5, -0.8, 1.2, 0.3], None, [0.2, 0.0, 0.5]),
+    "panda": (
+        PANDA,
+        [0.6, -0.5, 0.3, -2.0, 0.2, 1.6, 0.7],
+        {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02},
+        [0.1, 0.0, 0.4],
+    ),
+    "gen3": (GEN3, [0.3, 0.6, 0.2, 1.5, 0.4, 1.0, 0.5], None, [0.1, 0.0, 0.3]),
+}
+STARTS = {"car": [-1.0, 0.5, 0.2, 0.0], "unicycle": [-1.0, 0.5, 0.2]}
+
+
+@pytest.mark.parametrize("pose", [False, True], ids=["position", "pose"])
+@pytest.mark.parametrize("platform", ["car", "unicycle"])
+@pytest.mark.parametrize("arm", list(REAL_ARMS))
+def test_real_arms_reach_targets_with_the_default_algorithm(arm: str, platform: str, pose: bool) -> None:
+    urdf, x0, lock, mount = REAL_ARMS[arm]
+    args = {
+        "platform": platform,
+        "q0": STARTS[platform],
+        "urdf": urdf,
+        "x0": x0,
+        "harmonics": [1, 1],
+        "lambda0": [1.0, 0.3, 0.2, 0.3, 0.1, -0.1],
+        "mount": mount,
+        "lock": lock,
+    }
+    start = mi.Problem.create(target=[0.0, 0.0, 1.0], **args)  # type: ignore[arg-type]
+    # the target: the tool at a configuration drawn within the limits
+    z = start.z0 + 0.5 * np.random.default_rng(11).standard_normal(start.z0.size)
+    s = start.basis.size
+    z[s:] = np.clip(z[s:], start.arm.lower + 0.05, start.arm.upper - 0.05)
+    reached = start.kinematics().evaluate(z)
+    problem = mi.Problem.create(target=reached.y, rotation=reached.rotation if pose else None, **args)  # type: ignore[arg-type]
+    result = mi.verify(mi.solve(problem))
+    assert result.converged, result.message
+    assert result.verified_position_error is not None and result.verified_position_error <= 1e-9
+    if pose:
+        assert result.verified_orientation_error is not None and result.verified_orientation_error <= 1e-9
+    assert result.limits_mode == "enforce" and not [v for v in result.limits if v.kind == "joint"]

@@ -398,6 +398,29 @@ def test_package_url_meshes_resolve_in_declared_folders(
     assert f"{BASE}/motion/mount/arm/turret_1/shape" in summary.objects
 
 
+def test_package_dirs_of_a_problem_file_resolve_its_meshes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``[arm] package_dirs``, relative to the problem file, travels with the problem and its result."""
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    _ros_package(tmp_path)
+    text = (EXAMPLES / "rrr_car.toml").read_text()
+    text = text.replace(
+        'urdf = "../urdf/rrr.urdf"', 'urdf = "ros/my_arm/urdf/rrr.urdf"\npackage_dirs = ["ros"]'
+    )
+    (tmp_path / "p.toml").write_text(text)
+    problem, settings = mi.load_problem(tmp_path / "p.toml")
+    assert problem.arm.package_dirs == (tmp_path / "ros",)
+    result = mi.solve(problem, settings)
+    result.save(tmp_path / "r.json")
+    for drawn in (result, mi.Result.load(tmp_path / "r.json")):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", viz.VizWarning)
+            _, summary = _recorded(drawn)
+        assert f"{BASE}/motion/mount/arm/turret_1/shape" in summary.objects
+
+
 def test_package_url_is_not_searched_in_the_urdf_ancestors(
     rrr_result: mi.Result, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -152,7 +152,8 @@ def scene(
 
 def _writer(vis: Any, model: _Model) -> _SceneWriter:
     """The writer of ``model``'s drawing under ``vis``'s root; the arm's fallbacks warned."""
-    arm = arm_look(model.arm, MeshRoots.of(model.arm.path, model.arm.text, model.package_dirs))
+    roots = MeshRoots.of(model.arm.path, model.arm.text, (*model.package_dirs, *model.arm.package_dirs))
+    arm = arm_look(model.arm, roots)
     for why in arm.warnings:
         warnings.warn(why, VizWarning, stacklevel=3)
     return _SceneWriter(vis[ROOT], model, PlatformLook(model.platform), arm)
