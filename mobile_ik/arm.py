@@ -181,6 +181,48 @@ def _refuse_unsupported_joints(robot: Any, path: Path) -> None:
             )
 
 
+def _check_once(text: str, path: Path) -> None:
+    """:func:`_validated` and :func:`_refuse_unsupported_joints` of ``text``, once per text.
+
+    A text that passed is recorded in the cache folder (an empty file named by
+    :func:`_passed_marker`), and later loads of the same text skip yourdfpy and the trimesh
+    it imports (a third of a second of every command's start).  A text that fails is never
+    recorded: it is refused each time, by the same checks and in the same words.
+    """
+    marker = _passed_marker(text)
+    if marker is not None and marker.is_file():
+        return
+    _refuse_unsupported_joints(_validated(text, path), path)
+    if marker is not None:
+        try:
+            marker.parent.mkdir(parents=True, exist_ok=True)
+            marker.touch()
+        except OSError:  # a read-only cache: validate every time
+            pass
+
+
+def _passed_marker(text: str) -> Path | None:
+    """The cache file recording that ``text`` passed, keyed by the text, this module's source
+    and yourdfpy's source (a change to either checks again); None if a source is unreadable."""
+    import hashlib
+    import importlib.util
+
+    from .platforms import cache_dir
+
+    digest = hashlib.sha256()
+    spec = importlib.util.find_spec("yourdfpy")
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    try:
+        digest.update(Path(__file__).read_bytes())
+        for source in sorted(Path(next(iter(spec.submodule_search_locations))).glob("*.py")):
+            digest.update(source.name.encode() + b"\0" + source.read_bytes())
+    except OSError:
+        return None
+    digest.update(b"\0" + text.encode("utf-8", "surrogatepass"))
+    return cache_dir() / "urdf" / f"{digest.hexdigest()[:32]}.passed"
+
+
 def _build_model(text: str, path: Path) -> Any:
     """Pinocchio's model of ``text``; what urdfdom prints is caught and its first line reported."""
     model = None
@@ -281,8 +323,7 @@ class Arm:
             text = _decode(data, self.path)
         self.text = text
         with _LOAD_LOCK:
-            robot = _validated(text, self.path)
-            _refuse_unsupported_joints(robot, self.path)
+            _check_once(text, self.path)
             self.model = _build_model(text, self.path)
         self._local = threading.local()
         for j in range(1, self.model.njoints):

@@ -347,7 +347,7 @@ def simulate(
         IntegrationError: non-finite ``z`` or times, or an integration that fails or
             needs more than :data:`SIMULATE_MAX_STEPS` steps.
     """
-    from scipy.integrate import DOP853
+    from ._scipy import DOP853  # SciPy's, without the rest of scipy.integrate
 
     z = np.asarray(z, dtype=float)
     basis, platform = problem.basis, problem.platform

@@ -1,0 +1,85 @@
+"""Start-up: a second ``mobile-ik solve examples/paper_fig2.toml`` against Python's own imports.
+
+Run as ``python benchmarks/bench_startup.py [--runs N]`` (default 11).
+
+Timed, as wall time of a fresh process (``subprocess.run`` from start to exit):
+
+* ``python -c "import numpy, pinocchio"``: the floor every command shares;
+* ``mobile-ik solve examples/paper_fig2.toml``, after one untimed run that fills the caches
+  (compiled kernels, generated platform code, validated URDF texts): load, solve, verify
+  and print, as a user's second run does;
+* ``mobile-ik --version``.
+
+The runs of the three are interleaved (one of each per round), so that a change in the
+machine's load falls on all of them alike, and the medians are printed with the
+difference and the target (the solve within 0.5 s of the floor); nothing is asserted on times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+FIG2 = ROOT / "examples" / "paper_fig2.toml"
+
+#: The solve's start-up target: at most this much above ``import numpy, pinocchio``.
+TARGET_SECONDS = 0.5
+
+
+def program() -> list[str]:
+    """The ``mobile-ik`` console script next to this Python, else ``python -m mobile_ik``."""
+    script = Path(sys.executable).parent / "mobile-ik"
+    if script.is_file() and os.access(script, os.X_OK):
+        return [str(script)]
+    found = shutil.which("mobile-ik")
+    return [found] if found else [sys.executable, "-m", "mobile_ik"]
+
+
+def wall(command: list[str]) -> float:
+    """Seconds from start to exit of ``command`` (its output discarded; it must succeed)."""
+    began = time.perf_counter()
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+    return time.perf_counter() - began
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=11, help="timed runs of each command (default 11)")
+    args = parser.parse_args(argv)
+    if args.runs < 1:
+        parser.error(f"--runs: must be at least 1, got {args.runs}")
+    commands = {
+        'python -c "import numpy, pinocchio"': [sys.executable, "-c", "import numpy, pinocchio"],
+        "mobile-ik solve examples/paper_fig2.toml": [*program(), "solve", str(FIG2)],
+        "mobile-ik --version": [*program(), "--version"],
+    }
+    for command in commands.values():  # the first runs fill the caches and are not timed
+        wall(command)
+    times: dict[str, list[float]] = {name: [] for name in commands}
+    for _ in range(args.runs):
+        for name, command in commands.items():
+            times[name].append(wall(command))
+    medians = {name: statistics.median(values) for name, values in times.items()}
+    print(f"start-up, median of {args.runs} runs (wall time of a fresh process; min in brackets)")
+    for name, values in times.items():
+        print(f"  {name:42s} {medians[name]:6.3f} s  ({min(values):.3f} s)")
+    floor, solve = (
+        medians['python -c "import numpy, pinocchio"'],
+        medians["mobile-ik solve examples/paper_fig2.toml"],
+    )
+    difference = solve - floor
+    verdict = "met" if difference <= TARGET_SECONDS else "not met"
+    label = "solve − import numpy, pinocchio"
+    print(f"  {label:42s} {difference:6.3f} s  (target ≤ {TARGET_SECONDS} s: {verdict})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
