@@ -6,22 +6,90 @@ positions (the endogenous configuration); a solution drives the tool to the targ
 
 from __future__ import annotations
 
-from .algorithms import ALGORITHMS, SolverSettings, solve
-from .arm import Arm
-from .batch import solve_many
-from .controls import FourierBasis
-from .engine import SingularError, extended_inverse, extended_jacobian
-from .errors import MobileIKError, ProblemError, ResultFileError, UnknownNameError, URDFError
-from .files import load_problem
-from .kinematics import Evaluation, IntegrationError, Kinematics, MobileManipulator, simulate
-from .maps import MAPS, AugmentingMap, CouplingMap, Layout, make_map, register_map
-from .paths import PathResult, PathSpec, follow
-from .platforms import PLATFORMS, Platform, make_platform, register_platform
-from .problem import Problem
-from .registry import RegistryError
-from .results import Result, Status, trajectory, verify
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
+
+#: Each public name and the module that defines it, imported on first use (``mi.solve``):
+#: ``import mobile_ik`` and ``mobile-ik --version`` load no numerical library, and a command
+#: loads only what it uses.
+_HOMES = {
+    "ALGORITHMS": "algorithms",
+    "SolverSettings": "algorithms",
+    "solve": "algorithms",
+    "Arm": "arm",
+    "solve_many": "batch",
+    "FourierBasis": "controls",
+    "SingularError": "engine",
+    "extended_inverse": "engine",
+    "extended_jacobian": "engine",
+    "MobileIKError": "errors",
+    "ProblemError": "errors",
+    "ResultFileError": "errors",
+    "URDFError": "errors",
+    "UnknownNameError": "errors",
+    "load_problem": "files",
+    "Evaluation": "kinematics",
+    "IntegrationError": "kinematics",
+    "Kinematics": "kinematics",
+    "MobileManipulator": "kinematics",
+    "simulate": "kinematics",
+    "MAPS": "maps",
+    "AugmentingMap": "maps",
+    "CouplingMap": "maps",
+    "Layout": "maps",
+    "make_map": "maps",
+    "register_map": "maps",
+    "PathResult": "paths",
+    "PathSpec": "paths",
+    "follow": "paths",
+    "PLATFORMS": "platforms",
+    "Platform": "platforms",
+    "make_platform": "platforms",
+    "register_platform": "platforms",
+    "Problem": "problem",
+    "ReachGrid": "reach",
+    "ReachabilityMap": "reach",
+    "reachability": "reach",
+    "RegistryError": "registry",
+    "Result": "results",
+    "Status": "results",
+    "trajectory": "results",
+    "verify": "results",
+}
+
+if TYPE_CHECKING:
+    from .algorithms import ALGORITHMS, SolverSettings, solve
+    from .arm import Arm
+    from .batch import solve_many
+    from .controls import FourierBasis
+    from .engine import SingularError, extended_inverse, extended_jacobian
+    from .errors import MobileIKError, ProblemError, ResultFileError, UnknownNameError, URDFError
+    from .files import load_problem
+    from .kinematics import Evaluation, IntegrationError, Kinematics, MobileManipulator, simulate
+    from .maps import MAPS, AugmentingMap, CouplingMap, Layout, make_map, register_map
+    from .paths import PathResult, PathSpec, follow
+    from .platforms import PLATFORMS, Platform, make_platform, register_platform
+    from .problem import Problem
+    from .reach import ReachabilityMap, ReachGrid, reachability
+    from .registry import RegistryError
+    from .results import Result, Status, trajectory, verify
+
+
+def __getattr__(name: str) -> Any:
+    """A public name, imported from its module on first use (PEP 562)."""
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
+
 
 __all__ = [
     "ALGORITHMS",
@@ -42,6 +110,8 @@ __all__ = [
     "Platform",
     "Problem",
     "ProblemError",
+    "ReachGrid",
+    "ReachabilityMap",
     "RegistryError",
     "Result",
     "ResultFileError",
@@ -56,6 +126,7 @@ __all__ = [
     "load_problem",
     "make_map",
     "make_platform",
+    "reachability",
     "register_map",
     "register_platform",
     "simulate",

@@ -17,6 +17,9 @@ kills its worker again raises :class:`WorkerLostError`, which names its inputs a
 carries every other result.  On Dask the scheduler first reschedules the tasks of a lost
 worker itself; a chunk that still fails (``KilledWorker``) is warned about, resubmitted
 once, and then raises :class:`WorkerLostError` the same way.
+
+:func:`read_rows` reads the targets and starts files of ``mobile-ik batch``;
+:func:`write_parquet` writes its results as one Parquet table.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, fields
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -40,7 +44,15 @@ from .errors import MobileIKError, ProblemError
 from .problem import Problem
 from .results import Result, verify
 
-__all__ = ["BatchProgress", "WorkerLostError", "WorkerLostWarning", "read_rows", "solve_many"]
+__all__ = [
+    "BatchProgress",
+    "WorkerLostError",
+    "WorkerLostWarning",
+    "flat_record",
+    "read_rows",
+    "solve_many",
+    "write_parquet",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -646,3 +658,52 @@ def _npy_rows(path: str, width: int) -> FloatArray:
     if arr.shape[0] > MAX_ROWS:
         raise ProblemError(f"has {arr.shape[0]} rows; at most {MAX_ROWS} are accepted", source=path)
     return np.array(arr, dtype=float)
+
+
+# -- output files -------------------------------------------------------------------------
+
+
+def flat_record(record: dict[str, Any]) -> dict[str, Any]:
+    """A JSON record with its nested objects flattened to dotted keys (``problem.platform.q0``,
+    ``solver.algorithm``); lists (vectors, histories, iterates, events) are kept whole."""
+    out: dict[str, Any] = {}
+
+    def walk(prefix: str, value: Any) -> None:
+        if isinstance(value, dict):
+            for key, item in value.items():
+                walk(f"{prefix}.{key}" if prefix else str(key), item)
+        else:
+            out[prefix] = value
+
+    walk("", record)
+    return out
+
+
+def write_parquet(records: Sequence[dict[str, Any]], path: str | Path) -> None:
+    """Write JSON records (``Result.to_dict()``) as one Parquet table, whole or not at all.
+
+    One row per record, in order; one column per key of :func:`flat_record` (first seen
+    first; a record without the key has null there): numbers, text and flags as such, ``null``
+    as null, vectors as list columns (``lambda``, ``x``, ``q_final``, ``error_history``, …,
+    ``iterates`` a list of lists).  A column whose values do not share one type is written as
+    their JSON text.  Needs the ``parquet`` extra (pyarrow).
+    """
+    import json
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from ._io import atomic_writer
+
+    rows = [flat_record(record) for record in records]
+    names = list(dict.fromkeys(name for row in rows for name in row))
+    columns = {}
+    for name in names:
+        values = [row.get(name) for row in rows]
+        try:
+            columns[name] = pa.array(values)
+        except (pa.ArrowInvalid, pa.ArrowTypeError):  # mixed types: the JSON text of each
+            columns[name] = pa.array([None if v is None else json.dumps(v) for v in values], pa.string())
+    table = pa.table(columns)
+    with atomic_writer(path) as fh:
+        pq.write_table(table, fh)

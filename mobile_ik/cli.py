@@ -1,11 +1,12 @@
 """The ``mobile-ik`` command line: ``solve`` a problem file, ``follow`` its ``[path]``,
 ``verify`` a result file, ``view`` and ``plot`` a result or path result file, ``batch``-solve
-a problem file for many targets or start states.
+a problem file for many targets or start states, map where it ``reach``-es a grid of targets.
 
 Exit status:
 
 * 0: converged (``solve``), every sample converged (``follow``), every input converged
-  (``batch``), the re-integration agrees (``verify``), done (other commands);
+  (``batch``), the re-integration agrees (``verify``), done (other commands; ``reach``
+  whatever share of the grid converged);
 * 1: solved but not converged (``solve``), a sample did not converge (``follow``), an input
   did not converge (``batch``), the re-integration disagrees (``verify``);
 * 2: bad input: any :class:`~mobile_ik.MobileIKError`, a missing optional extra, an
@@ -22,6 +23,7 @@ met outside the command's own output gives 141 (128 + SIGPIPE, as a shell report
 from __future__ import annotations
 
 import argparse
+import gc
 import math
 import os
 import signal
@@ -34,12 +36,12 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
-import numpy as np
-
 from . import __version__
 from .errors import MobileIKError, ProblemError, printable
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from .paths import PathResult
     from .results import Result
 
@@ -50,7 +52,7 @@ EXIT_INTERNAL = 3
 EXIT_BROKEN_PIPE = 141
 
 #: Optional extras: top-level module → extra of the ``mobile-ik`` distribution.
-EXTRAS = {"matplotlib": "viz", "dask": "cluster", "distributed": "cluster"}
+EXTRAS = {"matplotlib": "viz", "dask": "cluster", "distributed": "cluster", "pyarrow": "parquet"}
 
 
 class MissingExtraError(MobileIKError):
@@ -262,6 +264,8 @@ def _cmd_follow(args: argparse.Namespace) -> int:
 
 
 def _path_summary(result: PathResult) -> str:
+    import numpy as np
+
     from .results import Status
 
     count = len(result.statuses)
@@ -289,6 +293,8 @@ def _path_summary(result: PathResult) -> str:
 
 def _show(result: Result | PathResult, args: argparse.Namespace, stopping: list[int] | None = None) -> None:
     """Write ``--html`` and, with ``--view`` (or for ``view`` without ``--html``), serve."""
+    if not (args.html or args.view):
+        return
     from . import viz
 
     if args.html:
@@ -416,20 +422,19 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
-    """``batch``: one result per input, in input order, as JSON Lines (each ``solve --json``'s object)."""
+    """``batch``: one result per input, in input order, as JSON Lines (each ``solve --json``'s
+    object) or, for ``--out *.parquet``, one Parquet table (:func:`mobile_ik.batch.write_parquet`)."""
     import json
 
     from . import load_problem, solve_many
     from ._io import atomic_writer
-    from .batch import read_rows
+    from .batch import read_rows, write_parquet
     from .files import located
 
-    if args.workers is not None and args.workers < 1:
-        raise MobileIKError(f"--workers: must be a whole number ≥ 1, got {args.workers}")
-    if args.out and Path(args.out).suffix.lower() == ".parquet":
-        raise MobileIKError(
-            f"{printable(args.out)}: Parquet output is not supported; write JSON Lines (.jsonl)"
-        )
+    _check_workers(args.workers)
+    parquet = bool(args.out) and Path(args.out).suffix.lower() == ".parquet"
+    if parquet:  # a missing extra is said before solving, not after
+        import pyarrow  # noqa: F401
     problem, settings = load_problem(args.file)
     if args.out:  # refused before solving, not after
         _check_output(args.out, "results")
@@ -440,46 +445,133 @@ def _cmd_batch(args: argparse.Namespace) -> int:
             f"{printable(args.starts)}: {len(starts)} start rows for {len(targets)} target rows in "
             f"{printable(args.targets)}; give as many, or a single row"
         )
-    bar = None
-    if not args.quiet and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(
-            total=max(len(targets), 0 if starts is None else len(starts)), unit="solve", file=sys.stderr
-        )
     began = time.perf_counter()
-    try:
-        results = solve_many(
-            problem,
-            targets,
-            starts,
-            settings,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            progress=None if bar is None else (lambda done, _total: bar.update(done - bar.n)),
-            check=True,
-        )
-    except ProblemError as exc:  # the solve names arguments; the file has keys
-        raise located(exc) from None
-    finally:
-        if bar is not None:
-            bar.close()
-    wall = time.perf_counter() - began
-    text = "".join(json.dumps(r.to_dict(), allow_nan=False) + "\n" for r in results)
-    if args.out:
+    with _progress_bar(max(len(targets), 0 if starts is None else len(starts)), args.quiet) as progress:
         try:
-            with atomic_writer(args.out) as fh:
-                fh.write(text.encode())
-        except OSError as exc:
-            raise MobileIKError(f"{printable(args.out)}: cannot write the results: {exc.strerror}") from None
-    else:
-        _say(text.removesuffix("\n"))
+            results = solve_many(
+                problem,
+                targets,
+                starts,
+                settings,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                progress=progress,
+                check=True,
+            )
+        except ProblemError as exc:  # the solve names arguments; the file has keys
+            raise located(exc) from None
+    wall = time.perf_counter() - began
+    records = [r.to_dict() for r in results]
+    try:
+        if parquet:
+            write_parquet(records, args.out)
+        else:
+            text = "".join(json.dumps(record, allow_nan=False) + "\n" for record in records)
+            if args.out:
+                with atomic_writer(args.out) as fh:
+                    fh.write(text.encode())
+            else:
+                _say(text.removesuffix("\n"))
+    except OSError as exc:
+        raise MobileIKError(f"{printable(args.out)}: cannot write the results: {exc.strerror}") from None
     print(_batch_summary(results, wall), file=sys.stderr)
     return EXIT_OK if all(r.converged for r in results) else EXIT_NOT_CONVERGED
 
 
+def _check_workers(workers: int | None) -> None:
+    if workers is not None and workers < 1:
+        raise MobileIKError(f"--workers: must be a whole number ≥ 1, got {workers}")
+
+
+@contextmanager
+def _progress_bar(total: int, quiet: bool) -> Iterator[Callable[[int, int], None] | None]:
+    """A progress bar of ``total`` solves on stderr, if it is a terminal and not ``quiet``:
+    yields its ``progress(done, total)`` (else None) and closes it after the block."""
+    if quiet or not sys.stderr.isatty():
+        yield None
+        return
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="solve", file=sys.stderr)
+    try:
+        yield lambda done, _total: bar.update(done - bar.n)
+    finally:
+        bar.close()
+
+
+def _cmd_reach(args: argparse.Namespace) -> int:
+    """``reach``: a grid of targets solved from the problem's start; a heat map and/or its data."""
+    import json
+
+    from . import load_problem, reachability
+    from ._io import atomic_writer
+    from .files import located
+    from .plots import FORMATS
+    from .reach import ReachGrid
+
+    _check_workers(args.workers)
+    try:
+        grid = ReachGrid.parse(args.grid)
+    except ProblemError as exc:
+        raise MobileIKError(f"--grid '{printable(args.grid, 120)}': {exc.reason}") from None
+    suffix = Path(args.out).suffix.lower() if args.out else ""
+    if args.out and suffix not in (*FORMATS, ".json"):
+        kinds = ", ".join((*FORMATS, ".json"))
+        raise MobileIKError(
+            f"--out: unknown format '{printable(suffix)}' of '{printable(args.out)}' (use {kinds})"
+        )
+    if suffix in FORMATS:  # a missing extra is said before solving, not after
+        import matplotlib  # noqa: F401
+    problem, settings = load_problem(args.file)
+    if args.out:  # refused before solving, not after
+        _check_output(args.out, "map")
+    with _progress_bar(grid.nx * grid.ny, args.quiet) as progress:
+        try:
+            found = reachability(
+                problem, grid, settings, workers=args.workers, scheduler=args.scheduler, progress=progress
+            )
+        except ProblemError as exc:  # the solve names arguments; the file has keys
+            raise located(exc) from None
+    text = json.dumps(found.to_dict(), allow_nan=False)
+    if args.out:
+        try:
+            if suffix == ".json":
+                with atomic_writer(args.out) as fh:
+                    fh.write(text.encode() + b"\n")
+            else:
+                from . import plots
+
+                plots.save(found, args.out)
+        except OSError as exc:
+            raise MobileIKError(f"{printable(args.out)}: cannot write the map: {exc.strerror}") from None
+    _say(text if args.json else _reach_summary(found))
+    if args.out:
+        print(f"wrote {printable(args.out)}", file=sys.stderr if args.json else sys.stdout)
+    return EXIT_OK
+
+
+def _reach_summary(found: Any) -> str:
+    from collections import Counter
+
+    count = found.success.size
+    converged, repeatable = int(found.success.sum()), int(found.repeatable.sum())
+    failures = Counter(str(s) for s, ok in zip(found.status.ravel(), found.success.ravel()) if not ok)
+    lines = [
+        f"grid:       {found.grid.nx} × {found.grid.ny} targets at z = {found.z:g} "
+        f"(x {found.grid.x0:g} to {found.grid.x1:g}, y {found.grid.y0:g} to {found.grid.y1:g})",
+        f"algorithm:  {printable(found.algorithm)}",
+        f"converged:  {converged} of {count} ({100 * converged / count:.1f} %), {repeatable} repeatable",
+        f"wall time:  {found.seconds:.3g} s",
+    ]
+    if failures:
+        lines.append("failures:   " + ", ".join(f"{k} {n}" for k, n in failures.most_common()))
+    return "\n".join(lines)
+
+
 def _batch_summary(results: list[Result], wall: float) -> str:
     from collections import Counter
+
+    import numpy as np
 
     count = len(results)
     converged = sum(r.converged for r in results)
@@ -559,11 +651,28 @@ def build_parser() -> argparse.ArgumentParser:
     p_batch.add_argument("file", help="problem file (TOML)")
     p_batch.add_argument("--targets", required=True, metavar="T.csv|T.npy", help="targets x, y, z: one a row")
     p_batch.add_argument("--starts", metavar="S.csv|S.npy", help="platform start states q0: one a row")
-    p_batch.add_argument("--out", metavar="RESULTS.jsonl", help="write the results here (default: stdout)")
+    p_batch.add_argument(
+        "--out", metavar="RESULTS.jsonl|.parquet", help="write the results here (default: stdout, JSON Lines)"
+    )
     p_batch.add_argument("--workers", type=int, help="local worker processes (default: all cores; 1: serial)")
     p_batch.add_argument("--scheduler", metavar="ADDRESS", help="solve on a Dask cluster (tcp://host:port)")
     p_batch.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p_batch.set_defaults(run=_cmd_batch)
+    p_reach = sub.add_parser(
+        "reach",
+        parents=[common],
+        help="solve a grid of targets from the start: where it converges, a heat map",
+    )
+    p_reach.add_argument("file", help="problem file (TOML)")
+    p_reach.add_argument(
+        "--grid", required=True, metavar='"x0:x1:nx, y0:y1:ny, z"', help="targets: nx × ny points at height z"
+    )
+    p_reach.add_argument("--out", metavar="MAP.png|.svg|.pdf|.json", help="write the heat map (or its data)")
+    p_reach.add_argument("--json", action="store_true", help="print the map's data as JSON")
+    p_reach.add_argument("--workers", type=int, help="local worker processes (default: all cores; 1: serial)")
+    p_reach.add_argument("--scheduler", metavar="ADDRESS", help="solve on a Dask cluster (tcp://host:port)")
+    p_reach.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p_reach.set_defaults(run=_cmd_reach)
     p_list = sub.add_parser("list", parents=[common], help="list the registered platforms and maps")
     p_list.set_defaults(run=_cmd_list)
     return parser
@@ -588,9 +697,39 @@ def _internal_error(exc: BaseException) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status (see the module docstring)."""
+    """Entry point; returns the exit status (see the module docstring).
+
+    Called without ``argv`` (the ``mobile-ik`` program, ``python -m mobile_ik``), the process
+    ends when it returns: what is left is frozen out of the garbage collector's final pass.
+    """
     args = build_parser().parse_args(argv)
     warnings.formatwarning = _one_line_warning
+    with _fewer_collections():
+        status = _run(args)
+    if argv is None:
+        gc.freeze()
+    return status
+
+
+#: The cyclic garbage collector's first threshold while a command runs (Python's default is
+#: 700). A command imports more than a thousand modules, whose objects live to the end; at the
+#: default, the collector traverses them again and again, a sixth of a ``solve``'s start.
+GC_THRESHOLD = 50_000
+
+
+@contextmanager
+def _fewer_collections() -> Iterator[None]:
+    """The block runs with :data:`GC_THRESHOLD`; the previous thresholds are restored after."""
+    previous = gc.get_threshold()
+    gc.set_threshold(max(GC_THRESHOLD, previous[0]), *previous[1:])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*previous)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The command ``args`` names; errors become their exit status (see the module docstring)."""
     try:
         return int(args.run(args))
     except MobileIKError as exc:

@@ -14,7 +14,10 @@ a path result.
 :func:`path_figure` draws, for a :class:`~mobile_ik.PathResult`, the task error and the
 drift ``‖H(z) − c‖∞`` at every sample and, for a closed path, the gap after each lap.
 
-:func:`save` writes either figure as PNG, SVG or PDF, whole or not at all.
+:func:`reach_figure` draws, for a :class:`~mobile_ik.ReachabilityMap`, where the solves of a
+grid of targets converged, their iterations and their final drift, with the platform at its start.
+
+:func:`save` writes any of these figures as PNG, SVG or PDF, whole or not at all.
 
 matplotlib is imported inside the functions, so ``import mobile_ik`` does not load it.
 Every artist a test may look for carries a ``gid`` (see :data:`GIDS`).
@@ -33,6 +36,7 @@ from ._io import atomic_writer
 from .errors import MobileIKError
 from .kinematics import simulate
 from .paths import PathResult
+from .reach import ReachabilityMap
 from .results import Result
 from .visuals import footprints
 
@@ -40,7 +44,18 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["FORMATS", "GIDS", "PATH_GIDS", "PlotFormatError", "figure", "invariants", "path_figure", "save"]
+__all__ = [
+    "FORMATS",
+    "GIDS",
+    "PATH_GIDS",
+    "REACH_GIDS",
+    "PlotFormatError",
+    "figure",
+    "invariants",
+    "path_figure",
+    "reach_figure",
+    "save",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -65,6 +80,17 @@ PATH_GIDS = {
     "drift": "drift (a Line2D: sample, ‖H(z) − c‖∞), repeatable (the 1e-9 line)",
     "laps": "lap:error:{l}, lap:drift:{l} (a vertical line at the sample ending lap l)",
     "gaps": "lap-gap:{l} (a bar: height ‖z after lap l − z at the start‖∞), gaps-note (open path)",
+}
+
+#: The ``gid`` of each artist :func:`reach_figure` draws (``{panel}``: ``success``,
+#: ``iterations`` or ``drift``; ``{name}``: a visual part of the platform).
+REACH_GIDS = {
+    "panels": "panel:success, panel:iterations, panel:drift (the Axes)",
+    "maps": "reach:{panel} (a QuadMesh over the grid's cells; its array is ny × nx, rows y: "
+    "success 0 not converged, 1 converged, 2 repeatable; iterations and final drift of the converged "
+    "points, the others masked)",
+    "start": "start:{panel}:part:{name} (the platform at q0 flattened to the plane, a Polygon), "
+    "start:{panel}:base (the arm base, a Line2D)",
 }
 
 #: Samples of ``[0, T]`` for the paths and the controls.
@@ -120,18 +146,22 @@ def figure(result: Result, *, title: str | None = None, samples: int = SAMPLES) 
 
 
 def save(
-    result: Result | PathResult, path: str | Path, *, title: str | None = None, dpi: float = 110.0
+    result: Result | PathResult | ReachabilityMap,
+    path: str | Path,
+    *,
+    title: str | None = None,
+    dpi: float = 110.0,
 ) -> Path:
-    """Write :func:`figure` of a result (:func:`path_figure` of a path result) to ``path``,
-    whole or not at all.
+    """Write :func:`figure` of a result (:func:`path_figure` of a path result,
+    :func:`reach_figure` of a reachability map) to ``path``, whole or not at all.
 
     The format follows the extension (``.png``, ``.svg``, ``.pdf``); the file is written to a
     temporary file in the same folder and renamed over ``path`` (``os.replace``).
 
     Args:
-        result: a solve result or a path result.
+        result: a solve result, a path result or a reachability map.
         path: the file to write.
-        title: passed to :func:`figure` or :func:`path_figure`.
+        title: passed to the figure function.
         dpi: resolution of a PNG, in dots per inch.
 
     Returns:
@@ -145,7 +175,14 @@ def save(
     if fmt is None:
         known = ", ".join(FORMATS)
         raise PlotFormatError(f"{path}: unknown figure format '{path.suffix}' (use {known})")
-    fig = path_figure(result, title=title) if isinstance(result, PathResult) else figure(result, title=title)
+    if isinstance(result, ReachabilityMap):
+        fig = reach_figure(result, title=title)
+    else:
+        fig = (
+            path_figure(result, title=title)
+            if isinstance(result, PathResult)
+            else figure(result, title=title)
+        )
     with atomic_writer(path) as fh:
         fig.savefig(fh, format=fmt, dpi=dpi, metadata=_metadata(fmt))
     return path
@@ -424,6 +461,121 @@ def _gaps_panel(ax: Axes, result: PathResult) -> None:
     ax.set_xlabel("lap")
     ax.set_ylabel("‖z − z(start)‖∞")
     ax.set_title("gap to the start after each lap")
+
+
+# -- reachability maps ------------------------------------------------------------------------
+_REACH_COLORS = ("#d9d9d9", "#9ecae1", "#08519c")  # not converged, converged, repeatable
+_FAILED_COLOR = "#eeeeee"
+
+
+def reach_figure(reach: ReachabilityMap, *, title: str | None = None) -> Figure:
+    """Where the solves of a grid converged, in how many iterations, and how repeatably.
+
+    Panels over the grid's cells (x right, y up, world frame), each with the platform at its
+    start ``q0`` drawn by its plugin's visual parts flattened to the plane: (a) the outcome:
+    not converged, converged, converged and repeatable (``final_drift ≤ 1e-9``); (b) the
+    iterations and (c) the final drift ``‖H(z) − H(z0)‖∞`` (log scale) of the points that
+    converged, the others light grey.
+
+    Args:
+        reach: a reachability map (from :func:`mobile_ik.reachability`).
+        title: the figure title; default: the platform, the start, the algorithm and the counts.
+
+    Returns:
+        A :class:`matplotlib.figure.Figure` (not registered with pyplot) with an Agg canvas;
+        its Axes and artists carry the gids listed in :data:`REACH_GIDS`.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.colors import BoundaryNorm, ListedColormap, LogNorm
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(15.0, 5.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax_success, ax_iterations, ax_drift = fig.subplots(1, 3)
+    xe, ye = _cell_edges(reach.xs), _cell_edges(reach.ys)
+    outcome = reach.success.astype(int) + reach.repeatable.astype(int)
+    cmap = ListedColormap(_REACH_COLORS)
+    mesh = ax_success.pcolormesh(
+        xe, ye, outcome, cmap=cmap, norm=BoundaryNorm([-0.5, 0.5, 1.5, 2.5], cmap.N), gid="reach:success"
+    )
+    bar = fig.colorbar(mesh, ax=ax_success, ticks=[0, 1, 2], shrink=0.85)
+    bar.ax.set_yticklabels(["not converged", "converged", "repeatable"])
+    converged, repeatable = int(reach.success.sum()), int(reach.repeatable.sum())
+    ax_success.set_title(f"outcome: {converged} of {reach.success.size} converged, {repeatable} repeatable")
+
+    failed = ~reach.success
+    iterations = np.ma.masked_array(reach.iterations.astype(float), mask=failed)
+    mesh = ax_iterations.pcolormesh(xe, ye, iterations, cmap=_with_bad("viridis"), gid="reach:iterations")
+    fig.colorbar(mesh, ax=ax_iterations, shrink=0.85, label="iterations")
+    ax_iterations.set_title("iterations (converged points)")
+
+    drift = np.ma.masked_array(
+        np.maximum(reach.final_drift, 1e-16), mask=failed | ~np.isfinite(reach.final_drift)
+    )
+    shown = drift.compressed()
+    norm = (
+        LogNorm(float(shown.min()), max(float(shown.max()), float(shown.min()) * 10.0))
+        if shown.size
+        else None
+    )
+    mesh = ax_drift.pcolormesh(xe, ye, drift, cmap=_with_bad("magma_r"), norm=norm, gid="reach:drift")
+    fig.colorbar(mesh, ax=ax_drift, shrink=0.85, label="‖H(z) − H(z0)‖∞")
+    ax_drift.set_title("final drift (converged points; repeatable ≤ 1e-9)")
+
+    panels = (ax_success, ax_iterations, ax_drift)
+    for ax, panel in zip(panels, ("success", "iterations", "drift")):
+        _start_pose(ax, reach.problem, panel)
+        ax.set_xlabel("target x")
+        ax.set_ylabel("target y")
+        ax.set_aspect("equal", adjustable="datalim")
+    _label_panels(panels, ("success", "iterations", "drift"))
+    if title is None:
+        problem = reach.problem
+        title = (
+            f"{problem.platform.name} + arm from q0 = {_vec(problem.q0)}, targets at z = {reach.z:g} "
+            f"({reach.algorithm}): {converged} of {reach.success.size} converged, {repeatable} repeatable"
+        )
+    fig.suptitle(title, fontsize=12)
+    return fig
+
+
+def _cell_edges(centres: FloatArray) -> FloatArray:
+    """Edges of the cells around evenly spaced ``centres`` (one centre: a unit-wide cell)."""
+    step = float(centres[1] - centres[0]) if centres.size > 1 else 1.0
+    return np.append(centres - step / 2.0, centres[-1] + step / 2.0)
+
+
+def _with_bad(name: str) -> Any:
+    """The colormap ``name`` drawing masked cells (the points that did not converge) light grey."""
+    from matplotlib import colormaps
+
+    return colormaps[name].with_extremes(bad=_FAILED_COLOR)
+
+
+def _start_pose(ax: Axes, problem: Any, panel: str) -> None:
+    """The platform at ``q0`` flattened to the plane, and the arm base."""
+    from matplotlib.patches import Polygon
+
+    q0 = problem.q0
+    for n, (part, outline) in enumerate(footprints(problem.platform, q0)):
+        ax.add_patch(
+            Polygon(
+                outline,
+                closed=True,
+                fc=part.colour[:3],
+                ec=_PLATFORM_COLOR,
+                lw=0.9,
+                alpha=0.8,
+                zorder=3 + n / 100,
+                gid=f"start:{panel}:part:{part.name}",
+                label="start pose q0" if n == 0 else None,
+            )
+        )
+    base = problem.manipulator.base_transform(q0)[:2, 3]
+    ax.plot(
+        [base[0]], [base[1]], ls="none", marker="o", ms=4, color="black", zorder=5, gid=f"start:{panel}:base"
+    )
+    ax.legend(loc="upper right", fontsize=8)
 
 
 # -- text helpers ------------------------------------------------------------------------------

@@ -269,9 +269,77 @@ def test_cli_batch_bad_starts_and_options(tmp_path: Path, capsys: pytest.Capture
         assert f"--workers: must be a whole number ≥ 1, got {workers}" in bad_input(
             tmp_path, capsys, "--targets", str(t), "--workers", workers
         )
-    assert "Parquet output is not supported" in bad_input(
-        tmp_path, capsys, "--targets", str(t), "--out", str(tmp_path / "r.parquet")
+
+
+def test_cli_batch_parquet_is_the_json_lines_as_a_table(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pa = pytest.importorskip("pyarrow")
+    import pyarrow.parquet as pq
+
+    rows = [*targets(2).tolist(), [0.0, 0.05, 1.02]]  # the discrete scheme fails on the last
+    t = write_csv(tmp_path / "t.csv", rows)
+    jsonl, parquet = tmp_path / "r.jsonl", tmp_path / "r.parquet"
+    for out in (jsonl, parquet):
+        assert main(["batch", str(FIG2), "--targets", str(t), "--out", str(out), "--workers", "1"]) == 1
+    capsys.readouterr()
+    records = [batch.flat_record(json.loads(line)) for line in jsonl.read_text().splitlines()]
+    table = pq.read_table(parquet)
+    assert table.num_rows == 3
+    assert table.column_names == list(records[0])  # every key, in the order of the JSON record
+    assert {"status", "iterations", "error", "final_drift", "repeatable", "solver.algorithm"} <= set(
+        table.column_names
     )
+    assert "problem.task.target" in table.column_names and "problem.platform.q0" in table.column_names
+    schema = table.schema
+    assert schema.field("status").type == pa.string() and schema.field("iterations").type == pa.int64()
+    assert schema.field("repeatable").type == pa.bool_() and schema.field("error").type == pa.float64()
+    assert schema.field("lambda").type == pa.list_(pa.float64())
+    assert schema.field("iterates").type == pa.list_(pa.list_(pa.float64()))
+    assert schema.field("events").type == pa.list_(pa.string())
+    for got, want in zip(table.to_pylist(), records):
+        assert {k: v for k, v in got.items() if k != "seconds"} == {
+            k: v for k, v in want.items() if k != "seconds"
+        }
+    assert table.column("status").to_pylist()[-1] != "converged"
+    assert table.column("problem.task.target").to_pylist() == rows
+
+
+def test_parquet_is_written_whole_or_not_at_all(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    pq = pytest.importorskip("pyarrow.parquet")
+    out = tmp_path / "r.parquet"
+    batch.write_parquet([{"a": 1, "b": {"c": [1.0, None]}}, {"a": "one"}], out)
+    table = pq.read_table(out)
+    assert table.to_pylist() == [{"a": "1", "b.c": [1.0, None]}, {"a": '"one"', "b.c": None}]  # mixed: JSON
+
+    def fail(*_args: object, **_kwargs: object) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(pq, "write_table", fail)
+    with pytest.raises(OSError):
+        batch.write_parquet([{"a": 2}], out)
+    assert [p.name for p in tmp_path.iterdir()] == ["r.parquet"]  # the old file, no temporary one
+    assert pq.read_table(out).num_rows == 2
+
+
+def test_cli_batch_parquet_without_pyarrow_names_the_extra(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    for name in [m for m in sys.modules if m == "pyarrow" or m.startswith("pyarrow.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # `import pyarrow` fails
+
+    def no_solving(*_args: object, **_kwargs: object) -> None:
+        raise AssertionError("solved before saying the extra is missing")
+
+    monkeypatch.setattr("mobile_ik.solve_many", no_solving)
+    t = write_csv(tmp_path / "t.csv", targets(2).tolist())
+    out = tmp_path / "r.parquet"
+    assert main(["batch", str(FIG2), "--targets", str(t), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and 'this command needs the "parquet" extra' in err
+    assert 'pip install "mobile-ik[parquet]"' in err
+    assert not out.exists()
 
 
 def test_cli_batch_unreachable_scheduler_fails_fast(

@@ -1,0 +1,191 @@
+"""Start-up: what a solve imports, SciPy's DOP853 loaded on its own, URDF texts validated once."""
+
+from __future__ import annotations
+
+import gc
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mobile_ik as mi
+from mobile_ik import _scipy
+from mobile_ik.cli import main
+
+from .conftest import EXAMPLES, RTR
+
+#: Modules the solve path never needs: the viewer, figures, the cluster, the progress bar,
+#: code generation (a warm cache) and URDF validation (a text validated before).
+NOT_ON_THE_SOLVE_PATH = (
+    "scipy.integrate",
+    "yourdfpy",
+    "trimesh",
+    "sympy",
+    "meshcat",
+    "matplotlib",
+    "dask",
+    "distributed",
+    "tqdm",
+    "mobile_ik.viz",
+)
+
+
+def imported_after(code: str, env: dict[str, str] | None = None) -> dict[str, bool]:
+    """Run ``code`` in a fresh Python; which of :data:`NOT_ON_THE_SOLVE_PATH` and a few more
+    (numpy, numba, pinocchio) it imported."""
+    names = (*NOT_ON_THE_SOLVE_PATH, "numpy", "numba", "pinocchio")
+    script = textwrap.dedent(code) + textwrap.dedent(
+        f"""
+        import json, sys
+        print(json.dumps({{name: name in sys.modules for name in {names!r}}}))
+        """
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+        cwd=EXAMPLES.parent,
+    )
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.splitlines()[-1])
+
+
+@pytest.fixture(scope="module")
+def warm() -> None:
+    """Compiled kernels, generated platform code and the validated URDF text in the cache."""
+    mi.verify(mi.solve(*mi.load_problem(EXAMPLES / "paper_fig2.toml")))
+
+
+def test_load_solve_and_verify_import_none_of_the_optional_libraries(warm: None) -> None:
+    found = imported_after(
+        f"""
+        import mobile_ik as mi
+        problem, settings = mi.load_problem({str(EXAMPLES / "paper_fig2.toml")!r})
+        result = mi.solve(problem, settings)
+        assert result.converged
+        """
+    )
+    assert [name for name in NOT_ON_THE_SOLVE_PATH if found[name]] == []
+    found = imported_after(
+        f"""
+        import mobile_ik as mi
+        result = mi.verify(mi.solve(*mi.load_problem({str(EXAMPLES / "paper_fig2.toml")!r})))
+        assert result.verified_error < 1e-9
+        """
+    )
+    assert [name for name in NOT_ON_THE_SOLVE_PATH if found[name]] == []
+
+
+def test_the_solve_command_imports_none_of_them(warm: None) -> None:
+    found = imported_after(
+        f"""
+        from mobile_ik.cli import main
+        assert main(["solve", {str(EXAMPLES / "paper_fig2.toml")!r}, "--json"]) == 0
+        """
+    )
+    assert [name for name in NOT_ON_THE_SOLVE_PATH if found[name]] == []
+
+
+def test_import_and_version_load_no_numerical_library() -> None:
+    found = imported_after(
+        """
+        import mobile_ik
+        from mobile_ik.cli import main
+        try:
+            main(["--version"])
+        except SystemExit as exc:
+            assert exc.code == 0
+        """
+    )
+    assert {name: found[name] for name in ("numpy", "numba", "pinocchio")} == {
+        "numpy": False,
+        "numba": False,
+        "pinocchio": False,
+    }
+
+
+def test_the_public_names_resolve_to_their_modules() -> None:
+    import mobile_ik.algorithms
+    import mobile_ik.reach
+    import mobile_ik.results
+
+    assert mi.solve is mobile_ik.algorithms.solve
+    assert mi.verify is mobile_ik.results.verify
+    assert mi.reachability is mobile_ik.reach.reachability
+    assert set(mi.__all__) <= set(dir(mi))
+    for name in mi.__all__:
+        assert getattr(mi, name) is not None
+    with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
+        _ = mi.nonexistent  # type: ignore[attr-defined]
+
+
+def test_the_tableau_and_the_solver_are_scipys() -> None:
+    from scipy.integrate import DOP853
+    from scipy.integrate._ivp import dop853_coefficients
+
+    for name in ("A", "B", "C", "E3", "E5", "D"):
+        np.testing.assert_array_equal(
+            getattr(_scipy.dop853_coefficients, name), getattr(dop853_coefficients, name)
+        )
+    assert _scipy.dop853_coefficients.N_STAGES == dop853_coefficients.N_STAGES
+    assert _scipy.DOP853.__qualname__ == "DOP853"
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        return np.array([y[1], -np.sin(y[0]) + 0.3 * np.cos(2.0 * t)])
+
+    ours = _scipy.DOP853(rhs, 0.0, np.array([1.0, 0.0]), 5.0, rtol=1e-12, atol=1e-12)
+    theirs = DOP853(rhs, 0.0, np.array([1.0, 0.0]), 5.0, rtol=1e-12, atol=1e-12)
+    steps = 0
+    while ours.status == "running":
+        ours.step()
+        theirs.step()
+        steps += 1
+        assert (ours.t, ours.y.tolist()) == (theirs.t, theirs.y.tolist())  # bit for bit
+    assert theirs.status == ours.status == "finished"
+    assert steps > 10
+
+
+def test_a_urdf_text_is_validated_once_and_a_bad_one_every_time(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("MOBILE_IK_CACHE_DIR", str(cache))
+    renamed = tmp_path / "renamed.urdf"
+    renamed.write_text(RTR.read_text().replace('name="rtr"', 'name="renamed"', 1))
+    assert renamed.read_text() != RTR.read_text()
+    load = """
+        import mobile_ik as mi
+        assert mi.Arm({!r}, "tool").joint_names == ["x1", "x2", "x3"]
+        """
+    assert imported_after(load.format(str(RTR)), dict(os.environ))["yourdfpy"]  # validated
+    assert len(list((cache / "urdf").glob("*.passed"))) == 1
+    assert not imported_after(load.format(str(RTR)), dict(os.environ))["yourdfpy"]  # known text
+    assert imported_after(load.format(str(renamed)), dict(os.environ))["yourdfpy"]  # another text
+    assert len(list((cache / "urdf").glob("*.passed"))) == 2
+
+    # an empty <geometry/> fails yourdfpy while Pinocchio builds it
+    broken = RTR.read_text().replace(
+        "</robot>", '<link name="extra"><visual><geometry/></visual></link></robot>'
+    )
+    messages = []
+    for _ in range(2):
+        with pytest.raises(mi.URDFError) as caught:
+            mi.Arm(RTR, "tool", text=broken)
+        messages.append(str(caught.value))
+    assert messages[0] == messages[1]
+    assert "not a valid URDF" in messages[0]
+    assert len(list((cache / "urdf").glob("*.passed"))) == 2  # a refused text is never recorded
+
+
+def test_main_restores_the_garbage_collector_thresholds(capsys: pytest.CaptureFixture[str]) -> None:
+    before = gc.get_threshold()
+    assert main(["list"]) == 0
+    assert gc.get_threshold() == before
+    assert "car" in capsys.readouterr().out
