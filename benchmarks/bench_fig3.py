@@ -2,8 +2,10 @@
 
 Run as ``python benchmarks/bench_fig3.py``.  It reports
 
-(a) mobile_ik: the median time per iteration of repeated solves of
-    ``examples/paper_fig3.toml`` after a warm-up solve, and the full-solve time;
+(a) mobile_ik: the median (and least) time per iteration of repeated solves of
+    ``examples/paper_fig3.toml`` after a warm-up solve, the full-solve time, and of that the
+    compiled integration of ``q`` and ``S`` alone (``Kinematics.integrate``) per evaluation,
+    with its integrator steps;
 (b) the same discrete algorithm (eq. 19) written the way a researcher would first write
     it: ``scipy.integrate.solve_ivp`` (DOP853, rtol = atol = 1e-12) on the variational
     system ``q̇ = G(q) u``, ``Ṡ = A S + G P`` with a NumPy right-hand side for the car
@@ -34,8 +36,8 @@ ROOT = Path(__file__).resolve().parent.parent
 FIG2 = ROOT / "examples" / "paper_fig2.toml"
 FIG3 = ROOT / "examples" / "paper_fig3.toml"
 
-TARGET_US_PER_ITERATION = 150.0
-TARGET_RATIO = 100.0
+TARGET_US_PER_ITERATION = 30.0
+TARGET_RATIO = 300.0
 TARGET_CLI_SECONDS = 2.0
 
 # Fig. 3 problem (examples/paper_fig3.toml), restated for the straightforward version.
@@ -174,6 +176,23 @@ def time_mobile_ik(repeats: int) -> tuple[list[float], list[float], object]:
     return per_iteration, full, result
 
 
+def time_integration(result: object, repeats: int) -> tuple[float, float]:
+    """Least seconds per ``Kinematics.integrate`` over the solve's iterates, and its mean steps."""
+    import mobile_ik as mi
+
+    problem, settings = mi.load_problem(FIG3)
+    kin = problem.kinematics(rtol=settings.rtol, atol=settings.atol)
+    lams = [z[: kin.s].copy() for z in np.asarray(result.iterates)]  # type: ignore[attr-defined]
+    steps = [kin.integrate(lam)[2] for lam in lams]
+    best = math.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for lam in lams:
+            kin.integrate(lam)
+        best = min(best, (time.perf_counter() - start) / len(lams))
+    return best, float(np.mean(steps))
+
+
 def time_cli() -> float:
     """Wall seconds of the second of two ``mobile-ik solve examples/paper_fig2.toml`` runs."""
     script = Path(sys.executable).with_name("mobile-ik")
@@ -193,6 +212,7 @@ def main() -> int:
 
     per_it, full, result = time_mobile_ik(repeats=7)
     ours_us = statistics.median(per_it) * 1e6
+    integration_s, steps = time_integration(result, repeats=7)
     checked = 5
     plain_iterates = run_straightforward(checked)
     plain_us = time_straightforward(np.asarray(result.iterates), count=20) * 1e6
@@ -214,13 +234,16 @@ def main() -> int:
     print(f"{'measure':<44} {'value':>12}  {'target':>10}")
     print(f"{'-' * 44} {'-' * 12}  {'-' * 10}")
     print(
-        f"{'mobile_ik, median per iteration (µs)':<44} {ours_us:12.1f}  {'<= 150':>10}  "
-        f"{mark(ours_us <= TARGET_US_PER_ITERATION)}"
+        f"{'mobile_ik, median per iteration (µs)':<44} {ours_us:12.1f}  "
+        f"{f'<= {TARGET_US_PER_ITERATION:g}':>10}  {mark(ours_us <= TARGET_US_PER_ITERATION)}"
     )
+    print(f"{'mobile_ik, least per iteration (µs)':<44} {min(per_it) * 1e6:12.1f}")
     print(f"{'mobile_ik, full solve (ms, median of 7)':<44} {statistics.median(full) * 1e3:12.1f}")
+    print(f"{'  of it, the integration per evaluation (µs)':<44} {integration_s * 1e6:12.1f}")
+    print(f"{'  integrator steps per evaluation (mean)':<44} {steps:12.1f}")
     print(f"{'straightforward NumPy/SciPy, per iteration (µs)':<44} {plain_us:12.0f}")
     print(
-        f"{'ratio (straightforward / mobile_ik)':<44} {ratio:12.0f}  {'>= 100':>10}  "
+        f"{'ratio (straightforward / mobile_ik)':<44} {ratio:12.0f}  {f'>= {TARGET_RATIO:g}':>10}  "
         f"{mark(ratio >= TARGET_RATIO)}"
     )
     print(

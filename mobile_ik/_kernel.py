@@ -136,7 +136,11 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
 
     Step-size control, initial step and error estimate are SciPy's ``DOP853``: it takes
     the steps of ``solve_ivp(..., method="DOP853")`` at the same tolerances, up to
-    rounding.
+    rounding.  It evaluates ``rhs`` 12 times per accepted step and 11 times per rejected
+    one (SciPy 12 for both): the error estimate does not use the derivative at the new
+    point, so that evaluation waits for the step to be accepted and is then the next
+    step's first stage (FSAL).  The stages are written out over the tableau's non-zero
+    entries (hence the length); the state and derivative buffers are swapped, not copied.
 
     Args:
         rhs: address (``cfunc.address``) of a compiled right-hand side with
@@ -157,8 +161,9 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
     y = y0.copy()
     y_new = np.empty(size)
     stage = np.empty(size)
-    K = np.empty((_N_STAGES + 1, size))
-    f = np.empty(size)
+    f = np.empty(size)  # the derivative at (t, y): the first stage
+    f_new = np.empty(size)  # the derivative at an accepted step's end: the next first stage
+    K = np.empty((_N_STAGES, size))  # stages 1 to 11 in rows 1 to 11 (the first stage is f)
     _call_rhs(rhs, 0.0, y, prm, f, work)
     # initial step (Hairer, Nørsett, Wanner, Sec. II.4), as scipy does
     d0 = 0.0
@@ -189,7 +194,6 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
 
     t = 0.0
     steps = 0
-    exponent = -1.0 / 8.0
     while t < t_end:
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         rejected = False
@@ -201,33 +205,31 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
                 return y, TOO_SMALL_STEP, steps
             t_new = min(t + h_abs, t_end)
             h = t_new - t
-            for i in range(size):
-                K[0, i] = f[i]
             # the stages, written out over the non-zero entries of the tableau (50 of the
             # 66 below the diagonal of A, 8 of the 12 weights and error weights)
             for i in range(size):
-                stage[i] = y[i] + h * (_A[1, 0] * K[0, i])
+                stage[i] = y[i] + h * (_A[1, 0] * f[i])
             _call_rhs(rhs, t + _C[1] * h, stage, prm, K[1], work)
             for i in range(size):
-                stage[i] = y[i] + h * (_A[2, 0] * K[0, i] + _A[2, 1] * K[1, i])
+                stage[i] = y[i] + h * (_A[2, 0] * f[i] + _A[2, 1] * K[1, i])
             _call_rhs(rhs, t + _C[2] * h, stage, prm, K[2], work)
             for i in range(size):
-                stage[i] = y[i] + h * (_A[3, 0] * K[0, i] + _A[3, 2] * K[2, i])
+                stage[i] = y[i] + h * (_A[3, 0] * f[i] + _A[3, 2] * K[2, i])
             _call_rhs(rhs, t + _C[3] * h, stage, prm, K[3], work)
             for i in range(size):
-                stage[i] = y[i] + h * (_A[4, 0] * K[0, i] + _A[4, 2] * K[2, i] + _A[4, 3] * K[3, i])
+                stage[i] = y[i] + h * (_A[4, 0] * f[i] + _A[4, 2] * K[2, i] + _A[4, 3] * K[3, i])
             _call_rhs(rhs, t + _C[4] * h, stage, prm, K[4], work)
             for i in range(size):
-                stage[i] = y[i] + h * (_A[5, 0] * K[0, i] + _A[5, 3] * K[3, i] + _A[5, 4] * K[4, i])
+                stage[i] = y[i] + h * (_A[5, 0] * f[i] + _A[5, 3] * K[3, i] + _A[5, 4] * K[4, i])
             _call_rhs(rhs, t + _C[5] * h, stage, prm, K[5], work)
             for i in range(size):
                 stage[i] = y[i] + h * (
-                    _A[6, 0] * K[0, i] + _A[6, 3] * K[3, i] + _A[6, 4] * K[4, i] + _A[6, 5] * K[5, i]
+                    _A[6, 0] * f[i] + _A[6, 3] * K[3, i] + _A[6, 4] * K[4, i] + _A[6, 5] * K[5, i]
                 )
             _call_rhs(rhs, t + _C[6] * h, stage, prm, K[6], work)
             for i in range(size):
                 stage[i] = y[i] + h * (
-                    _A[7, 0] * K[0, i]
+                    _A[7, 0] * f[i]
                     + _A[7, 3] * K[3, i]
                     + _A[7, 4] * K[4, i]
                     + _A[7, 5] * K[5, i]
@@ -236,7 +238,7 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
             _call_rhs(rhs, t + _C[7] * h, stage, prm, K[7], work)
             for i in range(size):
                 stage[i] = y[i] + h * (
-                    _A[8, 0] * K[0, i]
+                    _A[8, 0] * f[i]
                     + _A[8, 3] * K[3, i]
                     + _A[8, 4] * K[4, i]
                     + _A[8, 5] * K[5, i]
@@ -246,7 +248,7 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
             _call_rhs(rhs, t + _C[8] * h, stage, prm, K[8], work)
             for i in range(size):
                 stage[i] = y[i] + h * (
-                    _A[9, 0] * K[0, i]
+                    _A[9, 0] * f[i]
                     + _A[9, 3] * K[3, i]
                     + _A[9, 4] * K[4, i]
                     + _A[9, 5] * K[5, i]
@@ -257,7 +259,7 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
             _call_rhs(rhs, t + _C[9] * h, stage, prm, K[9], work)
             for i in range(size):
                 stage[i] = y[i] + h * (
-                    _A[10, 0] * K[0, i]
+                    _A[10, 0] * f[i]
                     + _A[10, 3] * K[3, i]
                     + _A[10, 4] * K[4, i]
                     + _A[10, 5] * K[5, i]
@@ -269,7 +271,7 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
             _call_rhs(rhs, t + _C[10] * h, stage, prm, K[10], work)
             for i in range(size):
                 stage[i] = y[i] + h * (
-                    _A[11, 0] * K[0, i]
+                    _A[11, 0] * f[i]
                     + _A[11, 3] * K[3, i]
                     + _A[11, 4] * K[4, i]
                     + _A[11, 5] * K[5, i]
@@ -280,9 +282,13 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
                     + _A[11, 10] * K[10, i]
                 )
             _call_rhs(rhs, t + _C[11] * h, stage, prm, K[11], work)
+            # the new point and scipy's error estimate (the 5th- and 3rd-order embedded
+            # pairs) in one pass; neither uses f at the new point
+            e5 = 0.0
+            e3 = 0.0
             for i in range(size):
                 y_new[i] = y[i] + h * (
-                    _B[0] * K[0, i]
+                    _B[0] * f[i]
                     + _B[5] * K[5, i]
                     + _B[6] * K[6, i]
                     + _B[7] * K[7, i]
@@ -291,56 +297,49 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
                     + _B[10] * K[10, i]
                     + _B[11] * K[11, i]
                 )
-            _call_rhs(rhs, t + h, y_new, prm, K[_N_STAGES], work)
-            # error estimate of scipy's DOP853 (the 5th- and 3rd-order embedded pairs)
-            e5 = 0.0
-            e3 = 0.0
-            for i in range(size):
-                scale = atol + rtol * max(abs(y[i]), abs(y_new[i]))
-                e5 += (
-                    (
-                        _E5[0] * K[0, i]
-                        + _E5[5] * K[5, i]
-                        + _E5[6] * K[6, i]
-                        + _E5[7] * K[7, i]
-                        + _E5[8] * K[8, i]
-                        + _E5[9] * K[9, i]
-                        + _E5[10] * K[10, i]
-                        + _E5[11] * K[11, i]
-                    )
-                    / scale
-                ) ** 2
-                e3 += (
-                    (
-                        _E3[0] * K[0, i]
-                        + _E3[5] * K[5, i]
-                        + _E3[6] * K[6, i]
-                        + _E3[7] * K[7, i]
-                        + _E3[8] * K[8, i]
-                        + _E3[9] * K[9, i]
-                        + _E3[10] * K[10, i]
-                        + _E3[11] * K[11, i]
-                    )
-                    / scale
-                ) ** 2
+                inverse_scale = 1.0 / (atol + rtol * max(abs(y[i]), abs(y_new[i])))
+                d5 = (
+                    _E5[0] * f[i]
+                    + _E5[5] * K[5, i]
+                    + _E5[6] * K[6, i]
+                    + _E5[7] * K[7, i]
+                    + _E5[8] * K[8, i]
+                    + _E5[9] * K[9, i]
+                    + _E5[10] * K[10, i]
+                    + _E5[11] * K[11, i]
+                ) * inverse_scale
+                d3 = (
+                    _E3[0] * f[i]
+                    + _E3[5] * K[5, i]
+                    + _E3[6] * K[6, i]
+                    + _E3[7] * K[7, i]
+                    + _E3[8] * K[8, i]
+                    + _E3[9] * K[9, i]
+                    + _E3[10] * K[10, i]
+                    + _E3[11] * K[11, i]
+                ) * inverse_scale
+                e5 += d5 * d5
+                e3 += d3 * d3
             if e5 == 0.0 and e3 == 0.0:
                 err = 0.0
             else:
                 err = h * e5 / math.sqrt((e5 + 0.01 * e3) * size)
             if not math.isfinite(err):
                 return y, NOT_FINITE, steps
+            if err == 0.0:
+                factor = _MAX_FACTOR
+            else:  # scipy's 0.9 err^(-1/8), by three square roots rather than pow
+                factor = _SAFETY / math.sqrt(math.sqrt(math.sqrt(err)))
             if err < 1.0:
-                factor = _MAX_FACTOR if err == 0.0 else min(_MAX_FACTOR, _SAFETY * err**exponent)
-                if rejected:
-                    factor = min(1.0, factor)
-                h_abs *= factor
+                h_abs *= min(1.0, factor) if rejected else min(_MAX_FACTOR, factor)
                 break
-            h_abs *= max(_MIN_FACTOR, _SAFETY * err**exponent)
+            h_abs *= max(_MIN_FACTOR, factor)
             rejected = True
+        # accepted: f at the new point is the next step's first stage (FSAL)
+        _call_rhs(rhs, t_new, y_new, prm, f_new, work)
         t = t_new
-        for i in range(size):
-            y[i] = y_new[i]
-            f[i] = K[_N_STAGES, i]
+        y, y_new = y_new, y
+        f, f_new = f_new, f
     for i in range(size):
         if not math.isfinite(y[i]):
             return y, NOT_FINITE, steps

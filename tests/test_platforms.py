@@ -8,11 +8,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numba
 import numpy as np
 import pytest
 
 import mobile_ik as mi
-from mobile_ik import platforms
+from mobile_ik import _kernel, platforms
 
 
 @pytest.mark.parametrize("name", ["car", "unicycle"])
@@ -30,6 +31,58 @@ def test_drift_jacobian_matches_central_differences(name: str) -> None:
             [(plat.mount_pose(q + h * e) - plat.mount_pose(q - h * e)) / (2 * h) for e in np.eye(plat.n)]
         )
         np.testing.assert_allclose(plat.mount_pose_jacobian(q), P_fd, atol=1e-8)
+
+
+@numba.njit
+def _call(address, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
+    _kernel._call_rhs(address, t, y, prm, dy, work)
+
+
+def _rhs_parameters(plat: mi.Platform, basis: mi.FourierBasis, lam: np.ndarray) -> np.ndarray:
+    """``prm_all`` as the generated right-hand sides read it (see mobile_ik.platforms)."""
+    return np.concatenate([[basis.omega, basis.size, *basis.harmonics], plat.parameter_vector, lam])
+
+
+@pytest.mark.parametrize("name", ["car", "unicycle"])
+@pytest.mark.parametrize("harmonics", [(0, 0), (1, 1), (2, 0), (0, 3)])
+def test_the_compiled_rhs_is_eq4_in_numpy(name: str, harmonics: tuple[int, int]) -> None:
+    """``q' = G(q) P(t) λ`` and ``S' = A S + G P`` against the plain-Python fields, for the
+    generic right-hand side and the one unrolled for the harmonics (equal bit for bit)."""
+    plat, basis = mi.make_platform(name), mi.FourierBasis(harmonics)
+    n, s = plat.n, basis.size
+    rng = np.random.default_rng(3)
+    lam = rng.normal(size=s)
+    prm = _rhs_parameters(plat, basis, lam)
+    work = np.empty(s + plat.m + n * plat.m + n * n)
+    generic, unrolled = plat.rhs.address, plat.rhs_for(harmonics).address
+    for _ in range(20):
+        t, y = rng.uniform(0, 1), rng.normal(size=n + n * s)
+        q, S = y[:n], y[n:].reshape(n, s)
+        P = basis.matrix(t)
+        u = P @ lam
+        expected = np.concatenate([plat.G(q) @ u, (plat.A(q, u) @ S + plat.G(q) @ P).ravel()])
+        dy, dy_unrolled = np.empty_like(y), np.empty_like(y)
+        _call(generic, t, y, prm, dy, work)
+        _call(unrolled, t, y, prm, dy_unrolled, work)
+        np.testing.assert_allclose(dy, expected, rtol=1e-13, atol=1e-13)
+        np.testing.assert_array_equal(dy_unrolled, dy)
+
+
+def test_an_unrolled_rhs_refuses_other_harmonics_and_long_bases_stay_generic() -> None:
+    car = mi.make_platform("car")
+    basis = mi.FourierBasis((2, 1))
+    prm = _rhs_parameters(car, basis, np.ones(basis.size))
+    y = np.ones(car.n + car.n * basis.size)
+    for other in [(1, 2), (2, 0), (3, 1)]:  # the same s, another split; a longer or shorter s
+        dy = np.zeros_like(y)
+        _call(car.rhs_for(other).address, 0.2, y, prm, dy, np.empty(64))
+        assert np.isnan(dy[: car.n]).all() and not dy[car.n :].any()  # q' only: S may be shorter
+    long = (platforms.MAX_UNROLLED // 2, 0)  # s = MAX_UNROLLED + 2
+    assert car.rhs_for(long) is car.rhs
+    with pytest.raises(ValueError, match="one count >= 0 per control"):
+        car.rhs_for((1,))
+    with pytest.raises(ValueError, match="one count >= 0 per control"):
+        car.rhs_for((1, -1))
 
 
 def test_car_fields_are_eq18_with_length() -> None:
@@ -152,6 +205,7 @@ def test_a_cache_hit_does_not_import_sympy(tmp_path: Path) -> None:
     code = (
         "import sys, numpy as np, mobile_ik as mi\n"
         "mi.make_platform('car').G(np.zeros(4))\n"
+        "mi.make_platform('car').rhs_for((1, 2))\n"
         "print('sympy' in sys.modules)\n"
     )
     runs = [

@@ -1,0 +1,111 @@
+"""The compiled DOP853 (mobile_ik._kernel): closed forms, SciPy's steps, evaluations per step."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import pytest
+from scipy.integrate import DOP853, solve_ivp
+
+import mobile_ik as mi
+from mobile_ik import _kernel
+
+
+@numba.cfunc(_kernel.RHS_SIGNATURE)
+def _oscillator(t, y, prm, dy, work):
+    """y0' = y1, y1' = -w² y0 (w = prm[0]); work[0] counts the evaluations."""
+    dy[0] = y[1]
+    dy[1] = -prm[0] * prm[0] * y[0]
+    work[0] += 1.0
+
+
+@numba.cfunc(_kernel.RHS_SIGNATURE)
+def _chirp(t, y, prm, dy, work):
+    """y' = cos(prm[0] t²): a frequency that grows, so that some steps are rejected."""
+    dy[0] = math.cos(prm[0] * t * t)
+    work[0] += 1.0
+
+
+def _oscillator_numpy(t: float, y: np.ndarray, w: float) -> np.ndarray:
+    return np.array([y[1], -w * w * y[0]])
+
+
+def _integrate(rhs, y0, t_end, prm, rtol=1e-12, atol=1e-12, max_steps=100_000):
+    """``_kernel.integrate`` of a test cfunc: ``(y, status, steps, evaluations)``."""
+    y0, prm, work = np.array(y0, dtype=float), np.array(prm, dtype=float), np.zeros(1)
+    y, status, steps = _kernel.integrate(rhs.address, y0, t_end, prm, work, rtol, atol, max_steps)
+    return y, status, steps, int(work[0])
+
+
+@pytest.mark.parametrize("w", [1.0, 2 * math.pi, 7.5])
+def test_oscillator_matches_its_closed_form(w: float) -> None:
+    y, status, steps, _ = _integrate(_oscillator, [1.0, 0.0], 3.0, [w])
+    assert status == _kernel.OK and steps > 5
+    np.testing.assert_allclose(y, [math.cos(3 * w), -w * math.sin(3 * w)], rtol=0, atol=1e-11 * w)
+
+
+@pytest.mark.parametrize(
+    ("rhs", "numpy_rhs", "y0", "t_end", "prm"),
+    [
+        (_oscillator, _oscillator_numpy, [1.0, 0.0], 3.0, 7.5),
+        (_chirp, lambda t, y, a: np.array([math.cos(a * t * t)]), [0.0], 4.0, 6.0),
+    ],
+)
+def test_steps_are_scipys_and_a_rejected_step_skips_its_last_evaluation(
+    rhs, numpy_rhs, y0, t_end, prm
+) -> None:
+    """SciPy's DOP853 evaluates 2 + 12 per attempted step; ours skips the derivative at the end
+    of a rejected step (the error estimate does not use it): 2 + 11 per attempt + 1 per acceptance."""
+    solver = DOP853(lambda t, y: numpy_rhs(t, y, prm), 0.0, y0, t_end, rtol=1e-10, atol=1e-10)
+    accepted = 0
+    while solver.status == "running":
+        solver.step()
+        accepted += 1
+    attempts = (solver.nfev - 2) // 12
+    y, status, steps, evaluations = _integrate(rhs, y0, t_end, [prm], rtol=1e-10, atol=1e-10)
+    assert status == _kernel.OK
+    assert steps == attempts
+    assert evaluations == 2 + 11 * attempts + accepted
+    np.testing.assert_allclose(y, solver.y, rtol=0, atol=1e-13)
+    if rhs is _chirp:
+        assert attempts > accepted  # the case the test is about: some steps were rejected
+
+
+@pytest.mark.parametrize("harmonics", [(0, 0), (1, 1), (2, 1)])
+def test_car_variational_system_matches_solve_ivp(harmonics: tuple[int, int]) -> None:
+    """q(T) and S(T) against solve_ivp's DOP853 on the plain-NumPy eq. (4) at the same
+    tolerances: the same steps, so agreement far below the tolerance."""
+    car, basis = mi.make_platform("car"), mi.FourierBasis(harmonics)
+    n, s = car.n, basis.size
+    lam = np.linspace(1.2, -0.4, s)
+    q0 = np.array([-9.0, 3.0, 0.0, 0.0])
+
+    def variational(t: float, y: np.ndarray) -> np.ndarray:
+        q, S = y[:n], y[n:].reshape(n, s)
+        P = basis.matrix(t)
+        u = P @ lam
+        G = car.G(q)
+        return np.concatenate([G @ u, (car.A(q, u) @ S + G @ P).ravel()])
+
+    y0 = np.concatenate([q0, np.zeros(n * s)])
+    sol = solve_ivp(variational, (0.0, basis.horizon), y0, method="DOP853", rtol=1e-12, atol=1e-12)
+    prm = np.concatenate([[basis.omega, s, *harmonics], car.parameter_vector, lam])
+    work = np.empty(s + car.m + n * car.m + n * n)
+    for rhs in (car.rhs, car.rhs_for(harmonics)):
+        y, status, steps = _kernel.integrate(rhs.address, y0, basis.horizon, prm, work, 1e-12, 1e-12, 10_000)
+        assert status == _kernel.OK
+        assert steps == (sol.nfev - 2) // 12
+        np.testing.assert_allclose(y, sol.y[:, -1], rtol=0, atol=2e-14)
+
+
+def test_failures_are_statuses_not_nans() -> None:
+    _, status, steps, _ = _integrate(_oscillator, [1.0, 0.0], 100.0, [50.0], max_steps=5)
+    assert status == _kernel.TOO_MANY_STEPS and steps == 6
+    car = mi.make_platform("car")
+    prm = np.concatenate([[2 * math.pi, 4.0, 1.0, 0.0], car.parameter_vector, [1.0, 0.5, 0.5, 0.2]])
+    work = np.empty(32)
+    wrong = car.rhs_for((0, 1))  # the parameters say (1, 0): the unrolled rhs answers NaN
+    _, status, _ = _kernel.integrate(wrong.address, np.zeros(20), 1.0, prm, work, 1e-12, 1e-12, 1000)
+    assert status == _kernel.NOT_FINITE
