@@ -704,28 +704,36 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     args = build_parser().parse_args(argv)
     warnings.formatwarning = _one_line_warning
-    with _fewer_collections():
+    with _fewer_collections(paused=args.command in ONE_SHOT and not getattr(args, "view", False)):
         status = _run(args)
     if argv is None:
         gc.freeze()
     return status
 
 
-#: The cyclic garbage collector's first threshold while a command runs (Python's default is
-#: 700). A command imports more than a thousand modules, whose objects live to the end; at the
-#: default, the collector traverses them again and again, a sixth of a ``solve``'s start.
+#: A command imports more than a thousand modules, whose objects live to its end; the cyclic
+#: garbage collector would traverse them again and again (at Python's default threshold of
+#: 700 new objects, a sixth of a ``solve``'s start) and find nothing to free.  The commands
+#: that solve or read once and end run with it paused (a solve leaves a few dozen cyclic
+#: objects); the others (many solves, a server) with a first threshold of :data:`GC_THRESHOLD`.
+ONE_SHOT = ("solve", "verify", "plot", "list")
 GC_THRESHOLD = 50_000
 
 
 @contextmanager
-def _fewer_collections() -> Iterator[None]:
-    """The block runs with :data:`GC_THRESHOLD`; the previous thresholds are restored after."""
-    previous = gc.get_threshold()
-    gc.set_threshold(max(GC_THRESHOLD, previous[0]), *previous[1:])
+def _fewer_collections(*, paused: bool) -> Iterator[None]:
+    """The block runs with the collector paused or at :data:`GC_THRESHOLD`; then as before."""
+    previous, enabled = gc.get_threshold(), gc.isenabled()
+    if paused:
+        gc.disable()
+    else:
+        gc.set_threshold(max(GC_THRESHOLD, previous[0]), *previous[1:])
     try:
         yield
     finally:
         gc.set_threshold(*previous)
+        if enabled:
+            gc.enable()
 
 
 def _run(args: argparse.Namespace) -> int:

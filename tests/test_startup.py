@@ -184,8 +184,15 @@ def test_a_urdf_text_is_validated_once_and_a_bad_one_every_time(
     assert len(list((cache / "urdf").glob("*.passed"))) == 2  # a refused text is never recorded
 
 
-def test_main_restores_the_garbage_collector_thresholds(capsys: pytest.CaptureFixture[str]) -> None:
+def test_main_restores_the_garbage_collector(capsys: pytest.CaptureFixture[str]) -> None:
     before = gc.get_threshold()
-    assert main(["list"]) == 0
-    assert gc.get_threshold() == before
+    seen = []
+    gc.callbacks.append(lambda phase, _info: seen.append(phase))
+    try:
+        assert main(["list"]) == 0  # paused: no collection at all
+        assert seen == []
+        assert main(["batch", str(EXAMPLES / "paper_fig2.toml"), "--targets", "missing.csv"]) == 2
+    finally:
+        gc.callbacks.pop()
+    assert gc.get_threshold() == before and gc.isenabled()
     assert "car" in capsys.readouterr().out
