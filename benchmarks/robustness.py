@@ -15,10 +15,11 @@ Each algorithm runs with its defaults (``mi.solve(problem, algorithm=name)``); e
 result is re-checked by :func:`mobile_ik.verify` (every result with ``--verify-all``).  A solve
 succeeds when it converged and its verified error is at most 1e-9; a *false convergence* is a
 converged status whose verified error is larger (it should never happen).  The table gives,
-per algorithm, the success rate, false convergences, median and p90 solve time
-(``result.seconds``) and iterations over all solves, the median final drift
-``‖H(z) − H(z0)‖∞`` over the successes, and the failures by status.  A second table times
-the "Fig. 2-size" subset (car, RTR arm, harmonics (0, 0)).
+per algorithm, the success rate, the successes that are repeatable (final drift
+``‖H(z) − H(z0)‖∞`` ≤ 1e-9), false convergences, median and p90 solve time (``result.seconds``)
+and iterations over all solves, the median final drift over the successes, and the failures
+by status.  A second table gives the successes, the repeatable ones, the median time and the
+median final drift on the "Fig. 2-size" subset (car, RTR arm, harmonics (0, 0)).
 Nothing is asserted on wall-clock times.
 """
 
@@ -186,6 +187,7 @@ class Outcome:
         seconds: ``result.seconds`` (NaN when solve raised).
         iterations: ``result.iterations`` (0 when solve raised).
         final_drift: ``‖H(z) − H(z0)‖∞`` at the returned iterate.
+        repeatable: ``result.repeatable`` (the final drift is at most 1e-9; False when solve raised).
         message: the result's message, or the error's.
     """
 
@@ -196,6 +198,7 @@ class Outcome:
     seconds: float
     iterations: int
     final_drift: float
+    repeatable: bool
     message: str
 
     @property
@@ -223,6 +226,11 @@ class Summary:
     @property
     def successes(self) -> int:
         return sum(o.success for o in self.outcomes)
+
+    @property
+    def repeatables(self) -> int:
+        """Successes whose returned iterate lies on the initial invariant manifold."""
+        return sum(o.success and o.repeatable for o in self.outcomes)
 
     @property
     def false_convergences(self) -> int:
@@ -261,7 +269,7 @@ def solve_case(case: Case, algorithm: str, *, verify_all: bool = False) -> Outco
         result = mi.solve(case.problem, algorithm=algorithm)
     except mi.MobileIKError as exc:
         nan = math.nan
-        return Outcome(case.label, f"refused: {type(exc).__name__}", None, nan, nan, 0, nan, str(exc))
+        return Outcome(case.label, f"refused: {type(exc).__name__}", None, nan, nan, 0, nan, False, str(exc))
     if verify_all or result.converged:
         result = mi.verify(result)
     verified = math.nan if result.verified_error is None else float(result.verified_error)
@@ -273,6 +281,7 @@ def solve_case(case: Case, algorithm: str, *, verify_all: bool = False) -> Outco
         float(result.seconds),
         int(result.iterations),
         final_drift(result),
+        bool(result.repeatable),
         result.message,
     )
 
@@ -347,6 +356,7 @@ def row(summary: Summary) -> dict[str, Any]:
         "problems": summary.count,
         "successes": summary.successes,
         "success_rate": summary.successes / summary.count if summary.count else math.nan,
+        "repeatable": summary.repeatables,
         "false_converged": summary.false_convergences,
         "median_ms": _median(ms),
         "p90_ms": _p90(ms),
@@ -362,16 +372,17 @@ def row(summary: Summary) -> dict[str, Any]:
 def table(summaries: dict[str, Summary]) -> str:
     """The Markdown table, one row per algorithm."""
     lines = [
-        "| algorithm | success | false converged | median ms | p90 ms | median iterations | "
+        "| algorithm | success | repeatable | false converged | median ms | p90 ms | median iterations | "
         "p90 iterations | median final drift | failures by status |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for summary in summaries.values():
         r = row(summary)
         failures = ", ".join(f"{k} {v}" for k, v in r["failures"].items()) or "none"
         lines.append(
             f"| {r['algorithm']} | {r['successes']}/{r['problems']} ({100 * r['success_rate']:.1f} %) "
-            f"| {r['false_converged']} | {_number(r['median_ms'])} | {_number(r['p90_ms'])} "
+            f"| {r['repeatable']} | {r['false_converged']} | {_number(r['median_ms'])} "
+            f"| {_number(r['p90_ms'])} "
             f"| {_number(r['median_iterations'])} | {_number(r['p90_iterations'])} "
             f"| {_number(r['median_final_drift'])} | {failures} |"
         )
@@ -379,7 +390,8 @@ def table(summaries: dict[str, Summary]) -> str:
 
 
 def fig2_rows(cases: Sequence[Case], summaries: dict[str, Summary]) -> list[dict[str, Any]]:
-    """Median solve time of each algorithm on the Fig. 2-size subset (car, RTR, harmonics (0, 0))."""
+    """Successes, repeatable ones, median solve time and median final drift of each algorithm on
+    the Fig. 2-size subset (car, RTR, harmonics (0, 0))."""
     picks = [i for i, case in enumerate(cases) if case.fig2_size]
     rows = []
     for name, summary in summaries.items():
@@ -389,8 +401,10 @@ def fig2_rows(cases: Sequence[Case], summaries: dict[str, Summary]) -> list[dict
                 "algorithm": name,
                 "problems": len(outcomes),
                 "successes": sum(o.success for o in outcomes),
+                "repeatable": sum(o.success and o.repeatable for o in outcomes),
                 "median_ms": _median([o.seconds * 1e3 for o in outcomes]),
                 "median_ms_successes": _median([o.seconds * 1e3 for o in outcomes if o.success]),
+                "median_final_drift": _median([o.final_drift for o in outcomes if o.success]),
             }
         )
     return rows
@@ -399,13 +413,15 @@ def fig2_rows(cases: Sequence[Case], summaries: dict[str, Summary]) -> list[dict
 def fig2_table(rows: list[dict[str, Any]]) -> str:
     """The Fig. 2-size figure as Markdown."""
     lines = [
-        "| algorithm | problems | success | median ms (all) | median ms (successes) |",
-        "| --- | --- | --- | --- | --- |",
+        "| algorithm | problems | success | repeatable | median ms (all) | median ms (successes) "
+        "| median final drift |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:
         lines.append(
-            f"| {r['algorithm']} | {r['problems']} | {r['successes']} | {_number(r['median_ms'])} "
-            f"| {_number(r['median_ms_successes'])} |"
+            f"| {r['algorithm']} | {r['problems']} | {r['successes']} | {r['repeatable']} "
+            f"| {_number(r['median_ms'])} | {_number(r['median_ms_successes'])} "
+            f"| {_number(r['median_final_drift'])} |"
         )
     return "\n".join(lines)
 
@@ -440,6 +456,7 @@ def to_json(cases: Sequence[Case], summaries: dict[str, Summary], seed: int) -> 
                     "seconds": o.seconds,
                     "iterations": o.iterations,
                     "final_drift": o.final_drift,
+                    "repeatable": o.repeatable,
                     "message": o.message,
                 }
                 for i, o in enumerate(s.outcomes)

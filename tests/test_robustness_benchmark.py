@@ -83,6 +83,8 @@ def test_a_discrete_run_counts_every_problem_once(cases) -> None:  # type: ignor
     verified = [r.verified_error for r in results if r is not None and r.converged]
     recount = sum(v is not None and v <= 1e-9 for v in verified)
     assert summary.successes == recount
+    successes = [r for r, o in zip(results, summary.outcomes, strict=True) if r is not None and o.success]
+    assert summary.repeatables == sum(r.final_drift <= 1e-9 for r in successes)
     assert summary.false_convergences == 0
     assert summary.successes + sum(summary.failures.values()) == COUNT
     for outcome, case in zip(summary.outcomes, cases, strict=True):
@@ -91,7 +93,10 @@ def test_a_discrete_run_counts_every_problem_once(cases) -> None:  # type: ignor
         assert outcome.final_drift == rb.final_drift(outcome.result)
     row = rb.row(summary)
     assert row["successes"] == recount and row["problems"] == COUNT
+    assert row["repeatable"] == summary.repeatables
     assert rb.table(summaries).count("\n") == 2  # header, rule, one row
+    for outcome, result in zip(summary.outcomes, results, strict=True):
+        assert result is not None and outcome.repeatable == result.repeatable
 
 
 def test_unknown_algorithms_are_refused(cases) -> None:  # type: ignore[no-untyped-def]
@@ -116,3 +121,18 @@ def test_a_refused_draw_is_redrawn_from_the_same_generator(monkeypatch) -> None:
     first_two = rb.random_problems(2, SEED)
     assert len(calls) == 2
     assert case.problem == first_two[1].problem and case.problem != first_two[0].problem
+
+
+def test_the_fig2_size_rows_count_the_subset_only(cases) -> None:  # type: ignore[no-untyped-def]
+    labels = ["car/RTR/(0, 0)", "car/RTR/(0, 0)"] + ["unicycle/RRR/(1, 1)"] * (COUNT - 2)
+    labelled = [rb.Case(label, case.problem, case.z_star) for label, case in zip(labels, cases, strict=True)]
+    drifts = [0.0, 0.5, 0.2, 0.3, 0.4, 0.6]
+    outcomes = [
+        rb.Outcome(case.label, "converged", None, 1e-12, 1e-3 * (i + 1), 5, drift, drift <= 1e-9, "")
+        for i, (case, drift) in enumerate(zip(labelled, drifts, strict=True))
+    ]
+    (row,) = rb.fig2_rows(labelled, {"auto": rb.Summary("auto", outcomes)})
+    assert row["problems"] == 2 and row["successes"] == 2 and row["repeatable"] == 1
+    assert row["median_ms"] == pytest.approx(1.5) and row["median_final_drift"] == pytest.approx(0.25)
+    assert rb.fig2_table([row]).count("\n") == 2
+    assert rb.row(rb.Summary("auto", outcomes))["repeatable"] == 1
