@@ -215,6 +215,72 @@ def test_auto_on_fig2_finds_less_drift_than_the_pseudoinverse(fig2) -> None:
     assert auto.final_drift < 0.1 * plain.final_drift
 
 
+def _counting_evaluations(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """A one-element list that counts every evaluation of ``K`` a solve makes from now on."""
+    from mobile_ik.algorithms._run import Run
+
+    count = [0]
+    evaluate = Run.evaluate
+
+    def counted(self, z):  # type: ignore[no-untyped-def]
+        count[0] += 1
+        return evaluate(self, z)
+
+    monkeypatch.setattr(Run, "evaluate", counted)
+    return count
+
+
+def test_auto_leaves_newton_at_its_first_slow_step_on_fig2(fig2, monkeypatch: pytest.MonkeyPatch) -> None:
+    problem, _ = fig2
+    count = _counting_evaluations(monkeypatch)
+    r = mi.verify(mi.solve(problem))
+    assert r.converged and r.verified_error < 1e-9 and not r.repeatable
+    assert count[0] <= 30  # 53 before Newton became impatient and the search stopped earlier
+    (event,) = [e for e in r.events if "newton stalled" in e]
+    assert "a step decreased ‖F‖² by less than 5 %" in event
+    # Newton's iterates: every step but the last decreased ‖F‖² by at least 5 %
+    last = int(event.split(":")[0].split()[1]) - 1
+    phi = _residual_norms(problem, r.iterates[: last + 1]) ** 2
+    ratios = phi[1:] / phi[:-1]
+    assert np.all(ratios[:-1] < 0.95) and 0.95 <= ratios[-1] < 1.0
+
+
+@pytest.mark.parametrize(
+    ("name", "most", "repeatable"),
+    [("paper_fig2", 30, False), ("paper_fig3", 36, True), ("unicycle_rtr", 32, True), ("rrr_car", 10, True)],
+)
+def test_auto_evaluations_on_the_shipped_examples(
+    name: str, most: int, repeatable: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    problem, _ = mi.load_problem(EXAMPLES / f"{name}.toml")
+    count = _counting_evaluations(monkeypatch)
+    r = mi.solve(problem)
+    assert r.converged and r.repeatable == repeatable
+    assert count[0] <= most
+
+
+def test_pseudoinverse_gives_up_when_it_creeps_towards_a_singular_configuration() -> None:
+    # case 11 of benchmarks/robustness.py, seed 2026 (car, RTR arm, constant controls)
+    problem = mi.Problem.create(
+        platform="car",
+        platform_options={"length": 1.0},
+        q0=[-4.14168248124011, -0.6459983142917061, -1.3417822648852442, 0.0],
+        urdf=RTR,
+        x0=[1.4179994920135617, -0.5837527099353084, 1.6209833351972245],
+        harmonics=(0, 0),
+        lambda0=[2.884331263318699, 0.7462625240831797],
+        target=[-10.071247453252054, 3.616530419376678, 0.8170056012718077],
+    )
+    r = mi.solve(problem, algorithm="pseudoinverse")
+    assert r.status is mi.Status.STALLED
+    assert "decreased by less than 1 % in 10 iterations" in r.message
+    assert r.error_history[-1] > 0.99 * r.error_history[-11] and r.error_history[-1] > 1.0
+    assert r.iterations <= 60  # it crept on for 440 evaluations before this rule
+    # auto reaches the target from there all the same
+    a = mi.verify(mi.solve(problem))
+    assert a.converged and a.verified_error < 1e-9
+
+
 def test_the_projection_keeps_every_iterate_on_the_initial_manifold(fig3) -> None:
     problem, settings = fig3
     r = mi.verify(mi.solve(problem, settings, projection="orthogonal"))

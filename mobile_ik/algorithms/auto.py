@@ -1,7 +1,9 @@
 """``auto``, the default: the repeatable solution where one is reachable, else the least drift.
 
-1. ``newton`` from ``z0`` (:mod:`.newton`): where it converges, the solution lies on the
-   initial invariant manifold (repeatable).
+1. ``newton`` from ``z0`` (:mod:`.newton`), impatient: where it converges, the solution lies
+   on the initial invariant manifold (repeatable).  It gives up at its first accepted step
+   that decreases ``‖F‖²`` by less than 5 % (no sign of quadratic convergence) instead of
+   creeping towards the local minimum of ``‖F‖`` where it would stall.
 2. Otherwise ``pseudoinverse`` reaches the target (:mod:`.pseudoinverse`) from where Newton
    stopped (near the manifold, often near the target), or failing that from ``z0``; and
    from there the solution of least drift is sought — ``min ½‖h‖²``, ``h = H(z) − H(z0)``,
@@ -13,20 +15,29 @@
    (the least-squares step on ``h`` whose task change cancels ``e`` to first order), with
    the damping μ adapted by the gain ratio and steps accepted on the exact-penalty merit
    ``½‖h‖² + σ‖e‖``.  Where a repeatable solution is near, ``h → 0`` and the step is the
-   Newton step on ``F`` (quadratic); otherwise the iteration ends where ``½‖h‖²`` stops
-   decreasing, a stationary point on the target (``J̄`` singular there).
-3. Minimum-norm Gauss–Newton steps bring the task error below the tolerance.
+   Newton step on ``F`` (quadratic); otherwise the iteration ends where ``½‖h‖²`` has
+   settled near the target, where the merit stops decreasing, or after six rejected steps
+   in a row — a stationary point (``J̄`` singular there).
+3. Minimum-norm Gauss–Newton steps bring the task error below the tolerance; they are not
+   tried where the search found no less drift than the pseudo-inverse's solution, and they
+   stop at the first step that does not decrease the error.  Where they fail, the
+   pseudo-inverse's solution is returned.
 
-The result says how repeatable it is: ``final_drift`` and ``repeatable`` (≤ 1e-9).
+The result says how repeatable it is: ``final_drift`` and ``repeatable`` (≤ 1e-9).  What each
+phase costs, in evaluations of ``K``, is in docs/design.md §1.7.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import replace
-from typing import TYPE_CHECKING
+from functools import partial
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import lapack
 
 from ..kinematics import Evaluation
 from ..results import Status
@@ -41,19 +52,29 @@ if TYPE_CHECKING:
 NEWTON_ITERATIONS = 30
 #: Iterations of the least-drift search.
 LEAST_DRIFT_ITERATIONS = 60
-#: The least-drift search ends when ``½‖h‖²`` decreases by less than this share in a step
-#: this many times in a row.
+#: The least-drift search ends when the merit decreases by less than this share in a step
+#: this many times in a row, or when ``½‖h‖²`` does by less than ``_SETTLED`` this many
+#: times in a row while the task error is below ``_POLISHABLE`` (metres; the polish's
+#: Gauss–Newton steps remove such an error in one or two steps, the drift stays put).
 _FLAT, _FLAT_STEPS = 1e-3, 3
+_SETTLED, _SETTLED_STEPS, _POLISHABLE = 0.01, 2, 1e-3
+#: The least-drift search's damping starts at this share of the largest diagonal entry of
+#: ``DHᵀDH`` (Nielsen's τ for a start away from the solution) and it gives up after this
+#: many rejected steps in a row.
+_INITIAL_DAMPING, _REJECTIONS = 1e-3, 6
 #: Minimum-norm steps that polish the task error at the end.
 _POLISH_STEPS = 8
 
 Phase = Callable[[Run, "SolverSettings"], tuple[Status, str]]
+FloatArray = NDArray[np.float64]
 
 
 def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     """Newton first; if it fails, the reachable solution of least drift (module docstring)."""
     short = replace(settings, max_iterations=min(settings.max_iterations, NEWTON_ITERATIONS))
-    status, message = _phase(run, short, newton)
+    start = run.evaluate(run.problem.z0)
+    run.accept(start)
+    status, message = _phase(run, short, partial(newton, impatient=True))
     if status is Status.CONVERGED:
         return status, f"newton: {message}"
     run.guard_domain = False
@@ -61,7 +82,7 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     status, message = _phase(run, settings, pseudoinverse)
     if status is not Status.CONVERGED:
         run.restart(f"pseudo-inverse {status.value} ({message}); pseudo-inverse from z0")
-        run.accept(run.evaluate(run.problem.z0))
+        run.accept(start)
         status, message = _phase(run, settings, pseudoinverse)
     if status is not Status.CONVERGED:
         return status, f"the target was not reached: pseudo-inverse {status.value} ({message})"
@@ -70,7 +91,9 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     run.restart("towards the least drift along the target")
 
     _phase(run, settings, _least_drift)
-    status, _ = _phase(run, settings, _polish)
+    # polishing cannot lower the drift: where the search found no less, it is not tried
+    if run.drift[-1] < reached_drift:
+        status, _ = _phase(run, settings, _polish)
     if status is not Status.CONVERGED or not run.drift[-1] < reached_drift:
         run.restart("back to the pseudo-inverse's solution (no less drift was found)")
         run.accept(reached)
@@ -88,72 +111,126 @@ def _phase(run: Run, settings: SolverSettings, algorithm: Phase) -> tuple[Status
         return exc.status, exc.message
 
 
+class _Linearisation:
+    """The least-drift step's system at one iterate, formed once: a rejected step only changes
+    μ on the diagonal of the KKT matrix."""
+
+    def __init__(self, run: Run, ev: Evaluation, h: FloatArray, e: FloatArray) -> None:
+        n, r = ev.z.size, e.size
+        self.ev, self.h = ev, h
+        self.DH = np.asarray(run.hmap.jacobian(ev.z), dtype=float)
+        self.normal = self.DH.T @ self.DH
+        #: the largest diagonal entry of ``DHᵀDH``, the scale of μ
+        self.scale = max(float(self.normal.diagonal().max(initial=0.0)), 1e-300)
+        self.kkt = np.zeros((n + r, n + r))
+        self.kkt[:n, n:] = ev.J.T
+        self.kkt[n:, :n] = ev.J
+        self.rhs = np.concatenate([-self.DH.T @ h, -e])
+        self.hh, self.e_norm = float(h @ h), math.sqrt(float(e @ e))
+        # a view of the first n diagonal entries (the damped block's)
+        self._diagonal = self.kkt.reshape(-1)[: n * (n + r + 1) : n + r + 1]
+
+    def step(self, mu: float) -> tuple[FloatArray, FloatArray] | None:
+        """``(d, ν)`` of the damped KKT system, or None where it is singular."""
+        n = self.normal.shape[0]
+        self.kkt[:n, :n] = self.normal
+        self._diagonal += mu
+        _, _, solution, info = lapack.dgesv(self.kkt, self.rhs)
+        return None if info != 0 else (solution[:n], solution[n:])
+
+    def predicted(self, d: FloatArray, mu: float, merit: float) -> float:
+        """The decrease of the merit the damped linear model predicts for ``d`` (``J d = −e``)."""
+        linear = self.h + self.DH @ d
+        return merit - 0.5 * (float(linear @ linear) + mu * float(d @ d))
+
+
+class _Accepted(NamedTuple):
+    """A least-drift step that decreased the merit."""
+
+    trial: Evaluation
+    h: FloatArray
+    e: FloatArray
+    merit: float
+    merit_t: float
+    gain: float
+
+
 def _least_drift(run: Run, settings: SolverSettings) -> tuple[Status, str]:
-    """Constrained Gauss–Newton on ``min ½‖h‖² s.t. e = 0`` from the last iterate (docstring above)."""
+    """Constrained Gauss–Newton on ``min ½‖h‖² s.t. e = 0`` from the last iterate (docstring above).
+
+    μ starts at :data:`_INITIAL_DAMPING` times the largest diagonal entry of ``DHᵀDH``; it
+    follows the gain ratio after an accepted step and grows by Nielsen's rule (×2, ×4, ×8, …
+    in a row) after a rejected one.
+    """
     ev = run.evaluation
     assert ev is not None
-    h, e = run.h_residual(ev.z), run.error_vector(ev)
-    n, r = ev.z.size, e.size
-    sigma, mu, flat = 1.0, None, 0
+    lin = _Linearisation(run, ev, run.h_residual(ev.z), run.error_vector(ev))
+    sigma, mu, grow = 1.0, _INITIAL_DAMPING * lin.scale, 2.0
+    flat = settled = rejected = 0
     for _ in range(LEAST_DRIFT_ITERATIONS):
-        if float(np.max(np.abs(h), initial=0.0)) <= REPEATABLE_DRIFT and run.errors[-1] < settings.tolerance:
+        if run.drift[-1] <= REPEATABLE_DRIFT and run.errors[-1] < settings.tolerance:
             return Status.CONVERGED, "repeatable"
-        DH = np.asarray(run.hmap.jacobian(ev.z), dtype=float)
-        normal = DH.T @ DH
-        if mu is None:
-            mu = 1e-6 * max(float(np.max(np.diag(normal))), 1e-300)
-        kkt = np.zeros((n + r, n + r))
-        kkt[:n, :n] = normal + mu * np.eye(n)
-        kkt[:n, n:] = ev.J.T
-        kkt[n:, :n] = ev.J
-        try:
-            solution = np.linalg.solve(kkt, np.concatenate([-DH.T @ h, -e]))
-        except np.linalg.LinAlgError:
-            mu *= 10.0
-            continue
-        d, nu = solution[:n], solution[n:]
-        sigma = max(sigma, 2.0 * float(np.max(np.abs(nu))))
-        merit = 0.5 * float(h @ h) + sigma * float(np.linalg.norm(e))
-        predicted = merit - (0.5 * float((h + DH @ d) @ (h + DH @ d)) + 0.5 * mu * float(d @ d))
-        try:
-            trial = run.evaluate(ev.z + d)
-        except StopError as exc:
-            if exc.status is Status.MAX_ITERATIONS:
-                raise
-            mu *= 10.0
-            continue
-        h_t, e_t = run.h_residual(trial.z), run.error_vector(trial)
-        merit_t = 0.5 * float(h_t @ h_t) + sigma * float(np.linalg.norm(e_t))
-        if not merit_t < merit or predicted <= 0.0:
-            mu *= 10.0
-            if mu > 1e12 * max(float(np.max(np.diag(normal))), 1.0):
+        found = lin.step(mu)
+        if found is not None:
+            sigma = max(sigma, 2.0 * float(np.abs(found[1]).max(initial=0.0)))
+        step = None if found is None else _attempt(run, lin, found[0], mu, sigma)
+        if step is None:
+            rejected += 1
+            mu, grow = mu * grow, 2.0 * grow
+            if rejected >= _REJECTIONS or mu > 1e12 * max(lin.scale, 1.0):
                 break
             continue
-        gain = (merit - merit_t) / predicted
-        mu *= max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3)
-        flat = flat + 1 if merit_t > (1.0 - _FLAT) * merit else 0
-        ev, h, e = trial, h_t, e_t
-        run.accept(ev)
-        if flat >= _FLAT_STEPS:
+        mu *= max(1.0 / 3.0, 1.0 - (2.0 * step.gain - 1.0) ** 3)
+        grow, rejected = 2.0, 0
+        flat = flat + 1 if step.merit_t > (1.0 - _FLAT) * step.merit else 0
+        hh = float(step.h @ step.h)
+        settled = settled + 1 if hh > (1.0 - _SETTLED) * lin.hh else 0
+        run.accept(step.trial)
+        if flat >= _FLAT_STEPS or (settled >= _SETTLED_STEPS and run.errors[-1] < _POLISHABLE):
             break
+        lin = _Linearisation(run, step.trial, step.h, step.e)
     return Status.STALLED, "least drift"
 
 
+def _attempt(run: Run, lin: _Linearisation, d: FloatArray, mu: float, sigma: float) -> _Accepted | None:
+    """The step ``d`` from ``lin``'s iterate if it decreases the merit ``½‖h‖² + σ‖e‖``, else None."""
+    merit = 0.5 * lin.hh + sigma * lin.e_norm
+    predicted = lin.predicted(d, mu, merit)
+    trial = _evaluated(run, lin.ev.z + d) if predicted > 0.0 else None
+    if trial is None:
+        return None
+    h, e = run.h_residual(trial.z), run.error_vector(trial)
+    merit_t = 0.5 * float(h @ h) + sigma * math.sqrt(float(e @ e))
+    if not merit_t < merit:
+        return None
+    return _Accepted(trial, h, e, merit, merit_t, (merit - merit_t) / predicted)
+
+
+def _evaluated(run: Run, z: FloatArray) -> Evaluation | None:
+    """The evaluation at ``z``, or None where ``z`` cannot be evaluated."""
+    try:
+        return run.evaluate(z)
+    except StopError as exc:
+        if exc.status is Status.MAX_ITERATIONS:
+            raise
+        return None
+
+
 def _polish(run: Run, settings: SolverSettings) -> tuple[Status, str]:
-    """Minimum-norm Gauss–Newton steps on the task error from the last iterate, to the tolerance."""
+    """Minimum-norm Gauss–Newton steps on the task error from the last iterate, to the tolerance;
+    it gives up at the first step that does not decrease the error (too far to polish)."""
     ev = run.evaluation
     assert ev is not None
     for _ in range(_POLISH_STEPS):
         if run.errors[-1] < settings.tolerance:
-            break
-        ev = _step(run, ev)
+            return Status.CONVERGED, "polished"
+        e = run.error_vector(ev)
+        trial = run.evaluate(ev.z - np.linalg.lstsq(ev.J, e, rcond=None)[0])
+        e_t = run.error_vector(trial)
+        if not float(e_t @ e_t) < float(e @ e):
+            return Status.STALLED, f"a Gauss–Newton step does not decrease the error {run.errors[-1]:.3g}"
+        run.accept(trial)
+        ev = trial
     if run.errors[-1] < settings.tolerance:
         return Status.CONVERGED, "polished"
     return Status.MAX_ITERATIONS, f"the task error stays at {run.errors[-1]:.3g}"
-
-
-def _step(run: Run, ev: Evaluation) -> Evaluation:
-    d = -np.linalg.lstsq(ev.J, run.error_vector(ev), rcond=None)[0]
-    ev = run.evaluate(ev.z + d)
-    run.accept(ev)
-    return ev

@@ -8,6 +8,7 @@ manifold ``H = c`` (``c = H(z0)``): every solution it finds is repeatable (docs/
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -34,9 +35,12 @@ _SMALLEST_RADIUS = 1e-12
 _SLOW, _SLOW_STEPS = 0.81, 6
 #: ``‖F‖`` not halved in this many steps: stalled (a creep of short steps, clipped or not).
 _CREEP_STEPS = 20
+#: Impatient (``auto``'s Newton): stalled at the first accepted step that decreases ``‖F‖²`` by
+#: less than this share — no sign of Newton's quadratic convergence.
+_IMPATIENT_SHARE = 0.05
 
 
-def newton(run: Run, settings: SolverSettings) -> tuple[Status, str]:
+def newton(run: Run, settings: SolverSettings, *, impatient: bool = False) -> tuple[Status, str]:
     """Newton's method on ``F = (H − c, K − y_d)`` in a trust region, so that ``‖F‖`` never grows.
 
     Each iteration takes the Newton step ``d = −J̄⁻¹ F`` (the map's structured solve where it
@@ -51,7 +55,10 @@ def newton(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     decreases ``‖F‖``), when ``‖F‖`` decreases by less than 10 % in :data:`_SLOW_STEPS`
     full steps in a row, or when it is not halved in :data:`_CREEP_STEPS` steps — a local
     minimum of ``‖F‖`` with ``F ≠ 0``: the initial invariant manifold has no solution
-    reachable from ``z0``.
+    reachable from ``z0``.  ``impatient`` (``auto``'s first phase) also ends it ``stalled`` at
+    the first accepted step that decreases ``‖F‖²`` by less than :data:`_IMPATIENT_SHARE`:
+    where Newton converges it mostly does so without such a step, and ``auto`` has better
+    uses for the evaluations (docs/design.md §1.7).
     """
     run.budget = run.evaluations + 4 * settings.max_iterations + 1
     ev = run.evaluation if run.evaluation is not None else run.evaluate(run.problem.z0)
@@ -66,7 +73,7 @@ def newton(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         if _done(run, settings):
             return Status.CONVERGED, f"converged in {run.iterations} iterations (repeatable)"
         d, JF = _direction(run, ev, F)
-        full = float(np.max(np.abs(d)))
+        full = float(np.abs(d).max())
         clipped = full > radius
         if clipped:
             d, JF = d * (radius / full), JF * (radius / full)
@@ -75,7 +82,7 @@ def newton(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         found = _trial(run, ev.z + d)
         if found is None or not found[2] < phi or predicted <= 0.0:
             radius = 0.25 * length
-            if radius < _SMALLEST_RADIUS * (1.0 + float(np.max(np.abs(ev.z)))):
+            if radius < _SMALLEST_RADIUS * (1.0 + float(np.abs(ev.z).max())):
                 return Status.STALLED, _stalled(run, "no step decreases ‖F‖")
             continue
         gain = (phi - found[2]) / predicted
@@ -87,10 +94,14 @@ def newton(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         run.accept(ev)
         # slow progress counts only where the radius did not cut the step short
         slow = slow + 1 if phi_new > _SLOW * phi and not (clipped and gain > 0.25) else 0
+        hesitant = phi_new > (1.0 - _IMPATIENT_SHARE) * phi
         phi = phi_new
         history.append(phi)
         if _done(run, settings):
             continue
+        if impatient and hesitant:
+            share = f"{100 * _IMPATIENT_SHARE:g} %"
+            return Status.STALLED, _stalled(run, f"a step decreased ‖F‖² by less than {share}")
         if slow >= _SLOW_STEPS:
             return Status.STALLED, _stalled(run, f"‖F‖ decreased by less than 10 % in {slow} steps")
         if len(history) > _CREEP_STEPS and phi > 0.25 * history[-1 - _CREEP_STEPS]:
@@ -145,4 +156,4 @@ def _trial(run: Run, z: FloatArray) -> tuple[Evaluation, FloatArray, float] | No
         return None  # outside the map's domain, or the platform cannot be integrated
     F = _residual(run, ev)
     phi = float(F @ F)
-    return (ev, F, phi) if np.isfinite(phi) else None
+    return (ev, F, phi) if math.isfinite(phi) else None

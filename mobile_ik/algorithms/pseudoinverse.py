@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import LinAlgError, solve
+from scipy.linalg import lapack
 
 from ..kinematics import Evaluation
 from ..results import Status
@@ -29,6 +29,9 @@ _INITIAL_RADIUS = 1.0
 _INITIAL_DAMPING = 1e-3
 #: Damping beyond this (relative to that entry, at least 1): no step decreases the error.
 _MAX_DAMPING = 1e12
+#: ``|e|`` decreased by less than this share over this many accepted steps: stalled (creeping
+#: towards a singular configuration, where the steps that decrease the error are ever shorter).
+_SLOW_SHARE, _SLOW_STEPS = 0.01, 10
 
 
 def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
@@ -38,7 +41,8 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     it, :data:`_INITIAL_RADIUS` at first, adapted by the gain ratio like μ): a far step of the
     linearised task is wild for the platform and may land in a poor basin.
 
-    Ends ``stalled`` when the damping has to grow past all bounds (a singular configuration,
+    Ends ``stalled`` when the damping has to grow past all bounds, or when ``|e|`` decreases
+    by less than 1 % in :data:`_SLOW_STEPS` accepted steps (a singular configuration,
     rank ``J`` < r, away from the target).
     """
     run.budget = run.evaluations + 4 * settings.max_iterations + 1
@@ -49,34 +53,46 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     err = run.errors[-1]
     first = run.iterations
     e = run.error_vector(ev)
-    mu, nu = _INITIAL_DAMPING * _scale(ev), 2.0
+    normal = ev.J @ ev.J.T
+    scale = _scale(normal)
+    mu, nu = _INITIAL_DAMPING * scale, 2.0
     radius = _INITIAL_RADIUS
+    history = [err]
     for _ in range(4 * settings.max_iterations):
         if err < settings.tolerance or run.iterations - first >= settings.max_iterations:
             break
-        J = ev.J
-        normal = J @ J.T
-        if mu > _MAX_DAMPING * max(_scale(ev), 1.0):
+        if mu > _MAX_DAMPING * max(scale, 1.0):
             return Status.STALLED, (
                 f"no damped step decreases the error {err:.3g} (a singular configuration: "
                 f"J Jᵀ has eigenvalues {np.array2string(np.linalg.eigvalsh(normal), precision=3)})"
             )
-        try:
-            w = solve(normal + mu * np.eye(normal.shape[0]), e, assume_a="pos")
-        except LinAlgError:
+        if len(history) > _SLOW_STEPS and err > (1.0 - _SLOW_SHARE) * history[-1 - _SLOW_STEPS]:
+            return Status.STALLED, (
+                f"the error {err:.3g} decreased by less than {100 * _SLOW_SHARE:g} % in "
+                f"{_SLOW_STEPS} iterations (near a singular configuration: J Jᵀ has eigenvalues "
+                f"{np.array2string(np.linalg.eigvalsh(normal), precision=3)})"
+            )
+        damped = normal.copy()
+        damped.flat[:: damped.shape[0] + 1] += mu
+        _, w, info = lapack.dposv(damped, e)  # Cholesky: J Jᵀ + μ I is positive definite
+        if info != 0:
             mu, nu = mu * nu, 2.0 * nu
             continue
-        d = -J.T @ w
-        length = float(np.max(np.abs(d)))
+        d = -ev.J.T @ w
+        length = float(np.abs(d).max())
         clipped = length > radius
         if clipped:
             d *= radius / length
-        predicted = float(e @ e) - float((e + J @ d) @ (e + J @ d))
+        linear = e + ev.J @ d
+        predicted = float(e @ e) - float(linear @ linear)
         trial = _trial(run, ev.z + d)
         actual = -np.inf if trial is None else float(e @ e) - float(trial[1] @ trial[1])
         if trial is not None and predicted > 0 and actual > 0:
             ev, e = trial
             err = run.accept(ev)
+            history.append(err)
+            normal = ev.J @ ev.J.T
+            scale = _scale(normal)
             rho = actual / predicted
             mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
             nu = 2.0
@@ -92,8 +108,9 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     return Status.MAX_ITERATIONS, f"error {err:.3g} after {run.iterations - first} iterations"
 
 
-def _scale(ev: Evaluation) -> float:
-    return float(np.max(np.sum(ev.J * ev.J, axis=1)))
+def _scale(normal: FloatArray) -> float:
+    """The largest diagonal entry of ``J Jᵀ``, the scale of μ."""
+    return float(normal.diagonal().max())
 
 
 def _trial(run: Run, z: FloatArray) -> tuple[Evaluation, FloatArray] | None:
