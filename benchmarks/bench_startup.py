@@ -6,8 +6,9 @@ Timed, as wall time of a fresh process (``subprocess.run`` from start to exit):
 
 * ``python -c "import numpy, pinocchio"``: the floor every command shares;
 * ``mobile-ik solve examples/paper_fig2.toml``, after one untimed run that fills the caches
-  (compiled kernels, generated platform code, validated URDF texts): load, solve, verify
-  and print, as a user's second run does;
+  (compiled kernels, generated platform code, validated URDF texts, and Python's bytecode of
+  the package, written by that run even where ``PYTHONDONTWRITEBYTECODE`` is set, as it would
+  be for an installed package): load, solve, verify and print, as a user's second run does;
 * ``mobile-ik --version``.
 
 The runs of the three are interleaved (one of each per round), so that a change in the
@@ -42,10 +43,12 @@ def program() -> list[str]:
     return [found] if found else [sys.executable, "-m", "mobile_ik"]
 
 
-def wall(command: list[str]) -> float:
+def wall(command: list[str], env: dict[str, str] | None = None) -> float:
     """Seconds from start to exit of ``command`` (its output discarded; it must succeed)."""
     began = time.perf_counter()
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+    subprocess.run(
+        command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT, env=env
+    )
     return time.perf_counter() - began
 
 
@@ -60,8 +63,9 @@ def main(argv: list[str] | None = None) -> int:
         "mobile-ik solve examples/paper_fig2.toml": [*program(), "solve", str(FIG2)],
         "mobile-ik --version": [*program(), "--version"],
     }
+    writing = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     for command in commands.values():  # the first runs fill the caches and are not timed
-        wall(command)
+        wall(command, writing)
     times: dict[str, list[float]] = {name: [] for name in commands}
     for _ in range(args.runs):
         for name, command in commands.items():

@@ -25,7 +25,8 @@ from llvmlite import ir
 from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic, overload
-from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from ._scipy import dop853_coefficients as _dop  # SciPy's tableau, without scipy.integrate
 
 #: ``rhs(t, y, prm, dy, work)``: state, parameters, derivative out, scratch space.
 RHS_SIGNATURE = types.void(
