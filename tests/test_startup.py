@@ -9,6 +9,7 @@ import subprocess
 import sys
 import textwrap
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -184,15 +185,27 @@ def test_a_urdf_text_is_validated_once_and_a_bad_one_every_time(
     assert len(list((cache / "urdf").glob("*.passed"))) == 2  # a refused text is never recorded
 
 
-def test_main_restores_the_garbage_collector(capsys: pytest.CaptureFixture[str]) -> None:
-    before = gc.get_threshold()
-    seen = []
-    gc.callbacks.append(lambda phase, _info: seen.append(phase))
-    try:
-        assert main(["list"]) == 0  # paused: no collection at all
-        assert seen == []
-        assert main(["batch", str(EXAMPLES / "paper_fig2.toml"), "--targets", "missing.csv"]) == 2
-    finally:
-        gc.callbacks.pop()
-    assert gc.get_threshold() == before and gc.isenabled()
-    assert "car" in capsys.readouterr().out
+def test_one_shot_commands_pause_the_collector_and_the_others_raise_its_threshold(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from mobile_ik import cli
+
+    seen: dict[str, tuple[bool, int]] = {}
+
+    def recorder(name: str) -> Any:
+        def run(_args: object) -> int:
+            seen[name] = (gc.isenabled(), gc.get_threshold()[0])
+            return 0
+
+        return run
+
+    for name in ("list", "batch", "solve"):
+        monkeypatch.setattr(cli, f"_cmd_{name}", recorder(name))
+    before = (gc.isenabled(), gc.get_threshold())
+    assert main(["list"]) == 0
+    assert main(["solve", "p.toml"]) == 0
+    assert main(["batch", "p.toml", "--targets", "t.csv"]) == 0
+    assert seen == {"list": (False, before[1][0]), "solve": (False, before[1][0]), "batch": (True, 50_000)}
+    assert main(["solve", "p.toml", "--view"]) == 0  # a viewer serves until stopped: collected
+    assert seen["solve"] == (True, 50_000)
+    assert (gc.isenabled(), gc.get_threshold()) == before
