@@ -143,7 +143,8 @@ def test_the_figure_shows_the_maps_numbers_and_the_start(fig2_map: mi.Reachabili
     np.testing.assert_allclose(edges[0, :, 0], [-0.15, -0.05, 0.05, 0.15], atol=1e-15)
     np.testing.assert_allclose(edges[:, 0, 1], [-0.1, 0.0, 0.1], atol=1e-15)
     gids = {patch.get_gid() for ax in fig.axes for patch in ax.patches}
-    assert {"start:success:part:body", "start:drift:part:wheel_front_left", "start:iterations:part:wheel_rear_right"} <= gids
+    parts = ("success:part:body", "drift:part:wheel_front_left", "iterations:part:wheel_rear_right")
+    assert {f"start:{part}" for part in parts} <= gids
     body = next(p for p in fig.axes[0].patches if p.get_gid() == "start:success:part:body")
     centre = body.get_xy()[:-1].mean(axis=0)
     assert abs(centre[0] - -9.0) < 1.0 and abs(centre[1]) < 0.5  # the car at q0 = (-9, 0, 0, 0)
@@ -205,7 +206,8 @@ def test_cli_bad_grid_exits_2_naming_the_option_and_value(
 
 
 def test_cli_bad_options(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert "--workers: must be a whole number ≥ 1, got 0" in bad(tmp_path, capsys, "--grid", GRID, "--workers", "0")
+    line = bad(tmp_path, capsys, "--grid", GRID, "--workers", "0")
+    assert "--workers: must be a whole number ≥ 1, got 0" in line
     code = main(["reach", str(FIG2), "--grid", GRID, "--out", str(tmp_path / "map.txt")])
     assert code == 2 and "--out: unknown format '.txt'" in capsys.readouterr().err
     missing = tmp_path / "no-such-folder" / "map.png"
