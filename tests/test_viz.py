@@ -675,7 +675,9 @@ def test_view_command_stops_on_a_first_ctrl_c_during_start_up(
 ) -> None:
     result_file = tmp_path / "fig2.json"
     fig2_result.save(result_file)
-    if when != "trimesh":
+    if when == "trimesh":  # a cold cache: the URDF is validated, which imports trimesh
+        monkeypatch.setenv("MOBILE_IK_CACHE_DIR", str(tmp_path / "cache"))
+    else:
         monkeypatch.setenv("SIGINT_AFTER", when)
     proc = _view(result_file, python=SIGINT_IN_TRIMESH if when == "trimesh" else SIGINT_AFTER)
     try:
