@@ -11,7 +11,7 @@ Run as ``python benchmarks/bench_fig3.py``.  It reports
     system ``q̇ = G(q) u``, ``Ṡ = A S + G P`` with a NumPy right-hand side for the car
     (eq. 18), the RTR forward kinematics in closed form, and the update
     ``x ← x − γ E⁻¹ e``, ``λ^i ← λ^i (2 − x_i⁺/x_i)``; timed per iteration at 20
-    iterates spread over the solve;
+    iterates spread over the solve (the median of three passes);
 (c) the ratio of the two;
 (d) the wall time of a second ``mobile-ik solve examples/paper_fig2.toml`` run.
 
@@ -145,17 +145,21 @@ def run_straightforward(iterations: int) -> np.ndarray:
     return np.array(iterates)
 
 
-def time_straightforward(iterates: np.ndarray, count: int) -> float:
-    """Seconds per iteration of the straightforward step, at ``count`` iterates.
+def time_straightforward(iterates: np.ndarray, count: int, passes: int = 3) -> float:
+    """Seconds per iteration of the straightforward step, at ``count`` iterates (the median
+    of ``passes`` passes, as mobile_ik's figure is a median: a shared machine's spikes).
 
     The iterates are spread evenly over a whole solve, so that the integrations are as
     long as on average in the solve (the first iterations need fewer steps).
     """
     picks = np.linspace(0, len(iterates) - 2, count).round().astype(int)
-    start = time.perf_counter()
-    for k in picks:
-        straightforward_step(iterates[k][:6], iterates[k][6:])
-    return (time.perf_counter() - start) / count
+    seconds = []
+    for _ in range(passes):
+        start = time.perf_counter()
+        for k in picks:
+            straightforward_step(iterates[k][:6], iterates[k][6:])
+        seconds.append((time.perf_counter() - start) / count)
+    return statistics.median(seconds)
 
 
 # -- mobile_ik ----------------------------------------------------------------------------
