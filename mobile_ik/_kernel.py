@@ -133,6 +133,13 @@ _FASTMATH = {"contract", "reassoc", "nsz"}
 
 @numba.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
 def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
+    """Integrate ``ẏ = rhs(t, y)`` from 0 to ``t_end`` with adaptive DOP853 (see
+    :func:`integrate_tracked`, which also records the extremes of leading components)."""
+    return integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, np.empty((4, 0)))
+
+
+@numba.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes):
     """Integrate ``ẏ = rhs(t, y)`` from 0 to ``t_end`` with adaptive DOP853.
 
     Step-size control, initial step and error estimate are SciPy's ``DOP853``: it takes
@@ -153,6 +160,9 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
         rtol: relative tolerance of the local error.
         atol: absolute tolerance of the local error.
         max_steps: bound on the number of attempted steps.
+        extremes: 4 × k array, filled with the least value of each of the first k state
+            components over the start and the accepted steps' ends, when it was taken, the
+            greatest value and when (rows: min, t_min, max, t_max); k = 0 records nothing.
 
     Returns:
         ``(y(t_end), status, steps)`` with status one of ``OK``, ``TOO_SMALL_STEP``,
@@ -160,6 +170,10 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
     """
     size = y0.size
     y = y0.copy()
+    tracked = extremes.shape[1]
+    for i in range(tracked):
+        extremes[0, i] = extremes[2, i] = y[i]
+        extremes[1, i] = extremes[3, i] = 0.0
     y_new = np.empty(size)
     stage = np.empty(size)
     f = np.empty(size)  # the derivative at (t, y): the first stage
@@ -341,7 +355,48 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
         t = t_new
         y, y_new = y_new, y
         f, f_new = f_new, f
+        for i in range(tracked):
+            if y[i] < extremes[0, i]:
+                extremes[0, i] = y[i]
+                extremes[1, i] = t
+            if y[i] > extremes[2, i]:
+                extremes[2, i] = y[i]
+                extremes[3, i] = t
     for i in range(size):
         if not math.isfinite(y[i]):
             return y, NOT_FINITE, steps
     return y, OK, steps
+
+
+# -- the tool's placement -----------------------------------------------------------------
+
+
+@numba.njit(cache=True, error_model="numpy")
+def place(pose, pose_jacobian, offset, rotation, local, jac, R, y, C, D):  # type: ignore[no-untyped-def]
+    """The tool on a platform turned by ``pose = (px, py, θ)`` (``MobileManipulator.tool_frame``).
+
+    With ``Rz = Rz(θ)`` and ``r = Rz (offset + local)``: ``R = Rz rotation``, ``y = r + (px, py, 0)``,
+    ``C = [[1, 0, −r_y], [0, 1, r_x], 0, 0, 0, [0, 0, 1]] · pose_jacobian`` (6 × n) and ``D`` the
+    arm's 6 × p Jacobian ``jac`` with both of its blocks turned by ``Rz``; all written into
+    the given arrays.
+    """
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    v0, v1, v2 = offset[0] + local[0], offset[1] + local[1], offset[2] + local[2]
+    r0, r1 = c * v0 - s * v1, s * v0 + c * v1
+    y[0], y[1], y[2] = r0 + pose[0], r1 + pose[1], v2
+    for j in range(3):
+        R[0, j] = c * rotation[0, j] - s * rotation[1, j]
+        R[1, j] = s * rotation[0, j] + c * rotation[1, j]
+        R[2, j] = rotation[2, j]
+    for k in range(pose_jacobian.shape[1]):
+        C[0, k] = pose_jacobian[0, k] - r1 * pose_jacobian[2, k]
+        C[1, k] = pose_jacobian[1, k] + r0 * pose_jacobian[2, k]
+        C[2, k] = 0.0
+        C[3, k] = 0.0
+        C[4, k] = 0.0
+        C[5, k] = pose_jacobian[2, k]
+    for k in range(jac.shape[1]):
+        for b in (0, 3):
+            D[b, k] = c * jac[b, k] - s * jac[b + 1, k]
+            D[b + 1, k] = s * jac[b, k] + c * jac[b + 1, k]
+            D[b + 2, k] = jac[b + 2, k]

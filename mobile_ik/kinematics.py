@@ -116,22 +116,27 @@ class MobileManipulator:
         The platform turns the arm base about the vertical only: ``ω = θ̇ e_z`` and
         ``k̇ = (ṗx, ṗy, 0) + θ̇ e_z × (k − p)`` (docs/design.md §1.8).
         """
-        px, py, heading = self.platform.mount_pose(q)
         rotation, local, jac = self.arm.frame(x)
         if self.mount_rotation is not None:
             rotation = self.mount_rotation @ rotation
             local = self.mount_rotation @ local
-            jac = np.vstack([self.mount_rotation @ jac[:3], self.mount_rotation @ jac[3:]])
-        c, s = math.cos(heading), math.sin(heading)
-        R = np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
-        rv = R @ (self.mount + local)
-        y = rv + (px, py, 0.0)
-        d_pose = np.zeros((6, 3))
-        d_pose[:3] = ((1.0, 0.0, -rv[1]), (0.0, 1.0, rv[0]), (0.0, 0.0, 0.0))
-        d_pose[5, 2] = 1.0
-        D = np.empty_like(jac)
-        D[:3], D[3:] = R @ jac[:3], R @ jac[3:]
-        return R @ rotation, y, d_pose @ self.platform.mount_pose_jacobian(q), D
+            jac = (self.mount_rotation @ jac.reshape(2, 3, -1)).reshape(6, -1)
+        R, y = np.empty((3, 3)), np.empty(3)
+        C, D = np.empty((6, q.size)), np.empty(jac.shape)
+        platform = self.platform
+        _kernel.place(
+            platform.mount_pose(q),
+            platform.mount_pose_jacobian(q),
+            self.mount,
+            rotation,
+            local,
+            jac,
+            R,
+            y,
+            C,
+            D,
+        )
+        return R, y, C, D
 
     def tool_poses(self, qs: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Tool orientations (k × 3 × 3) and positions (k × 3) for platform states ``qs`` and
@@ -164,6 +169,8 @@ class Evaluation:
         D: ``∂e/∂x``, shape (r, p).
         steps: integrator steps taken.
         rotation: the tool orientation at time T (world frame), 3 × 3.
+        extremes: the least and greatest value of each platform state over the integrator's
+            steps and when (rows: min, t_min, max, t_max), 4 × n.
     """
 
     z: FloatArray
@@ -176,10 +183,12 @@ class Evaluation:
     D: FloatArray
     steps: int
     rotation: FloatArray
+    extremes: FloatArray
 
     def __post_init__(self) -> None:
         for array in (self.z, self.y, self.e, self.J, self.q_final, self.S, self.C, self.D, self.rotation):
             array.setflags(write=False)
+        self.extremes.setflags(write=False)
 
 
 class Kinematics:
@@ -229,8 +238,8 @@ class Kinematics:
         self._prm = np.concatenate([head, platform.parameter_vector, np.zeros(s)])
         self._lam_at = len(head) + platform.parameter_vector.size
         self._work_size = s + platform.m + n * platform.m + n * n
-        # the compiled right-hand side, called by its address (no per-call typing)
-        self._rhs = int(platform.rhs.address)
+        # the compiled right-hand side, unrolled for this basis, called by its address
+        self._rhs = int(platform.rhs_for(basis.harmonics).address)
         self._horizon = float(basis.horizon)
         self._n, self._s = n, s
 
@@ -263,11 +272,23 @@ class Kinematics:
         Raises:
             IntegrationError: when the integration blows up or its step underflows.
         """
+        q_final, S, steps, _ = self.integrate_tracked(lam)
+        return q_final, S, steps
+
+    def integrate_tracked(self, lam: FloatArray) -> tuple[FloatArray, FloatArray, int, FloatArray]:
+        """:meth:`integrate`, and the extremes of ``q(t)`` over the integrator's steps: a 4 × n
+        array of the least value of each state, when, the greatest and when.
+
+        Raises:
+            IntegrationError: when the integration blows up or its step underflows.
+        """
         prm = self._prm.copy()
         prm[self._lam_at :] = lam
         work = np.empty(self._work_size)
-        out, status, steps = _kernel.integrate(
-            self._rhs, self._y0, self._horizon, prm, work, self.rtol, self.atol, self.max_steps
+        n = self._n
+        extremes = np.empty((4, n))
+        out, status, steps = _kernel.integrate_tracked(
+            self._rhs, self._y0, self._horizon, prm, work, self.rtol, self.atol, self.max_steps, extremes
         )
         if status != _kernel.OK:
             reason = {
@@ -275,46 +296,32 @@ class Kinematics:
                 _kernel.TOO_MANY_STEPS: f"more than {self.max_steps} steps were needed",
             }.get(status, "the state became non-finite")
             raise IntegrationError(f"platform integration failed: {reason}")
-        n = self._n
         # ``out`` is a fresh array: its two views are handed out without copying
-        return out[:n], out[n:].reshape(n, self._s), steps
-
-    def states(self, lam: FloatArray, times: FloatArray) -> FloatArray:
-        """Platform states ``q(t)`` at ``times`` (within ``[0, T]``) under ``u = P(t) λ``, by the
-        compiled integrator (one integration from 0 per time), shape (k, n).
-
-        Raises:
-            IntegrationError: as :meth:`integrate`.
-        """
-        prm = self._prm.copy()
-        prm[self._lam_at :] = lam
-        work = np.empty(self._work_size)
-        out = np.empty((len(times), self._n))
-        for k, t in enumerate(times):
-            if t <= 0.0:
-                out[k] = self.q0
-                continue
-            y, status, _ = _kernel.integrate(
-                self._rhs, self._y0, float(t), prm, work, self.rtol, self.atol, self.max_steps
-            )
-            if status != _kernel.OK:
-                raise IntegrationError(f"platform integration to t = {t:g} failed")
-            out[k] = y[: self._n]
-        return out
+        return out[:n], out[n:].reshape(n, self._s), steps, extremes
 
     def evaluate(self, z: Sequence[float] | FloatArray) -> Evaluation:
         """Evaluate ``K``, the task error, ``J`` and their parts at ``z = (λ, x)``."""
         z = np.array(z, dtype=float)
         lam, x = self.split(z)
-        q_final, S, steps = self.integrate(lam)
+        q_final, S, steps, extremes = self.integrate_tracked(lam)
         rotation, y, C6, D6 = self.manipulator.tool_frame(q_final, x)
-        n = self._n
-        e, motion = self.task.error(rotation, y, np.hstack([C6, D6]))
-        C, D = motion[:, :n], motion[:, n:]
+        e, C, D = self.task.error(rotation, y, C6, D6)
         J = np.empty((e.size, self._s + D.shape[1]))
         np.matmul(C, S, out=J[:, : self._s])
         J[:, self._s :] = D
-        return Evaluation(z=z, y=y, e=e, J=J, q_final=q_final, S=S, C=C, D=D, steps=steps, rotation=rotation)
+        return Evaluation(
+            z=z,
+            y=y,
+            e=e,
+            J=J,
+            q_final=q_final,
+            S=S,
+            C=C,
+            D=D,
+            steps=steps,
+            rotation=rotation,
+            extremes=extremes,
+        )
 
     def __call__(self, z: Sequence[float] | FloatArray) -> FloatArray:
         """``K(z)``, the tool position at time T."""

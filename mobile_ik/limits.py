@@ -12,9 +12,10 @@
 
 Joint limits come from the URDF (a continuous joint has none).  A platform may declare
 bounds on its state (:meth:`mobile_ik.Platform.state_bounds`, e.g. the car's steering
-angle); they are checked along the trajectory ``q(t)`` at :data:`STATE_SAMPLES` times by
-the solver and re-checked densely by :func:`mobile_ik.verify`, in every mode but
-``"ignore"``, and reported the same way.
+angle); they are checked along the trajectory ``q(t)`` at every step of the solver's
+compiled integration of the returned iterate (its extremes are recorded as it steps) and
+re-checked at 201 times of the independent integration by :func:`mobile_ik.verify`, in every
+mode but ``"ignore"``, and reported the same way.
 """
 
 from __future__ import annotations
@@ -27,14 +28,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["MODES", "STATE_SAMPLES", "Violation", "joint_violations", "state_violations", "wrapped"]
+__all__ = ["MODES", "Violation", "extreme_violations", "joint_violations", "state_violations", "wrapped"]
 
 FloatArray = NDArray[np.float64]
 
 #: ``[arm] limits`` values.
 MODES = ("enforce", "check", "ignore")
-#: Times at which a solve checks the platform's state bounds along ``q(t)`` (ends included).
-STATE_SAMPLES = 21
 
 
 @dataclass(frozen=True)
@@ -58,17 +57,15 @@ class Violation:
     time: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON form (``time`` left out for a joint)."""
-        out: dict[str, Any] = {
+        """The JSON form (``time`` null for a joint)."""
+        return {
             "kind": self.kind,
             "name": self.name,
             "value": self.value,
             "lower": self.lower,
             "upper": self.upper,
+            "time": self.time,
         }
-        if self.time is not None:
-            out["time"] = self.time
-        return out
 
     def __str__(self) -> str:
         when = "" if self.time is None else f" at t = {self.time:.4g} s"
@@ -98,6 +95,23 @@ def state_violations(
         k = int(np.argmax(beyond))
         if beyond[k] > 0.0:
             out.append(Violation("state", name, float(values[k]), low, high, float(times[k])))
+    return out
+
+
+def extreme_violations(
+    state: tuple[str, ...], bounds: Mapping[str, tuple[float, float]], extremes: FloatArray
+) -> list[Violation]:
+    """:func:`state_violations` from the extremes of ``q(t)`` (rows: min, t_min, max, t_max),
+    as the compiled integrator records them over its steps."""
+    out = []
+    for name, (low, high) in bounds.items():
+        i = state.index(name)
+        below, above = low - extremes[0, i], extremes[2, i] - high
+        if max(below, above) > 0.0:
+            row = 0 if below >= above else 2
+            out.append(
+                Violation("state", name, float(extremes[row, i]), low, high, float(extremes[row + 1, i]))
+            )
     return out
 
 

@@ -106,27 +106,27 @@ class Task:
         return 3 if self.rotation is None else 6
 
     def error(
-        self, rotation: FloatArray, position: FloatArray, jacobian: FloatArray
-    ) -> tuple[FloatArray, FloatArray]:
-        """The task error and its Jacobian from the tool pose and its world-aligned Jacobian.
+        self, rotation: FloatArray, position: FloatArray, C: FloatArray, D: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The task error and its derivatives from the tool pose and the Jacobians of its motion.
 
         Args:
             rotation: tool orientation ``R`` (world frame).
             position: tool position ``p`` (world frame).
-            jacobian: ``(ṗ; ω) = jacobian · ż``, both in world axes (6 rows; a position task
-                reads the first three only).
+            C: ``(ṗ; ω) = C q̇`` in world axes (6 rows; a position task reads the first three).
+            D: ``(ṗ; ω) = D ẋ`` likewise.
 
         Returns:
-            ``(e, ∂e/∂z)``: ``p − p_d`` and the first three rows, or ``log6(T_d⁻¹ T)`` and
-            ``Jlog6(T_d⁻¹ T) · blockdiag(Rᵀ, Rᵀ) · jacobian``.
+            ``(e, ∂e/∂q, ∂e/∂x)``: ``p − p_d`` with the first three rows of ``C`` and ``D``, or
+            ``log6(T_d⁻¹ T)`` with ``Jlog6(T_d⁻¹ T) · blockdiag(Rᵀ, Rᵀ)`` times ``C`` and ``D``.
         """
         if self.rotation is None:
-            return position - self.position, jacobian[:3]
+            return position - self.position, C[:3], D[:3]
         relative = self._relative(rotation, position)
-        local = np.empty_like(jacobian)
-        local[:3] = rotation.T @ jacobian[:3]
-        local[3:] = rotation.T @ jacobian[3:]
-        return np.asarray(pin.log6(relative).vector), np.asarray(pin.Jlog6(relative)) @ local
+        to_local = np.zeros((6, 6))
+        to_local[:3, :3] = to_local[3:, 3:] = rotation.T
+        change = np.asarray(pin.Jlog6(relative)) @ to_local
+        return np.asarray(pin.log6(relative).vector), change @ C, change @ D
 
     def residual(self, rotation: FloatArray, position: FloatArray) -> FloatArray:
         """The task error alone (see :meth:`error`)."""

@@ -195,7 +195,8 @@ def test_cli_batch_exit_status_and_stdout(tmp_path: Path, capsys: pytest.Capture
     assert [json.loads(line)["status"] for line in captured.out.splitlines()] == ["converged"] * 2
     assert "failures by status" not in captured.err
     far = tmp_path / "far.npy"
-    np.save(far, np.array([[0.0, 0.0, 1.0], [0.0, 0.05, 1.02]]))  # the discrete scheme diverges on the second
+    # 50 m away in one period of constant controls: the discrete scheme's controls run away
+    np.save(far, np.array([[0.0, 0.0, 1.0], [50.0, 0.0, 1.0]]))
     assert main(["batch", str(FIG2), "--targets", str(far), "--workers", "1"]) == 1
     captured = capsys.readouterr()
     assert [json.loads(line)["status"] for line in captured.out.splitlines()] == ["converged", "diverged"]
@@ -277,7 +278,7 @@ def test_cli_batch_parquet_is_the_json_lines_as_a_table(
     pa = pytest.importorskip("pyarrow")
     import pyarrow.parquet as pq
 
-    rows = [*targets(2).tolist(), [0.0, 0.05, 1.02]]  # the discrete scheme fails on the last
+    rows = [*targets(2).tolist(), [50.0, 0.0, 1.0]]  # the discrete scheme fails on the last
     t = write_csv(tmp_path / "t.csv", rows)
     jsonl, parquet = tmp_path / "r.jsonl", tmp_path / "r.parquet"
     for out in (jsonl, parquet):

@@ -109,3 +109,26 @@ def test_failures_are_statuses_not_nans() -> None:
     wrong = car.rhs_for((0, 1))  # the parameters say (1, 0): the unrolled rhs answers NaN
     _, status, _ = _kernel.integrate(wrong.address, np.zeros(20), 1.0, prm, work, 1e-12, 1e-12, 1000)
     assert status == _kernel.NOT_FINITE
+
+
+def test_tracked_extremes_are_points_of_the_solution_at_its_step_ends() -> None:
+    """cos(w t) on [0, 3] with w = 2: its least value -1 at t = π/2, greatest 1 at t = 0 (and π)."""
+    w = 2.0
+    y0, prm, work = np.array([1.0, 0.0]), np.array([w]), np.zeros(1)
+    extremes = np.empty((4, 1))
+    y, status, steps = _kernel.integrate_tracked(
+        _oscillator.address, y0, 3.0, prm, work, 1e-12, 1e-12, 100_000, extremes
+    )
+    assert status == _kernel.OK
+    low, t_low, high, t_high = extremes[:, 0]
+    # each recorded value is the solution at its recorded time (step ends lie on the trajectory)
+    assert low == pytest.approx(math.cos(w * t_low), abs=1e-11)
+    assert high == pytest.approx(math.cos(w * t_high), abs=1e-11)
+    # and a step end is near each extreme: about 20 steps per period, cos is flat there
+    assert -1.0 <= low < -0.95 and abs(t_low - math.pi / 2) < 0.2
+    assert high == 1.0 and t_high == 0.0
+    # tracking changes nothing else
+    again, status_again, steps_again = _kernel.integrate(
+        _oscillator.address, y0, 3.0, prm, work, 1e-12, 1e-12, 100_000
+    )
+    assert status_again == status and steps_again == steps and np.array_equal(again, y)

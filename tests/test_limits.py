@@ -165,15 +165,15 @@ def test_car_steering_bound_is_checked_along_the_trajectory() -> None:
     result = mi.solve(bounded, settings)
     (violation,) = [v for v in result.limits if v.kind == "state"]
     assert (violation.name, violation.lower, violation.upper) == ("phi", -steering, steering)
-    # against the independent integration at the same sample times
-    times = np.linspace(0.0, problem.basis.horizon, 21)
-    _, qs, _ = mi.simulate(bounded, result.z, times)
-    k = int(np.argmin(qs[:, 3]))
-    assert violation.value == pytest.approx(qs[k, 3], abs=1e-9) and violation.time == pytest.approx(times[k])
-    # verify re-checks densely: the worst value is at least as far out
+    # the recorded extreme is a point of the trajectory: the independent integration agrees there
+    assert violation.time is not None and 0.0 <= violation.time <= problem.basis.horizon
+    _, qs, _ = mi.simulate(bounded, result.z, np.array([0.0, violation.time]))
+    assert violation.value == pytest.approx(qs[-1, 3], abs=1e-9) and violation.value < -steering
+    # verify re-checks at 201 times: its worst value is as far out, to the sampling
     checked = mi.verify(result)
     (dense,) = [v for v in checked.limits if v.kind == "state"]
-    assert dense.value <= violation.value + 1e-12
+    assert dense.value == pytest.approx(violation.value, abs=1e-3)
+    assert mi.simulate(bounded, result.z, 201)[1][:, 3].min() == dense.value
 
 
 def test_default_steering_bound_holds_on_the_paper_problems(
@@ -241,7 +241,7 @@ def test_limits_round_trip_through_a_result_file(tight: Path, tmp_path: Path) ->
     data = json.loads(path.read_text())
     assert data["limits_mode"] == "check"
     assert data["limits"] == [
-        {"kind": "joint", "name": "x2", "value": result.x[1], "lower": 0.3, "upper": 0.8}
+        {"kind": "joint", "name": "x2", "value": result.x[1], "lower": 0.3, "upper": 0.8, "time": None}
     ]
     again = mi.Result.load(path)
     assert again.limits == result.limits and again.limits_mode == "check"

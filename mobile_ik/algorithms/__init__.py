@@ -32,8 +32,8 @@ from numpy.typing import NDArray
 
 from ..engine import SingularError
 from ..errors import ProblemError
-from ..kinematics import DEFAULT_ATOL, DEFAULT_RTOL, IntegrationError, Kinematics
-from ..limits import STATE_SAMPLES, Violation, joint_violations, state_violations, wrapped
+from ..kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Evaluation, IntegrationError
+from ..limits import Violation, extreme_violations, joint_violations, wrapped
 from ..maps import InvariantManifold, Projection
 from ..problem import Problem
 from ..results import Result, Status
@@ -323,7 +323,7 @@ def solve(
     ev = run.evaluation
     s = problem.basis.size
     x = _reported_joints(problem, ev.z)
-    violations = () if mode == "ignore" else _violations(problem, kin, ev.z[:s], x)
+    violations = () if mode == "ignore" else _violations(problem, ev, x)
     iterates, index = run.history()
     return Result(
         status=status,
@@ -365,16 +365,10 @@ def _reported_joints(problem: Problem, z: FloatArray) -> FloatArray:
     return x
 
 
-def _violations(problem: Problem, kin: Kinematics, lam: FloatArray, x: FloatArray) -> tuple[Violation, ...]:
+def _violations(problem: Problem, ev: Evaluation, x: FloatArray) -> tuple[Violation, ...]:
     """Joints outside their limits at ``x``; platform states outside their bounds along
-    ``q(t)``, sampled at :data:`~mobile_ik.limits.STATE_SAMPLES` times."""
+    ``q(t)``, from the extremes the integration of the returned iterate recorded."""
     arm, platform = problem.arm, problem.platform
     found = joint_violations(arm.joint_names, x, arm.lower, arm.upper)
-    bounds = platform.state_bounds()
-    if bounds:
-        times = np.linspace(0.0, problem.basis.horizon, STATE_SAMPLES)
-        try:
-            found += state_violations(platform.state, bounds, times, kin.states(lam, times))
-        except IntegrationError:  # a result that cannot be integrated is reported by its status
-            pass
+    found += extreme_violations(platform.state, platform.state_bounds(), ev.extremes)
     return tuple(found)
