@@ -95,6 +95,15 @@ class Run:
         assert ev is not None
         return ev.e
 
+    def blocked(self, z: FloatArray, d: FloatArray) -> NDArray[np.bool_] | None:
+        """The entries of ``z`` on a bound of :attr:`box` that the step ``d`` pushes outward
+        (an active set for the algorithms that bound their steps), or None if there are none."""
+        if self.box is None:
+            return None
+        lower, upper = self.box
+        mask = ((z <= lower) & (d < 0.0)) | ((z >= upper) & (d > 0.0))
+        return mask if mask.any() else None
+
     def h_residual(self, z: FloatArray) -> FloatArray:
         """``H(z) − level``."""
         return np.asarray(self.hmap.value(z), dtype=float) - self.level

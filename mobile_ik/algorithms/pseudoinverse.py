@@ -41,6 +41,10 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     it, :data:`_INITIAL_RADIUS` at first, adapted by the gain ratio like μ): a far step of the
     linearised task is wild for the platform and may land in a poor basin.
 
+    Where joint limits are enforced, a joint on its limit that the step would push out is
+    held for that step (its column of ``J`` left out): the step is the damped least-squares
+    step of the others.
+
     Ends ``stalled`` when the damping has to grow past all bounds, or when ``|e|`` decreases
     by less than 1 % in :data:`_SLOW_STEPS` accepted steps (a singular configuration,
     rank ``J`` < r, away from the target).
@@ -79,6 +83,16 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
             mu, nu = mu * nu, 2.0 * nu
             continue
         d = -ev.J.T @ w
+        blocked = run.blocked(ev.z, d)
+        if blocked is not None:  # joints on an enforced limit that the step pushes out: held
+            free = ev.J * ~blocked
+            damped = free @ free.T
+            damped.flat[:: damped.shape[0] + 1] += mu
+            _, w, info = lapack.dposv(damped, e)
+            if info != 0:
+                mu, nu = mu * nu, 2.0 * nu
+                continue
+            d = -free.T @ w
         length = float(np.abs(d).max())
         clipped = length > radius
         if clipped:
