@@ -112,6 +112,15 @@ def test_check_reports_what_enforce_avoids(tight: Path, algorithm: str) -> None:
     assert x2.min() >= 0.3 and x2.max() <= 0.8  # every iterate, not only the last
 
 
+@pytest.mark.parametrize(("algorithm", "at_most"), [("pseudoinverse", 12), ("auto", 40)])
+def test_a_joint_on_its_limit_is_held_not_pushed(tight: Path, algorithm: str, at_most: int) -> None:
+    """The active set: a step that would push x2 past 0.8 moves the other entries instead
+    (projecting such steps alone took 37 and 116 iterations here)."""
+    result = mi.solve(fig2_with(tight), algorithm=algorithm)
+    assert result.converged and result.iterations <= at_most
+    assert result.x[1] == pytest.approx(0.8, abs=0.11)  # on or near the limit it was held at
+
+
 def test_ignore_reports_nothing(tight: Path) -> None:
     result = mi.verify(mi.solve(fig2_with(tight, limits="ignore"), algorithm="pseudoinverse"))
     assert result.converged and result.x[1] > 0.8 and result.limits == ()

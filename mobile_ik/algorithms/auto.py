@@ -130,12 +130,20 @@ class _Linearisation:
         # a view of the first n diagonal entries (the damped block's)
         self._diagonal = self.kkt.reshape(-1)[: n * (n + r + 1) : n + r + 1]
 
-    def step(self, mu: float) -> tuple[FloatArray, FloatArray] | None:
-        """``(d, ν)`` of the damped KKT system, or None where it is singular."""
+    def step(self, mu: float, held: NDArray[np.bool_] | None = None) -> tuple[FloatArray, FloatArray] | None:
+        """``(d, ν)`` of the damped KKT system, or None where it is singular; the entries
+        ``held`` (joints on an enforced limit that the step would push out) kept at 0."""
         n = self.normal.shape[0]
         self.kkt[:n, :n] = self.normal
         self._diagonal += mu
-        _, _, solution, info = lapack.dgesv(self.kkt, self.rhs)
+        kkt, rhs = self.kkt, self.rhs
+        if held is not None:  # the rows of d_k = 0: the columns then multiply zero
+            kkt, rhs = kkt.copy(), rhs.copy()
+            rows = np.flatnonzero(held)
+            kkt[rows] = 0.0
+            kkt[rows, rows] = 1.0
+            rhs[rows] = 0.0
+        _, _, solution, info = lapack.dgesv(kkt, rhs)
         return None if info != 0 else (solution[:n], solution[n:])
 
     def predicted(self, d: FloatArray, mu: float, merit: float) -> float:
@@ -171,6 +179,9 @@ def _least_drift(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         if run.drift[-1] <= REPEATABLE_DRIFT and run.errors[-1] < settings.tolerance:
             return Status.CONVERGED, "repeatable"
         found = lin.step(mu)
+        held = None if found is None else run.blocked(lin.ev.z, found[0])
+        if held is not None:
+            found = lin.step(mu, held)
         if found is not None:
             sigma = max(sigma, 2.0 * float(np.abs(found[1]).max(initial=0.0)))
         step = None if found is None else _attempt(run, lin, found[0], mu, sigma)
