@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -97,3 +98,19 @@ def paper_tables(**changes: dict) -> dict[str, dict]:
         else:
             tables.setdefault(table, {}).update(values)
     return tables
+
+
+def without_module(monkeypatch: pytest.MonkeyPatch, name: str) -> None:
+    """Make ``import name`` (and its submodules) fail for the rest of the test."""
+    for loaded in [m for m in sys.modules if m == name or m.startswith(f"{name}.")]:
+        monkeypatch.delitem(sys.modules, loaded)
+    monkeypatch.setitem(sys.modules, name, None)
+
+
+def forbid(monkeypatch: pytest.MonkeyPatch, target: str, what: str) -> None:
+    """Replace the callable at ``target`` by one that fails the test, saying ``what`` happened."""
+
+    def refuse(*_args: object, **_kwargs: object) -> None:
+        raise AssertionError(what)
+
+    monkeypatch.setattr(target, refuse)

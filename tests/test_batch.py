@@ -16,7 +16,7 @@ import mobile_ik as mi
 from mobile_ik import batch
 from mobile_ik.cli import main
 
-from .conftest import EXAMPLES
+from .conftest import EXAMPLES, forbid, without_module
 
 FIG2 = EXAMPLES / "paper_fig2.toml"
 MARKER = "MOBILE_IK_TEST_KILL_MARKER"
@@ -326,14 +326,8 @@ def test_parquet_is_written_whole_or_not_at_all(tmp_path: Path, monkeypatch: pyt
 def test_cli_batch_parquet_without_pyarrow_names_the_extra(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    for name in [m for m in sys.modules if m == "pyarrow" or m.startswith("pyarrow.")]:
-        monkeypatch.delitem(sys.modules, name)
-    monkeypatch.setitem(sys.modules, "pyarrow", None)  # `import pyarrow` fails
-
-    def no_solving(*_args: object, **_kwargs: object) -> None:
-        raise AssertionError("solved before saying the extra is missing")
-
-    monkeypatch.setattr("mobile_ik.solve_many", no_solving)
+    without_module(monkeypatch, "pyarrow")
+    forbid(monkeypatch, "mobile_ik.solve_many", "solved before saying the extra is missing")
     t = write_csv(tmp_path / "t.csv", targets(2).tolist())
     out = tmp_path / "r.parquet"
     assert main(["batch", str(FIG2), "--targets", str(t), "--out", str(out)]) == 2

@@ -16,7 +16,7 @@ import pytest
 import mobile_ik as mi
 from mobile_ik.cli import main
 
-from .conftest import EXAMPLES, paper_tables, toml_text
+from .conftest import EXAMPLES, paper_tables, toml_text, without_module
 
 JSON_KEYS = {"status", "iterations", "error", "lambda", "x", "q_final", "verified_error", "seconds"}
 
@@ -337,9 +337,7 @@ def test_an_internal_error_is_one_line_and_exits_3(monkeypatch, capsys) -> None:
 def test_plot_without_matplotlib_names_the_extra(tmp_path: Path, fig2_result: mi.Result, monkeypatch, capsys):
     result_file = tmp_path / "fig2.json"
     fig2_result.save(result_file)
-    for name in [m for m in sys.modules if m == "matplotlib" or m.startswith("matplotlib.")]:
-        monkeypatch.setitem(sys.modules, name, None)
-    monkeypatch.setitem(sys.modules, "matplotlib", None)  # `import matplotlib` fails
+    without_module(monkeypatch, "matplotlib")
     assert main(["plot", str(result_file), "-o", str(tmp_path / "fig2.png")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "matplotlib" in err and 'pip install "mobile-ik[viz]"' in err, err

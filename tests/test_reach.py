@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +12,7 @@ import pytest
 import mobile_ik as mi
 from mobile_ik.cli import main
 
-from .conftest import EXAMPLES
+from .conftest import EXAMPLES, forbid, without_module
 
 FIG2 = EXAMPLES / "paper_fig2.toml"
 #: Six targets around the paper's (0, 0, 1): the discrete scheme converges on most of them.
@@ -219,13 +218,7 @@ def test_cli_bad_options(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
 def test_cli_png_without_matplotlib_names_the_extra_before_solving(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    for name in [m for m in sys.modules if m == "matplotlib" or m.startswith("matplotlib.")]:
-        monkeypatch.delitem(sys.modules, name)
-    monkeypatch.setitem(sys.modules, "matplotlib", None)  # `import matplotlib` fails
-
-    def no_solving(*_args: Any, **_kwargs: Any) -> None:
-        raise AssertionError("solved before saying the extra is missing")
-
-    monkeypatch.setattr("mobile_ik.reachability", no_solving)
+    without_module(monkeypatch, "matplotlib")
+    forbid(monkeypatch, "mobile_ik.reachability", "solved before saying the extra is missing")
     line = bad(tmp_path, capsys, "--grid", GRID)
     assert 'this command needs the "viz" extra' in line and 'pip install "mobile-ik[viz]"' in line
