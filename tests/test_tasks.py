@@ -289,3 +289,19 @@ def test_scene_draws_the_target_and_tip_frames() -> None:
     assert target is not None
     np.testing.assert_allclose(target[:3, :3], result.problem.orientation, rtol=0, atol=1e-6)
     np.testing.assert_allclose(target[:3, 3], result.problem.target, rtol=0, atol=1e-6)
+
+
+def test_path_scene_of_a_pose_task_moves_both_frames() -> None:
+    problem = reachable(ur5_car, 1, 0.3)
+    targets = problem.target + np.array([[0.0, 0.0, 0.0], [0.02, 0.0, 0.0], [0.02, 0.02, 0.0]])
+    path = mi.follow(problem, targets)
+    assert all(status is mi.Status.CONVERGED for status in path.statuses)
+    recorder = viz.Recorder()
+    summary = viz.path_scene(path, recorder.visualizer)
+    base = "/meshcat/mobile_ik/path"
+    assert {f"{base}/target_frame", f"{base}/mount/tip_frame"} <= set(summary.objects)
+    assert {f"{base}/target_frame", f"{base}/mount/tip_frame"} <= set(summary.animated)
+    first = recorder.node(f"{base}/target_frame").transform
+    assert first is not None
+    np.testing.assert_allclose(first[:3, :3], problem.orientation, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(first[:3, 3], targets[0], rtol=0, atol=1e-6)

@@ -120,6 +120,10 @@ def _draw(
     writer.sphere("path/target", 0.03, _TARGETS_COLOUR, translation=targets[shown[0]])
     writer.platform("path/platform", writer.look.parts)
     writer.arm("path/mount/arm", writer.arm_shapes)
+    oriented = model.target_pose is not None  # a pose task: the target's and the tip's axes move along
+    if oriented:
+        writer.triad("path/target_frame", _target_pose(model.target_pose, targets[shown[0]]))
+        writer.triad("path/mount/tip_frame", model.tip_placement(result.configurations[shown[0], model.s :]))
     step = duration / max(len(shown) - 1, 1)
     framed = [targets, ground]
     for j, (k, q) in enumerate(zip(shown, q_ends)):
@@ -134,6 +138,9 @@ def _draw(
             for name, pose in arm_poses.items():
                 writer.animate(frame, f"path/mount/arm/{name}", pose)
             writer.animate(frame, "path/target", _translation(*targets[k]))
+            if oriented:
+                writer.animate(frame, "path/target_frame", _target_pose(model.target_pose, targets[k]))
+                writer.animate(frame, "path/mount/tip_frame", model.tip_placement(x))
         if j == 0:
             writer.pose_platform("path/platform", platform_poses)
             writer.transform("path/mount", base)
@@ -141,3 +148,11 @@ def _draw(
         framed.append(np.array([pose[:3, 3] for pose in platform_poses.values()]))
         framed.append(np.array([(base @ pose)[:3, 3] for pose in arm_poses.values()]))
     return np.vstack(framed)
+
+
+def _target_pose(pose: FloatArray | None, target: FloatArray) -> FloatArray:
+    """The target's orientation of a pose task at a path sample's target position."""
+    assert pose is not None
+    out = pose.copy()
+    out[:3, 3] = target
+    return out
