@@ -375,6 +375,14 @@ class Arm:
                 value=str(self.path),
             )
 
+    def __getstate__(self) -> dict[str, Any]:
+        """What a pickle holds: everything but the per-thread Pinocchio ``Data`` (made anew)."""
+        return {k: v for k, v in self.__dict__.items() if k != "_local"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._local = threading.local()
+
     @property
     def data(self) -> Any:
         """The calling thread's Pinocchio ``Data`` (created on its first use)."""

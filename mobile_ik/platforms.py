@@ -213,6 +213,10 @@ class Platform:
         """``∂ pose / ∂q``, shape (3, n)."""
         return np.asarray(self._generated.pose_jacobian(q, self._prm), dtype=float)
 
+    def __getstate__(self) -> dict[str, Any]:
+        """What a pickle holds: the parameters, not the generated modules (loaded again on use)."""
+        return {k: v for k, v in self.__dict__.items() if not isinstance(v, types.ModuleType)}
+
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.values.items())
         return f"{type(self).__name__}({args})"

@@ -346,3 +346,19 @@ def test_cli_batch_unreachable_scheduler_fails_fast(
     line = bad_input(tmp_path, capsys, "--targets", str(t), "--scheduler", "tcp://127.0.0.1:9")
     assert time.monotonic() - began < 10
     assert "Dask scheduler 'tcp://127.0.0.1:9': cannot connect within 5 s" in line
+
+
+@pytest.mark.parametrize("name", ["paper_fig2.toml", "ur5_car_pose.toml", "panda_unicycle.toml"])
+def test_problems_and_results_pickle_and_solve_the_same_bits(name: str) -> None:
+    """For a user's own processes or cluster: a solved problem pickles (no per-thread Pinocchio
+    data, no generated modules) and the copy solves bit for bit as the original."""
+    import pickle
+
+    problem, settings = mi.load_problem(EXAMPLES / name)
+    result = mi.solve(problem, settings)  # the platform has loaded its kernels, the arm its Data
+    copy = pickle.loads(pickle.dumps(problem))
+    assert copy == problem and copy.arm.lock == problem.arm.lock
+    again = mi.solve(copy, settings)
+    assert again.iterations == result.iterations and np.array_equal(again.iterates, result.iterates)
+    back = pickle.loads(pickle.dumps(result))
+    assert back.problem == problem and np.array_equal(back.z, result.z) and back.limits == result.limits
