@@ -32,6 +32,8 @@ builds when the map does not declare one.  Errors name keys relative to the ``[m
 from __future__ import annotations
 
 import inspect
+import math
+import operator
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
@@ -362,8 +364,17 @@ class CouplingMap:
         #: ``Q[k, j] = 1`` where coefficient k's control is coupled to joint j (s × p)
         self._to_joints = np.zeros((layout.s, layout.p))
         self._to_joints[np.arange(layout.s), self._joints[self._control_of]] = 1.0
-        self._diagonal = np.arange(layout.s)
+        #: the joint each coefficient of λ is coupled to
+        self._coupled_of = self._joints[self._control_of]
+        self._coupled_at = layout.s + self._coupled_of
         self._s = layout.s
+        # DH's constant part (a unit row per held joint) and, in its flat index, where the
+        # weights (the λ-block diagonal) and their slopes (joint j_i's column) go
+        rows, diagonal = layout.s + len(self.held), np.arange(layout.s)
+        self._jacobian_template = np.zeros((rows, layout.dim))
+        self._jacobian_template[layout.s + np.arange(len(self.held)), layout.s + self._held] = 1.0
+        self._weight_at = diagonal * layout.dim + diagonal
+        self._slope_at = diagonal * layout.dim + layout.s + self._coupled_of
 
     @property
     def spec(self) -> dict[str, object]:
@@ -395,19 +406,19 @@ class CouplingMap:
         """``DH(z)`` (eq. 9): ``w`` on the λ-block diagonal, ``λ^i w'`` in joint j_i's column;
         a unit row per held joint."""
         s = self._s
-        lam, x = z[:s], z[s:]
-        out = np.zeros((s + len(self.held), self.layout.dim))
-        out[self._diagonal, self._diagonal] = self.weight(x)[self._control_of]
-        columns = s + self._joints[self._control_of]
-        out[self._diagonal, columns] = lam * self.weight_derivative(x)[self._control_of]
-        out[s + np.arange(len(self.held)), s + self._held] = 1.0
+        x = z[s:]
+        out = self._jacobian_template.copy()
+        flat = out.reshape(-1)
+        flat[self._weight_at] = self.weight(x)[self._control_of]
+        flat[self._slope_at] = z[:s] * self.weight_derivative(x)[self._control_of]
         return out
 
     # -- Domain ---------------------------------------------------------------------------
     def domain_error(self, z: FloatArray) -> str | None:
         """Why ``z`` is outside the domain (a coupled weight ``w(x_j)`` at zero), or None."""
         w = self.weight(z[self._s :])
-        if w.all() and np.isfinite(w).all():
+        weights = w.tolist()  # a handful: plain Python is quicker than NumPy's reductions
+        if 0.0 not in weights and all(map(math.isfinite, weights)):
             return None
         bad = (w == 0.0) | ~np.isfinite(w)
         i = int(np.argmax(bad))
@@ -421,7 +432,7 @@ class CouplingMap:
         """
         s = self._s
         w, w_prev = self.weight(z[s:]), self.weight(previous[s:])
-        if (w * w_prev > 0.0).all():
+        if all(map((0.0).__lt__, map(operator.mul, w.tolist(), w_prev.tolist()))):
             return None
         changed = np.sign(w) != np.sign(w_prev)
         if not changed.any():  # a product that underflowed
@@ -456,19 +467,21 @@ class CouplingMap:
         s = self._s
         z = evaluation.z
         x = z[s:]
+        lam_jacobian = evaluation.J[:, :s]
         w = self.weight(x)[self._control_of]
         ratios = z[:s] * self.weight_derivative(x)[self._control_of] / w
         base = rhs_h[:s] / w
-        rhs = rhs_task - evaluation.J[:, :s] @ base
-        d_x = np.empty(self.layout.p)
+        rhs = rhs_task - lam_jacobian @ base
+        E = evaluation.D - (lam_jacobian * ratios) @ self._to_joints  # _reduced, over all joints
+        out = np.empty(z.size)
         if self.held:
+            d_x = out[s:]
             d_x[self._held] = rhs_h[s:]
             rhs = rhs - evaluation.D[:, self._held] @ rhs_h[s:]
-        E = self._reduced(evaluation, ratios)[:, self._free]
-        d_x[self._free] = solve_checked(E, rhs, "the matrix E of eq. (16)")
-        out = np.empty(z.size)
-        out[:s] = base - ratios * d_x[self._joints][self._control_of]
-        out[s:] = d_x
+            d_x[self._free] = solve_checked(E[:, self._free], rhs, "the matrix E of eq. (16)")
+        else:  # every joint is free
+            out[s:] = solve_checked(E, rhs, "the matrix E of eq. (16)")
+        out[:s] = base - ratios * out[self._coupled_at]
         return out
 
     def on_manifold(self, level: FloatArray, x: FloatArray) -> FloatArray:

@@ -8,6 +8,7 @@ On a level set ``λ^i = c_i / w(x_{j_i})``: for ``w(x) = x`` the invariant manif
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -27,7 +28,14 @@ class HyperbolicMap(CouplingMap):
         return x[self._joints]
 
     def weight_derivative(self, x: FloatArray) -> FloatArray:
-        return np.ones(len(self.joints))
+        return self._unit_slopes
+
+    @functools.cached_property
+    def _unit_slopes(self) -> FloatArray:
+        """``w' = 1`` per coupled joint, read-only (made once: it is the same at every ``x``)."""
+        slopes = np.ones(len(self.joints))
+        slopes.setflags(write=False)
+        return slopes
 
     def project(self, z: FloatArray, level: FloatArray, branch: FloatArray) -> FloatArray:
         """The Euclidean nearest point of ``{x_{j_i} λ^i = c_i}`` to ``z``, per coupled control.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -76,6 +77,8 @@ class Run:
     def __post_init__(self) -> None:
         self.domain = self.hmap if isinstance(self.hmap, Domain) else None
         self.solve_extended: ExtendedSolver = solver_for(self.hmap)
+        #: :attr:`box` as lists of floats, for a check in plain Python (a handful of entries)
+        self._bounds: tuple[tuple[FloatArray, FloatArray], list[float], list[float]] | None = None
 
     @property
     def iterations(self) -> int:
@@ -118,9 +121,10 @@ class Run:
         self.evaluations += 1
         if self.evaluations > self.budget:
             raise StopError(Status.MAX_ITERATIONS, f"the solve spent its {self.budget} evaluations")
-        if not np.isfinite(z).all():
+        values = z.tolist()
+        if not all(map(math.isfinite, values)):
             raise StopError(Status.DIVERGED, "the iterate became non-finite")
-        if self.box is not None:
+        if self.box is not None and not self._inside(values):
             z = np.clip(z, *self.box)
         if self.domain is not None and self.guard_domain:
             reason = self.domain.domain_error(z)
@@ -134,8 +138,19 @@ class Run:
                 Status.DIVERGED, f"{exc} (the controls ran away: max |λ| = {lam.max():.3g})"
             ) from None
 
-    def accept(self, evaluation: Evaluation) -> float:
-        """Record ``evaluation`` as the next iterate; return its task error ``|e|``."""
+    def _inside(self, values: list[float]) -> bool:
+        """Whether the entries ``values`` of a finite ``z`` lie in :attr:`box` (no projection needed)."""
+        assert self.box is not None
+        if self._bounds is None or self._bounds[0] is not self.box:
+            self._bounds = (self.box, self.box[0].tolist(), self.box[1].tolist())
+        _, lower, upper = self._bounds
+        return all(map(operator.le, lower, values)) and all(map(operator.le, values, upper))
+
+    def accept(self, evaluation: Evaluation, h: FloatArray | None = None) -> float:
+        """Record ``evaluation`` as the next iterate; return its task error ``|e|``.
+
+        ``h``, where the caller has it, is ``H(z) − level`` at the evaluation (not recomputed).
+        """
         e = evaluation.e
         err = math.sqrt(float(e @ e))
         if self.errors and not err < DIVERGENCE_FACTOR * max(self.errors[0], 1.0):
@@ -150,7 +165,7 @@ class Run:
         self.previous = evaluation.z
         self.errors.append(err)
         self._keep(evaluation.z)
-        drift = np.abs(self.h_residual(evaluation.z))
+        drift = np.abs(self.h_residual(evaluation.z) if h is None else h)
         self.drift.append(float(drift.max()) if drift.size else 0.0)
         if self.progress is not None:
             self.progress(len(self.errors) - 1, err)

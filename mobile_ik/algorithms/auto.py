@@ -196,7 +196,7 @@ def _least_drift(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         flat = flat + 1 if step.merit_t > (1.0 - _FLAT) * step.merit else 0
         hh = float(step.h @ step.h)
         settled = settled + 1 if hh > (1.0 - _SETTLED) * lin.hh else 0
-        run.accept(step.trial)
+        run.accept(step.trial, step.h)
         if flat >= _FLAT_STEPS or (settled >= _SETTLED_STEPS and run.errors[-1] < _POLISHABLE):
             break
         lin = _Linearisation(run, step.trial, step.h, step.e)

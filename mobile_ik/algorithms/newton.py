@@ -91,7 +91,7 @@ def newton(run: Run, settings: SolverSettings, *, impatient: bool = False) -> tu
         elif gain < 0.25:
             radius = 0.25 * length
         ev, F, phi_new = found
-        run.accept(ev)
+        run.accept(ev, F[: run.level.size])
         # slow progress counts only where the radius did not cut the step short
         slow = slow + 1 if phi_new > _SLOW * phi and not (clipped and gain > 0.25) else 0
         hesitant = phi_new > (1.0 - _IMPATIENT_SHARE) * phi
