@@ -5,9 +5,10 @@ processes, or on a Dask cluster, and returns the results in input order, equal b
 bit to the serial ones (same iterates, same iterations).
 
 Work is shipped in chunks of inputs.  Problems are not sent with every chunk: the
-problems of a batch share a few *bases* (platform, arm, controls, mount and map), and each
-worker rebuilds those once (a local pool's initializer, a Dask broadcast); an input is
-then only its arrays ``q0``, ``x0``, ``lambda0`` and ``target``.
+problems of a batch share a few *bases* (platform, arm, controls, mount, task orientation
+and map: :meth:`Problem.structure`), which each worker receives once, pickled (a local
+pool's initializer, a Dask broadcast); an input is then only its arrays ``q0``, ``x0``,
+``lambda0`` and ``target``.
 
 A local worker process that dies mid-batch (killed, out of memory, a crash in compiled
 code) breaks the pool.  The chunks it had finished are kept; the chunks it was solving are
@@ -26,12 +27,11 @@ from __future__ import annotations
 
 import math
 import os
-import types
 import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, fields
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +39,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .algorithms import SolverSettings, settings_for, solve
-from .arm import Arm
 from .errors import MobileIKError, ProblemError
 from .problem import Problem
 from .results import Result, verify
@@ -95,64 +94,17 @@ class WorkerLostError(MobileIKError):
         )
 
 
-@dataclass(frozen=True)
-class _Base:
-    """What a worker needs to rebuild one base problem: all of it but the ``Arm`` object
-    (which holds thread-local Pinocchio data and does not pickle), kept as its URDF text."""
-
-    problem_args: dict[str, Any]
-    urdf: str
-    tip: str
-    text: str
-    lock: dict[str, float]
-
-    @classmethod
-    def of(cls, problem: Problem) -> _Base:
-        args = {
-            "platform": _without_modules(problem.platform),
-            "harmonics": problem.basis.harmonics,
-            "horizon": problem.basis.horizon,
-            "mount": problem.mount,
-            "mount_rpy": problem.mount_rpy,
-            "map": problem.map,
-            "q0": problem.q0,
-            "x0": problem.x0,
-            "lambda0": problem.lambda0,
-            "target": problem.target,
-            "rotation": problem.orientation,
-            "limits": problem.limits,
-            "source": problem.source,
-        }
-        return cls(args, str(problem.arm.path), problem.arm.tip, problem.arm.text, dict(problem.arm.lock))
-
-    def build(self) -> Problem:
-        arm = Arm(self.urdf, self.tip, text=self.text, lock=self.lock)
-        return Problem.create(urdf=arm, tip=self.tip, **self.problem_args)
-
-
-def _without_modules(obj: Any) -> Any:
-    """A shallow copy of ``obj`` without its cached modules (a platform caches its generated
-    code, which does not pickle; the copy generates it again where it is used)."""
-    state = getattr(obj, "__dict__", None)
-    if state is None or not any(isinstance(v, types.ModuleType) for v in state.values()):
-        return obj
-    copy = object.__new__(type(obj))
-    copy.__dict__.update({k: v for k, v in state.items() if not isinstance(v, types.ModuleType)})
-    return copy
-
-
 #: One input: the number of its base and its arrays (q0, x0, lambda0, target).
 _Item = tuple[int, int, FloatArray, FloatArray, FloatArray, FloatArray]
 #: What a worker sends back for one input: the fields of its result but the problem and settings.
 _Payload = dict[str, Any]
 
-# The state of a worker process (set by _init_worker, or per Dask worker by _worker_bases).
+# The state of a local worker process (set by _init_worker).
 _bases: list[Problem] = []
 _settings: SolverSettings | None = None
 _verify = False
 _started: Any = None
 _hook: Callable[[list[int]], None] | None = None
-_dask_cache: dict[str, list[Problem]] = {}
 
 
 def _structure(problem: Problem) -> tuple[Any, ...]:
@@ -169,10 +121,12 @@ def _solve_item(base: Problem, item: _Item, settings: SolverSettings, check: boo
     return {name: getattr(result, name) for name in _RESULT_FIELDS}
 
 
-def _init_worker(bases: list[_Base], settings: SolverSettings, check: bool, started: Any, hook: Any) -> None:
-    """A local worker's initializer: rebuild the bases once."""
+def _init_worker(
+    bases: list[Problem], settings: SolverSettings, check: bool, started: Any, hook: Any
+) -> None:
+    """A local worker's initializer: the bases, once."""
     global _bases, _settings, _verify, _started, _hook
-    _bases = [base.build() for base in bases]
+    _bases = bases
     _settings, _verify, _started, _hook = settings, check, started, hook
 
 
@@ -187,15 +141,10 @@ def _run_chunk(number: int, items: list[_Item]) -> list[_Payload]:
 
 
 def _run_dask_chunk(
-    token: str, bases: list[_Base], settings: SolverSettings, check: bool, items: list[_Item]
+    bases: list[Problem], settings: SolverSettings, check: bool, items: list[_Item]
 ) -> list[_Payload]:
-    """Solve one chunk on a Dask worker; the bases are rebuilt once per worker (``token``)."""
-    built = _dask_cache.get(token)
-    if built is None:
-        while len(_dask_cache) >= 4:  # batches done long ago
-            _dask_cache.pop(next(iter(_dask_cache)))
-        built = _dask_cache[token] = [base.build() for base in bases]
-    return [_solve_item(built[item[0]], item, settings, check) for item in items]
+    """Solve one chunk on a Dask worker (the bases are the broadcast ones, held by the worker)."""
+    return [_solve_item(bases[item[0]], item, settings, check) for item in items]
 
 
 def solve_many(
@@ -328,15 +277,15 @@ def _serial(
     return out
 
 
-def _items(problems: list[Problem]) -> tuple[list[_Base], list[_Item]]:
+def _items(problems: list[Problem]) -> tuple[list[Problem], list[_Item]]:
     index: dict[tuple[Any, ...], int] = {}
-    bases: list[_Base] = []
+    bases: list[Problem] = []
     items: list[_Item] = []
     for i, p in enumerate(problems):
         key = _structure(p)
         if key not in index:
             index[key] = len(bases)
-            bases.append(_Base.of(p))
+            bases.append(p)
         items.append((index[key], i, p.q0, p.x0, p.lambda0, p.target))
     return bases, items
 
@@ -363,7 +312,7 @@ def _inputs_of(chunk: list[_Item]) -> list[int]:
 
 def _run_local(
     workers: int,
-    bases: list[_Base],
+    bases: list[Problem],
     items: list[_Item],
     settings: SolverSettings,
     check: bool,
@@ -413,7 +362,7 @@ def _pool_round(
     width: int,
     batch: list[int],
     chunks: list[list[_Item]],
-    bases: list[_Base],
+    bases: list[Problem],
     settings: SolverSettings,
     check: bool,
     out: list[_Payload | None],
@@ -466,15 +415,13 @@ def _pool_round(
 
 def _run_dask(
     scheduler: Any,
-    bases: list[_Base],
+    bases: list[Problem],
     items: list[_Item],
     settings: SolverSettings,
     check: bool,
     progress: BatchProgress | None,
 ) -> tuple[list[_Payload | None], list[int]]:
     """The chunks on a Dask cluster: the payloads in input order (None where lost), the lost inputs."""
-    import uuid
-
     from distributed import Client, as_completed
 
     own = not isinstance(scheduler, Client)
@@ -482,14 +429,13 @@ def _run_dask(
     try:
         width = max(1, len(client.scheduler_info().get("workers", {})))
         chunks = _chunks(items, width)
-        token = uuid.uuid4().hex
         shared = client.scatter(bases, broadcast=True)
         out: list[_Payload | None] = [None] * len(items)
         attempts = [0] * len(chunks)
         failed: list[int] = []
 
         def submit(c: int) -> Any:
-            future = client.submit(_run_dask_chunk, token, shared, settings, check, chunks[c], pure=False)
+            future = client.submit(_run_dask_chunk, shared, settings, check, chunks[c], pure=False)
             futures[future] = c
             return future
 
