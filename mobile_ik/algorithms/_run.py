@@ -101,7 +101,7 @@ class Run:
     def blocked(self, z: FloatArray, d: FloatArray) -> NDArray[np.bool_] | None:
         """The entries of ``z`` on a bound of :attr:`box` that the step ``d`` pushes outward
         (an active set for the algorithms that bound their steps), or None if there are none."""
-        if self.box is None:
+        if self.box is None or self._strictly_inside(z.tolist()):
             return None
         lower, upper = self.box
         mask = ((z <= lower) & (d < 0.0)) | ((z >= upper) & (d > 0.0))
@@ -138,13 +138,22 @@ class Run:
                 Status.DIVERGED, f"{exc} (the controls ran away: max |λ| = {lam.max():.3g})"
             ) from None
 
-    def _inside(self, values: list[float]) -> bool:
-        """Whether the entries ``values`` of a finite ``z`` lie in :attr:`box` (no projection needed)."""
+    def _box_lists(self) -> tuple[list[float], list[float]]:
+        """:attr:`box` as lists, for checks in plain Python (quicker than NumPy on a handful)."""
         assert self.box is not None
         if self._bounds is None or self._bounds[0] is not self.box:
             self._bounds = (self.box, self.box[0].tolist(), self.box[1].tolist())
-        _, lower, upper = self._bounds
+        return self._bounds[1], self._bounds[2]
+
+    def _inside(self, values: list[float]) -> bool:
+        """Whether the entries ``values`` of a finite ``z`` lie in :attr:`box` (no projection needed)."""
+        lower, upper = self._box_lists()
         return all(map(operator.le, lower, values)) and all(map(operator.le, values, upper))
+
+    def _strictly_inside(self, values: list[float]) -> bool:
+        """Whether no entry of ``values`` is on (or beyond) a bound of :attr:`box`."""
+        lower, upper = self._box_lists()
+        return all(map(operator.lt, lower, values)) and all(map(operator.lt, values, upper))
 
     def accept(self, evaluation: Evaluation, h: FloatArray | None = None) -> float:
         """Record ``evaluation`` as the next iterate; return its task error ``|e|``.
@@ -165,8 +174,9 @@ class Run:
         self.previous = evaluation.z
         self.errors.append(err)
         self._keep(evaluation.z)
-        drift = np.abs(self.h_residual(evaluation.z) if h is None else h)
-        self.drift.append(float(drift.max()) if drift.size else 0.0)
+        values = (self.h_residual(evaluation.z) if h is None else h).tolist()
+        drift = max(map(abs, values), default=0.0)
+        self.drift.append(math.nan if any(map(math.isnan, values)) else drift)
         if self.progress is not None:
             self.progress(len(self.errors) - 1, err)
         return err

@@ -77,7 +77,7 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
                 f"{np.array2string(np.linalg.eigvalsh(normal), precision=3)})"
             )
         damped = normal.copy()
-        damped.flat[:: damped.shape[0] + 1] += mu
+        damped.reshape(-1)[:: damped.shape[0] + 1] += mu
         _, w, info = lapack.dposv(damped, e)  # Cholesky: J Jᵀ + μ I is positive definite
         if info != 0:
             mu, nu = mu * nu, 2.0 * nu
@@ -87,7 +87,7 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         if blocked is not None:  # joints on an enforced limit that the step pushes out: held
             free = ev.J * ~blocked
             damped = free @ free.T
-            damped.flat[:: damped.shape[0] + 1] += mu
+            damped.reshape(-1)[:: damped.shape[0] + 1] += mu
             _, w, info = lapack.dposv(damped, e)
             if info != 0:
                 mu, nu = mu * nu, 2.0 * nu
