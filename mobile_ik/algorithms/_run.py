@@ -28,6 +28,15 @@ KEPT_ITERATES = 2048
 Progress = Callable[[int, float], None]
 
 
+def largest_magnitude(a: FloatArray) -> float:
+    """``max |a_i|`` as NumPy gives it (NaN if an entry is NaN; 0 for no entries), in plain
+    Python: for the handful of entries of ``z`` or ``H``, quicker than a NumPy reduction."""
+    values = a.tolist()
+    if any(map(math.isnan, values)):
+        return math.nan
+    return max(map(abs, values), default=0.0)
+
+
 class StopError(Exception):
     """Ends a solve with a status (the last accepted iterate is the result)."""
 
@@ -174,9 +183,7 @@ class Run:
         self.previous = evaluation.z
         self.errors.append(err)
         self._keep(evaluation.z)
-        values = (self.h_residual(evaluation.z) if h is None else h).tolist()
-        drift = max(map(abs, values), default=0.0)
-        self.drift.append(math.nan if any(map(math.isnan, values)) else drift)
+        self.drift.append(largest_magnitude(self.h_residual(evaluation.z) if h is None else h))
         if self.progress is not None:
             self.progress(len(self.errors) - 1, err)
         return err

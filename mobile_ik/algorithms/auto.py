@@ -41,7 +41,7 @@ from scipy.linalg import lapack
 
 from ..kinematics import Evaluation
 from ..results import Status
-from ._run import Run, StopError
+from ._run import Run, StopError, largest_magnitude
 from .newton import REPEATABLE_DRIFT, newton
 from .pseudoinverse import pseudoinverse
 
@@ -121,11 +121,13 @@ class _Linearisation:
         self.DH = np.asarray(run.hmap.jacobian(ev.z), dtype=float)
         self.normal = self.DH.T @ self.DH
         #: the largest diagonal entry of ``DHᵀDH``, the scale of μ
-        self.scale = max(float(self.normal.diagonal().max(initial=0.0)), 1e-300)
+        self.scale = max(largest_magnitude(self.normal.diagonal()), 1e-300)  # entries ≥ 0
         self.kkt = np.zeros((n + r, n + r))
         self.kkt[:n, n:] = ev.J.T
         self.kkt[n:, :n] = ev.J
-        self.rhs = np.concatenate([-self.DH.T @ h, -e])
+        self.rhs = np.empty(n + r)
+        np.negative(self.DH.T @ h, out=self.rhs[:n])
+        np.negative(e, out=self.rhs[n:])
         self.hh, self.e_norm = float(h @ h), math.sqrt(float(e @ e))
         # a view of the first n diagonal entries (the damped block's)
         self._diagonal = self.kkt.reshape(-1)[: n * (n + r + 1) : n + r + 1]
@@ -183,7 +185,7 @@ def _least_drift(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         if held is not None:
             found = lin.step(mu, held)
         if found is not None:
-            sigma = max(sigma, 2.0 * float(np.abs(found[1]).max(initial=0.0)))
+            sigma = max(sigma, 2.0 * largest_magnitude(found[1]))
         step = None if found is None else _attempt(run, lin, found[0], mu, sigma)
         if step is None:
             rejected += 1

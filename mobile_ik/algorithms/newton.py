@@ -18,7 +18,7 @@ from scipy.linalg import LinAlgError, solve
 from ..engine import SingularError, extended_jacobian
 from ..kinematics import Evaluation
 from ..results import Status
-from ._run import Run, StopError
+from ._run import Run, StopError, largest_magnitude
 
 if TYPE_CHECKING:
     from . import SolverSettings
@@ -73,12 +73,13 @@ def newton(run: Run, settings: SolverSettings, *, impatient: bool = False) -> tu
         if _done(run, settings):
             return Status.CONVERGED, f"converged in {run.iterations} iterations (repeatable)"
         d, JF = _direction(run, ev, F)
-        full = float(np.abs(d).max())
+        full = largest_magnitude(d)
         clipped = full > radius
         if clipped:
             d, JF = d * (radius / full), JF * (radius / full)
         length = min(full, radius)
-        predicted = phi - float((F + JF) @ (F + JF))
+        linear = F + JF
+        predicted = phi - float(linear @ linear)
         found = _trial(run, ev.z + d)
         if found is None or not found[2] < phi or predicted <= 0.0:
             radius = 0.25 * length

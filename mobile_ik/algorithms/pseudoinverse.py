@@ -16,7 +16,7 @@ from scipy.linalg import lapack
 
 from ..kinematics import Evaluation
 from ..results import Status
-from ._run import Run, StopError
+from ._run import Run, StopError, largest_magnitude
 
 if TYPE_CHECKING:
     from . import SolverSettings
@@ -93,14 +93,15 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
                 mu, nu = mu * nu, 2.0 * nu
                 continue
             d = -free.T @ w
-        length = float(np.abs(d).max())
+        length = largest_magnitude(d)
         clipped = length > radius
         if clipped:
             d *= radius / length
         linear = e + ev.J @ d
-        predicted = float(e @ e) - float(linear @ linear)
+        ee = float(e @ e)
+        predicted = ee - float(linear @ linear)
         trial = _trial(run, ev.z + d)
-        actual = -np.inf if trial is None else float(e @ e) - float(trial[1] @ trial[1])
+        actual = -np.inf if trial is None else ee - float(trial[1] @ trial[1])
         if trial is not None and predicted > 0 and actual > 0:
             ev, e = trial
             err = run.accept(ev)
@@ -124,7 +125,7 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
 
 def _scale(normal: FloatArray) -> float:
     """The largest diagonal entry of ``J Jᵀ``, the scale of μ."""
-    return float(normal.diagonal().max())
+    return largest_magnitude(normal.diagonal())  # its entries are ≥ 0
 
 
 def _trial(run: Run, z: FloatArray) -> tuple[Evaluation, FloatArray] | None:
