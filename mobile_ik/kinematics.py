@@ -301,14 +301,15 @@ class Kinematics:
 
     def evaluate(self, z: Sequence[float] | FloatArray) -> Evaluation:
         """Evaluate ``K``, the task error, ``J`` and their parts at ``z = (λ, x)``."""
-        z = np.array(z, dtype=float)
-        lam, x = self.split(z)
-        q_final, S, steps, extremes = self.integrate_tracked(lam)
+        z = np.array(z, dtype=float)  # the evaluation owns its z
+        s = self._s
+        q_final, S, steps, extremes = self.integrate_tracked(z[:s])
+        x = z[s:]
         rotation, y, C6, D6 = self.manipulator.tool_frame(q_final, x)
         e, C, D = self.task.error(rotation, y, C6, D6)
-        J = np.empty((e.size, self._s + D.shape[1]))
-        np.matmul(C, S, out=J[:, : self._s])
-        J[:, self._s :] = D
+        J = np.empty((e.size, s + D.shape[1]))
+        np.matmul(C, S, out=J[:, :s])
+        J[:, s:] = D
         return Evaluation(
             z=z,
             y=y,

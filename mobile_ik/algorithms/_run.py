@@ -164,13 +164,18 @@ class Run:
         lower, upper = self._box_lists()
         return all(map(operator.lt, lower, values)) and all(map(operator.lt, values, upper))
 
-    def accept(self, evaluation: Evaluation, h: FloatArray | None = None) -> float:
+    def accept(
+        self, evaluation: Evaluation, h: FloatArray | None = None, error: float | None = None
+    ) -> float:
         """Record ``evaluation`` as the next iterate; return its task error ``|e|``.
 
-        ``h``, where the caller has it, is ``H(z) − level`` at the evaluation (not recomputed).
+        ``h`` (``H(z) − level``) and ``error`` (``|e|`` as ``sqrt(e·e)``) at the evaluation,
+        where the caller has them, are not recomputed.
         """
-        e = evaluation.e
-        err = math.sqrt(float(e @ e))
+        if error is None:
+            e = evaluation.e
+            error = math.sqrt(float(e @ e))
+        err = error
         if self.errors and not err < DIVERGENCE_FACTOR * max(self.errors[0], 1.0):
             raise StopError(Status.DIVERGED, f"the task error grew to {err:.3g}")
         if self.domain is not None and self.previous is not None:

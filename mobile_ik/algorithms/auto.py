@@ -115,7 +115,10 @@ class _Linearisation:
     """The least-drift step's system at one iterate, formed once: a rejected step only changes
     μ on the diagonal of the KKT matrix."""
 
-    def __init__(self, run: Run, ev: Evaluation, h: FloatArray, e: FloatArray) -> None:
+    def __init__(
+        self, run: Run, ev: Evaluation, h: FloatArray, e: FloatArray, norms: tuple[float, float] | None = None
+    ) -> None:
+        """``norms``: ``(‖h‖², ‖e‖)`` where the caller has them."""
         n, r = ev.z.size, e.size
         self.ev, self.h = ev, h
         self.DH = np.asarray(run.hmap.jacobian(ev.z), dtype=float)
@@ -128,7 +131,7 @@ class _Linearisation:
         self.rhs = np.empty(n + r)
         np.negative(self.DH.T @ h, out=self.rhs[:n])
         np.negative(e, out=self.rhs[n:])
-        self.hh, self.e_norm = float(h @ h), math.sqrt(float(e @ e))
+        self.hh, self.e_norm = (float(h @ h), math.sqrt(float(e @ e))) if norms is None else norms
         # a view of the first n diagonal entries (the damped block's)
         self._diagonal = self.kkt.reshape(-1)[: n * (n + r + 1) : n + r + 1]
 
@@ -160,6 +163,9 @@ class _Accepted(NamedTuple):
     trial: Evaluation
     h: FloatArray
     e: FloatArray
+    #: ``‖h‖²`` and ``‖e‖`` at the trial point
+    hh: float
+    e_norm: float
     merit: float
     merit_t: float
     gain: float
@@ -196,12 +202,11 @@ def _least_drift(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         mu *= max(1.0 / 3.0, 1.0 - (2.0 * step.gain - 1.0) ** 3)
         grow, rejected = 2.0, 0
         flat = flat + 1 if step.merit_t > (1.0 - _FLAT) * step.merit else 0
-        hh = float(step.h @ step.h)
-        settled = settled + 1 if hh > (1.0 - _SETTLED) * lin.hh else 0
-        run.accept(step.trial, step.h)
+        settled = settled + 1 if step.hh > (1.0 - _SETTLED) * lin.hh else 0
+        run.accept(step.trial, step.h, step.e_norm)
         if flat >= _FLAT_STEPS or (settled >= _SETTLED_STEPS and run.errors[-1] < _POLISHABLE):
             break
-        lin = _Linearisation(run, step.trial, step.h, step.e)
+        lin = _Linearisation(run, step.trial, step.h, step.e, (step.hh, step.e_norm))
     return Status.STALLED, "least drift"
 
 
@@ -213,10 +218,11 @@ def _attempt(run: Run, lin: _Linearisation, d: FloatArray, mu: float, sigma: flo
     if trial is None:
         return None
     h, e = run.h_residual(trial.z), run.error_vector(trial)
-    merit_t = 0.5 * float(h @ h) + sigma * math.sqrt(float(e @ e))
+    hh, e_norm = float(h @ h), math.sqrt(float(e @ e))
+    merit_t = 0.5 * hh + sigma * e_norm
     if not merit_t < merit:
         return None
-    return _Accepted(trial, h, e, merit, merit_t, (merit - merit_t) / predicted)
+    return _Accepted(trial, h, e, hh, e_norm, merit, merit_t, (merit - merit_t) / predicted)
 
 
 def _evaluated(run: Run, z: FloatArray) -> Evaluation | None:

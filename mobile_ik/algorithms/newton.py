@@ -133,8 +133,9 @@ def _direction(run: Run, ev: Evaluation, F: FloatArray) -> tuple[FloatArray, Flo
     """The Newton step ``−J̄⁻¹ F`` and ``J̄ d`` (``= −F``); where ``J̄`` is singular, the
     Gauss–Newton step damped by ``μ = 1e-8 · max diag(J̄ᵀJ̄)`` and its ``J̄ d``."""
     h_size = run.level.size
+    minus = -F
     try:
-        return run.solve_extended(ev, -F[:h_size], -F[h_size:]), -F
+        return run.solve_extended(ev, minus[:h_size], minus[h_size:]), minus
     except SingularError:
         pass
     jbar = extended_jacobian(run.hmap, ev)

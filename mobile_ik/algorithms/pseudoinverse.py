@@ -8,6 +8,7 @@ controlled).
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -101,10 +102,11 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         ee = float(e @ e)
         predicted = ee - float(linear @ linear)
         trial = _trial(run, ev.z + d)
-        actual = -np.inf if trial is None else ee - float(trial[1] @ trial[1])
+        ee_t = math.inf if trial is None else float(trial[1] @ trial[1])
+        actual = ee - ee_t
         if trial is not None and predicted > 0 and actual > 0:
             ev, e = trial
-            err = run.accept(ev)
+            err = run.accept(ev, error=math.sqrt(ee_t))
             history.append(err)
             normal = ev.J @ ev.J.T
             scale = _scale(normal)
