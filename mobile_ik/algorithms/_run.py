@@ -32,7 +32,7 @@ def largest_magnitude(a: FloatArray) -> float:
     """``max |a_i|`` as NumPy gives it (NaN if an entry is NaN; 0 for no entries), in plain
     Python: for the handful of entries of ``z`` or ``H``, quicker than a NumPy reduction."""
     values = a.tolist()
-    if any(map(math.isnan, values)):
+    if math.isnan(sum(values)) and any(map(math.isnan, values)):  # the sum: a cheap first test
         return math.nan
     return max(map(abs, values), default=0.0)
 

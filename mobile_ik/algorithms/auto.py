@@ -29,6 +29,7 @@ phase costs, in evaluations of ``K``, is in docs/design.md §1.7.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import replace
@@ -123,8 +124,6 @@ class _Linearisation:
         self.ev, self.h = ev, h
         self.DH = np.asarray(run.hmap.jacobian(ev.z), dtype=float)
         self.normal = self.DH.T @ self.DH
-        #: the largest diagonal entry of ``DHᵀDH``, the scale of μ
-        self.scale = max(largest_magnitude(self.normal.diagonal()), 1e-300)  # entries ≥ 0
         self.kkt = np.zeros((n + r, n + r))
         self.kkt[:n, n:] = ev.J.T
         self.kkt[n:, :n] = ev.J
@@ -134,6 +133,11 @@ class _Linearisation:
         self.hh, self.e_norm = (float(h @ h), math.sqrt(float(e @ e))) if norms is None else norms
         # a view of the first n diagonal entries (the damped block's)
         self._diagonal = self.kkt.reshape(-1)[: n * (n + r + 1) : n + r + 1]
+
+    @functools.cached_property
+    def scale(self) -> float:
+        """The largest diagonal entry of ``DHᵀDH``, the scale of μ (wanted after a rejection only)."""
+        return max(largest_magnitude(self.normal.diagonal()), 1e-300)  # its entries are ≥ 0
 
     def step(self, mu: float, held: NDArray[np.bool_] | None = None) -> tuple[FloatArray, FloatArray] | None:
         """``(d, ν)`` of the damped KKT system, or None where it is singular; the entries
@@ -246,9 +250,10 @@ def _polish(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         e = run.error_vector(ev)
         trial = run.evaluate(ev.z - np.linalg.lstsq(ev.J, e, rcond=None)[0])
         e_t = run.error_vector(trial)
-        if not float(e_t @ e_t) < float(e @ e):
+        ee_t = float(e_t @ e_t)
+        if not ee_t < float(e @ e):
             return Status.STALLED, f"a Gauss–Newton step does not decrease the error {run.errors[-1]:.3g}"
-        run.accept(trial)
+        run.accept(trial, error=math.sqrt(ee_t))
         ev = trial
     if run.errors[-1] < settings.tolerance:
         return Status.CONVERGED, "polished"
