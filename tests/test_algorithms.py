@@ -338,3 +338,37 @@ def test_a_given_level_is_kept_by_newton(fig3) -> None:
     r = mi.solve(moved, algorithm="newton", level=level)
     assert r.converged
     np.testing.assert_allclose(moved.map.value(r.z), level, rtol=0, atol=1e-9)
+
+
+def test_largest_magnitude_is_numpys_max_abs() -> None:
+    from mobile_ik.algorithms._run import largest_magnitude
+
+    for values in (
+        [1.0, -3.0, 2.0],
+        [-0.0],
+        [np.inf, -np.inf],
+        [1.0, np.nan, -5.0],
+        [np.nan, np.inf, -np.inf],
+    ):
+        a = np.array(values)
+        np.testing.assert_equal(largest_magnitude(a), np.abs(a).max())
+    assert largest_magnitude(np.zeros(0)) == 0.0
+
+
+def test_enforced_limits_project_like_clip() -> None:
+    from mobile_ik.algorithms._run import Run, StopError
+
+    problem = car_problem(harmonics=(0, 0), lam=[0.7, -0.2])
+    s = problem.basis.size
+    run = Run(problem, problem.kinematics(), problem.map, problem.map.value(problem.z0), None)
+    lower, upper = np.full(problem.z0.size, -np.inf), np.full(problem.z0.size, np.inf)
+    lower[s:], upper[s:] = problem.z0[s:] - 0.1, problem.z0[s:] + 0.1
+    run.box = (lower, upper)
+    inside = problem.z0 + np.r_[0.5, -0.3, 0.05, -0.1, 0.1]
+    outside = problem.z0 + np.r_[0.5, -0.3, 0.2, -0.1, -0.3]
+    for z in (inside, outside):
+        np.testing.assert_array_equal(run.evaluate(z).z, np.clip(z, lower, upper))
+    assert run.blocked(inside, np.ones(inside.size)) is not None  # x1 at its upper bound, pushed out
+    assert run.blocked(problem.z0, np.ones(inside.size)) is None
+    with pytest.raises(StopError, match="non-finite"):
+        run.evaluate(np.r_[np.nan, problem.z0[1:]])

@@ -221,3 +221,27 @@ def test_a_redundant_arm_solves_repeatably_with_the_default_map() -> None:
     reduced = mi.verify(mi.solve(reachable, algorithm="reduced", gamma=0.5))
     assert reduced.converged and reduced.verified_error < 1e-9
     np.testing.assert_array_equal(reduced.x[held], problem.x0[held])
+
+
+def test_domain_and_crossing_checks_name_the_joint_and_agree_with_numpy() -> None:
+    problem = car_problem(harmonics=(1, 0), lam=[0.7, 0.1, -0.1, -0.2])
+    hmap, s = problem.map, problem.basis.size
+    z = problem.z0.copy()
+    assert hmap.domain_error(z) is None
+    names = problem.arm.joint_names
+    for bad in (0.0, -0.0, np.nan, np.inf):
+        moved = z.copy()
+        moved[s + hmap.joints[1]] = bad
+        assert f"'{names[hmap.joints[1]]}' reached w(x) = 0" in hmap.domain_error(moved)
+    assert hmap.crossing(z, z) is None
+    flipped = z.copy()
+    flipped[s + hmap.joints[0]] *= -1.0
+    assert f"'{names[hmap.joints[0]]}' crossed w(x) = 0" in hmap.crossing(z, flipped)
+    # the product of two tiny weights of one sign underflows to 0: no crossing
+    tiny, tinier = z.copy(), z.copy()
+    tiny[s + hmap.joints[0]], tinier[s + hmap.joints[0]] = 1e-200, 2e-200
+    assert hmap.crossing(tiny, tinier) is None
+    # the hyperbolic map's w' = 1 is shared, so it is read-only
+    slopes = hmap.weight_derivative(z[s:])
+    np.testing.assert_array_equal(slopes, np.ones(2))
+    assert not slopes.flags.writeable
