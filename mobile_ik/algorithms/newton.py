@@ -69,11 +69,14 @@ def newton(run: Run, settings: SolverSettings, *, impatient: bool = False) -> tu
     phi = float(F @ F)
     radius, slow = _INITIAL_RADIUS, 0
     history = [phi]
+    newton_step: tuple[FloatArray, FloatArray, float] | None = None  # (d, J̄ d, max |d|) at ev
     while run.iterations - first < settings.max_iterations:
         if _done(run, settings):
             return Status.CONVERGED, f"converged in {run.iterations} iterations (repeatable)"
-        d, JF = _direction(run, ev, F)
-        full = largest_magnitude(d)
+        if newton_step is None:  # a rejected step leaves ev, F and so the Newton step as they were
+            d, JF = _direction(run, ev, F)
+            newton_step = (d, JF, largest_magnitude(d))
+        d, JF, full = newton_step
         clipped = full > radius
         if clipped:
             d, JF = d * (radius / full), JF * (radius / full)
@@ -92,6 +95,7 @@ def newton(run: Run, settings: SolverSettings, *, impatient: bool = False) -> tu
         elif gain < 0.25:
             radius = 0.25 * length
         ev, F, phi_new = found
+        newton_step = None
         run.accept(ev, F[: run.level.size])
         # slow progress counts only where the radius did not cut the step short
         slow = slow + 1 if phi_new > _SLOW * phi and not (clipped and gain > 0.25) else 0
