@@ -23,12 +23,24 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["MODES", "Violation", "extreme_violations", "joint_violations", "state_violations", "wrapped"]
+if TYPE_CHECKING:
+    from .arm import Arm
+    from .platforms import Platform
+
+__all__ = [
+    "MODES",
+    "Violation",
+    "extreme_violations",
+    "joint_violations",
+    "sampled_extremes",
+    "violations",
+    "wrapped",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -74,35 +86,29 @@ class Violation:
         )
 
 
-def joint_violations(
-    names: tuple[str, ...] | list[str], x: FloatArray, lower: FloatArray, upper: FloatArray
-) -> list[Violation]:
-    """The joints of ``x`` outside ``[lower, upper]``, in joint order."""
+def joint_violations(arm: Arm, x: FloatArray) -> list[Violation]:
+    """The joints of ``x`` outside the arm's limits, in joint order."""
+    names, lower, upper = arm.joint_names, arm.lower, arm.upper
     return [
         Violation("joint", names[j], float(x[j]), float(lower[j]), float(upper[j]))
         for j in np.flatnonzero((x < lower) | (x > upper))
     ]
 
 
-def state_violations(
-    state: tuple[str, ...], bounds: Mapping[str, tuple[float, float]], times: FloatArray, qs: FloatArray
-) -> list[Violation]:
-    """Per bounded state, its worst excursion outside its bounds along ``q(t)``, if any."""
-    out = []
-    for name, (low, high) in bounds.items():
-        values = qs[:, state.index(name)]
-        beyond = np.maximum(low - values, values - high)
-        k = int(np.argmax(beyond))
-        if beyond[k] > 0.0:
-            out.append(Violation("state", name, float(values[k]), low, high, float(times[k])))
-    return out
+def sampled_extremes(times: FloatArray, qs: FloatArray) -> FloatArray:
+    """The extremes of sampled states ``qs`` (k × n) at ``times``, in the integrator's form:
+    rows least value, when, greatest value, when (4 × n)."""
+    columns = np.arange(qs.shape[1])
+    low, high = np.argmin(qs, axis=0), np.argmax(qs, axis=0)
+    return np.array([qs[low, columns], times[low], qs[high, columns], times[high]])
 
 
 def extreme_violations(
     state: tuple[str, ...], bounds: Mapping[str, tuple[float, float]], extremes: FloatArray
 ) -> list[Violation]:
-    """:func:`state_violations` from the extremes of ``q(t)`` (rows: min, t_min, max, t_max),
-    as the compiled integrator records them over its steps."""
+    """Per bounded state, its worst excursion outside its bounds along ``q(t)``, if any, from
+    the extremes of ``q(t)`` (rows: min, t_min, max, t_max; :func:`sampled_extremes`, or as the
+    compiled integrator records them over its steps)."""
     out = []
     for name, (low, high) in bounds.items():
         i = state.index(name)
@@ -113,6 +119,14 @@ def extreme_violations(
                 Violation("state", name, float(extremes[row, i]), low, high, float(extremes[row + 1, i]))
             )
     return out
+
+
+def violations(arm: Arm, platform: Platform, x: FloatArray, extremes: FloatArray) -> tuple[Violation, ...]:
+    """What a result reports: the joints of ``x`` outside their limits, then the platform's
+    states whose extremes along ``q(t)`` leave their bounds."""
+    found = joint_violations(arm, x)
+    found += extreme_violations(platform.state, platform.state_bounds(), extremes)
+    return tuple(found)
 
 
 def wrapped(angle: FloatArray) -> FloatArray:

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate
-from .limits import Violation, joint_violations, state_violations
+from .limits import Violation, sampled_extremes, violations
 
 if TYPE_CHECKING:
     from .algorithms import SolverSettings
@@ -182,13 +182,10 @@ def verified_errors(
     rotations, positions = problem.manipulator.tool_poses(qs[-1:], result.x)
     task = problem.task
     error = float(np.linalg.norm(task.residual(rotations[0], positions[0])))
-    violations: tuple[Violation, ...] = ()
+    found: tuple[Violation, ...] = ()
     if result.limits_mode != "ignore":
-        arm, platform = problem.arm, problem.platform
-        found = joint_violations(arm.joint_names, result.x, arm.lower, arm.upper)
-        found += state_violations(platform.state, platform.state_bounds(), times, qs)
-        violations = tuple(found)
-    return error, task.position_error(positions[0]), task.orientation_error(rotations[0]), violations
+        found = violations(problem.arm, problem.platform, result.x, sampled_extremes(times, qs))
+    return error, task.position_error(positions[0]), task.orientation_error(rotations[0]), found
 
 
 def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:

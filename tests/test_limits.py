@@ -12,7 +12,7 @@ import pytest
 import mobile_ik as mi
 from mobile_ik import files
 from mobile_ik.cli import main
-from mobile_ik.limits import Violation, state_violations, wrapped
+from mobile_ik.limits import Violation, extreme_violations, sampled_extremes, wrapped
 
 from .conftest import EXAMPLES, RTR, paper_tables, toml_text
 
@@ -196,7 +196,7 @@ def test_default_steering_bound_holds_on_the_paper_problems(
 def test_state_violations_pick_the_worst_excursion() -> None:
     times = np.linspace(0.0, 1.0, 5)
     qs = np.array([[0.0, 0.0], [0.5, 2.0], [1.5, -3.0], [0.2, 0.0], [0.0, 1.2]])
-    found = state_violations(("a", "b"), {"a": (-1.0, 1.0), "b": (-2.5, 1.0)}, times, qs)
+    found = extreme_violations(("a", "b"), {"a": (-1.0, 1.0), "b": (-2.5, 1.0)}, sampled_extremes(times, qs))
     assert found == [
         Violation("state", "a", 1.5, -1.0, 1.0, 0.5),
         Violation("state", "b", 2.0, -2.5, 1.0, 0.25),  # 1.0 above beats 0.5 below

@@ -32,8 +32,8 @@ from numpy.typing import NDArray
 
 from ..engine import SingularError
 from ..errors import ProblemError
-from ..kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Evaluation, IntegrationError
-from ..limits import Violation, extreme_violations, joint_violations, wrapped
+from ..kinematics import DEFAULT_ATOL, DEFAULT_RTOL, IntegrationError
+from ..limits import joint_violations, violations, wrapped
 from ..maps import InvariantManifold, Projection
 from ..problem import Problem
 from ..results import Result, Status
@@ -193,6 +193,13 @@ def settings_for(problem: Problem, settings: SolverSettings | None, **overrides:
     Raises:
         ProblemError: a problem without a map, or a map without a capability the algorithm needs.
     """
+    return _checked(problem, settings, overrides)[0]
+
+
+def _checked(
+    problem: Problem, settings: SolverSettings | None, overrides: dict[str, Any]
+) -> tuple[SolverSettings, str]:
+    """:func:`settings_for` and the :func:`limits_mode` it checked."""
     settings = settings or SolverSettings()
     if overrides:
         settings = settings.with_changes(**overrides)
@@ -201,8 +208,7 @@ def settings_for(problem: Problem, settings: SolverSettings | None, **overrides:
             "this problem's map was not saved with it (it declared no spec); give a map", key="map"
         )
     _check_capabilities(problem, settings)
-    limits_mode(problem, settings)
-    return settings
+    return settings, limits_mode(problem, settings)
 
 
 def limits_mode(problem: Problem, settings: SolverSettings) -> str:
@@ -224,8 +230,7 @@ def limits_mode(problem: Problem, settings: SolverSettings) -> str:
             value=mode,
         )
     if mode == "enforce":
-        arm = problem.arm
-        outside = joint_violations(arm.joint_names, problem.x0, arm.lower, arm.upper)
+        outside = joint_violations(problem.arm, problem.x0)
         if outside:
             raise ProblemError(
                 f"the start is outside the joint limits that are enforced: {outside[0]}; "
@@ -286,13 +291,12 @@ def solve(
         ProblemError: the settings or the map do not suit the algorithm, or the initial
             configuration cannot be integrated.
     """
-    settings = settings_for(problem, settings, **overrides)
+    settings, mode = _checked(problem, settings, overrides)
     hmap = problem.map
     assert hmap is not None  # settings_for refused a problem without one
     algorithm = _ALGORITHMS[settings.algorithm]
     kin = problem.kinematics(rtol=settings.rtol, atol=settings.atol)
     c = np.asarray(hmap.value(problem.z0) if level is None else level, dtype=float)
-    mode = limits_mode(problem, settings)
     run = Run(problem, kin, hmap, c, progress, flow=algorithm.flow, guard_domain=algorithm.uses_map)
     if mode == "enforce":
         s = problem.basis.size
@@ -323,7 +327,7 @@ def solve(
     ev = run.evaluation
     s = problem.basis.size
     x = _reported_joints(problem, ev.z)
-    violations = () if mode == "ignore" else _violations(problem, ev, x)
+    found = () if mode == "ignore" else violations(problem.arm, problem.platform, x, ev.extremes)
     iterates, index = run.history()
     return Result(
         status=status,
@@ -344,7 +348,7 @@ def solve(
         iterate_index=index,
         position_error=problem.task.position_error(ev.y),
         orientation_error=problem.task.orientation_error(ev.rotation),
-        limits=violations,
+        limits=found,
         limits_mode=mode,
     )
 
@@ -363,12 +367,3 @@ def _reported_joints(problem: Problem, z: FloatArray) -> FloatArray:
         if np.array_equal(hmap.value(np.concatenate([z[:s], turned])), hmap.value(z)):
             x = turned
     return x
-
-
-def _violations(problem: Problem, ev: Evaluation, x: FloatArray) -> tuple[Violation, ...]:
-    """Joints outside their limits at ``x``; platform states outside their bounds along
-    ``q(t)``, from the extremes the integration of the returned iterate recorded."""
-    arm, platform = problem.arm, problem.platform
-    found = joint_violations(arm.joint_names, x, arm.lower, arm.upper)
-    found += extreme_violations(platform.state, platform.state_bounds(), ev.extremes)
-    return tuple(found)
