@@ -443,9 +443,7 @@ class Arm:
 
     def position(self, x: Sequence[float] | FloatArray) -> FloatArray:
         """Tip position in the arm's base frame."""
-        data = self.data
-        pin.framesForwardKinematics(self.model, data, self.configuration(x))
-        return data.oMf[self.frame_id].translation.copy()
+        return self.placement(x)[1]
 
     def __repr__(self) -> str:
         locked = f", lock={self.lock!r}" if self.lock else ""

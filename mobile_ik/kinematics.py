@@ -149,8 +149,7 @@ class MobileManipulator:
 
     def tool_positions(self, qs: FloatArray, x: FloatArray) -> FloatArray:
         """Tool positions for platform states ``qs`` (k × n) and fixed joints ``x``, shape (k, 3)."""
-        local = self.arm.position(x)
-        return np.array([T[:3, :3] @ local + T[:3, 3] for T in map(self.base_transform, qs)])
+        return self.tool_poses(qs, x)[1]
 
 
 @dataclass(frozen=True)
