@@ -105,6 +105,17 @@ class PlotFormatError(MobileIKError, ValueError):
     """A figure file name whose extension is not one of :data:`FORMATS`."""
 
 
+def _new_figure(width: float, height: float) -> Figure:
+    """A constrained-layout figure of ``width`` × ``height`` inches with an Agg canvas, not
+    registered with pyplot (matplotlib imported here, on use)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
 def figure(result: Result, *, title: str | None = None, samples: int = SAMPLES) -> Figure:
     """The four panels of the paper's Figs. 2 and 3 for a result.
 
@@ -124,13 +135,9 @@ def figure(result: Result, *, title: str | None = None, samples: int = SAMPLES) 
     Raises:
         ResultFileError: the result's problem cannot be rebuilt or re-integrated.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     problem = result.problem
     platform, basis = problem.platform, problem.basis
-    fig = Figure(figsize=(11.0, 8.6), layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = _new_figure(11.0, 8.6)
     axes = fig.subplots(2, 2)
     ax_path, ax_error, ax_controls, ax_inv = axes[0, 0], axes[0, 1], axes[1, 0], axes[1, 1]
 
@@ -395,11 +402,7 @@ def path_figure(result: PathResult, *, title: str | None = None) -> Figure:
         A :class:`matplotlib.figure.Figure` (not registered with pyplot) with an Agg canvas;
         its Axes and artists carry the gids listed in :data:`PATH_GIDS`.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(9.0, 9.0), layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = _new_figure(9.0, 9.0)
     ax_error, ax_drift, ax_gaps = fig.subplots(3, 1)
     samples = np.arange(len(result.statuses))
     errors = np.asarray(result.errors, dtype=float)
@@ -485,12 +488,9 @@ def reach_figure(reach: ReachabilityMap, *, title: str | None = None) -> Figure:
         A :class:`matplotlib.figure.Figure` (not registered with pyplot) with an Agg canvas;
         its Axes and artists carry the gids listed in :data:`REACH_GIDS`.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.colors import BoundaryNorm, ListedColormap, LogNorm
-    from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(15.0, 5.4), layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = _new_figure(15.0, 5.4)
     ax_success, ax_iterations, ax_drift = fig.subplots(1, 3)
     xe, ye = _cell_edges(reach.xs), _cell_edges(reach.ys)
     outcome = reach.success.astype(int) + reach.repeatable.astype(int)
