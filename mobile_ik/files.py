@@ -135,6 +135,10 @@ def file_key(key: str) -> str:
     base = head.split("[", 1)[0]
     if base in _BY_ARGUMENT:
         return _BY_ARGUMENT[base] + head[len(base) :] + (sep + rest if sep else "")
+    from .algorithms import SETTINGS_FIELDS
+
+    if base in SETTINGS_FIELDS:
+        return f"solver.{key}"
     return key
 
 

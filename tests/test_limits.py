@@ -258,3 +258,46 @@ def test_limits_round_trip_through_a_result_file(tight: Path, tmp_path: Path) ->
     path.write_text(json.dumps(data))
     with pytest.raises(mi.ResultFileError, match=r"limits\[0\]\.name"):
         mi.Result.load(path)
+
+
+@pytest.mark.parametrize(
+    ("arm", "solver", "key", "words"),
+    [
+        ({"limits": "enforce"}, {}, "arm.limits", "cannot keep its iterates within the joint limits"),
+        ({"package_dirs": "ros"}, {}, "arm.package_dirs", "must be a list of folder names"),
+        ({"package_dirs": ["ros", 3]}, {}, "arm.package_dirs[1]", "must be a folder name"),
+        ({"x0": [1.5, 0.9, 1.5]}, {"algorithm": "auto", "gamma": None}, "arm.x0", "x2 = 0.9"),
+    ],
+)
+def test_bad_limits_input_is_one_line_and_exit_2(
+    tight: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    arm: dict[str, object],
+    solver: dict[str, object],
+    key: str,
+    words: str,
+) -> None:
+    tables = paper_tables(arm={"urdf": str(tight), **arm}, solver=solver)
+    tables["solver"] = {k: v for k, v in tables["solver"].items() if v is not None}
+    path = tmp_path / "p.toml"
+    path.write_text(toml_text(**tables))
+    out = tmp_path / "r.json"
+    assert main(["solve", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "p.toml" in err and f"key '{key}'" in err and words in err
+    assert "Traceback" not in err and not out.exists()
+
+
+def test_a_setting_refused_at_solve_time_names_the_file_and_its_key(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The projection needs a map that can project: refused before solving, in file terms."""
+    tables = paper_tables(map={"name": "hyperbolic-eps"}, solver={"projection": "orthogonal"})
+    tables["map"].pop("joints")
+    path = tmp_path / "p.toml"
+    path.write_text(toml_text(**tables))
+    assert main(["solve", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "p.toml" in err and "key 'solver.projection'" in err
+    assert "needs a map with project()" in err

@@ -199,16 +199,20 @@ def settings_for(problem: Problem, settings: SolverSettings | None, **overrides:
 def _checked(
     problem: Problem, settings: SolverSettings | None, overrides: dict[str, Any]
 ) -> tuple[SolverSettings, str]:
-    """:func:`settings_for` and the :func:`limits_mode` it checked."""
+    """:func:`settings_for` and the :func:`limits_mode` it checked; a refusal names the
+    problem's source (the file it was read from)."""
     settings = settings or SolverSettings()
     if overrides:
         settings = settings.with_changes(**overrides)
-    if problem.map is None:
-        raise ProblemError(
-            "this problem's map was not saved with it (it declared no spec); give a map", key="map"
-        )
-    _check_capabilities(problem, settings)
-    return settings, limits_mode(problem, settings)
+    try:
+        if problem.map is None:
+            raise ProblemError(
+                "this problem's map was not saved with it (it declared no spec); give a map", key="map"
+            )
+        _check_capabilities(problem, settings)
+        return settings, limits_mode(problem, settings)
+    except ProblemError as exc:
+        raise exc.located(problem.source) from None
 
 
 def limits_mode(problem: Problem, settings: SolverSettings) -> str:
