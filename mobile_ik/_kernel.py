@@ -37,6 +37,13 @@ RHS_SIGNATURE = types.void(
     types.CPointer(types.float64),
 )
 
+#: ``mount(q, prm, out)``: platform state, platform parameters, out = (pose, ∂pose/∂q row-major).
+MOUNT_SIGNATURE = types.void(
+    types.CPointer(types.float64),
+    types.CPointer(types.float64),
+    types.CPointer(types.float64),
+)
+
 _N_STAGES = _dop.N_STAGES
 _A = np.ascontiguousarray(_dop.A[:_N_STAGES, :_N_STAGES])
 _B = np.ascontiguousarray(_dop.B)
@@ -79,25 +86,53 @@ NOT_FINITE = 3
 # -- calling the right-hand side ----------------------------------------------------------
 
 
+def _array_pointers(context, builder, types_, values):  # type: ignore[no-untyped-def]
+    """The data pointers (``double*``) of C-contiguous float64 arrays, for a C call."""
+    double = ir.DoubleType()
+    pointers = []
+    for ty, value in zip(types_, values):
+        array = cgutils.create_struct_proxy(ty)(context, builder, value=value)
+        pointers.append(builder.bitcast(array.data, double.as_pointer()))
+    return pointers
+
+
+def _check_arrays(*arrays):  # type: ignore[no-untyped-def]
+    for array in arrays:
+        if not (isinstance(array, types.Array) and array.dtype == types.float64 and array.layout == "C"):
+            raise numba.TypingError("a compiled platform function takes C-contiguous float64 arrays")
+
+
 @intrinsic
 def _call_address(typingctx, address, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
     """Call the C function at ``address`` with :data:`RHS_SIGNATURE` on the arrays' data."""
     if not isinstance(address, types.Integer):
         return None
-    for array in (y, prm, dy, work):
-        if not (isinstance(array, types.Array) and array.dtype == types.float64 and array.layout == "C"):
-            raise numba.TypingError("the right-hand side takes C-contiguous float64 arrays")
+    _check_arrays(y, prm, dy, work)
     sig = types.void(address, t, y, prm, dy, work)
 
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
         double = ir.DoubleType()
         fnty = ir.FunctionType(ir.VoidType(), [double] + [double.as_pointer()] * 4)
         fn = builder.inttoptr(args[0], fnty.as_pointer())
-        pointers = []
-        for ty, value in zip(signature.args[2:], args[2:]):
-            array = cgutils.create_struct_proxy(ty)(context, builder, value=value)
-            pointers.append(builder.bitcast(array.data, double.as_pointer()))
-        builder.call(fn, [args[1], *pointers])
+        builder.call(fn, [args[1], *_array_pointers(context, builder, signature.args[2:], args[2:])])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def _call_mount(typingctx, address, q, prm, out):  # type: ignore[no-untyped-def]
+    """Call the C function at ``address`` with :data:`MOUNT_SIGNATURE` on the arrays' data."""
+    if not isinstance(address, types.Integer):
+        return None
+    _check_arrays(q, prm, out)
+    sig = types.void(address, q, prm, out)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        double = ir.DoubleType()
+        fnty = ir.FunctionType(ir.VoidType(), [double.as_pointer()] * 3)
+        fn = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(fn, _array_pointers(context, builder, signature.args[1:], args[1:]))
         return context.get_dummy_value()
 
     return sig, codegen
@@ -400,3 +435,34 @@ def place(pose, pose_jacobian, offset, rotation, local, jac, R, y, C, D):  # typ
             D[b, k] = c * jac[b, k] - s * jac[b + 1, k]
             D[b + 1, k] = s * jac[b, k] + c * jac[b + 1, k]
             D[b + 2, k] = jac[b + 2, k]
+
+
+# -- the tool at q(T) and the Jacobian ---------------------------------------------------
+
+
+@numba.njit(cache=True, error_model="numpy")
+def finish(mount, state, platform_prm, offset, rotation, local, jac, R, y, C, D, J):  # type: ignore[no-untyped-def]
+    """The rest of an evaluation of ``K`` and ``J`` after :func:`integrate_tracked` (docs/design.md §4.1).
+
+    At the integrated ``state = (q(T), vec S(T))``: the platform's compiled ``mount`` (address,
+    :data:`MOUNT_SIGNATURE`) gives the mount pose and its Jacobian, :func:`place` the tool's
+    ``R``, ``y``, ``C`` (6 × n) and ``D`` (6 × p), and ``J`` gets ``[C S, D]`` in as many rows as
+    it has (3: the position; 6: the full motion).  All written into the given arrays.
+
+    It is a call of its own, not fused with the integration: the integrator is compiled with
+    reassociation allowed, and compiled into another function it could round differently.
+    """
+    n = C.shape[1]
+    p = D.shape[1]
+    s = J.shape[1] - p
+    frame = np.empty(3 + 3 * n)
+    _call_mount(mount, state, platform_prm, frame)
+    place(frame[:3], frame[3:].reshape((3, n)), offset, rotation, local, jac, R, y, C, D)
+    for i in range(J.shape[0]):
+        for c in range(s):
+            total = 0.0
+            for k in range(n):
+                total += C[i, k] * state[n + k * s + c]
+            J[i, c] = total
+        for k in range(p):
+            J[i, s + k] = D[i, k]

@@ -116,11 +116,7 @@ class MobileManipulator:
         The platform turns the arm base about the vertical only: ``ω = θ̇ e_z`` and
         ``k̇ = (ṗx, ṗy, 0) + θ̇ e_z × (k − p)`` (docs/design.md §1.8).
         """
-        rotation, local, jac = self.arm.frame(x)
-        if self.mount_rotation is not None:
-            rotation = self.mount_rotation @ rotation
-            local = self.mount_rotation @ local
-            jac = (self.mount_rotation @ jac.reshape(2, 3, -1)).reshape(6, -1)
+        rotation, local, jac = self.arm_frame(x)
         R, y = np.empty((3, 3)), np.empty(3)
         C, D = np.empty((6, q.size)), np.empty(jac.shape)
         platform = self.platform
@@ -138,6 +134,16 @@ class MobileManipulator:
         )
         return R, y, C, D
 
+    def arm_frame(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The tip's orientation, position and 6 × p Jacobian (point velocity, then angular
+        velocity) at joints ``x``, in the platform's mount axes: the arm's own turned by ``R_m``."""
+        rotation, local, jac = self.arm.frame(x)
+        if self.mount_rotation is not None:
+            rotation = self.mount_rotation @ rotation
+            local = self.mount_rotation @ local
+            jac = (self.mount_rotation @ jac.reshape(2, 3, -1)).reshape(6, -1)
+        return rotation, local, jac
+
     def tool_poses(self, qs: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Tool orientations (k × 3 × 3) and positions (k × 3) for platform states ``qs`` and
         fixed joints ``x``."""
@@ -152,7 +158,7 @@ class MobileManipulator:
         return self.tool_poses(qs, x)[1]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Evaluation:
     """Everything one evaluation at ``z = (λ, x)`` computed; nothing recomputes it.
 
@@ -239,6 +245,11 @@ class Kinematics:
         self._work_size = s + platform.m + n * platform.m + n * n
         # the compiled right-hand side, unrolled for this basis, called by its address
         self._rhs = int(platform.rhs_for(basis.harmonics).address)
+        self._mount = int(platform.mount.address)
+        # private, writable copies: a read-only array is another type to numba, and another
+        # compilation of the kernel could round differently (a solve must repeat bit for bit)
+        self._platform_prm = np.array(platform.parameter_vector, dtype=float)
+        self._offset = np.array(self.mount, dtype=float)
         self._horizon = float(basis.horizon)
         self._n, self._s = n, s
 
@@ -281,45 +292,76 @@ class Kinematics:
         Raises:
             IntegrationError: when the integration blows up or its step underflows.
         """
+        state, steps, extremes = self._integrate(lam)
+        n = self._n
+        # ``state`` is a fresh array: its two views are handed out without copying
+        return state[:n], state[n:].reshape(n, self._s), steps, extremes
+
+    def _integrate(self, lam: FloatArray) -> tuple[FloatArray, int, FloatArray]:
+        """``(q(T), vec S(T))`` in one array, the steps and the extremes (:meth:`integrate_tracked`)."""
         prm = self._prm.copy()
         prm[self._lam_at :] = lam
-        work = np.empty(self._work_size)
-        n = self._n
-        extremes = np.empty((4, n))
-        out, status, steps = _kernel.integrate_tracked(
-            self._rhs, self._y0, self._horizon, prm, work, self.rtol, self.atol, self.max_steps, extremes
+        extremes = np.empty((4, self._n))
+        state, status, steps = _kernel.integrate_tracked(
+            self._rhs,
+            self._y0,
+            self._horizon,
+            prm,
+            np.empty(self._work_size),
+            self.rtol,
+            self.atol,
+            self.max_steps,
+            extremes,
         )
         if status != _kernel.OK:
-            reason = {
-                _kernel.TOO_SMALL_STEP: "the step size underflowed",
-                _kernel.TOO_MANY_STEPS: f"more than {self.max_steps} steps were needed",
-            }.get(status, "the state became non-finite")
-            raise IntegrationError(f"platform integration failed: {reason}")
-        # ``out`` is a fresh array: its two views are handed out without copying
-        return out[:n], out[n:].reshape(n, self._s), steps, extremes
+            raise self._failure(status)
+        return state, steps, extremes
+
+    def _failure(self, status: int) -> IntegrationError:
+        reason = {
+            _kernel.TOO_SMALL_STEP: "the step size underflowed",
+            _kernel.TOO_MANY_STEPS: f"more than {self.max_steps} steps were needed",
+        }.get(status, "the state became non-finite")
+        return IntegrationError(f"platform integration failed: {reason}")
 
     def evaluate(self, z: Sequence[float] | FloatArray) -> Evaluation:
-        """Evaluate ``K``, the task error, ``J`` and their parts at ``z = (λ, x)``."""
+        """Evaluate ``K``, the task error, ``J`` and their parts at ``z = (λ, x)``.
+
+        The compiled integration (:meth:`integrate_tracked`), Pinocchio's placement of the
+        arm in the mount frame, then one compiled call (:func:`mobile_ik._kernel.finish`)
+        places the tool at ``q(T)`` and forms ``[C S, D]``; a pose task turns that motion into
+        the rate of its error (:meth:`mobile_ik.tasks.Task.linearised`).
+
+        Raises:
+            IntegrationError: when the integration blows up or its step underflows.
+        """
         z = np.array(z, dtype=float)  # the evaluation owns its z
-        s = self._s
-        q_final, S, steps, extremes = self.integrate_tracked(z[:s])
-        x = z[s:]
-        rotation, y, C6, D6 = self.manipulator.tool_frame(q_final, x)
-        e, C, D = self.task.error(rotation, y, C6, D6)
-        J = np.empty((e.size, s + D.shape[1]))
-        np.matmul(C, S, out=J[:, :s])
-        J[:, s:] = D
+        s, n = self._s, self._n
+        state, steps, extremes = self._integrate(z[:s])
+        rotation, local, jac = self.manipulator.arm_frame(z[s:])
+        p = jac.shape[1]
+        R, y = np.empty((3, 3)), np.empty(3)
+        C, D = np.empty((6, n)), np.empty((6, p))
+        J = np.empty((self.task.r, s + p))
+        _kernel.finish(
+            self._mount, state, self._platform_prm, self._offset, rotation, local, jac, R, y, C, D, J
+        )
+        e, change = self.task.linearised(R, y)
+        if change is None:
+            C, D = C[:3], D[:3]
+        else:
+            C, D, J = change @ C, change @ D, change @ J
         return Evaluation(
             z=z,
             y=y,
             e=e,
             J=J,
-            q_final=q_final,
-            S=S,
+            q_final=state[:n],
+            S=state[n:].reshape(n, s),
             C=C,
             D=D,
             steps=steps,
-            rotation=rotation,
+            rotation=R,
             extremes=extremes,
         )
 

@@ -58,7 +58,7 @@ def _adopt(name: str, cls: type[Platform]) -> type[Platform]:
 #: Registry of platform classes (entry-point group ``mobile_ik.platforms``).
 PLATFORMS: Registry[type[Platform]] = Registry("platform", "mobile_ik.platforms", adopt=_adopt)
 
-_GENERATOR_VERSION = "3"
+_GENERATOR_VERSION = "4"
 
 #: Coefficients ``s`` up to which :meth:`Platform.rhs_for` unrolls the right-hand side (its
 #: code grows as ``n s``; beyond this the generic kernel's loops are as fast).
@@ -174,6 +174,12 @@ class Platform:
         """The compiled right-hand side of the platform and its variational system."""
         return self._generated.rhs
 
+    @property
+    def mount(self) -> Any:
+        """The compiled mount pose and its Jacobian (``cfunc`` with :data:`_kernel.MOUNT_SIGNATURE`:
+        ``mount(q, prm, out)`` writes :meth:`mount_pose` and :meth:`mount_pose_jacobian`)."""
+        return self._generated.mount
+
     def rhs_for(self, harmonics: Sequence[int]) -> Any:
         """:attr:`rhs` for a control basis of ``harmonics`` per control, its loops unrolled.
 
@@ -231,7 +237,7 @@ import math
 import numba
 import numpy as np
 
-from mobile_ik._kernel import RHS_SIGNATURE
+from mobile_ik._kernel import MOUNT_SIGNATURE, RHS_SIGNATURE
 
 N = {n}
 M = {m}
@@ -252,6 +258,12 @@ def pose(q, prm):
 
 def pose_jacobian(q, prm):
 {pose_jac_body}
+
+
+@numba.cfunc(MOUNT_SIGNATURE, cache=True, error_model="numpy")
+def mount(q, prm, out):
+    \"\"\"pose(q) in out[0:3], then pose_jacobian(q) row by row in out[3:3 + 3 N].\"\"\"
+{mount_body}
 
 
 @numba.cfunc(RHS_SIGNATURE, cache=True, error_model="numpy")
@@ -420,6 +432,7 @@ def _generate_source(cls: type[Platform], harmonics: tuple[int, ...] | None = No
         return code + f"\n    return [{rows_txt}]"
 
     pose_code = body(list(P), ["out_0", "out_1", "out_2"]) + "\n    return [out_0, out_1, out_2]"
+    mount_code = body([*P, *PJ], [f"out[{k}]" for k in range(3 + 3 * n)])
 
     # -- the compiled right-hand side: controls, then q' = G u, then S' = A S + G P ----
     lam_at = 2 + m + len(psyms)
@@ -486,6 +499,7 @@ def _generate_source(cls: type[Platform], harmonics: tuple[int, ...] | None = No
         drift_body=matrix_function(A, "drift_jacobian"),
         pose_body=pose_code,
         pose_jac_body=matrix_function(PJ, "pose_jacobian"),
+        mount_body=mount_code,
         constants="".join(f"{line}\n" for line in constants),
         controls_body="\n".join(ctl),
         q_body="\n".join(q_lines),

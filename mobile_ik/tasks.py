@@ -120,13 +120,21 @@ class Task:
             ``(e, ∂e/∂q, ∂e/∂x)``: ``p − p_d`` with the first three rows of ``C`` and ``D``, or
             ``log6(T_d⁻¹ T)`` with ``Jlog6(T_d⁻¹ T) · blockdiag(Rᵀ, Rᵀ)`` times ``C`` and ``D``.
         """
+        e, change = self.linearised(rotation, position)
+        if change is None:
+            return e, C[:3], D[:3]
+        return e, change @ C, change @ D
+
+    def linearised(self, rotation: FloatArray, position: FloatArray) -> tuple[FloatArray, FloatArray | None]:
+        """The task error and the matrix that maps the tool's world-axes motion ``(ṗ; ω)``
+        to its rate: None for a position task (the first three rows of the motion are the
+        rate), ``Jlog6(T_d⁻¹ T) · blockdiag(Rᵀ, Rᵀ)`` for a pose task (see :meth:`error`)."""
         if self.rotation is None:
-            return position - self.position, C[:3], D[:3]
+            return position - self.position, None
         relative = self._relative(rotation, position)
         to_local = np.zeros((6, 6))
         to_local[:3, :3] = to_local[3:, 3:] = rotation.T
-        change = np.asarray(pin.Jlog6(relative)) @ to_local
-        return np.asarray(pin.log6(relative).vector), change @ C, change @ D
+        return np.asarray(pin.log6(relative).vector), np.asarray(pin.Jlog6(relative)) @ to_local
 
     def residual(self, rotation: FloatArray, position: FloatArray) -> FloatArray:
         """The task error alone (see :meth:`error`)."""

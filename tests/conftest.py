@@ -49,7 +49,7 @@ def car_problem(harmonics=(1, 1), lam=None, q0=(-9.0, 3.0, 0.0, 0.0), **kw) -> m
     return mi.Problem.create(
         platform="car",
         q0=q0,
-        urdf=RTR,
+        urdf=kw.pop("urdf", RTR),
         x0=kw.pop("x0", X0),
         harmonics=harmonics,
         lambda0=lam,

@@ -61,6 +61,40 @@ def test_jacobian_matches_central_differences(harmonics: tuple[int, int]) -> Non
     np.testing.assert_allclose(ev.J, J_fd, rtol=0, atol=1e-6 * scale)
 
 
+@pytest.mark.parametrize("orientation", [None, [0.2, -0.4, 1.1]])
+def test_one_compiled_evaluation_equals_its_steps(orientation: list[float] | None) -> None:
+    """``Kinematics.evaluate`` (one compiled call) against the same evaluation in steps: the
+    integration, ``MobileManipulator.tool_frame`` at ``q(T)``, ``Task.error`` and ``[C S, D]``."""
+    arm = (
+        {"urdf": RTR}
+        if orientation is None
+        else {"urdf": RTR.with_name("ur5.urdf"), "x0": [0.3, -1.2, 1.0, -0.8, 1.1, 0.4]}
+    )
+    lam = [1.0, 2.0, -1.5, -0.1, 0.8, 0.3]
+    problem = car_problem(
+        lam=lam, mount=[0.1, -0.05, 0.2], mount_rpy=[0.3, -0.2, 0.9], rpy=orientation, **arm
+    )
+    kin = problem.kinematics()
+    rng = np.random.default_rng(5)
+    s = kin.s
+    for z in (problem.z0, problem.z0 + 0.2 * rng.standard_normal(problem.z0.size)):
+        ev = kin.evaluate(z)
+        q, S, steps, extremes = kin.integrate_tracked(z[:s])
+        R, y, C6, D6 = problem.manipulator.tool_frame(q, z[s:])
+        e, C, D = problem.task.error(R, y, C6, D6)
+        np.testing.assert_array_equal(ev.q_final, q)
+        np.testing.assert_array_equal(ev.S, S)
+        np.testing.assert_array_equal(ev.extremes, extremes)
+        assert ev.steps == steps
+        np.testing.assert_allclose(ev.rotation, R, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(ev.y, y, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(ev.e, e, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(ev.C, C, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(ev.D, D, rtol=0, atol=1e-14)
+        J = np.hstack([C @ S, D])
+        np.testing.assert_allclose(ev.J, J, rtol=0, atol=1e-13 * np.abs(J).max())
+
+
 def test_evaluation_is_read_only() -> None:
     ev = car_problem().kinematics().evaluate(car_problem().z0)
     with pytest.raises(ValueError):

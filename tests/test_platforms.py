@@ -34,6 +34,24 @@ def test_drift_jacobian_matches_central_differences(name: str) -> None:
 
 
 @numba.njit
+def _call_mount(address, q, prm, out):  # type: ignore[no-untyped-def]
+    _kernel._call_mount(address, q, prm, out)
+
+
+@pytest.mark.parametrize("name", ["car", "unicycle"])
+def test_the_compiled_mount_is_the_pose_and_its_jacobian(name: str) -> None:
+    """``Platform.mount`` writes ``mount_pose(q)`` then ``mount_pose_jacobian(q)`` row by row."""
+    plat = mi.make_platform(name, **({"length": 0.7} if name == "car" else {}))
+    rng = np.random.default_rng(11)
+    out = np.empty(3 + 3 * plat.n)
+    for _ in range(10):
+        q = rng.uniform(-3, 3, plat.n)
+        _call_mount(plat.mount.address, q, plat.parameter_vector, out)
+        np.testing.assert_array_equal(out[:3], plat.mount_pose(q))
+        np.testing.assert_array_equal(out[3:].reshape(3, plat.n), plat.mount_pose_jacobian(q))
+
+
+@numba.njit
 def _call(address, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
     _kernel._call_rhs(address, t, y, prm, dy, work)
 
