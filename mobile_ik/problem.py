@@ -8,6 +8,7 @@ argument at fault (``"q0"``, ``"harmonics[1]"``, ``"map_options.joints"``,
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -156,10 +157,7 @@ class Problem:
                 key="harmonics",
                 value=list(harmonics),
             )
-        q0_ = vector(q0, "q0", plat.n, f" (states {', '.join(plat.state)})")
-        x0_ = vector(x0, "x0", arm.p, f" (joints {', '.join(arm.joint_names)})")
-        lam_ = vector(lambda0, "lambda0", basis.size, f" for harmonics {list(basis.harmonics)}")
-        target_ = vector(target, "target", 3)
+        checked = _vectors(plat, arm, basis, q0=q0, x0=x0, lambda0=lambda0, target=target)
         mount_ = vector(mount, "mount", 3, " (dx, dy, dz)")
         rpy_ = vector(mount_rpy, "mount_rpy", 3, " (roll, pitch, yaw)")
         orientation = target_rotation(quaternion, rpy, rotation)
@@ -179,16 +177,29 @@ class Problem:
                 check_shape(map, layout)
             hmap = map
         problem = cls(
-            plat, arm, basis, q0_, x0_, lam_, target_, mount_, hmap, source, rpy_, orientation, limits
+            plat,
+            arm,
+            basis,
+            mount=mount_,
+            map=hmap,
+            source=source,
+            mount_rpy=rpy_,
+            orientation=orientation,
+            limits=limits,
+            **checked,
         )
-        domain_error = getattr(hmap, "domain_error", None)
-        reason = domain_error(problem.z0) if domain_error is not None else None
-        if reason:
-            reason = f"the initial configuration is outside the map's domain: {reason}"
-            raise ProblemError(reason, key="x0", value=x0_.tolist())
+        problem._check_domain()
         return problem
 
-    @property
+    def _check_domain(self) -> None:
+        """Refuse a start outside the map's domain (naming ``x0``)."""
+        domain_error = getattr(self.map, "domain_error", None)
+        reason = domain_error(self.z0) if domain_error is not None else None
+        if reason:
+            reason = f"the initial configuration is outside the map's domain: {reason}"
+            raise ProblemError(reason, key="x0", value=self.x0.tolist())
+
+    @cached_property
     def layout(self) -> Layout:
         """Shape of ``z``."""
         return Layout(self.basis, tuple(self.arm.joint_names), self.task.r)
@@ -218,25 +229,19 @@ class Problem:
         return Kinematics(self.manipulator, self.basis, self.q0, task=self.task, rtol=rtol, atol=atol)
 
     def replace(self, **changes: Any) -> Problem:
-        """A problem with some arrays changed (``q0``, ``x0``, ``lambda0``, ``target``), re-validated."""
+        """A problem with some arrays changed (``q0``, ``x0``, ``lambda0``, ``target``), each
+        validated as :meth:`create` does (and the start against the map's domain)."""
         unknown = set(changes) - {"q0", "x0", "lambda0", "target"}
         if unknown:
             names = ", ".join(sorted(unknown))
             raise TypeError(f"Problem.replace() takes q0, x0, lambda0, target; not {names}")
-        args = {"q0": self.q0, "x0": self.x0, "lambda0": self.lambda0, "target": self.target, **changes}
-        return Problem.create(
-            platform=self.platform,
-            urdf=self.arm,
-            harmonics=self.basis.harmonics,
-            horizon=self.basis.horizon,
-            mount=self.mount,
-            mount_rpy=self.mount_rpy,
-            map=self.map,
-            rotation=self.orientation,
-            limits=self.limits,
-            source=self.source,
-            **args,
-        )
+        problem = dataclasses.replace(self, **_vectors(self.platform, self.arm, self.basis, **changes))
+        if "x0" in changes or "lambda0" in changes:
+            problem._check_domain()
+        for shared in ("manipulator", "layout"):  # built once (a batch replaces per target)
+            if shared in self.__dict__:
+                problem.__dict__[shared] = self.__dict__[shared]
+        return problem
 
     def structure(self) -> tuple[Any, ...]:
         """What this problem shares with every :meth:`replace` of it: all but ``q0``, ``x0``,
@@ -286,3 +291,15 @@ def _basis(harmonics: Sequence[int], horizon: float) -> FourierBasis:
         )
     number(horizon, "horizon", positive=True, at_most=LIMITS["horizon"])
     return FourierBasis(tuple(int(h) for h in harmonics), float(horizon))
+
+
+def _vectors(platform: Platform, arm: Arm, basis: FourierBasis, **given: Any) -> dict[str, FloatArray]:
+    """The start and target arrays among ``given`` (``q0``, ``x0``, ``lambda0``, ``target``),
+    validated for their sizes (errors name the key)."""
+    shapes = {
+        "q0": (platform.n, f" (states {', '.join(platform.state)})"),
+        "x0": (arm.p, f" (joints {', '.join(arm.joint_names)})"),
+        "lambda0": (basis.size, f" for harmonics {list(basis.harmonics)}"),
+        "target": (3, ""),
+    }
+    return {key: vector(value, key, *shapes[key]) for key, value in given.items()}
