@@ -293,7 +293,7 @@ def _basis(harmonics: Sequence[int], horizon: float) -> FourierBasis:
     return FourierBasis(tuple(int(h) for h in harmonics), float(horizon))
 
 
-def _vectors(platform: Platform, arm: Arm, basis: FourierBasis, **given: Any) -> dict[str, FloatArray]:
+def _vectors(platform: Platform, arm: Arm, basis: FourierBasis, **given: Any) -> dict[str, Any]:
     """The start and target arrays among ``given`` (``q0``, ``x0``, ``lambda0``, ``target``),
     validated for their sizes (errors name the key)."""
     shapes = {
