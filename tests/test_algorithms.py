@@ -341,6 +341,7 @@ def test_a_given_level_is_kept_by_newton(fig3) -> None:
 
 
 def test_largest_magnitude_is_numpys_max_abs() -> None:
+    from mobile_ik.algorithms import _steps
     from mobile_ik.algorithms._run import largest_magnitude
 
     for values in (
@@ -352,10 +353,12 @@ def test_largest_magnitude_is_numpys_max_abs() -> None:
     ):
         a = np.array(values)
         np.testing.assert_equal(largest_magnitude(a), np.abs(a).max())
-    assert largest_magnitude(np.zeros(0)) == 0.0
+        np.testing.assert_equal(_steps.largest_magnitude(a), np.abs(a).max())
+    assert largest_magnitude(np.zeros(0)) == 0.0 == _steps.largest_magnitude(np.zeros(0))
 
 
 def test_enforced_limits_project_like_clip() -> None:
+    from mobile_ik.algorithms import _steps
     from mobile_ik.algorithms._run import Run, StopError
 
     problem = car_problem(harmonics=(0, 0), lam=[0.7, -0.2])
@@ -368,7 +371,8 @@ def test_enforced_limits_project_like_clip() -> None:
     outside = problem.z0 + np.r_[0.5, -0.3, 0.2, -0.1, -0.3]
     for z in (inside, outside):
         np.testing.assert_array_equal(run.evaluate(z).z, np.clip(z, lower, upper))
-    assert run.blocked(inside, np.ones(inside.size)) is not None  # x1 at its upper bound, pushed out
-    assert run.blocked(problem.z0, np.ones(inside.size)) is None
+    push = np.ones(inside.size)
+    assert _steps.pushed_out(inside, push, *run.limits()).any()  # x1 at its upper bound, pushed out
+    assert not _steps.pushed_out(problem.z0, push, *run.limits()).any()
     with pytest.raises(StopError, match="non-finite"):
         run.evaluate(np.r_[np.nan, problem.z0[1:]])

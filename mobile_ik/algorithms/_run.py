@@ -88,6 +88,8 @@ class Run:
         self.solve_extended: ExtendedSolver = solver_for(self.hmap)
         #: :attr:`box` as lists of floats, for a check in plain Python (a handful of entries)
         self._bounds: tuple[tuple[FloatArray, FloatArray], list[float], list[float]] | None = None
+        #: :attr:`box` (or None) and its arrays (:meth:`limits`)
+        self._limits: tuple[tuple[FloatArray, FloatArray] | None, tuple[FloatArray, FloatArray]] | None = None
 
     @property
     def iterations(self) -> int:
@@ -107,14 +109,14 @@ class Run:
         assert ev is not None
         return ev.e
 
-    def blocked(self, z: FloatArray, d: FloatArray) -> NDArray[np.bool_] | None:
-        """The entries of ``z`` on a bound of :attr:`box` that the step ``d`` pushes outward
-        (an active set for the algorithms that bound their steps), or None if there are none."""
-        if self.box is None or self._strictly_inside(z.tolist()):
-            return None
-        lower, upper = self.box
-        mask = ((z <= lower) & (d < 0.0)) | ((z >= upper) & (d > 0.0))
-        return mask if mask.any() else None
+    def limits(self) -> tuple[FloatArray, FloatArray]:
+        """:attr:`box` as arrays, ±∞ everywhere where there is none: the compiled steps
+        (:mod:`._steps`) hold the entries of ``z`` on a bound that a step pushes outward."""
+        if self._limits is None or self._limits[0] is not self.box:
+            dim = self.problem.layout.dim
+            bounds = self.box or (np.full(dim, -np.inf), np.full(dim, np.inf))
+            self._limits = (self.box, bounds)
+        return self._limits[1]
 
     def h_residual(self, z: FloatArray) -> FloatArray:
         """``H(z) − level``."""
@@ -158,11 +160,6 @@ class Run:
         """Whether the entries ``values`` of a finite ``z`` lie in :attr:`box` (no projection needed)."""
         lower, upper = self._box_lists()
         return all(map(operator.le, lower, values)) and all(map(operator.le, values, upper))
-
-    def _strictly_inside(self, values: list[float]) -> bool:
-        """Whether no entry of ``values`` is on (or beyond) a bound of :attr:`box`."""
-        lower, upper = self._box_lists()
-        return all(map(operator.lt, lower, values)) and all(map(operator.lt, values, upper))
 
     def accept(
         self, evaluation: Evaluation, h: FloatArray | None = None, error: float | None = None

@@ -38,11 +38,11 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import lapack
 
 from ..kinematics import Evaluation
 from ..results import Status
 from ._run import Run, StopError, largest_magnitude
+from ._steps import LAPACK, least_drift_step
 from .newton import REPEATABLE_DRIFT, newton
 from .pseudoinverse import pseudoinverse
 
@@ -114,51 +114,31 @@ def _phase(run: Run, settings: SolverSettings, algorithm: Phase) -> tuple[Status
 
 class _Linearisation:
     """The least-drift step's system at one iterate, formed once: a rejected step only changes
-    μ on the diagonal of the KKT matrix."""
+    μ (the compiled step, :func:`._steps.least_drift_step`, assembles and solves it)."""
 
     def __init__(
         self, run: Run, ev: Evaluation, h: FloatArray, e: FloatArray, norms: tuple[float, float] | None = None
     ) -> None:
         """``norms``: ``(‖h‖², ‖e‖)`` where the caller has them."""
-        n, r = ev.z.size, e.size
-        self.ev, self.h = ev, h
+        self.ev, self.h, self.e = ev, h, e
+        self.limits = run.limits()
         self.DH = np.asarray(run.hmap.jacobian(ev.z), dtype=float)
         self.normal = self.DH.T @ self.DH
-        self.kkt = np.zeros((n + r, n + r))
-        self.kkt[:n, n:] = ev.J.T
-        self.kkt[n:, :n] = ev.J
-        self.rhs = np.empty(n + r)
-        np.negative(self.DH.T @ h, out=self.rhs[:n])
-        np.negative(e, out=self.rhs[n:])
         self.hh, self.e_norm = (float(h @ h), math.sqrt(float(e @ e))) if norms is None else norms
-        # a view of the first n diagonal entries (the damped block's)
-        self._diagonal = self.kkt.reshape(-1)[: n * (n + r + 1) : n + r + 1]
 
     @functools.cached_property
     def scale(self) -> float:
         """The largest diagonal entry of ``DHᵀDH``, the scale of μ (wanted after a rejection only)."""
         return max(largest_magnitude(self.normal.diagonal()), 1e-300)  # its entries are ≥ 0
 
-    def step(self, mu: float, held: NDArray[np.bool_] | None = None) -> tuple[FloatArray, FloatArray] | None:
-        """``(d, ν)`` of the damped KKT system, or None where it is singular; the entries
-        ``held`` (joints on an enforced limit that the step would push out) kept at 0."""
-        n = self.normal.shape[0]
-        self.kkt[:n, :n] = self.normal
-        self._diagonal += mu
-        kkt, rhs = self.kkt, self.rhs
-        if held is not None:  # the rows of d_k = 0: the columns then multiply zero
-            kkt, rhs = kkt.copy(), rhs.copy()
-            rows = np.flatnonzero(held)
-            kkt[rows] = 0.0
-            kkt[rows, rows] = 1.0
-            rhs[rows] = 0.0
-        _, _, solution, info = lapack.dgesv(kkt, rhs)
-        return None if info != 0 else (solution[:n], solution[n:])
-
-    def predicted(self, d: FloatArray, mu: float, merit: float) -> float:
-        """The decrease of the merit the damped linear model predicts for ``d`` (``J d = −e``)."""
-        linear = self.h + self.DH @ d
-        return merit - 0.5 * (float(linear @ linear) + mu * float(d @ d))
+    def step(self, mu: float) -> tuple[FloatArray, float, float] | None:
+        """``(d, max |ν|, ‖h + DH d‖² + μ‖d‖²)`` of the damped KKT system, or None where it is
+        singular; the entries of joints on an enforced limit that the step would push out are
+        held at 0."""
+        d, solved, largest_nu, model = least_drift_step(
+            LAPACK["dgesv"], self.normal, self.DH, self.ev.J, self.h, self.e, self.ev.z, *self.limits, mu
+        )
+        return (d, largest_nu, model) if solved else None
 
 
 class _Accepted(NamedTuple):
@@ -191,12 +171,9 @@ def _least_drift(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         if run.drift[-1] <= REPEATABLE_DRIFT and run.errors[-1] < settings.tolerance:
             return Status.CONVERGED, "repeatable"
         found = lin.step(mu)
-        held = None if found is None else run.blocked(lin.ev.z, found[0])
-        if held is not None:
-            found = lin.step(mu, held)
         if found is not None:
-            sigma = max(sigma, 2.0 * largest_magnitude(found[1]))
-        step = None if found is None else _attempt(run, lin, found[0], mu, sigma)
+            sigma = max(sigma, 2.0 * found[1])
+        step = None if found is None else _attempt(run, lin, found[0], found[2], sigma)
         if step is None:
             rejected += 1
             mu, grow = mu * grow, 2.0 * grow
@@ -214,10 +191,12 @@ def _least_drift(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     return Status.STALLED, "least drift"
 
 
-def _attempt(run: Run, lin: _Linearisation, d: FloatArray, mu: float, sigma: float) -> _Accepted | None:
-    """The step ``d`` from ``lin``'s iterate if it decreases the merit ``½‖h‖² + σ‖e‖``, else None."""
+def _attempt(run: Run, lin: _Linearisation, d: FloatArray, model: float, sigma: float) -> _Accepted | None:
+    """The step ``d`` from ``lin``'s iterate if it decreases the merit ``½‖h‖² + σ‖e‖``, else None;
+    ``model``: ``‖h + DH d‖² + μ‖d‖²`` (the merit the damped linear model predicts is ``½ model``,
+    ``J d = −e``)."""
     merit = 0.5 * lin.hh + sigma * lin.e_norm
-    predicted = lin.predicted(d, mu, merit)
+    predicted = merit - 0.5 * model
     trial = _evaluated(run, lin.ev.z + d) if predicted > 0.0 else None
     if trial is None:
         return None

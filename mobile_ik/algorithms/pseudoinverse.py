@@ -13,11 +13,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import lapack
 
 from ..kinematics import Evaluation
 from ..results import Status
 from ._run import Run, StopError, largest_magnitude
+from ._steps import LAPACK, damped_least_squares
 
 if TYPE_CHECKING:
     from . import SolverSettings
@@ -58,6 +58,8 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     err = run.errors[-1]
     first = run.iterations
     e = run.error_vector(ev)
+    ee = float(e @ e)
+    lower, upper = run.limits()
     normal = ev.J @ ev.J.T
     scale = _scale(normal)
     mu, nu = _INITIAL_DAMPING * scale, 2.0
@@ -77,35 +79,17 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
                 f"{_SLOW_STEPS} iterations (near a singular configuration: J Jᵀ has eigenvalues "
                 f"{np.array2string(np.linalg.eigvalsh(normal), precision=3)})"
             )
-        damped = normal.copy()
-        damped.reshape(-1)[:: damped.shape[0] + 1] += mu
-        _, w, info = lapack.dposv(damped, e)  # Cholesky: J Jᵀ + μ I is positive definite
-        if info != 0:
+        d, solved, length, clipped, predicted = damped_least_squares(
+            LAPACK["dposv"], normal, ev.J, e, ev.z, lower, upper, mu, radius
+        )
+        if not solved:  # not positive definite (J Jᵀ + μ I is, in exact arithmetic)
             mu, nu = mu * nu, 2.0 * nu
             continue
-        d = -ev.J.T @ w
-        blocked = run.blocked(ev.z, d)
-        if blocked is not None:  # joints on an enforced limit that the step pushes out: held
-            free = ev.J * ~blocked
-            damped = free @ free.T
-            damped.reshape(-1)[:: damped.shape[0] + 1] += mu
-            _, w, info = lapack.dposv(damped, e)
-            if info != 0:
-                mu, nu = mu * nu, 2.0 * nu
-                continue
-            d = -free.T @ w
-        length = largest_magnitude(d)
-        clipped = length > radius
-        if clipped:
-            d *= radius / length
-        linear = e + ev.J @ d
-        ee = float(e @ e)
-        predicted = ee - float(linear @ linear)
         trial = _trial(run, ev.z + d)
         ee_t = math.inf if trial is None else float(trial[1] @ trial[1])
         actual = ee - ee_t
         if trial is not None and predicted > 0 and actual > 0:
-            ev, e = trial
+            (ev, e), ee = trial, ee_t
             err = run.accept(ev, error=math.sqrt(ee_t))
             history.append(err)
             normal = ev.J @ ev.J.T
