@@ -6,11 +6,14 @@ from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import lapack
 
+from ._lapack import LAPACK, checked_lu_solve
 from .errors import MobileIKError
 
-__all__ = ["SINGULAR_CONDITION", "SingularError", "solve_checked"]
+__all__ = ["SINGULAR_CONDITION", "SingularError", "check_condition", "solve_checked"]
+
+#: The LU routines of :func:`solve_checked`, by address.
+_LU = (LAPACK["dgetrf"], LAPACK["dgecon"], LAPACK["dgetrs"])
 
 FloatArray = NDArray[np.float64]
 
@@ -29,15 +32,18 @@ class SingularError(MobileIKError):
 def solve_checked(matrix: FloatArray, rhs: FloatArray, what: str) -> FloatArray:
     """``matrix⁻¹ rhs``, raising :class:`SingularError` for an ill-conditioned matrix.
 
-    LAPACK's LU factorisation (``dgetrf``) and 1-norm condition estimate (``dgecon``):
-    a matrix whose estimated condition number exceeds :data:`SINGULAR_CONDITION`, or
-    with non-finite entries, is singular.
+    LAPACK's LU factorisation (``dgetrf``) and 1-norm condition estimate (``dgecon``),
+    called from compiled code (:func:`mobile_ik._lapack.checked_lu_solve`): a matrix whose
+    estimated condition number exceeds :data:`SINGULAR_CONDITION`, or with non-finite
+    entries, is singular.
     """
-    lu, piv, info = lapack.dgetrf(matrix)
-    if info > 0:
-        raise SingularError(what, float("inf"))
-    rcond, _ = lapack.dgecon(lu, lapack.dlange("1", matrix), norm="1")
+    solution, rcond = checked_lu_solve(*_LU, np.asarray(matrix, dtype=float), np.asarray(rhs, dtype=float))
+    check_condition(rcond, what)
+    return cast(FloatArray, solution)
+
+
+def check_condition(rcond: float, what: str) -> None:
+    """Raise :class:`SingularError` for a reciprocal condition estimate ``rcond`` (of
+    :func:`mobile_ik._lapack.checked_lu_solve`) beyond :data:`SINGULAR_CONDITION`."""
     if not rcond * SINGULAR_CONDITION > 1.0:
         raise SingularError(what, 1.0 / rcond if rcond > 0 else float("inf"))
-    solution, _ = lapack.dgetrs(lu, piv, rhs)
-    return cast(FloatArray, solution)

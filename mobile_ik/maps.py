@@ -38,12 +38,14 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from ._lapack import LAPACK, checked_lu_solve
 from .controls import FourierBasis
 from .errors import ProblemError, UnknownNameError
-from .linalg import solve_checked
+from .linalg import check_condition
 from .registry import Registry
 
 if TYPE_CHECKING:
@@ -467,23 +469,58 @@ class CouplingMap:
         s = self._s
         z = evaluation.z
         x = z[s:]
-        lam_jacobian = evaluation.J[:, :s]
         w = self.weight(x)[self._control_of]
         ratios = z[:s] * self.weight_derivative(x)[self._control_of] / w
-        base = rhs_h[:s] / w
-        rhs = rhs_task - lam_jacobian @ base
-        E = evaluation.D - (lam_jacobian * ratios) @ self._to_joints  # _reduced, over all joints
-        out = np.empty(z.size)
-        if self.held:
-            d_x = out[s:]
-            d_x[self._held] = rhs_h[s:]
-            rhs = rhs - evaluation.D[:, self._held] @ rhs_h[s:]
-            d_x[self._free] = solve_checked(E[:, self._free], rhs, "the matrix E of eq. (16)")
-        else:  # every joint is free
-            out[s:] = solve_checked(E, rhs, "the matrix E of eq. (16)")
-        out[:s] = base - ratios * out[self._coupled_at]
-        return out
+        out, rcond = _coupled_solve(
+            *_LU,
+            evaluation.J,
+            evaluation.D,
+            w,
+            ratios,
+            self._to_joints,
+            self._held,
+            self._free,
+            self._coupled_at,
+            np.asarray(rhs_h, dtype=float),
+            np.asarray(rhs_task, dtype=float),
+        )
+        check_condition(rcond, "the matrix E of eq. (16)")
+        return out  # type: ignore[no-any-return]
 
     def on_manifold(self, level: FloatArray, x: FloatArray) -> FloatArray:
         """``λ`` on the level set ``H = level`` at joints ``x``: ``λ^i = c_i / w(x_{j_i})``."""
         return level[: self._s] / self.weight(x)[self._control_of]
+
+
+#: The LU routines of the coupling maps' structured solve, by address.
+_LU = (LAPACK["dgetrf"], LAPACK["dgecon"], LAPACK["dgetrs"])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _coupled_solve(  # type: ignore[no-untyped-def]
+    dgetrf, dgecon, dgetrs, J, D, w, ratios, to_joints, held, free, coupled_at, rhs_h, rhs_task
+):
+    """:meth:`CouplingMap.structured_solve` in one compiled call, the same operations as NumPy
+    (BLAS products, LAPACK's LU): the step ``d`` and the reciprocal condition estimate of ``E``
+    over the free joints (0 where it is exactly singular)."""
+    s = w.size
+    lam_jacobian = np.ascontiguousarray(J[:, :s])
+    base = rhs_h[:s] / w
+    rhs = rhs_task - lam_jacobian @ base
+    E = D - (lam_jacobian * ratios) @ to_joints  # CouplingMap._reduced, over all joints
+    out = np.empty(J.shape[1])
+    d_x = out[s:]
+    if held.size:
+        held_rhs = rhs_h[s:]
+        for k in range(held.size):
+            d_x[held[k]] = held_rhs[k]
+        rhs = rhs - np.ascontiguousarray(D[:, held]) @ held_rhs
+        solution, rcond = checked_lu_solve(dgetrf, dgecon, dgetrs, np.ascontiguousarray(E[:, free]), rhs)
+        for k in range(free.size):
+            d_x[free[k]] = solution[k]
+    else:  # every joint is free
+        solution, rcond = checked_lu_solve(dgetrf, dgecon, dgetrs, E, rhs)
+        d_x[:] = solution
+    for c in range(s):
+        out[c] = base[c] - ratios[c] * out[coupled_at[c]]
+    return out, rcond

@@ -7,8 +7,8 @@ so that the iterates do not change:
 
 * products are BLAS calls, as NumPy's are (numba's ``@`` on float64 arrays calls the same
   OpenBLAS kernels);
-* factorisations are the LAPACK routines SciPy's wrappers call, found by their addresses in
-  :mod:`scipy.linalg.cython_lapack` and passed in as integers (:data:`LAPACK`);
+* factorisations are the LAPACK routines SciPy's wrappers call, by their addresses
+  (:mod:`mobile_ik._lapack`);
 * everything else is elementwise IEEE arithmetic (no fastmath).
 """
 
@@ -18,40 +18,8 @@ import math
 
 import numba
 import numpy as np
-from llvmlite import ir
-from numba import types
-from numba.core import cgutils
-from numba.extending import get_cython_function_address, intrinsic
 
-#: The LAPACK routines used here, by name: their addresses (integers, so that the compiled
-#: functions that take them are cached on disk; a ctypes function would not be).
-LAPACK = {
-    name: get_cython_function_address("scipy.linalg.cython_lapack", name) for name in ("dposv", "dgesv")
-}
-
-
-@intrinsic
-def _fortran(typingctx, address, arrays):  # type: ignore[no-untyped-def]
-    """Call the Fortran routine at ``address`` with the arrays' data pointers as its arguments
-    (every argument of a LAPACK routine is passed by reference: a scalar as a 1-entry array)."""
-    if not isinstance(address, types.Integer) or not isinstance(arrays, types.BaseTuple):
-        return None
-    if not all(isinstance(a, types.Array) for a in arrays):
-        raise numba.TypingError("a Fortran routine takes arrays (a scalar as a 1-entry array)")
-    sig = types.void(address, arrays)
-
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-        pointer = ir.IntType(8).as_pointer()
-        fnty = ir.FunctionType(ir.VoidType(), [pointer] * len(signature.args[1]))
-        fn = builder.inttoptr(args[0], fnty.as_pointer())
-        pointers = []
-        for i, ty in enumerate(signature.args[1]):
-            array = cgutils.create_struct_proxy(ty)(context, builder, value=builder.extract_value(args[1], i))
-            pointers.append(builder.bitcast(array.data, pointer))
-        builder.call(fn, pointers)
-        return context.get_dummy_value()
-
-    return sig, codegen
+from .._lapack import cholesky_solve, lu_solve
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -74,33 +42,6 @@ def pushed_out(z, d, lower, upper):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _cholesky_solve(dposv, matrix, rhs):  # type: ignore[no-untyped-def]
-    """``matrix⁻¹ rhs`` by LAPACK's ``dposv`` (upper triangle, as SciPy's wrapper), overwriting
-    ``matrix``; and whether it succeeded (``matrix`` positive definite)."""
-    n = np.array([matrix.shape[0]], dtype=np.int32)
-    one = np.ones(1, dtype=np.int32)
-    info = np.zeros(1, dtype=np.int32)
-    solution = rhs.copy()
-    factor = np.asfortranarray(matrix)
-    _fortran(dposv, (np.array([ord("U")], dtype=np.uint8), n, one, factor, n, solution, n, info))
-    return solution, info[0] == 0
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _lu_solve(dgesv, matrix, rhs):  # type: ignore[no-untyped-def]
-    """``matrix⁻¹ rhs`` by LAPACK's ``dgesv`` (LU with partial pivoting), and whether it succeeded
-    (``matrix`` not exactly singular)."""
-    n = np.array([matrix.shape[0]], dtype=np.int32)
-    one = np.ones(1, dtype=np.int32)
-    info = np.zeros(1, dtype=np.int32)
-    pivots = np.empty(matrix.shape[0], dtype=np.int32)
-    solution = rhs.copy()
-    factor = np.asfortranarray(matrix)
-    _fortran(dgesv, (n, one, factor, n, pivots, solution, n, info))
-    return solution, info[0] == 0
-
-
-@numba.njit(cache=True, error_model="numpy")
 def damped_least_squares(dposv, normal, J, e, z, lower, upper, mu, radius):  # type: ignore[no-untyped-def]
     """The damped least-squares step of :mod:`.pseudoinverse` at one iterate.
 
@@ -116,7 +57,7 @@ def damped_least_squares(dposv, normal, J, e, z, lower, upper, mu, radius):  # t
     damped = normal.copy()
     for i in range(damped.shape[0]):
         damped[i, i] += mu
-    w, solved = _cholesky_solve(dposv, damped, e)
+    w, solved = cholesky_solve(dposv, damped, e)
     d = -(J.T @ w)
     held = pushed_out(z, d, lower, upper)
     if solved and held.any():
@@ -124,7 +65,7 @@ def damped_least_squares(dposv, normal, J, e, z, lower, upper, mu, radius):  # t
         damped = free @ free.T
         for i in range(damped.shape[0]):
             damped[i, i] += mu
-        w, solved = _cholesky_solve(dposv, damped, e)
+        w, solved = cholesky_solve(dposv, damped, e)
         d = -(free.T @ w)
     length = largest_magnitude(d)
     clipped = length > radius
@@ -157,14 +98,14 @@ def least_drift_step(dgesv, normal, DH, J, h, e, z, lower, upper, mu):  # type: 
     rhs = np.empty(n + r)
     rhs[:n] = -(DH.T @ h)
     rhs[n:] = -e
-    solution, solved = _lu_solve(dgesv, kkt, rhs)
+    solution, solved = lu_solve(dgesv, kkt, rhs)
     held = pushed_out(z, solution[:n], lower, upper)
     if solved and held.any():  # the rows of d_k = 0: the columns then multiply zero
         for k in np.flatnonzero(held):
             kkt[k, :] = 0.0
             kkt[k, k] = 1.0
             rhs[k] = 0.0
-        solution, solved = _lu_solve(dgesv, kkt, rhs)
+        solution, solved = lu_solve(dgesv, kkt, rhs)
     d = solution[:n]
     linear = h + DH @ d
     return d, solved, largest_magnitude(solution[n:]), (linear @ linear) + mu * (d @ d)

@@ -39,10 +39,11 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from .._lapack import LAPACK
 from ..kinematics import Evaluation
 from ..results import Status
 from ._run import Run, StopError, largest_magnitude
-from ._steps import LAPACK, least_drift_step
+from ._steps import least_drift_step
 from .newton import REPEATABLE_DRIFT, newton
 from .pseudoinverse import pseudoinverse
 

@@ -14,10 +14,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from .._lapack import LAPACK
 from ..kinematics import Evaluation
 from ..results import Status
 from ._run import Run, StopError, largest_magnitude
-from ._steps import LAPACK, damped_least_squares
+from ._steps import damped_least_squares
 
 if TYPE_CHECKING:
     from . import SolverSettings
