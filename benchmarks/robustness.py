@@ -1,7 +1,8 @@
 """Seeded robustness benchmark: every algorithm on random reachable problems.
 
-Run as ``python benchmarks/robustness.py [--count N] [--seed S] [--algorithms a,b] [--json OUT.json]``
-(defaults: 200 problems, seed 2026, every algorithm in :data:`mobile_ik.ALGORITHMS`).
+Run as ``python benchmarks/robustness.py [--count N] [--seed S] [--algorithms a,b] [--repeat K]
+[--json OUT.json]`` (defaults: 200 problems, seed 2026, every algorithm in
+:data:`mobile_ik.ALGORITHMS`, 3 runs of every solve).
 
 The problems (:func:`random_problems`): a car (``length`` = 1) or a unicycle carrying the RTR
 or the RRR arm (``urdf/``), 0 to 2 harmonics per control, a random start pose (x, y in
@@ -16,9 +17,10 @@ result is re-checked by :func:`mobile_ik.verify` (every result with ``--verify-a
 succeeds when it converged and its verified error is at most 1e-9; a *false convergence* is a
 converged status whose verified error is larger (it should never happen).  The table gives,
 per algorithm, the success rate, the successes that are repeatable (final drift
-``‖H(z) − H(z0)‖∞`` ≤ 1e-9), false convergences, median and p90 solve time (``result.seconds``)
-and iterations over all solves, the median final drift over the successes, and the failures
-by status.  A second table gives the successes, the repeatable ones, the median time and the
+``‖H(z) − H(z0)‖∞`` ≤ 1e-9), false convergences, median and p90 solve time (``result.seconds``,
+the least of the runs: they must agree bit for bit, the spread is the machine's) and
+iterations over all solves, the median final drift over the successes, and the failures by
+status.  A second table gives the successes, the repeatable ones, the median time and the
 median final drift on the "Fig. 2-size" subset (car, RTR arm, harmonics (0, 0)).
 Nothing is asserted on wall-clock times.
 """
@@ -54,6 +56,8 @@ MAX_HARMONICS = 2
 
 DEFAULT_COUNT = 200
 DEFAULT_SEED = 2026
+#: Runs of every solve; its time is the least (the results must be identical, bit for bit).
+DEFAULT_REPEAT = 3
 #: A converged solve succeeds when its independently verified error is at most this.
 SUCCESS_ERROR = 1e-9
 #: Draws of one case before the generator gives up (a refused start is redrawn).
@@ -258,18 +262,29 @@ def final_drift(result: mi.Result) -> float:
     return float(drift)
 
 
-def solve_case(case: Case, algorithm: str, *, verify_all: bool = False) -> Outcome:
+def solve_case(case: Case, algorithm: str, *, verify_all: bool = False, repeat: int = 1) -> Outcome:
     """Solve one case with the algorithm's defaults and verify the result.
 
+    The solve is run ``repeat`` times and timed by the least ``result.seconds`` (the machine's
+    noise only adds time); every repeat must give the first one's iterates bit for bit.
     Only a converged result is verified unless ``verify_all``: the verified error of any
     other enters no count, and re-integrating a diverged iterate (λ of 1e4 to 1e5) at the
     verification accuracy takes seconds to tens of seconds.
+
+    Raises:
+        RuntimeError: a repeat of the solve gave other iterates than the first.
     """
     try:
         result = mi.solve(case.problem, algorithm=algorithm)
     except mi.MobileIKError as exc:
         nan = math.nan
         return Outcome(case.label, f"refused: {type(exc).__name__}", None, nan, nan, 0, nan, False, str(exc))
+    seconds = result.seconds
+    for _ in range(repeat - 1):
+        again = mi.solve(case.problem, algorithm=algorithm)
+        if not (again.iterations == result.iterations and np.array_equal(again.iterates, result.iterates)):
+            raise RuntimeError(f"{algorithm} on {case.label}: a repeated solve gave other iterates")
+        seconds = min(seconds, again.seconds)
     if verify_all or result.converged:
         result = mi.verify(result)
     verified = math.nan if result.verified_error is None else float(result.verified_error)
@@ -278,7 +293,7 @@ def solve_case(case: Case, algorithm: str, *, verify_all: bool = False) -> Outco
         result.status.value,
         result,
         verified,
-        float(result.seconds),
+        float(seconds),
         int(result.iterations),
         final_drift(result),
         bool(result.repeatable),
@@ -290,10 +305,10 @@ def solve_case(case: Case, algorithm: str, *, verify_all: bool = False) -> Outco
 _WORK: list[Case] = []
 
 
-def _solve_detached(job: tuple[int, str, bool]) -> Outcome:
+def _solve_detached(job: tuple[int, str, bool, int]) -> Outcome:
     """:func:`solve_case` in a worker process; the Result (Pinocchio objects) stays there."""
-    index, algorithm, verify_all = job
-    return replace(solve_case(_WORK[index], algorithm, verify_all=verify_all), result=None)
+    index, algorithm, verify_all, repeat = job
+    return replace(solve_case(_WORK[index], algorithm, verify_all=verify_all, repeat=repeat), result=None)
 
 
 def run(
@@ -302,8 +317,10 @@ def run(
     *,
     verify_all: bool = False,
     jobs: int = 1,
+    repeat: int = 1,
 ) -> dict[str, Summary]:
-    """Every algorithm (default: :data:`mobile_ik.ALGORITHMS`, read now) on every case.
+    """Every algorithm (default: :data:`mobile_ik.ALGORITHMS`, read now) on every case, each
+    solve run ``repeat`` times (:func:`solve_case`).
 
     With ``jobs`` > 1 the solves are spread over that many forked processes (shorter wall
     time, each solve still timed alone by ``result.seconds``, but the outcomes carry no
@@ -315,11 +332,13 @@ def run(
         raise ValueError(f"unknown algorithm(s) {', '.join(unknown)}; available: {', '.join(mi.ALGORITHMS)}")
     if jobs <= 1:
         return {
-            name: Summary(name, [solve_case(case, name, verify_all=verify_all) for case in cases])
+            name: Summary(
+                name, [solve_case(case, name, verify_all=verify_all, repeat=repeat) for case in cases]
+            )
             for name in names
         }
     _WORK[:] = cases
-    work = [(i, name, verify_all) for name in names for i in range(len(cases))]
+    work = [(i, name, verify_all, repeat) for name in names for i in range(len(cases))]
     try:
         with multiprocessing.get_context("fork").Pool(jobs) as pool:
             outcomes = pool.map(_solve_detached, work, chunksize=1)
@@ -426,11 +445,14 @@ def fig2_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def description(count: int, seed: int, wall: float, jobs: int = 1) -> str:
+def description(count: int, seed: int, wall: float, jobs: int = 1, repeat: int = 1) -> str:
     """One line: the machine and the problem set."""
+    timing = (
+        f"each solve timed as the least of {repeat} identical runs" if repeat > 1 else "each solve run once"
+    )
     return (
         f"{count} random reachable problems, seed {seed} (car/unicycle × RTR/RRR, harmonics 0–2, "
-        f"default settings, success = converged and verified error ≤ {SUCCESS_ERROR:g}); "
+        f"default settings, success = converged and verified error ≤ {SUCCESS_ERROR:g}; {timing}); "
         f"{host.machine()} {host.processor() or host.system()}, {os.cpu_count()} CPUs, Python "
         f"{host.python_version()}, NumPy {np.__version__}, mobile_ik {mi.__version__}; "
         f"wall {wall:.1f} s with {jobs} process(es)"
@@ -493,7 +515,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--jobs", type=int, default=1, help="solve in this many processes (default 1: timings undisturbed)"
     )
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=DEFAULT_REPEAT,
+        help=f"run every solve this many times, timed by the least (default {DEFAULT_REPEAT})",
+    )
     args = parser.parse_args(argv)
+    if args.repeat < 1:
+        parser.error(f"--repeat: must be at least 1, got {args.repeat}")
     algorithms = (
         None if args.algorithms is None else [a.strip() for a in args.algorithms.split(",") if a.strip()]
     )
@@ -504,14 +534,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name in names:  # one at a time, each one's wall time on stderr
         began = time.perf_counter()
         try:
-            summaries.update(run(cases, [name], verify_all=args.verify_all, jobs=args.jobs))
+            summaries.update(
+                run(cases, [name], verify_all=args.verify_all, jobs=args.jobs, repeat=args.repeat)
+            )
         except ValueError as exc:
             parser.error(str(exc))
         print(f"{name}: {len(cases)} solves in {time.perf_counter() - began:.1f} s", file=sys.stderr)
     wall = time.perf_counter() - start
     print(table(summaries))
     print()
-    print(description(len(cases), args.seed, wall, args.jobs))
+    print(description(len(cases), args.seed, wall, args.jobs, args.repeat))
     print()
     print("Fig. 2-size subset (car, RTR arm, harmonics (0, 0)):")
     print()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import sys
 from pathlib import Path
@@ -97,6 +98,30 @@ def test_a_discrete_run_counts_every_problem_once(cases) -> None:  # type: ignor
     assert rb.table(summaries).count("\n") == 2  # header, rule, one row
     for outcome, result in zip(summary.outcomes, results, strict=True):
         assert result is not None and outcome.repeatable == result.repeatable
+
+
+def test_repeated_solves_are_identical_and_timed_by_the_least(cases, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    once = rb.solve_case(cases[0], "auto")
+    seconds = iter([0.004, 0.002, 0.003])  # the three runs' result.seconds, in order
+    real_solve = mi.solve
+
+    def timed(*args, **kwargs):  # type: ignore[no-untyped-def]
+        return dataclasses.replace(real_solve(*args, **kwargs), seconds=next(seconds))
+
+    monkeypatch.setattr(mi, "solve", timed)
+    thrice = rb.solve_case(cases[0], "auto", repeat=3)
+    assert thrice.seconds == 0.002
+    assert (thrice.status, thrice.iterations, thrice.verified_error) == (
+        once.status,
+        once.iterations,
+        once.verified_error,
+    )
+    # a repeat that differs is reported, not averaged away
+    first = real_solve(cases[0].problem, algorithm="auto")
+    runs = iter([first, dataclasses.replace(first, iterations=first.iterations + 1)])
+    monkeypatch.setattr(mi, "solve", lambda *a, **k: next(runs))
+    with pytest.raises(RuntimeError, match="a repeated solve gave other iterates"):
+        rb.solve_case(cases[0], "auto", repeat=2)
 
 
 def test_unknown_algorithms_are_refused(cases) -> None:  # type: ignore[no-untyped-def]
