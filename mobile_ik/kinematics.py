@@ -6,8 +6,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -158,9 +157,11 @@ class MobileManipulator:
         return self.tool_poses(qs, x)[1]
 
 
-@dataclass(frozen=True, slots=True)
-class Evaluation:
+class Evaluation(NamedTuple):
     """Everything one evaluation at ``z = (λ, x)`` computed; nothing recomputes it.
+
+    Immutable, its arrays read-only (:meth:`Kinematics.evaluate` makes them so); a named tuple
+    rather than a dataclass because one is built per evaluation of ``K`` (about 2 µs less).
 
     Attributes:
         z: the endogenous configuration ``(λ, x)``.
@@ -189,11 +190,6 @@ class Evaluation:
     steps: int
     rotation: FloatArray
     extremes: FloatArray
-
-    def __post_init__(self) -> None:
-        for array in (self.z, self.y, self.e, self.J, self.q_final, self.S, self.C, self.D, self.rotation):
-            array.setflags(write=False)
-        self.extremes.setflags(write=False)
 
 
 class Kinematics:
@@ -347,10 +343,13 @@ class Kinematics:
             self._mount, state, self._platform_prm, self._offset, rotation, local, jac, R, y, C, D, J
         )
         e, change = self.task.linearised(R, y)
+        if change is not None:
+            C, D, J = change @ C, change @ D, change @ J
+        # read-only: the views made below share their bases' flag
+        for array in (z, state, R, y, e, C, D, J, extremes):
+            array.setflags(write=False)
         if change is None:
             C, D = C[:3], D[:3]
-        else:
-            C, D, J = change @ C, change @ D, change @ J
         return Evaluation(
             z=z,
             y=y,
