@@ -481,8 +481,10 @@ class CouplingMap:
             self._held,
             self._free,
             self._coupled_at,
-            np.asarray(rhs_h, dtype=float),
-            np.asarray(rhs_task, dtype=float),
+            # copies: writable whatever the caller's are (a read-only array is another type to
+            # numba, and so another compilation to load)
+            np.array(rhs_h, dtype=float),
+            np.array(rhs_task, dtype=float),
         )
         check_condition(rcond, "the matrix E of eq. (16)")
         return out  # type: ignore[no-any-return]

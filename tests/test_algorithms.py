@@ -376,3 +376,52 @@ def test_enforced_limits_project_like_clip() -> None:
     assert not _steps.pushed_out(problem.z0, push, *run.limits()).any()
     with pytest.raises(StopError, match="non-finite"):
         run.evaluate(np.r_[np.nan, problem.z0[1:]])
+
+
+_NOTHING_LOADS_WHILE_TIMED = """
+import sys
+from numba.core.registry import CPUDispatcher
+import mobile_ik as mi
+from mobile_ik import algorithms
+
+def signatures():
+    return {
+        f"{name}.{attr}": len(value.signatures)
+        for name, module in list(sys.modules.items()) if name.startswith("mobile_ik")
+        for attr, value in vars(module).items() if isinstance(value, CPUDispatcher)
+    }
+
+prepared = algorithms._prepare
+def spy(algorithm, run, start):
+    prepared(algorithm, run, start)
+    spy.before = signatures()
+algorithms._prepare = spy
+for path, algorithm in [(sys.argv[1], "auto"), (sys.argv[1], "discrete"), (sys.argv[1], "newton"),
+                        (sys.argv[1], "pseudoinverse"), (sys.argv[2], "auto")]:
+    problem, _ = mi.load_problem(path)
+    mi.solve(problem, algorithm=algorithm)
+    grown = {k: v for k, v in signatures().items() if v != spy.before.get(k, 0)}
+    assert not grown, (algorithm, grown)
+print("ok")
+"""
+
+
+def test_the_compiled_steps_are_loaded_before_a_solve_is_timed() -> None:
+    """In a fresh process, no compiled function gains a specialisation during the timed part
+    of a solve (numba's loading of one takes milliseconds: it would be in ``seconds``)."""
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            _NOTHING_LOADS_WHILE_TIMED,
+            str(EXAMPLES / "paper_fig2.toml"),
+            str(EXAMPLES / "ur5_car_pose.toml"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-2000:]

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from ..engine import SingularError
 from ..errors import ProblemError
-from ..kinematics import DEFAULT_ATOL, DEFAULT_RTOL, IntegrationError
+from ..kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Evaluation, IntegrationError
 from ..limits import joint_violations, violations, wrapped
 from ..maps import InvariantManifold, Projection
 from ..problem import Problem
@@ -40,8 +40,10 @@ from ..results import Result, Status
 from ..validate import number, whole_number
 from ._run import KEPT_ITERATES, Progress, Run, StopError
 from .auto import auto
+from .auto import prepare as prepare_auto
 from .newton import REPEATABLE_DRIFT, newton
-from .paper import continuous, discrete, reduced
+from .paper import continuous, discrete, prepare_reduced, reduced
+from .pseudoinverse import prepare as prepare_pseudoinverse
 from .pseudoinverse import pseudoinverse
 
 __all__ = [
@@ -86,6 +88,10 @@ class Algorithm:
         uses_map: it steps by the map (iterates must stay in the map's domain).
         bounded: it can keep its iterates within the joint limits (``[arm] limits =
             "enforce"``, its default); the others only check them.
+        prepare: ``prepare(state, start)``, called with the start's evaluation before the solve
+            is timed: one discarded step of the compiled linear algebra the algorithm calls,
+            so that numba's loading of it (tens of milliseconds, once per process and kind of
+            problem) is not in :attr:`mobile_ik.Result.seconds`.
     """
 
     run: Callable[[Run, SolverSettings], tuple[Status, str]]
@@ -94,15 +100,18 @@ class Algorithm:
     flow: bool = False
     uses_map: bool = True
     bounded: bool = False
+    prepare: Callable[[Run, Evaluation], None] | None = Run.prepare_extended_solve
 
 
 _ALGORITHMS = {
-    "auto": Algorithm(auto, bounded=True),
+    "auto": Algorithm(auto, bounded=True, prepare=prepare_auto),
     "newton": Algorithm(newton, bounded=True),
-    "pseudoinverse": Algorithm(pseudoinverse, uses_map=False, bounded=True),
+    "pseudoinverse": Algorithm(pseudoinverse, uses_map=False, bounded=True, prepare=prepare_pseudoinverse),
     "discrete": Algorithm(discrete, frozenset({"gamma", "projection"})),
     "continuous": Algorithm(continuous, frozenset({"gamma"}), flow=True),
-    "reduced": Algorithm(reduced, frozenset({"gamma"}), (InvariantManifold,), flow=True),
+    "reduced": Algorithm(
+        reduced, frozenset({"gamma"}), (InvariantManifold,), flow=True, prepare=prepare_reduced
+    ),
 }
 #: Names of the algorithms :func:`solve` runs (``[solver] algorithm``), the default first.
 ALGORITHMS = tuple(_ALGORITHMS)
@@ -308,7 +317,8 @@ def solve(
         lower[s:], upper[s:] = problem.arm.lower, problem.arm.upper
         run.box = (lower, upper)
     try:  # also loads the compiled kernel outside the timed solve
-        kin.max_steps = min(kin.max_steps, max(MIN_STEP_BOUND, STEP_GROWTH * kin.evaluate(problem.z0).steps))
+        start_evaluation = kin.evaluate(problem.z0)
+        kin.max_steps = min(kin.max_steps, max(MIN_STEP_BOUND, STEP_GROWTH * start_evaluation.steps))
     except IntegrationError as exc:
         raise ProblemError(
             f"the initial configuration cannot be integrated ({exc})",
@@ -316,6 +326,7 @@ def solve(
             value=problem.lambda0.tolist(),
             source=problem.source,
         ) from None
+    _prepare(algorithm, run, start_evaluation)
     start = time.perf_counter()
     try:
         status, message = algorithm.run(run, settings)
@@ -355,6 +366,21 @@ def solve(
         limits=found,
         limits_mode=mode,
     )
+
+
+#: The kinds of solve whose compiled steps are loaded in this process (see :func:`_prepare`).
+_PREPARED: set[tuple[Any, ...]] = set()
+
+
+def _prepare(algorithm: Algorithm, run: Run, start: Evaluation) -> None:
+    """:attr:`Algorithm.prepare`, once per process for each kind of solve: the algorithm, the
+    map's class, the task's size and whether joint limits bound the iterates (what decides the
+    types, and so the compiled code, of the steps)."""
+    kind = (algorithm, type(run.hmap), run.problem.task.r, run.box is None)
+    if algorithm.prepare is None or kind in _PREPARED:
+        return
+    algorithm.prepare(run, start)
+    _PREPARED.add(kind)
 
 
 def _reported_joints(problem: Problem, z: FloatArray) -> FloatArray:

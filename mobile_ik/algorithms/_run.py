@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..engine import ExtendedSolver, solver_for
+from ..engine import ExtendedSolver, SingularError, solver_for
 from ..kinematics import Evaluation, IntegrationError, Kinematics
 from ..maps import AugmentingMap, Domain
 from ..problem import Problem
@@ -117,6 +117,14 @@ class Run:
             bounds = self.box or (np.full(dim, -np.inf), np.full(dim, np.inf))
             self._limits = (self.box, bounds)
         return self._limits[1]
+
+    def prepare_extended_solve(self, evaluation: Evaluation) -> None:
+        """Solve ``J̄ d = (0, e)`` once at ``evaluation``, the result discarded: it loads the
+        compiled solve (numba's cached code) before a solve is timed (:class:`Algorithm`)."""
+        try:
+            self.solve_extended(evaluation, np.zeros(self.level.size), evaluation.e)
+        except SingularError:
+            pass
 
     def h_residual(self, z: FloatArray) -> FloatArray:
         """``H(z) − level``."""

@@ -45,6 +45,7 @@ from ..results import Status
 from ._run import Run, StopError, largest_magnitude
 from ._steps import least_drift_step
 from .newton import REPEATABLE_DRIFT, newton
+from .pseudoinverse import prepare as prepare_pseudoinverse
 from .pseudoinverse import pseudoinverse
 
 if TYPE_CHECKING:
@@ -102,6 +103,14 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     drift = run.drift[-1]
     kind = "repeatable" if drift <= REPEATABLE_DRIFT else "not repeatable"
     return Status.CONVERGED, f"converged with the least drift found, {drift:.3g} ({kind})"
+
+
+def prepare(run: Run, evaluation: Evaluation) -> None:
+    """One step of each phase's compiled linear algebra at ``evaluation``, discarded: it loads
+    them before the solve is timed (:attr:`mobile_ik.algorithms.Algorithm.prepare`)."""
+    run.prepare_extended_solve(evaluation)
+    prepare_pseudoinverse(run, evaluation)
+    _Linearisation(run, evaluation, run.h_residual(evaluation.z), evaluation.e).step(1.0)
 
 
 def _phase(run: Run, settings: SolverSettings, algorithm: Phase) -> tuple[Status, str]:

@@ -87,6 +87,17 @@ def reduced(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     return iterate(run, settings, step)
 
 
+def prepare_reduced(run: Run, evaluation: Evaluation) -> None:
+    """One solve of eq. (17)'s system at ``evaluation``, discarded: it loads the compiled LU
+    before the solve is timed (:attr:`mobile_ik.algorithms.Algorithm.prepare`)."""
+    hmap = run.hmap
+    assert isinstance(hmap, InvariantManifold)
+    try:
+        solve_checked(hmap.reduced_matrix(evaluation), evaluation.e, "the matrix E of eq. (17)")
+    except SingularError:
+        pass
+
+
 def continuous(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     """The flow ``dz/dθ = −γ J^{E#} e`` (eqs. 15/16) by SciPy's RK45, one accepted step an iteration.
 

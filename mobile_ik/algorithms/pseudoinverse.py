@@ -110,6 +110,13 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     return Status.MAX_ITERATIONS, f"error {err:.3g} after {run.iterations - first} iterations"
 
 
+def prepare(run: Run, evaluation: Evaluation) -> None:
+    """One damped least-squares step at ``evaluation``, discarded: it loads the compiled step
+    before the solve is timed (:attr:`mobile_ik.algorithms.Algorithm.prepare`)."""
+    J = evaluation.J
+    damped_least_squares(LAPACK["dposv"], J @ J.T, J, evaluation.e, evaluation.z, *run.limits(), 1.0, 1.0)
+
+
 def _scale(normal: FloatArray) -> float:
     """The largest diagonal entry of ``J Jᵀ``, the scale of μ."""
     return largest_magnitude(normal.diagonal())  # its entries are ≥ 0
