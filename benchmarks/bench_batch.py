@@ -8,11 +8,11 @@ the default algorithm ``auto``.  Each target is the tool position ``K(z')`` of a
 perturbation ``z' = z* + δ`` of the solved configuration ``z*`` of the paper's target
 (``δ`` uniform in ±0.05 per entry), so every target is reachable and near the paper's.
 
-Timed: the local path with 1 worker (serial, in this process) and with 2 worker processes
-(each call starts its pool: process start-up and the kernels' loading are in the figure),
-and the Dask path on a ``LocalCluster(n_workers=2, processes=True)`` against the same
-2-worker local path (the cluster is started and warmed up outside the timing, so its
-start-up is not in the figure; "cold" is its first batch).  Results of every path are
+Timed: the local path with 1 worker (serial, in this process) and with 2 worker processes,
+"cold" (the call starts them: process start-up and the kernels' loading are in the figure)
+and "warm" (a second call, on the processes the first one kept), and the Dask path on a
+``LocalCluster(n_workers=2, processes=True)`` (started outside the timing; "cold" is its
+first batch) against the warm 2-worker local path.  Results of every path are
 checked equal, bit for bit, to the serial ones.  The issue's targets are printed next to
 the figures; nothing is asserted on times.
 """
@@ -76,11 +76,15 @@ def main() -> None:
     median_ms = 1e3 * statistics.median(r.seconds for r in serial)
     rate1 = n / serial_s
     rows.append(("local, 1 worker (serial)", serial_s, f"{rate1:.0f}", "≥ 1,500 solves/s"))
-    two_s, two = timed(problem, targets, workers=2)
+    mi.batch.shutdown_workers()  # the first call below starts its workers
+    first_s, first = timed(problem, targets, workers=2)
+    rows.append(("local, 2 workers, cold", first_s, f"{n / first_s:.0f}", ""))
+    two_s, two = timed(problem, targets, workers=2)  # on the processes the first call kept
     rate2 = n / two_s
-    rows.append(("local, 2 workers", two_s, f"{rate2:.0f}", "≥ 1,500 solves/s"))
-    rows.append(("  ratio 2 workers / 1", float("nan"), f"{rate2 / rate1:.2f}×", "≥ 1.8×"))
-    checks = {"2 workers": same_bits(two, serial)}
+    rows.append(("local, 2 workers, warm", two_s, f"{rate2:.0f}", "≥ 1,500 solves/s"))
+    rows.append(("  ratio 2 workers (warm) / 1", float("nan"), f"{rate2 / rate1:.2f}×", "≥ 1.8×"))
+    mi.batch.shutdown_workers()
+    checks = {"2 workers": same_bits(first, serial) and same_bits(two, serial)}
 
     if not args.no_dask:
         from distributed import Client, LocalCluster
@@ -97,7 +101,9 @@ def main() -> None:
         rows.append(("Dask LocalCluster(2), cold", cold_s, f"{n / cold_s:.0f}", ""))
         rows.append(("Dask LocalCluster(2), warm", warm_s, f"{n / warm_s:.0f}", ""))
         gap = (n / warm_s) / rate2 - 1
-        rows.append(("  Dask warm vs local 2 workers", float("nan"), f"{100 * gap:+.1f} %", "within 15 %"))
+        rows.append(
+            ("  Dask warm vs local 2 workers warm", float("nan"), f"{100 * gap:+.1f} %", "within 15 %")
+        )
 
     print(
         f"{n} Fig. 2-size targets (seed {args.seed}), algorithm auto: {converged} converged, "

@@ -4,14 +4,17 @@
 processes, or on a Dask cluster, and returns the results in input order, equal bit for
 bit to the serial ones (same iterates, same iterations).
 
-Work is shipped in chunks of inputs.  Problems are not sent with every chunk: the
+Work is shipped in chunks of inputs.  Problems are not sent whole with every input: the
 problems of a batch share a few *bases* (platform, arm, controls, mount, task orientation
-and map: :meth:`Problem.structure`), which each worker receives once, pickled (a local
-pool's initializer, a Dask broadcast); an input is then only its arrays ``q0``, ``x0``,
-``lambda0`` and ``target``.
+and map: :meth:`Problem.structure`), pickled once per batch and unpickled once per worker
+(a local worker at its first chunk of the batch, a Dask broadcast); an input is then only
+its arrays ``q0``, ``x0``, ``lambda0`` and ``target``.
 
-A local worker process that dies mid-batch (killed, out of memory, a crash in compiled
-code) breaks the pool.  The chunks it had finished are kept; the chunks it was solving are
+The local worker processes stay up after a call, for the next one with as many workers
+(:data:`POOL_IDLE_SECONDS` unused; :func:`shutdown_workers` stops them at once): starting
+them, with Python, Pinocchio and the compiled kernels, costs about a second.  A local
+worker process that dies mid-batch (killed, out of memory, a crash in compiled code)
+breaks the pool.  The chunks it had finished are kept; the chunks it was solving are
 reported by a :class:`WorkerLostWarning` and retried once, each alone in a fresh
 one-process pool, and the chunks that had not started are resubmitted.  A chunk that
 kills its worker again raises :class:`WorkerLostError`, which names its inputs and
@@ -27,13 +30,16 @@ from __future__ import annotations
 
 import math
 import os
+import pickle
+import threading
+import uuid
 import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import fields
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -49,6 +55,7 @@ __all__ = [
     "WorkerLostWarning",
     "flat_record",
     "read_rows",
+    "shutdown_workers",
     "solve_many",
     "write_parquet",
 ]
@@ -62,6 +69,12 @@ BatchProgress = Callable[[int, int], None]
 #: per-task overhead stays small), and the largest chunk.
 CHUNKS_PER_WORKER = 4
 MAX_CHUNK = 64
+#: The largest chunk of a Dask task: each costs milliseconds of scheduling, transfer and, in
+#: the worker, hand-overs of the GIL between the solving thread and the event loop (64-input
+#: chunks made a batch 11 % slower than 256-input ones on a LocalCluster of two).
+MAX_DASK_CHUNK = 256
+#: Seconds the local worker processes of a call stay up, unused, for the next call.
+POOL_IDLE_SECONDS = 60.0
 #: Seconds to wait for a Dask scheduler before giving up.
 CONNECT_TIMEOUT = 5.0
 
@@ -99,12 +112,11 @@ _Item = tuple[int, int, FloatArray, FloatArray, FloatArray, FloatArray]
 #: What a worker sends back for one input: the fields of its result but the problem and settings.
 _Payload = dict[str, Any]
 
-# The state of a local worker process (set by _init_worker).
-_bases: list[Problem] = []
-_settings: SolverSettings | None = None
-_verify = False
+# The state of a local worker process: the queue it reports started chunks on (set by
+# _init_worker) and the bases of the batch it last worked for (see _run_chunk).
 _started: Any = None
-_hook: Callable[[list[int]], None] | None = None
+_batch: str | None = None
+_bases: list[Problem] = []
 
 
 def _structure(problem: Problem) -> tuple[Any, ...]:
@@ -121,30 +133,42 @@ def _solve_item(base: Problem, item: _Item, settings: SolverSettings, check: boo
     return {name: getattr(result, name) for name in _RESULT_FIELDS}
 
 
-def _init_worker(
-    bases: list[Problem], settings: SolverSettings, check: bool, started: Any, hook: Any
-) -> None:
-    """A local worker's initializer: the bases, once."""
-    global _bases, _settings, _verify, _started, _hook
-    _bases = bases
-    _settings, _verify, _started, _hook = settings, check, started, hook
+class _Job(NamedTuple):
+    """What every chunk of one local batch carries: the batch's token, its bases pickled once
+    (a worker unpickles them at its first chunk of the batch), the settings and the test hook."""
+
+    token: str
+    bases: bytes
+    settings: SolverSettings
+    check: bool
+    hook: Callable[[list[int]], None] | None
 
 
-def _run_chunk(number: int, items: list[_Item]) -> list[_Payload]:
+def _init_worker(started: Any) -> None:
+    """A local worker's initializer: the queue it reports each chunk's start on."""
+    global _started
+    _started = started
+
+
+def _run_chunk(job: _Job, number: int, items: list[_Item]) -> list[_Payload]:
     """Solve one chunk in a local worker (after :func:`_init_worker`)."""
-    assert _settings is not None
-    if _started is not None:
-        _started.put(number)  # SimpleQueue: written before the solves start
-    if _hook is not None:
-        _hook([item[1] for item in items])
-    return [_solve_item(_bases[item[0]], item, _settings, _verify) for item in items]
+    global _batch, _bases
+    if _batch != job.token:  # the first chunk of a batch in this worker: its bases, once
+        _bases, _batch = pickle.loads(job.bases), job.token
+    _started.put((job.token, number))  # SimpleQueue: written before the solves start
+    if job.hook is not None:
+        job.hook([item[1] for item in items])
+    return [_solve_item(_bases[item[0]], item, job.settings, job.check) for item in items]
 
 
-def _run_dask_chunk(
-    bases: list[Problem], settings: SolverSettings, check: bool, items: list[_Item]
-) -> list[_Payload]:
-    """Solve one chunk on a Dask worker (the bases are the broadcast ones, held by the worker)."""
-    return [_solve_item(bases[item[0]], item, settings, check) for item in items]
+def _run_dask_chunk(bases: list[Problem], settings: SolverSettings, check: bool, items: bytes) -> bytes:
+    """Solve one chunk on a Dask worker (the bases are the broadcast ones, held by the worker).
+
+    The chunk's inputs and its payloads travel pickled, one ``bytes`` object each way: Dask
+    would serialise each of their small arrays as a frame of its own (30 % of the batch's time).
+    """
+    payloads = [_solve_item(bases[item[0]], item, settings, check) for item in pickle.loads(items)]
+    return pickle.dumps(payloads, protocol=pickle.HIGHEST_PROTOCOL)
 
 
 def solve_many(
@@ -290,8 +314,8 @@ def _items(problems: list[Problem]) -> tuple[list[Problem], list[_Item]]:
     return bases, items
 
 
-def _chunks(items: list[_Item], workers: int) -> list[list[_Item]]:
-    size = max(1, min(MAX_CHUNK, math.ceil(len(items) / (workers * CHUNKS_PER_WORKER))))
+def _chunks(items: list[_Item], workers: int, largest: int = MAX_CHUNK) -> list[list[_Item]]:
+    size = max(1, min(largest, math.ceil(len(items) / (workers * CHUNKS_PER_WORKER))))
     return [items[i : i + size] for i in range(0, len(items), size)]
 
 
@@ -320,25 +344,24 @@ def _run_local(
 ) -> tuple[list[_Payload | None], list[int]]:
     """The chunks on local process pools; a chunk whose worker died is retried once, alone.
 
+    The first round runs on the kept pool of ``workers`` processes (:class:`_Pool`), the
+    retries each on a fresh one-process pool.
+
     Returns:
         The payloads in input order (None where lost) and the lost inputs.
     """
-    import multiprocessing
-
     chunks = _chunks(items, workers)
+    job = _Job(uuid.uuid4().hex, pickle.dumps(bases), settings, check, _chunk_hook)
     out: list[_Payload | None] = [None] * len(items)
     done = [0]
     attempts = [0] * len(chunks)
     normal, alone, failed = list(range(len(chunks))), list[int](), list[int]()
-    context = multiprocessing.get_context("spawn")
     while normal or alone:
         if normal:  # everything not yet suspected, on a pool of the full width
-            batch, width, normal = normal, min(workers, len(normal)), []
+            batch, width, normal, kept = normal, min(workers, len(normal)), [], True
         else:  # one suspect at a time: if the pool breaks, that chunk did it
-            batch, width, alone = alone[:1], 1, alone[1:]
-        began, waiting = _pool_round(
-            context, width, batch, chunks, bases, settings, check, out, done, progress
-        )
+            batch, width, alone, kept = alone[:1], 1, alone[1:], False
+        began, waiting = _pool_round(width, kept, job, batch, chunks, out, done, progress)
         if not began:  # died before any chunk began (in the initializer): all suspected
             began, waiting = waiting, []
         normal.extend(waiting)
@@ -358,34 +381,32 @@ def _run_local(
 
 
 def _pool_round(
-    context: Any,
     width: int,
+    kept: bool,
+    job: _Job,
     batch: list[int],
     chunks: list[list[_Item]],
-    bases: list[Problem],
-    settings: SolverSettings,
-    check: bool,
     out: list[_Payload | None],
     done: list[int],
     progress: BatchProgress | None,
 ) -> tuple[list[int], list[int]]:
-    """Run ``batch`` (chunk numbers) on a fresh pool of ``width`` processes, filling ``out``.
+    """Run ``batch`` (chunk numbers) on a pool of ``width`` processes, filling ``out``: the kept
+    pool (``kept``, :func:`_take_pool`) or a fresh one.
 
     Returns:
         The chunks lost to a broken pool: those a worker had started, those still waiting.
     """
-    started = context.SimpleQueue()
-    pool = ProcessPoolExecutor(
-        width,
-        mp_context=context,
-        initializer=_init_worker,
-        initargs=(bases, settings, check, started, _chunk_hook),
-    )
+    pool = _take_pool(width) if kept else _Pool(width)
     futures: dict[Future[list[_Payload]], int] = {}
     finished: set[int] = set()
     broken = False
     try:
-        futures = {pool.submit(_run_chunk, c, chunks[c]): c for c in batch}
+        try:
+            futures = {pool.executor.submit(_run_chunk, job, c, chunks[c]): c for c in batch}
+        except BrokenProcessPool:  # a kept pool whose worker died while it waited: a fresh one
+            pool.close()
+            pool = _Pool(width)
+            futures = {pool.executor.submit(_run_chunk, job, c, chunks[c]): c for c in batch}
         pending = set(futures)
         while pending:
             ready, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -402,15 +423,99 @@ def _pool_round(
                 done[0] += len(payloads)
                 if progress is not None:
                     progress(done[0], len(out))
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    except BaseException:
+        pool.close()
+        raise
+    if broken or not kept:
+        began = {number for token, number in pool.started_chunks() if token == job.token}
+        pool.close()
+    else:
+        began = set()
+        _keep_pool(pool)
     if not broken:
         return [], []
-    began = set()
-    while not started.empty():
-        began.add(started.get())
     lost = [c for c in batch if c not in finished]
     return [c for c in lost if c in began], [c for c in lost if c not in began]
+
+
+class _Pool:
+    """Local worker processes (spawned: no state inherited from the caller) and the queue on
+    which they report each chunk they start (which chunks a dead worker had begun)."""
+
+    def __init__(self, width: int) -> None:
+        import multiprocessing
+
+        context = multiprocessing.get_context("spawn")
+        self.width = width
+        self.started = context.SimpleQueue()
+        self.executor = ProcessPoolExecutor(
+            width, mp_context=context, initializer=_init_worker, initargs=(self.started,)
+        )
+        self.idle: threading.Timer | None = None
+
+    def started_chunks(self) -> list[tuple[str, int]]:
+        """The ``(batch token, chunk)`` reports so far (the queue is emptied)."""
+        reports = []
+        while not self.started.empty():
+            reports.append(self.started.get())
+        return reports
+
+    def close(self) -> None:
+        if self.idle is not None:
+            self.idle.cancel()
+        self.executor.shutdown(wait=True, cancel_futures=True)
+
+
+# The pool kept between calls of solve_many (its processes have loaded Python, Pinocchio and
+# the compiled kernels: starting them costs about a second), and its lock.
+_kept: _Pool | None = None
+_kept_lock = threading.Lock()
+
+
+def _take_pool(width: int) -> _Pool:
+    """The kept pool if it has ``width`` processes and no other call uses it, else a new one."""
+    global _kept
+    with _kept_lock:
+        pool, _kept = _kept, None
+    if pool is not None and pool.width == width:
+        if pool.idle is not None:
+            pool.idle.cancel()
+        pool.started_chunks()  # the reports of earlier batches
+        return pool
+    if pool is not None:
+        pool.close()
+    return _Pool(width)
+
+
+def _keep_pool(pool: _Pool) -> None:
+    """Keep ``pool`` for the next call; it is shut down after :data:`POOL_IDLE_SECONDS` unused."""
+    global _kept
+    with _kept_lock:
+        previous, _kept = _kept, pool
+        pool.idle = threading.Timer(POOL_IDLE_SECONDS, _close_idle, args=(pool,))
+        pool.idle.daemon = True
+        pool.idle.start()
+    if previous is not None:  # another call's pool, kept meanwhile
+        previous.close()
+
+
+def _close_idle(pool: _Pool) -> None:
+    global _kept
+    with _kept_lock:
+        if _kept is not pool:
+            return
+        _kept = None
+    pool.executor.shutdown(wait=True)
+
+
+def shutdown_workers() -> None:
+    """Shut down the local worker processes kept for the next :func:`solve_many` call now
+    (they also stop after :data:`POOL_IDLE_SECONDS` unused, and at exit)."""
+    global _kept
+    with _kept_lock:
+        pool, _kept = _kept, None
+    if pool is not None:
+        pool.close()
 
 
 def _run_dask(
@@ -428,14 +533,15 @@ def _run_dask(
     client = _connect(scheduler) if own else scheduler
     try:
         width = max(1, len(client.scheduler_info().get("workers", {})))
-        chunks = _chunks(items, width)
+        chunks = _chunks(items, width, MAX_DASK_CHUNK)
         shared = client.scatter(bases, broadcast=True)
         out: list[_Payload | None] = [None] * len(items)
         attempts = [0] * len(chunks)
         failed: list[int] = []
 
         def submit(c: int) -> Any:
-            future = client.submit(_run_dask_chunk, shared, settings, check, chunks[c], pure=False)
+            inputs = pickle.dumps(chunks[c], protocol=pickle.HIGHEST_PROTOCOL)
+            future = client.submit(_run_dask_chunk, shared, settings, check, inputs, pure=False)
             futures[future] = c
             return future
 
@@ -445,7 +551,7 @@ def _run_dask(
         for future in running:
             c = futures.pop(future)
             try:
-                payloads = future.result()
+                payloads = pickle.loads(future.result())
             except MobileIKError:
                 raise
             except Exception as exc:
