@@ -534,7 +534,10 @@ def _run_dask(
     try:
         width = max(1, len(client.scheduler_info().get("workers", {})))
         chunks = _chunks(items, width, MAX_DASK_CHUNK)
-        shared = client.scatter(bases, broadcast=True)
+        # a key of its own (hash=False): with the default, content-hashed key, a batch after an
+        # equal one could scatter its bases while the scheduler was still releasing the earlier
+        # batch's copy under the same key, and that release cancelled the new batch's tasks
+        shared = client.scatter(bases, broadcast=True, hash=False)
         out: list[_Payload | None] = [None] * len(items)
         attempts = [0] * len(chunks)
         failed: list[int] = []

@@ -86,7 +86,10 @@ def test_dask_local_cluster_gives_the_serial_bits(fig2_auto: mi.Problem, serial1
         ) as cluster,
         distributed.Client(cluster) as client,
     ):
-        assert_same_bits(mi.solve_many(fig2_auto, targets(12), scheduler=client), serial12)
+        # batches one after another on one client: each scatters its bases under a key of its
+        # own (equal bases under one key had the release of one cancel the next one's tasks)
+        for _ in range(4):
+            assert_same_bits(mi.solve_many(fig2_auto, targets(12), scheduler=client), serial12)
         address = cluster.scheduler_address
         assert address.startswith(("tcp://127.0.0.1:", "inproc://"))
         if address.startswith("tcp://"):  # by address too: the batch opens and closes its own client
