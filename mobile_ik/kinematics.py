@@ -239,9 +239,9 @@ class Kinematics:
         self._prm = np.concatenate([head, platform.parameter_vector, np.zeros(s)])
         self._lam_at = len(head) + platform.parameter_vector.size
         self._work_size = s + platform.m + n * platform.m + n * n
-        # the compiled right-hand side, unrolled for this basis, called by its address
-        self._rhs = int(platform.rhs_for(basis.harmonics).address)
-        self._mount = int(platform.mount.address)
+        # the compiled right-hand side, unrolled for this basis, and the mount pose: by address
+        rhs, mount = platform.kernels_for(basis.harmonics)
+        self._rhs, self._mount = int(rhs.address), int(mount.address)
         # private, writable copies: a read-only array is another type to numba, and another
         # compilation of the kernel could round differently (a solve must repeat bit for bit)
         self._platform_prm = np.array(platform.parameter_vector, dtype=float)

@@ -58,7 +58,7 @@ def _adopt(name: str, cls: type[Platform]) -> type[Platform]:
 #: Registry of platform classes (entry-point group ``mobile_ik.platforms``).
 PLATFORMS: Registry[type[Platform]] = Registry("platform", "mobile_ik.platforms", adopt=_adopt)
 
-_GENERATOR_VERSION = "4"
+_GENERATOR_VERSION = "5"
 
 #: Coefficients ``s`` up to which :meth:`Platform.rhs_for` unrolls the right-hand side (its
 #: code grows as ``n s``; beyond this the generic kernel's loops are as fast).
@@ -180,6 +180,15 @@ class Platform:
         ``mount(q, prm, out)`` writes :meth:`mount_pose` and :meth:`mount_pose_jacobian`)."""
         return self._generated.mount
 
+    def kernels_for(self, harmonics: Sequence[int]) -> tuple[Any, Any]:
+        """``(rhs_for(harmonics), mount)`` from one generated module: an evaluation then loads
+        that module alone (each compiled function of a module costs its load at start-up)."""
+        key = self._harmonics_key(harmonics)
+        if sum(1 + 2 * h for h in key) > MAX_UNROLLED:
+            return self.rhs, self.mount
+        module = _unrolled_module(type(self), key)
+        return module.rhs, module.mount
+
     def rhs_for(self, harmonics: Sequence[int]) -> Any:
         """:attr:`rhs` for a control basis of ``harmonics`` per control, its loops unrolled.
 
@@ -191,12 +200,13 @@ class Platform:
         Raises:
             ValueError: ``harmonics`` does not have one entry per control.
         """
+        return self.kernels_for(harmonics)[0]
+
+    def _harmonics_key(self, harmonics: Sequence[int]) -> tuple[int, ...]:
         key = tuple(int(h) for h in harmonics)
         if len(key) != self.m or min(key) < 0:
             raise ValueError(f"harmonics {harmonics!r}: one count >= 0 per control ({self.m}) expected")
-        if sum(1 + 2 * h for h in key) > MAX_UNROLLED:
-            return self.rhs
-        return _unrolled_module(type(self), key).rhs
+        return key
 
     @property
     def parameter_vector(self) -> FloatArray:
@@ -292,9 +302,15 @@ import math
 
 import numba
 
-from mobile_ik._kernel import RHS_SIGNATURE
+from mobile_ik._kernel import MOUNT_SIGNATURE, RHS_SIGNATURE
 
 HARMONICS = {harmonics}
+
+
+@numba.cfunc(MOUNT_SIGNATURE, cache=True, error_model="numpy")
+def mount(q, prm, out):
+    \"\"\"The generic module's mount: pose(q) in out[0:3], then its Jacobian row by row.\"\"\"
+{mount_body}
 
 
 @numba.cfunc(RHS_SIGNATURE, cache=True, error_model="numpy")
@@ -474,7 +490,9 @@ def _generate_source(cls: type[Platform], harmonics: tuple[int, ...] | None = No
     rhs_code = body(exprs, assign, q_name="q_{}", u_name="u_{}")
     if harmonics is not None:
         qualname = f"{cls.__module__}.{cls.__qualname__}"
-        return _unrolled_source(qualname, harmonics, n, lam_at, q_lines, rhs_code, g_nonzero, a_nonzero)
+        return _unrolled_source(
+            qualname, harmonics, n, lam_at, q_lines, rhs_code, g_nonzero, a_nonzero, mount_code
+        )
 
     used_rows = sorted({j for _, j in a_nonzero})
     sens = [f"        s_{k} = y[{n} + {k} * s + c]" for k in used_rows]
@@ -518,9 +536,11 @@ def _unrolled_source(
     rhs_code: str,
     g_nonzero: list[tuple[int, int]],
     a_nonzero: list[tuple[int, int]],
+    mount_code: str,
 ) -> str:
     """The generic rhs of ``_TEMPLATE`` written out for ``harmonics``: the basis values, the
-    controls, then every entry of ``S' = A S + G P``, in the generic loops' order of operations."""
+    controls, then every entry of ``S' = A S + G P``, in the generic loops' order of operations;
+    and the generic module's ``mount`` (so that an evaluation needs this module alone)."""
     s = sum(1 + 2 * h for h in harmonics)
     basis: list[str] = []  # sin kωt, cos kωt by the generic kernel's recurrence
     for k in range(1, max(harmonics)):
@@ -555,6 +575,7 @@ def _unrolled_source(
         n=n,
         guard=guard,
         body="\n".join([*basis, *controls, *q_lines, rhs_code, *sensitivity]),
+        mount_body=mount_code,
     )
 
 
