@@ -40,15 +40,20 @@ def _call_mount(address, q, prm, out):  # type: ignore[no-untyped-def]
 
 @pytest.mark.parametrize("name", ["car", "unicycle"])
 def test_the_compiled_mount_is_the_pose_and_its_jacobian(name: str) -> None:
-    """``Platform.mount`` writes ``mount_pose(q)`` then ``mount_pose_jacobian(q)`` row by row."""
+    """``Platform.mount`` writes ``mount_pose(q)`` then ``mount_pose_jacobian(q)`` row by row; the
+    module unrolled for a basis carries the same one (``kernels_for``)."""
     plat = mi.make_platform(name, **({"length": 0.7} if name == "car" else {}))
     rng = np.random.default_rng(11)
-    out = np.empty(3 + 3 * plat.n)
+    out, unrolled = np.empty(3 + 3 * plat.n), np.empty(3 + 3 * plat.n)
+    rhs, mount = plat.kernels_for((1, 0))
+    assert rhs.address == plat.rhs_for((1, 0)).address and mount.address != plat.mount.address
     for _ in range(10):
         q = rng.uniform(-3, 3, plat.n)
         _call_mount(plat.mount.address, q, plat.parameter_vector, out)
         np.testing.assert_array_equal(out[:3], plat.mount_pose(q))
         np.testing.assert_array_equal(out[3:].reshape(3, plat.n), plat.mount_pose_jacobian(q))
+        _call_mount(mount.address, q, plat.parameter_vector, unrolled)
+        np.testing.assert_array_equal(unrolled, out)
 
 
 @numba.njit
