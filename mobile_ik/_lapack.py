@@ -24,6 +24,8 @@ LAPACK = {
     name: get_cython_function_address("scipy.linalg.cython_lapack", name)
     for name in ("dposv", "dgesv", "dgetrf", "dgecon", "dgetrs")
 }
+#: The routines of :func:`checked_lu_solve`, in its order of arguments.
+CHECKED_LU = (LAPACK["dgetrf"], LAPACK["dgecon"], LAPACK["dgetrs"])
 
 
 @intrinsic
@@ -51,14 +53,23 @@ def call_fortran(typingctx, address, arrays):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _fortran_copy(matrix):  # type: ignore[no-untyped-def]
+    """A column-major copy of ``matrix`` for a routine to overwrite (``np.asfortranarray``
+    would hand back a column-major or 1 × 1 ``matrix`` itself, and its caller's data with it)."""
+    factor = np.empty((matrix.shape[1], matrix.shape[0])).T
+    factor[:, :] = matrix
+    return factor
+
+
+@numba.njit(cache=True, error_model="numpy")
 def cholesky_solve(dposv, matrix, rhs):  # type: ignore[no-untyped-def]
-    """``matrix⁻¹ rhs`` by LAPACK's ``dposv`` (upper triangle, as SciPy's wrapper), overwriting
-    ``matrix``; and whether it succeeded (``matrix`` positive definite)."""
+    """``matrix⁻¹ rhs`` by LAPACK's ``dposv`` (upper triangle, as SciPy's wrapper), and whether it
+    succeeded (``matrix`` positive definite); ``matrix`` is left as it was."""
     n = np.array([matrix.shape[0]], dtype=np.int32)
     one = np.ones(1, dtype=np.int32)
     info = np.zeros(1, dtype=np.int32)
     solution = rhs.copy()
-    factor = np.asfortranarray(matrix)
+    factor = _fortran_copy(matrix)
     call_fortran(dposv, (np.array([ord("U")], dtype=np.uint8), n, one, factor, n, solution, n, info))
     return solution, info[0] == 0
 
@@ -66,13 +77,13 @@ def cholesky_solve(dposv, matrix, rhs):  # type: ignore[no-untyped-def]
 @numba.njit(cache=True, error_model="numpy")
 def lu_solve(dgesv, matrix, rhs):  # type: ignore[no-untyped-def]
     """``matrix⁻¹ rhs`` by LAPACK's ``dgesv`` (LU with partial pivoting), and whether it succeeded
-    (``matrix`` not exactly singular)."""
+    (``matrix`` not exactly singular); ``matrix`` is left as it was."""
     n = np.array([matrix.shape[0]], dtype=np.int32)
     one = np.ones(1, dtype=np.int32)
     info = np.zeros(1, dtype=np.int32)
     pivots = np.empty(matrix.shape[0], dtype=np.int32)
     solution = rhs.copy()
-    factor = np.asfortranarray(matrix)
+    factor = _fortran_copy(matrix)
     call_fortran(dgesv, (n, one, factor, n, pivots, solution, n, info))
     return solution, info[0] == 0
 
@@ -81,6 +92,8 @@ def lu_solve(dgesv, matrix, rhs):  # type: ignore[no-untyped-def]
 def checked_lu_solve(dgetrf, dgecon, dgetrs, matrix, rhs):  # type: ignore[no-untyped-def]
     """``matrix⁻¹ rhs`` by LAPACK's LU (``dgetrf``, ``dgetrs``) and the reciprocal of its 1-norm
     condition estimate (``dgecon``): :func:`mobile_ik.linalg.solve_checked`'s three routines.
+
+    ``matrix`` is left as it was.
 
     Returns:
         ``(solution, rcond)``; ``rcond`` is 0 where the factorisation found an exact zero pivot
@@ -91,7 +104,7 @@ def checked_lu_solve(dgetrf, dgecon, dgetrs, matrix, rhs):  # type: ignore[no-un
     one = np.ones(1, dtype=np.int32)
     info = np.zeros(1, dtype=np.int32)
     pivots = np.empty(size, dtype=np.int32)
-    factor = np.asfortranarray(matrix)
+    factor = _fortran_copy(matrix)
     # the 1-norm (largest column sum of |a_ij|) as LAPACK's dlange sums it, down each column
     norm = 0.0
     for j in range(size):

@@ -7,13 +7,10 @@ from typing import cast
 import numpy as np
 from numpy.typing import NDArray
 
-from ._lapack import LAPACK, checked_lu_solve
+from ._lapack import CHECKED_LU, checked_lu_solve
 from .errors import MobileIKError
 
 __all__ = ["SINGULAR_CONDITION", "SingularError", "check_condition", "solve_checked"]
-
-#: The LU routines of :func:`solve_checked`, by address.
-_LU = (LAPACK["dgetrf"], LAPACK["dgecon"], LAPACK["dgetrs"])
 
 FloatArray = NDArray[np.float64]
 
@@ -37,7 +34,9 @@ def solve_checked(matrix: FloatArray, rhs: FloatArray, what: str) -> FloatArray:
     estimated condition number exceeds :data:`SINGULAR_CONDITION`, or with non-finite
     entries, is singular.
     """
-    solution, rcond = checked_lu_solve(*_LU, np.asarray(matrix, dtype=float), np.asarray(rhs, dtype=float))
+    solution, rcond = checked_lu_solve(
+        *CHECKED_LU, np.asarray(matrix, dtype=float), np.asarray(rhs, dtype=float)
+    )
     check_condition(rcond, what)
     return cast(FloatArray, solution)
 

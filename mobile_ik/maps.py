@@ -42,7 +42,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from ._lapack import LAPACK, checked_lu_solve
+from ._lapack import CHECKED_LU, checked_lu_solve
 from .controls import FourierBasis
 from .errors import ProblemError, UnknownNameError
 from .linalg import check_condition
@@ -472,7 +472,7 @@ class CouplingMap:
         w = self.weight(x)[self._control_of]
         ratios = z[:s] * self.weight_derivative(x)[self._control_of] / w
         out, rcond = _coupled_solve(
-            *_LU,
+            *CHECKED_LU,
             evaluation.J,
             evaluation.D,
             w,
@@ -492,10 +492,6 @@ class CouplingMap:
     def on_manifold(self, level: FloatArray, x: FloatArray) -> FloatArray:
         """``λ`` on the level set ``H = level`` at joints ``x``: ``λ^i = c_i / w(x_{j_i})``."""
         return level[: self._s] / self.weight(x)[self._control_of]
-
-
-#: The LU routines of the coupling maps' structured solve, by address.
-_LU = (LAPACK["dgetrf"], LAPACK["dgecon"], LAPACK["dgetrs"])
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -425,3 +425,19 @@ def test_the_compiled_steps_are_loaded_before_a_solve_is_timed() -> None:
         timeout=300,
     )
     assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-2000:]
+
+
+@pytest.mark.parametrize("order", ["C", "F"])
+def test_the_checked_solve_leaves_its_matrix_as_it_was(order: str) -> None:
+    """``solve_checked`` solves through LAPACK's LU, which factors in place: on a copy, whatever
+    the matrix's memory order (a column-major matrix was once overwritten by its factors)."""
+    from mobile_ik.linalg import solve_checked
+
+    matrix = np.array([[4.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 2.0]], order=order)
+    kept = matrix.copy()
+    x = solve_checked(matrix, np.array([1.0, 2.0, 3.0]), "the test matrix")
+    np.testing.assert_array_equal(matrix, kept)
+    np.testing.assert_allclose(kept @ x, [1.0, 2.0, 3.0], rtol=0, atol=1e-14)
+    single = np.array([[2.0]])
+    np.testing.assert_array_equal(solve_checked(single, np.array([3.0]), "1 × 1"), [1.5])
+    np.testing.assert_array_equal(single, [[2.0]])
