@@ -14,6 +14,7 @@ makes a command allocate or run without bound.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import tomllib
@@ -35,7 +36,7 @@ from .validate import MAX_VECTOR_LENGTH
 if TYPE_CHECKING:
     from .algorithms import SolverSettings
     from .paths import PathResult, PathSpec
-    from .results import Result
+    from .results import Result, Search
 
 __all__ = [
     "FILE_LIMITS",
@@ -341,6 +342,7 @@ def result_to_dict(result: Result) -> dict[str, Any]:
         "verified_orientation_error": result.verified_orientation_error,
         "limits_mode": result.limits_mode,
         "limits": [violation.to_dict() for violation in result.limits],
+        "search": None if result.search is None else dataclasses.asdict(result.search),
         "seconds": result.seconds,
         "message": result.message,
         "events": list(result.events),
@@ -446,6 +448,8 @@ def result_from_dict(data: Any, *, source: str = "") -> Result:
             # results written before limits were checked: the paper's algorithms' default
             limits=_violations(data.get("limits", []), problem),
             limits_mode=reader.choice("limits_mode", list(MODES)) if "limits_mode" in data else "check",
+            # results written before the level search: none ran
+            search=_search(data.get("search")),
         )
         if (result.orientation_error is None) != (problem.orientation is None):
             what = "a pose task needs" if problem.orientation is not None else "a position task has no"
@@ -482,9 +486,9 @@ def _result_problem(data: Mapping[str, Any], where: str) -> tuple[Problem, Solve
         problem = Problem.create(**arguments, source=where)
     except ProblemError as exc:
         raise _located(exc, "", "problem") from None
-    from .algorithms import SETTINGS_FIELDS
+    from .algorithms import OPTIONS, SETTINGS_FIELDS
 
-    missing = [key for key in SETTINGS_FIELDS if key not in solver and key not in ("gamma", "projection")]
+    missing = [key for key in SETTINGS_FIELDS if key not in solver and key not in OPTIONS]
     if missing:  # a result says how it was solved, whole
         raise ProblemError("missing key", key=f"solver.{missing[0]}")
     try:
@@ -492,6 +496,33 @@ def _result_problem(data: Mapping[str, Any], where: str) -> tuple[Problem, Solve
     except ProblemError as exc:
         raise exc.with_key(f"solver.{exc.key}") from None
     return problem, settings
+
+
+def _search(value: Any) -> Search | None:
+    """A result's ``search`` entry, checked: None, or what the level search did."""
+    from .algorithms import MAX_STARTS
+    from .results import Search
+
+    if value is None:
+        return None
+    if not isinstance(value, dict) or set(value) != {f.name for f in dataclasses.fields(Search)}:
+        keys = ", ".join(f.name for f in dataclasses.fields(Search))
+        raise ProblemError(f"must be null or a table with the keys {keys}", key="search")
+    reader = _Reader(value)
+    numbers = []
+    for key in ("starts", "solutions", "budget"):
+        number = value[key]
+        if isinstance(number, bool) or not isinstance(number, int) or not 0 <= number <= MAX_STARTS:
+            raise ProblemError(
+                f"must be a whole number in 0..{MAX_STARTS}", key=f"search.{key}", value=number
+            )
+        numbers.append(number)
+    if not isinstance(value["reason"], str) or len(value["reason"]) > 1000:
+        raise ProblemError("must be a line of text", key="search.reason")
+    distance = reader.optional_real("distance")
+    if distance is not None and not (math.isfinite(distance) and distance >= 0.0):
+        raise ProblemError("must be null or a number ≥ 0", key="search.distance", value=distance)
+    return Search(numbers[0], numbers[1], numbers[2], distance, value["reason"])
 
 
 def _violations(value: Any, problem: Problem) -> tuple[Violation, ...]:

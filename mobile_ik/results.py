@@ -17,7 +17,7 @@ if TYPE_CHECKING:
     from .algorithms import SolverSettings
     from .problem import Problem
 
-__all__ = ["VERIFY_TOLERANCE", "Result", "Status", "trajectory", "verify"]
+__all__ = ["VERIFY_TOLERANCE", "Result", "Search", "Status", "trajectory", "verify"]
 
 FloatArray = NDArray[np.float64]
 
@@ -31,6 +31,28 @@ class Status(StrEnum):
     ZERO_JOINT = "zero_joint"
     DIVERGED = "diverged"
     STALLED = "stalled"
+
+
+@dataclass(frozen=True)
+class Search:
+    """What a search of the start's invariant level did (``auto`` and ``level-search``;
+    :mod:`mobile_ik.algorithms.level_search`).
+
+    Attributes:
+        starts: starts tried.
+        solutions: distinct solutions on the level found.
+        budget: the starts it could try (``[solver] search_starts``).
+        distance: the returned solution's distance from ``z0`` (the search's metric), or None
+            where none was found.
+        reason: one line: what was found and why the search ended, or
+            ``"no solution on the start's level found in N starts"``.
+    """
+
+    starts: int
+    solutions: int
+    budget: int
+    distance: float | None
+    reason: str
 
 
 @dataclass(frozen=True)
@@ -68,6 +90,8 @@ class Result:
             their bounds along ``q(t)`` (:class:`mobile_ik.limits.Violation`; empty when none,
             and with ``limits_mode = "ignore"``).  :func:`verify` re-checks the states densely.
         limits_mode: how the solve treated the joint limits (:data:`mobile_ik.limits.MODES`).
+        search: what the search of the start's invariant level did, where one ran (``auto``
+            when Newton from ``z0`` stalled, and ``level-search``); None otherwise.
     """
 
     status: Status
@@ -93,6 +117,7 @@ class Result:
     verified_orientation_error: float | None = None
     limits: tuple[Violation, ...] = ()
     limits_mode: str = "check"
+    search: Search | None = None
 
     @property
     def converged(self) -> bool:

@@ -3,8 +3,11 @@
 =================  ==========================================================  ============
 ``algorithm``      what it does                                                 options
 =================  ==========================================================  ============
-``auto``           ``newton``; if it stalls, the reachable solution of least    —
-                   drift (the default; :mod:`.auto`)
+``auto``           ``newton``; if it stalls, the search of the start's level;   ``search_starts``
+                   if that finds none, the reachable solution of least drift
+                   (the default; :mod:`.auto`)
+``level-search``   the nearest solution on the start's invariant level from a   ``search_starts``
+                   deterministic set of starts (:mod:`.level_search`)
 ``newton``         Newton on ``(H − H(z0), K − y_d) = 0``, globalised:           —
                    repeatable, quadratic (:mod:`.newton`)
 ``pseudoinverse``  damped Moore–Penrose steps on the task (Levenberg–           —
@@ -41,6 +44,8 @@ from ..validate import number, whole_number
 from ._run import KEPT_ITERATES, Progress, Run, StopError
 from .auto import auto
 from .auto import prepare as prepare_auto
+from .level_search import DEFAULT_STARTS, MAX_STARTS, level_search
+from .level_search import prepare as prepare_level_search
 from .newton import REPEATABLE_DRIFT, newton
 from .paper import continuous, discrete, prepare_reduced, reduced
 from .pseudoinverse import prepare as prepare_pseudoinverse
@@ -49,8 +54,10 @@ from .pseudoinverse import pseudoinverse
 __all__ = [
     "ALGORITHMS",
     "DEFAULT_GAMMA",
+    "DEFAULT_STARTS",
     "KEPT_ITERATES",
     "MAX_ITERATIONS",
+    "MAX_STARTS",
     "REPEATABLE_DRIFT",
     "SETTINGS_FIELDS",
     "Algorithm",
@@ -104,7 +111,10 @@ class Algorithm:
 
 
 _ALGORITHMS = {
-    "auto": Algorithm(auto, bounded=True, prepare=prepare_auto),
+    "auto": Algorithm(auto, frozenset({"search_starts"}), bounded=True, prepare=prepare_auto),
+    "level-search": Algorithm(
+        level_search, frozenset({"search_starts"}), bounded=True, prepare=prepare_level_search
+    ),
     "newton": Algorithm(newton, bounded=True),
     "pseudoinverse": Algorithm(pseudoinverse, uses_map=False, bounded=True, prepare=prepare_pseudoinverse),
     "discrete": Algorithm(discrete, frozenset({"gamma", "projection"})),
@@ -115,7 +125,8 @@ _ALGORITHMS = {
 }
 #: Names of the algorithms :func:`solve` runs (``[solver] algorithm``), the default first.
 ALGORITHMS = tuple(_ALGORITHMS)
-_OPTIONS = ("gamma", "projection")
+#: The settings that are options of some algorithms only (None where not given).
+OPTIONS = ("gamma", "projection", "search_starts")
 
 
 @dataclass(frozen=True)
@@ -130,6 +141,9 @@ class SolverSettings:
             default :data:`DEFAULT_GAMMA`.  Refused for the others.
         projection: ``discrete`` only: ``"none"`` (the paper's scheme, the default) or
             ``"orthogonal"`` (each iterate projected onto the initial invariant manifold).
+        search_starts: ``auto`` and ``level-search``: the starts the search of the start's
+            invariant level may try, a whole number in 1 … :data:`MAX_STARTS`; None: their
+            default :data:`DEFAULT_STARTS`.  Refused for the others.
         tolerance: stop when ``|K(z) − y_d| < tolerance`` (Euclidean norm, metres).
         max_iterations: bound on the iterations, at most :data:`MAX_ITERATIONS`; it bounds
             the work too (evaluations of ``K`` are capped at a fixed multiple of it).
@@ -140,6 +154,7 @@ class SolverSettings:
     algorithm: str = "auto"
     gamma: float | None = None
     projection: str | None = None
+    search_starts: int | None = None
     tolerance: float = 1e-10
     max_iterations: int = 1000
     rtol: float = DEFAULT_RTOL
@@ -153,7 +168,7 @@ class SolverSettings:
                 value=self.algorithm,
             )
         takes = _ALGORITHMS[self.algorithm].options
-        for option in _OPTIONS:
+        for option in OPTIONS:
             if getattr(self, option) is not None and option not in takes:
                 users = ", ".join(name for name, a in _ALGORITHMS.items() if option in a.options)
                 raise ProblemError(
@@ -167,6 +182,8 @@ class SolverSettings:
             raise ProblemError(
                 f"must be one of {', '.join(PROJECTIONS)}", key="projection", value=self.projection
             )
+        if self.search_starts is not None:
+            whole_number(self.search_starts, "search_starts", at_most=MAX_STARTS)
         for name in ("tolerance", "rtol", "atol"):
             object.__setattr__(self, name, number(getattr(self, name), name, positive=True))
         whole_number(self.max_iterations, "max_iterations", at_most=MAX_ITERATIONS)
@@ -187,7 +204,7 @@ class SolverSettings:
         algorithm = changes.get("algorithm", self.algorithm)
         if algorithm in _ALGORITHMS and algorithm != self.algorithm:
             takes = _ALGORITHMS[algorithm].options
-            current = {k: v for k, v in current.items() if k not in _OPTIONS or k in takes}
+            current = {k: v for k, v in current.items() if k not in OPTIONS or k in takes}
         return SolverSettings(**{**current, **changes})
 
 
@@ -365,6 +382,7 @@ def solve(
         orientation_error=problem.task.orientation_error(ev.rotation),
         limits=found,
         limits_mode=mode,
+        search=run.search,
     )
 
 

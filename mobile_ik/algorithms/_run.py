@@ -14,7 +14,7 @@ from ..engine import ExtendedSolver, SingularError, solver_for
 from ..kinematics import Evaluation, IntegrationError, Kinematics
 from ..maps import AugmentingMap, Domain
 from ..problem import Problem
-from ..results import Status
+from ..results import Search, Status
 
 FloatArray = NDArray[np.float64]
 
@@ -62,6 +62,8 @@ class Run:
         budget: evaluations allowed (accepted or trial); exceeding it ends the solve.
         box: lower and upper bounds on ``z`` (±∞ for λ): with ``[arm] limits = "enforce"``
             every point evaluated is first projected onto them (:mod:`mobile_ik.limits`).
+        trail: where a list, every accepted evaluation is appended to it (a search's path).
+        search: what a level search did (:mod:`.level_search`), where one ran.
     """
 
     problem: Problem
@@ -82,6 +84,8 @@ class Run:
     kept_index: list[int] = field(default_factory=list)
     stride: int = 1
     previous: FloatArray | None = None
+    trail: list[Evaluation] | None = None
+    search: Search | None = None
 
     def __post_init__(self) -> None:
         self.domain = self.hmap if isinstance(self.hmap, Domain) else None
@@ -191,6 +195,8 @@ class Run:
                 self.events.append(f"iteration {len(self.errors)}: {reason}")
         self.evaluation = evaluation
         self.previous = evaluation.z
+        if self.trail is not None:
+            self.trail.append(evaluation)
         self.errors.append(err)
         self._keep(evaluation.z)
         self.drift.append(largest_magnitude(self.h_residual(evaluation.z) if h is None else h))

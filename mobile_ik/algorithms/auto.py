@@ -44,6 +44,8 @@ from ..kinematics import Evaluation
 from ..results import Status
 from ._run import Run, StopError, largest_magnitude
 from ._steps import least_drift_step
+from .level_search import prepare as prepare_level_search
+from .level_search import search
 from .newton import REPEATABLE_DRIFT, newton
 from .pseudoinverse import prepare as prepare_pseudoinverse
 from .pseudoinverse import pseudoinverse
@@ -80,15 +82,24 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     status, message = _phase(run, short, partial(newton, impatient=True))
     if status is Status.CONVERGED:
         return status, f"newton: {message}"
+    stopped = run.evaluation
+    assert stopped is not None
+    run.restart(f"newton {status.value} ({message}); a search of the start's level")
+    found = search(run, settings)
+    if found:
+        return Status.CONVERGED, f"converged {found} (repeatable)"
+    assert run.search is not None
+    searched = run.search.reason
     run.guard_domain = False
-    run.restart(f"newton {status.value} ({message}); pseudo-inverse from there")
+    run.restart(f"{searched}; pseudo-inverse from where newton stopped")
+    run.accept(stopped)
     status, message = _phase(run, settings, pseudoinverse)
     if status is not Status.CONVERGED:
         run.restart(f"pseudo-inverse {status.value} ({message}); pseudo-inverse from z0")
         run.accept(start)
         status, message = _phase(run, settings, pseudoinverse)
     if status is not Status.CONVERGED:
-        return status, f"the target was not reached: pseudo-inverse {status.value} ({message})"
+        return status, f"the target was not reached: pseudo-inverse {status.value} ({message}); {searched}"
     reached, reached_drift = run.evaluation, run.drift[-1]
     assert reached is not None
     run.restart("towards the least drift along the target")
@@ -102,13 +113,13 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         run.accept(reached)
     drift = run.drift[-1]
     kind = "repeatable" if drift <= REPEATABLE_DRIFT else "not repeatable"
-    return Status.CONVERGED, f"converged with the least drift found, {drift:.3g} ({kind})"
+    return Status.CONVERGED, f"converged with the least drift found, {drift:.3g} ({kind}): {searched}"
 
 
 def prepare(run: Run, evaluation: Evaluation) -> None:
     """One step of each phase's compiled linear algebra at ``evaluation``, discarded: it loads
     them before the solve is timed (:attr:`mobile_ik.algorithms.Algorithm.prepare`)."""
-    run.prepare_extended_solve(evaluation)
+    prepare_level_search(run, evaluation)
     prepare_pseudoinverse(run, evaluation)
     _Linearisation(run, evaluation, run.h_residual(evaluation.z), evaluation.e).step(1.0)
 

@@ -1,0 +1,440 @@
+"""``level-search``: a solution on the start's invariant level, the nearest one found.
+
+On the level ``H(z) = c`` (``c = H(z0)``) the inverse is a function of the target, so a
+solution there is repeatable (docs/design.md §1.6).  Newton from ``z0`` finds one only when
+``z0`` lies in its basin; the level set has several parts (each coupled joint's sign, folds
+past the poles ``x_j = 0``) and the solutions are often on another part (docs/design.md §8).
+The search tries a deterministic, well-spread set of starts on the level:
+
+1. **Starts.**  The first is the start's own joints ``x0``; the others come from a scrambled
+   Sobol design (:class:`scipy.stats.qmc.Sobol`, a fixed seed: the same starts in every
+   process) over each free joint's range — a revolute joint's ``[−π, π]``, a prismatic
+   joint's ``[−2, 2]`` m, each cut to its URDF limits — so every sign branch of the coupled
+   joints is covered from the first few starts on.  A map's held joints keep their values.
+   Each start is put on the level (``λ = on_manifold(c, x)``); starts outside the map's
+   domain or with a control coefficient above :data:`LARGEST_CONTROL` (a coupled joint near
+   its pole) are skipped.  The starts are tried nearest to ``z0`` first (:func:`distance`).
+2. **Newton on the level.**  For a map with the
+   :class:`~mobile_ik.maps.InvariantManifold` capability the level is parametrised by the
+   free joints, so the search solves the ``r`` equations ``e(λ(x), x) = 0`` in the ``r`` free
+   joints by Newton's method in a trust region (the step ``−E⁻¹ e``, ``E`` of eq. 16, no
+   entry changing by more than the radius; a step is accepted when ``‖e‖`` decreases, the
+   radius follows the gain ratio), never crossing a pole of the map, within enforced joint
+   limits.  Every iterate is on the level to rounding.  A start is given up after
+   :data:`START_ITERATIONS` steps, when the radius collapses, or after
+   :data:`HESITANT_STEPS` accepted steps in a row that decrease ``‖e‖²`` by less than
+   :data:`HESITANT_SHARE` (no sign of Newton's quadratic convergence: a local minimum of
+   ``‖e‖`` on the level).  For another map, ``newton`` on the full ``F(z) = (H − c, e)``
+   runs from each start instead (put on the level by the map's projection where it has one).
+3. **Which solution.**  Roots found twice (joints within :data:`SAME_ROOT`) count once.  The
+   search returns the solution nearest to ``z0`` by :func:`distance`, and it stops early at
+   the first untried start that is farther from ``z0`` than the nearest solution found (a
+   Newton run mostly ends near its start, so farther starts rarely give a nearer solution),
+   or when the budget is spent: ``search_starts`` starts (default :data:`DEFAULT_STARTS`,
+   ``[solver] search_starts``) and ``4 × max_iterations`` evaluations of ``K``.
+
+What it did is reported as a :class:`~mobile_ik.results.Search` (``Result.search``).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterator
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import lstsq
+from scipy.stats import qmc
+
+from ..kinematics import Evaluation, IntegrationError, Kinematics
+from ..linalg import SingularError, solve_checked
+from ..maps import Domain, InvariantManifold, Projection
+from ..problem import Problem
+from ..results import Search, Status
+from ._run import Run, StopError, largest_magnitude
+from .newton import REPEATABLE_DRIFT, newton
+
+if TYPE_CHECKING:
+    from . import SolverSettings
+
+FloatArray = NDArray[np.float64]
+
+#: Starts tried when ``[solver] search_starts`` is not given.
+DEFAULT_STARTS = 32
+#: The largest ``search_starts`` accepted.
+MAX_STARTS = 10_000
+#: A start whose control coefficients exceed this (in magnitude) is skipped: a coupled joint
+#: that near its pole makes the platform race (the problems' controls are of order 1–10).
+LARGEST_CONTROL = 60.0
+#: The design's range of a prismatic joint without nearer URDF limits, metres (± this).
+PRISMATIC_RANGE = 2.0
+#: The scrambled Sobol design's seed (the starts are the same in every process).
+DESIGN_SEED = 20261216
+#: Newton steps from one start.
+START_ITERATIONS = 20
+#: A start is given up after this many accepted steps in a row that decrease ``‖e‖²`` by less
+#: than this share.
+HESITANT_SHARE, HESITANT_STEPS = 0.5, 3
+#: The initial trust radius of the reduced Newton (largest change of a joint, rad or m).
+_INITIAL_RADIUS = 1.0
+#: Two solutions are the same root when no joint differs by more than this (relative to
+#: ``1 + ‖x‖∞``).
+SAME_ROOT = 1e-6
+#: Evaluations of ``K`` the search may spend, per allowed iteration.
+EVALUATIONS_PER_ITERATION = 4
+#: Candidates screened (evaluated once) per start tried, and the starts taken from each block
+#: of screened candidates (the best of ``SCREENED × BLOCK`` by their task error).
+SCREENED, BLOCK = 4, 8
+#: After a solution is found, at most this many of the starts nearer to ``z0`` are tried.
+NEARER_STARTS = 4
+#: The integrator's tolerance (rtol = atol) while searching, and the task error (metres or
+#: the pose error) to which Newton descends at it; the solution is then polished at the
+#: solve's own accuracy.
+SEARCH_TOLERANCE, SEARCH_ERROR = 1e-8, 1e-7
+#: Newton steps at the solve's accuracy from the search's root.
+POLISH_ITERATIONS = 6
+
+
+def distance(problem: Problem, z: FloatArray, z0: FloatArray) -> float:
+    """The search's distance of ``z = (λ, x)`` from the start ``z0``:
+    ``√(‖x − x0‖² / p + ‖λ − λ0‖² / (s σ²))``, ``σ = max(1, ‖λ0‖ / √s)``.
+
+    Joints count in radians or metres, control coefficients relative to the start's
+    root-mean-square coefficient (at least 1), each as a mean over its entries, so neither
+    the many coefficients of a long Fourier series nor a large start speed dominates.
+    """
+    s, p = problem.basis.size, problem.arm.p
+    lam0 = z0[:s]
+    sigma = max(1.0, float(np.linalg.norm(lam0)) / math.sqrt(s))
+    dx, dl = z[s:] - z0[s:], z[:s] - lam0
+    return math.sqrt(float(dx @ dx) / p + float(dl @ dl) / (s * sigma * sigma))
+
+
+def level_search(run: Run, settings: SolverSettings) -> tuple[Status, str]:
+    """The algorithm ``level-search``: the search alone (module docstring), from ``z0``."""
+    if run.evaluation is None:
+        run.accept(run.evaluate(run.problem.z0))
+    found = search(run, settings)
+    if found:
+        return Status.CONVERGED, f"converged {found} (repeatable)"
+    assert run.search is not None
+    return Status.STALLED, run.search.reason
+
+
+def prepare(run: Run, evaluation: Evaluation) -> None:
+    """One reduced Newton step's solve at ``evaluation``, discarded: it loads the compiled LU
+    before the solve is timed (:attr:`mobile_ik.algorithms.Algorithm.prepare`)."""
+    run.prepare_extended_solve(evaluation)
+    if isinstance(run.hmap, InvariantManifold):
+        _newton_step(run.hmap.reduced_matrix(evaluation), evaluation.e)
+
+
+class _Level:
+    """The level ``H = c`` of one search: how a point is put on it, checked and evaluated (the
+    map's capabilities looked up once); it counts its evaluations."""
+
+    def __init__(self, run: Run) -> None:
+        problem = run.problem
+        self.problem, self.hmap, self.level = problem, run.hmap, run.level
+        self.s = problem.basis.size
+        self.domain = self.hmap if isinstance(self.hmap, Domain) else None
+        self.manifold = self.hmap if isinstance(self.hmap, InvariantManifold) else None
+        self.projection = self.hmap if isinstance(self.hmap, Projection) else None
+        joints = self.manifold.free_joints if self.manifold is not None else range(problem.arm.p)
+        self.free = np.asarray(joints, dtype=np.intp)
+        self.box = None if run.box is None else (run.box[0][self.s :], run.box[1][self.s :])
+        #: the search's kinematics: the solve's, at :data:`SEARCH_TOLERANCE` unless it is tighter
+        tolerance = max(SEARCH_TOLERANCE, run.kin.rtol), max(SEARCH_TOLERANCE, run.kin.atol)
+        self.kin = problem.kinematics(rtol=tolerance[0], atol=tolerance[1])
+        self.kin.max_steps = run.kin.max_steps
+        self.evaluations = 0
+        self.budget = 0
+
+    def point(self, x: FloatArray) -> FloatArray:
+        """``z`` on the level at joints ``x``: ``λ = on_manifold(c, x)``; for a map without it, the
+        map's projection of ``(λ0, x)`` onto the level where it has one, else ``(λ0, x)``."""
+        if self.manifold is not None:
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                return np.concatenate([self.manifold.on_manifold(self.level, x), x])
+        z = np.concatenate([self.problem.lambda0, x])
+        return z if self.projection is None else self.projection.project(z, self.level, z)
+
+    def usable(self, z: FloatArray, previous: FloatArray | None = None) -> bool:
+        """Finite, controls at most :data:`LARGEST_CONTROL`, inside the map's domain (and not
+        across a pole from ``previous``)."""
+        values = z.tolist()
+        if not all(map(math.isfinite, values)) or max(map(abs, values[: self.s])) > LARGEST_CONTROL:
+            return False
+        if self.domain is None:
+            return True
+        if previous is not None and self.domain.crossing(previous, z):
+            return False
+        return not self.domain.domain_error(z)
+
+    def evaluate(self, z: FloatArray, kin: Kinematics | None = None) -> Evaluation | None:
+        """The evaluation at ``z`` (by the search's kinematics unless ``kin``), or None where the
+        platform cannot be integrated.
+
+        Raises:
+            StopError: the search's evaluations are spent.
+        """
+        self.evaluations += 1
+        if self.evaluations > self.budget:
+            raise StopError(Status.MAX_ITERATIONS, f"the search spent its {self.budget} evaluations")
+        try:
+            return (kin or self.kin).evaluate(z)
+        except IntegrationError:
+            return None
+
+
+def search(run: Run, settings: SolverSettings) -> str:
+    """Search the level ``run.level`` (module docstring); the nearest solution found becomes the
+    run's iterate, after its start.
+
+    Returns:
+        How it was found (``""`` where none was); :attr:`Run.search` reports the search.
+    """
+    problem = run.problem
+    level = _Level(run)
+    budget = settings.search_starts or DEFAULT_STARTS
+    level.budget = EVALUATIONS_PER_ITERATION * settings.max_iterations
+    z0 = problem.z0
+    #: (distance from z0, start number, the start and the path from it at full accuracy)
+    solutions: list[tuple[float, int, list[Evaluation]]] = []
+    tried, nearer, ended = 0, 0, "every start was tried"
+    try:
+        candidates = _candidates(level, SCREENED * budget)
+        own = next(candidates, None)  # x0 on the level
+        start = None if own is None else level.evaluate(own)
+        if start is not None:
+            tried = 1
+            path = _descend(run, settings, level, start)
+            if path is not None:
+                solutions.append((distance(problem, path[-1].z, z0), 1, path))
+                ended = "the start's own joints led to it"
+        while not solutions and tried < budget:
+            block = min(BLOCK, budget - tried)
+            screened = [
+                ev for ev in map(level.evaluate, itertools.islice(candidates, SCREENED * block)) if ev
+            ]
+            if not screened:
+                break
+            screened.sort(key=lambda ev: float(ev.e @ ev.e))
+            for start in screened[:block]:
+                if solutions:
+                    if distance(problem, start.z, z0) >= solutions[0][0]:
+                        continue  # it would hardly give a nearer solution (module docstring)
+                    if nearer >= NEARER_STARTS:
+                        ended = f"{NEARER_STARTS} starts nearer to z0 than the nearest solution were tried"
+                        break
+                    nearer += 1
+                tried += 1
+                path = _descend(run, settings, level, start)
+                if path is None or any(_same_root(problem, path[-1].z, o[2][-1].z) for o in solutions):
+                    continue
+                solutions.append((distance(problem, path[-1].z, z0), tried, path))
+                solutions.sort(key=lambda item: item[0])
+    except StopError as exc:  # the search's evaluations are spent
+        ended = exc.message
+    finally:
+        run.evaluations += level.evaluations
+    if not solutions:
+        reason = f"no solution on the start's level found in {tried} starts"
+        run.search = Search(tried, 0, budget, None, reason)
+        return ""
+    near, index, path = solutions[0]
+    reason = f"{len(solutions)} solution(s) on the start's level in {tried} starts; {ended}"
+    run.search = Search(tried, len(solutions), budget, near, reason)
+    run.restart(f"level search: the nearest of {reason}, from start {index}")
+    for ev in path:
+        run.accept(ev)
+    return f"on the start's level, the nearest of {len(solutions)} solution(s) found in {tried} starts"
+
+
+def _descend(run: Run, settings: SolverSettings, level: _Level, start: Evaluation) -> list[Evaluation] | None:
+    """One start's descent to a solution on the level: the start and the path to the solution,
+    evaluated at the solve's accuracy (the first evaluations are at the search's, cheaper one);
+    or None."""
+    if level.manifold is None:
+        return _full_descent(run, settings, level, start.z)
+    goal = max(settings.tolerance, SEARCH_ERROR)
+    rough = _reduced_descent(level, start, START_ITERATIONS, goal)
+    if rough is None:
+        return None
+    first = level.evaluate(start.z, run.kin)
+    root = level.evaluate(rough.z, run.kin)
+    if first is None or root is None:
+        return None
+    if largest_magnitude(run.h_residual(root.z)) > REPEATABLE_DRIFT:
+        return None  # a held joint off its level value (a start that was not on the level)
+    path = [first, root]
+    polished = _reduced_descent(level, root, POLISH_ITERATIONS, settings.tolerance, run.kin, path)
+    return None if polished is None else path
+
+
+def _candidates(level: _Level, count: int) -> Iterator[FloatArray]:
+    """Up to ``count`` usable points on the level: ``x0``, ``x0`` with the coupled joints' signs
+    changed (every other sign branch), then the scrambled Sobol design (module docstring)."""
+    problem = level.problem
+    x0, free = problem.x0, level.free
+    lower, upper = design_ranges(problem, level.box)
+    lower, upper = lower[free], upper[free]
+    given = 0
+    for x in _sign_branches(level):
+        z = level.point(x)
+        if level.usable(z):
+            yield z
+            given += 1
+            if given >= count:
+                return
+    sobol = qmc.Sobol(d=free.size, scramble=True, seed=DESIGN_SEED)
+    for _ in range(64):  # batches of the design: a bound where most points are unusable
+        for point in sobol.random(max(8, 1 << math.ceil(math.log2(max(count - given, 1))))):
+            x = x0.copy()
+            x[free] = lower + point * (upper - lower)
+            z = level.point(x)
+            if level.usable(z):
+                yield z
+                given += 1
+                if given >= count:
+                    return
+
+
+def _sign_branches(level: _Level) -> Iterator[FloatArray]:
+    """``x0``, then ``x0`` with each other combination of the coupled joints' signs (within
+    enforced limits), fewest changes first."""
+    x0 = level.problem.x0
+    yield x0.copy()
+    free = set(level.free.tolist())
+    coupled = [j for j in getattr(level.hmap, "joints", ()) if j in free]
+    for k in range(1, len(coupled) + 1):
+        for chosen in itertools.combinations(coupled, k):
+            x = x0.copy()
+            x[list(chosen)] *= -1.0
+            if level.box is None or bool(np.all((level.box[0] <= x) & (x <= level.box[1]))):
+                yield x
+
+
+def design_ranges(
+    problem: Problem, box: tuple[FloatArray, FloatArray] | None
+) -> tuple[FloatArray, FloatArray]:
+    """Each joint's range in the design: ``[−π, π]`` or ``±PRISMATIC_RANGE``, cut to its URDF
+    limits and to ``box`` (the joints' enforced limits), or these where they lie outside it."""
+    arm = problem.arm
+    reach = np.where(prismatic(problem), PRISMATIC_RANGE, math.pi)
+    lower, upper = np.maximum(-reach, arm.lower), np.minimum(reach, arm.upper)
+    empty = ~(lower < upper)  # limits away from the range: the limits themselves, or around x0
+    x0 = problem.x0
+    lower[empty] = np.where(np.isfinite(arm.lower), arm.lower, x0 - reach)[empty]
+    upper[empty] = np.where(np.isfinite(arm.upper), arm.upper, x0 + reach)[empty]
+    if box is not None:
+        lower, upper = np.maximum(lower, box[0]), np.minimum(upper, box[1])
+    return lower, upper
+
+
+def prismatic(problem: Problem) -> NDArray[np.bool_]:
+    """Which joints of the problem's arm are prismatic (Pinocchio's joint models)."""
+    model = problem.arm.model
+    kinds = [model.joints[j].shortname() for j in range(1, model.njoints)]
+    return np.array(["JointModelP" in k and "Planar" not in k for k in kinds], dtype=bool)
+
+
+def _same_root(problem: Problem, z: FloatArray, other: FloatArray) -> bool:
+    s = problem.basis.size
+    x, y = z[s:], other[s:]
+    return bool(np.abs(x - y).max() <= SAME_ROOT * (1.0 + np.abs(x).max()))
+
+
+def _reduced_descent(
+    level: _Level,
+    ev: Evaluation,
+    iterations: int,
+    goal: float,
+    kin: Kinematics | None = None,
+    path: list[Evaluation] | None = None,
+) -> Evaluation | None:
+    """Newton in a trust region on ``e(λ(x), x) = 0`` over the free joints, from ``ev`` on the
+    level (module docstring), until ``‖e‖ < goal``: the root's evaluation, or None.  ``kin``:
+    the kinematics to evaluate by (default the search's); ``path`` gets every accepted one."""
+    manifold = level.manifold
+    assert manifold is not None
+    s, free = level.s, level.free
+    e = ev.e
+    phi = float(e @ e)
+    radius, hesitant = _INITIAL_RADIUS, 0
+    step: FloatArray | None = None
+    goal *= goal
+    for _ in range(iterations):
+        if phi < goal:
+            return ev
+        if step is None:
+            step = _newton_step(manifold.reduced_matrix(ev), e)
+        full = largest_magnitude(step)
+        d = step * (radius / full) if full > radius else step
+        x = ev.z[s:].copy()
+        x[free] += d
+        if level.box is not None:
+            x = np.clip(x, *level.box)
+        z = level.point(x)
+        trial = level.evaluate(z, kin) if level.usable(z, ev.z) else None
+        phi_t = math.inf if trial is None else float(trial.e @ trial.e)
+        if trial is None or not phi_t < phi:
+            radius = 0.25 * min(full, radius)
+            if radius < 1e-9:
+                return None
+            continue
+        # the gain ratio against the linear model, whose prediction for the full step is 0
+        shortened = min(1.0, radius / full) if full else 1.0
+        predicted = phi * (1.0 - (1.0 - shortened) ** 2)
+        gain = (phi - phi_t) / predicted if predicted > 0.0 else 0.0
+        if gain > 0.75 and full > radius:
+            radius *= 2.0
+        elif gain < 0.25:
+            radius = 0.25 * min(full, radius)
+        hesitant = hesitant + 1 if phi_t > (1.0 - HESITANT_SHARE) * phi else 0
+        ev, e, phi, step = trial, trial.e, phi_t, None
+        if path is not None:
+            path.append(ev)
+        if hesitant >= HESITANT_STEPS and not phi < goal:
+            return None
+    return ev if phi < goal else None
+
+
+def _newton_step(E: FloatArray, e: FloatArray) -> FloatArray:
+    """``−E⁻¹ e``; where ``E`` is singular, the least-squares step."""
+    try:
+        return -solve_checked(E, e, "the matrix E of eq. (16)")
+    except SingularError:
+        return -lstsq(E, e, check_finite=False)[0]
+
+
+def _full_descent(
+    run: Run, settings: SolverSettings, level: _Level, start: FloatArray
+) -> list[Evaluation] | None:
+    """``newton`` on ``F = (H − c, e)`` from ``start`` (a map without the level's
+    parametrisation) in a run of its own: the accepted evaluations, the root last, or None."""
+    sub = Run(run.problem, run.kin, run.hmap, run.level, None, box=run.box, trail=[])
+    try:
+        ev = _evaluated(sub, start)
+        if ev is None:
+            return None
+        sub.accept(ev)
+        status, _ = newton(sub, replace(settings, max_iterations=START_ITERATIONS), impatient=True)
+    finally:
+        level.evaluations += sub.evaluations
+    if status is not Status.CONVERGED or sub.drift[-1] > REPEATABLE_DRIFT:
+        return None
+    return sub.trail
+
+
+def _evaluated(run: Run, z: FloatArray) -> Evaluation | None:
+    """The evaluation at ``z``, or None where ``z`` cannot be evaluated (the budget's end raises)."""
+    try:
+        return run.evaluate(z)
+    except StopError as exc:
+        if exc.status is Status.MAX_ITERATIONS:
+            raise
+        return None
