@@ -54,6 +54,7 @@ _HOMES = {
     "reachability": "reach",
     "RegistryError": "registry",
     "Result": "results",
+    "Search": "results",
     "Status": "results",
     "trajectory": "results",
     "verify": "results",
@@ -74,7 +75,7 @@ if TYPE_CHECKING:
     from .problem import Problem
     from .reach import ReachabilityMap, ReachGrid, reachability
     from .registry import RegistryError
-    from .results import Result, Status, trajectory, verify
+    from .results import Result, Search, Status, trajectory, verify
 
 
 def __getattr__(name: str) -> Any:
@@ -115,6 +116,7 @@ __all__ = [
     "RegistryError",
     "Result",
     "ResultFileError",
+    "Search",
     "SingularError",
     "SolverSettings",
     "Status",

@@ -131,7 +131,7 @@ def test_paper_algorithms_check_by_default_and_cannot_enforce(tight: Path) -> No
     assert result.limits_mode == "check"
     with pytest.raises(mi.ProblemError) as info:
         mi.solve(fig2_with(tight, limits="enforce"), algorithm="discrete", gamma=0.4)
-    assert info.value.key == "limits" and "auto, newton, pseudoinverse" in str(info.value)
+    assert info.value.key == "limits" and "auto, level-search, newton, pseudoinverse" in str(info.value)
 
 
 def test_an_enforced_start_must_be_inside(tight: Path) -> None:

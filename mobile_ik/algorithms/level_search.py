@@ -47,7 +47,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import lstsq
-from scipy.stats import qmc
 
 from ..kinematics import Evaluation, IntegrationError, Kinematics
 from ..linalg import SingularError, solve_checked
@@ -71,8 +70,6 @@ MAX_STARTS = 10_000
 LARGEST_CONTROL = 60.0
 #: The design's range of a prismatic joint without nearer URDF limits, metres (± this).
 PRISMATIC_RANGE = 2.0
-#: The scrambled Sobol design's seed (the starts are the same in every process).
-DESIGN_SEED = 20261216
 #: Newton steps from one start.
 START_ITERATIONS = 20
 #: A start is given up after this many accepted steps in a row that decrease ``‖e‖²`` by less
@@ -290,9 +287,10 @@ def _candidates(level: _Level, count: int) -> Iterator[FloatArray]:
             given += 1
             if given >= count:
                 return
-    sobol = qmc.Sobol(d=free.size, scramble=True, seed=DESIGN_SEED)
+    drawn = 1  # the design's first point, the corner of every range, is left out
     for _ in range(64):  # batches of the design: a bound where most points are unusable
-        for point in sobol.random(max(8, 1 << math.ceil(math.log2(max(count - given, 1))))):
+        batch = max(8, count - given)
+        for point in design(drawn, batch, free.size):
             x = x0.copy()
             x[free] = lower + point * (upper - lower)
             z = level.point(x)
@@ -301,6 +299,41 @@ def _candidates(level: _Level, count: int) -> Iterator[FloatArray]:
                 given += 1
                 if given >= count:
                     return
+        drawn += batch
+
+
+def design(start: int, count: int, dims: int) -> FloatArray:
+    """Points ``start … start + count − 1`` of the search's design in ``[0, 1)^dims``."""
+    return halton(start, count, dims)
+
+
+def halton(start: int, count: int, dims: int) -> FloatArray:
+    """Points ``start … start + count − 1`` of the Halton sequence in ``[0, 1)^dims`` (the radical
+    inverses of the index in the first ``dims`` primes), as :class:`scipy.stats.qmc.Halton`
+    without scrambling gives them (tested equal); computed here because importing
+    ``scipy.stats`` takes about 0.6 s, more than a whole solve process should.
+    """
+    index = np.arange(start, start + count, dtype=np.int64)
+    out = np.empty((count, dims))
+    for k, base in enumerate(_primes(dims)):
+        value, scale, rest = np.zeros(count), 1.0 / base, index.copy()
+        while rest.any():
+            value += scale * (rest % base)
+            rest //= base
+            scale /= base
+        out[:, k] = value
+    return out
+
+
+def _primes(count: int) -> list[int]:
+    """The first ``count`` primes."""
+    found: list[int] = []
+    candidate = 2
+    while len(found) < count:
+        if all(candidate % p for p in found if p * p <= candidate):
+            found.append(candidate)
+        candidate += 1
+    return found
 
 
 def _sign_branches(level: _Level) -> Iterator[FloatArray]:

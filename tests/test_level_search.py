@@ -1,0 +1,212 @@
+"""The search of the start's invariant level (mobile_ik.algorithms.level_search): solutions on the
+level, verified; the nearest returned; deterministic across processes; an honest report where the
+level has no solution; its budget as a setting."""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mobile_ik as mi
+from mobile_ik import cli
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+import robustness  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+level_search = importlib.import_module("mobile_ik.algorithms.level_search")
+
+
+@pytest.fixture(scope="module")
+def cases() -> list[robustness.Case]:
+    return robustness.random_problems(12, 2026)
+
+
+def drift(problem: mi.Problem, z: np.ndarray) -> float:
+    """``‖H(z) − H(z0)‖∞``, from the map directly."""
+    assert problem.map is not None
+    return float(np.max(np.abs(problem.map.value(z) - problem.map.value(problem.z0))))
+
+
+def metric(problem: mi.Problem, z: np.ndarray) -> float:
+    """The documented distance from z0, written out here: RMS joint change plus RMS control
+    change relative to the start's RMS control (at least 1)."""
+    s = problem.basis.size
+    lam0, x0 = problem.z0[:s], problem.z0[s:]
+    sigma = max(1.0, math.sqrt(float(np.mean(lam0**2))))
+    return math.sqrt(float(np.mean((z[s:] - x0) ** 2)) + float(np.mean((z[:s] - lam0) ** 2)) / sigma**2)
+
+
+def test_every_solution_the_search_returns_lies_on_the_level_and_verifies(cases) -> None:
+    found = 0
+    for case in cases:
+        result = mi.solve(case.problem, algorithm="level-search")
+        assert result.search is not None and result.search.starts >= 1
+        if not result.converged:
+            assert result.status is mi.Status.STALLED and result.search.solutions == 0
+            assert result.message == f"no solution on the start's level found in {result.search.starts} starts"
+            continue
+        found += 1
+        assert drift(case.problem, result.z) <= 1e-9 and result.repeatable
+        checked = mi.verify(result)
+        assert result.error < 1e-10 and checked.verified_error <= 1e-9
+        assert result.search.distance == pytest.approx(metric(case.problem, result.z), rel=1e-12)
+    assert found >= 6  # most of these problems have a solution on the level
+
+
+def test_auto_returns_the_search_solution_where_newton_from_z0_stalls(cases) -> None:
+    searched = 0
+    for case in cases:
+        newton = mi.solve(case.problem, algorithm="newton")
+        result = mi.solve(case.problem)
+        assert result.converged and mi.verify(result).verified_error <= 1e-9
+        if newton.converged and result.search is None:
+            continue  # auto's own Newton converged: no search
+        assert result.search is not None
+        if result.search.solutions:
+            searched += 1
+            assert result.repeatable and drift(case.problem, result.z) <= 1e-9
+            assert "on the start's level" in result.message
+            assert any("level search" in event for event in result.events)
+        else:
+            assert not result.repeatable or result.final_drift <= 1e-9
+            assert "no solution on the start's level found" in result.message
+    assert searched >= 3
+
+
+def test_the_nearest_of_the_solutions_found_is_returned(cases, monkeypatch) -> None:
+    """On a problem where the search finds several level-set solutions, each re-checked by Newton
+    on the level and by verify, the one nearest to z0 by the documented metric is returned."""
+    paths: list[list] = []
+    original = level_search._descend
+
+    def recording(run, settings, level, start):
+        path = original(run, settings, level, start)
+        if path is not None:
+            paths.append(path)
+        return path
+
+    monkeypatch.setattr(level_search, "_descend", recording)
+    for case in cases:
+        paths.clear()
+        result = mi.solve(case.problem, algorithm="level-search", search_starts=64)
+        roots = [path[-1].z for path in paths]
+        distinct = [z for i, z in enumerate(roots) if all(np.abs(z - w).max() > 1e-4 for w in roots[:i])]
+        if len(distinct) < 2:
+            continue
+        for z in distinct:  # each is a solution on the level, checked independently
+            assert drift(case.problem, z) <= 1e-9
+            start = case.problem.replace(lambda0=z[: case.problem.basis.size], x0=z[case.problem.basis.size :])
+            again = mi.solve(start, algorithm="newton", level=case.problem.map.value(case.problem.z0))
+            assert again.converged and again.iterations <= 1
+        nearest = min(distinct, key=lambda z: metric(case.problem, z))
+        np.testing.assert_allclose(result.z, nearest, atol=1e-9)
+        assert result.search.solutions == len(distinct)
+        return
+    pytest.fail("no problem with two level-set solutions among the cases")
+
+
+def test_the_search_gives_the_same_answer_in_another_process(cases) -> None:
+    case = next(c for c in cases if mi.solve(c.problem).search is not None)
+    index = cases.index(case)
+
+    def digest(result: mi.Result) -> str:
+        return hashlib.sha256(result.iterates.tobytes() + result.z.tobytes()).hexdigest()
+
+    here = digest(mi.solve(case.problem))
+    code = (
+        "import sys, hashlib; sys.path.insert(0, 'benchmarks'); import robustness, mobile_ik as mi; "
+        f"r = mi.solve(robustness.random_problems(12, 2026)[{index}].problem); "
+        "print(hashlib.sha256(r.iterates.tobytes() + r.z.tobytes()).hexdigest())"
+    )
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == here
+
+
+def stuck_problem() -> mi.Problem:
+    """A car whose speed coefficient starts at 0: on the start's level (x_j λ_v = 0) it cannot
+    move, so a target 20 m away has no solution there; off the level it is reachable."""
+    problem, _ = mi.load_problem(ROOT / "examples" / "paper_fig2.toml")
+    return problem.replace(lambda0=[0.0, -0.1], target=[11.0, 0.0, 1.0])
+
+
+def test_a_level_without_solutions_is_reported_and_not_repeatable() -> None:
+    problem = stuck_problem()
+    result = mi.solve(problem)
+    assert result.converged and mi.verify(result).verified_error <= 1e-9
+    assert not result.repeatable and result.final_drift > 1e-3
+    search = result.search
+    assert search is not None and (search.solutions, search.distance) == (0, None)
+    assert search.starts == search.budget == mi.algorithms.DEFAULT_STARTS
+    assert search.reason == f"no solution on the start's level found in {mi.algorithms.DEFAULT_STARTS} starts"
+    assert result.message.endswith(search.reason)
+    alone = mi.solve(problem, algorithm="level-search", search_starts=5)
+    assert alone.status is mi.Status.STALLED and alone.search.starts == 5
+    assert alone.message == "no solution on the start's level found in 5 starts"
+    assert drift(problem, alone.z) <= 1e-9  # the returned iterate is z0, on the level
+
+
+def test_the_search_and_its_report_survive_a_result_file(tmp_path) -> None:
+    result = mi.solve(stuck_problem(), search_starts=3)
+    path = tmp_path / "r.json"
+    result.save(path)
+    back = mi.Result.load(path)
+    assert back.search == result.search and back.settings.search_starts == 3
+
+
+@pytest.mark.parametrize("value", [0, -1, 1.5, 10_001, "8", True])
+def test_a_bad_search_budget_is_refused(value) -> None:
+    with pytest.raises(mi.ProblemError) as raised:
+        mi.SolverSettings(search_starts=value)
+    assert raised.value.key == "search_starts"
+
+
+def test_the_search_budget_belongs_to_the_searching_algorithms() -> None:
+    with pytest.raises(mi.ProblemError, match="takes no search_starts"):
+        mi.SolverSettings(algorithm="newton", search_starts=8)
+    assert mi.SolverSettings(search_starts=8).with_changes(algorithm="newton").search_starts is None
+
+
+@pytest.mark.parametrize(("value", "shown"), [("0", "value 0"), ("10001", "value 10001"), ("2.5", "value 2.5"), ('"many"', "value 'many'")])
+def test_the_command_line_refuses_a_bad_budget_in_one_line(tmp_path, capsys, value, shown) -> None:
+    text = (ROOT / "examples" / "paper_fig2.toml").read_text()
+    text = text.replace('algorithm = "discrete"\ngamma = 0.4', f"search_starts = {value}")
+    text = text.replace('"../urdf/rtr.urdf"', f'"{ROOT / "urdf" / "rtr.urdf"}"')
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    out = tmp_path / "r.json"
+    assert cli.main(["solve", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(bad) in err and "'solver.search_starts'" in err and shown in err
+    assert not out.exists()
+
+
+def test_enforced_limits_hold_at_the_search_solution() -> None:
+    problem, _ = mi.load_problem(ROOT / "examples" / "paper_fig3.toml")
+    result = mi.solve(problem)
+    assert result.search is not None and result.repeatable
+    lower, upper = problem.arm.lower, problem.arm.upper
+    assert np.all(lower <= result.x) and np.all(result.x <= upper)
+    assert result.limits == ()
+
+
+def test_design_ranges_follow_the_joint_kinds_and_limits() -> None:
+    problem, _ = mi.load_problem(ROOT / "examples" / "paper_fig2.toml")
+    lower, upper = level_search.design_ranges(problem, None)
+    # RTR: x1 and x3 revolute, x2 prismatic; URDF limits ±100 are wider than the ranges
+    np.testing.assert_array_equal(level_search.prismatic(problem), [False, True, False])
+    np.testing.assert_allclose(lower, [-math.pi, -2.0, -math.pi])
+    np.testing.assert_allclose(upper, [math.pi, 2.0, math.pi])
+    s = problem.basis.size
+    box = (np.full(s + 3, -np.inf), np.full(s + 3, np.inf))
+    box[0][s + 1], box[1][s + 1] = 0.3, 0.8
+    lower, upper = level_search.design_ranges(problem, (box[0][s:], box[1][s:]))
+    assert (lower[1], upper[1]) == (0.3, 0.8)
