@@ -18,7 +18,7 @@ import mobile_ik as mi
 from mobile_ik import cli
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
-import robustness  # noqa: E402
+import robustness
 
 ROOT = Path(__file__).resolve().parent.parent
 level_search = importlib.import_module("mobile_ik.algorithms.level_search")
@@ -51,7 +51,8 @@ def test_every_solution_the_search_returns_lies_on_the_level_and_verifies(cases)
         assert result.search is not None and result.search.starts >= 1
         if not result.converged:
             assert result.status is mi.Status.STALLED and result.search.solutions == 0
-            assert result.message == f"no solution on the start's level found in {result.search.starts} starts"
+            starts = result.search.starts
+            assert result.message == f"no solution on the start's level found in {starts} starts"
             continue
         found += 1
         assert drift(case.problem, result.z) <= 1e-9 and result.repeatable
@@ -103,7 +104,8 @@ def test_the_nearest_of_the_solutions_found_is_returned(cases, monkeypatch) -> N
             continue
         for z in distinct:  # each is a solution on the level, checked independently
             assert drift(case.problem, z) <= 1e-9
-            start = case.problem.replace(lambda0=z[: case.problem.basis.size], x0=z[case.problem.basis.size :])
+            s = case.problem.basis.size
+            start = case.problem.replace(lambda0=z[:s], x0=z[s:])
             again = mi.solve(start, algorithm="newton", level=case.problem.map.value(case.problem.z0))
             assert again.converged and again.iterations <= 1
         nearest = min(distinct, key=lambda z: metric(case.problem, z))
@@ -175,7 +177,10 @@ def test_the_search_budget_belongs_to_the_searching_algorithms() -> None:
     assert mi.SolverSettings(search_starts=8).with_changes(algorithm="newton").search_starts is None
 
 
-@pytest.mark.parametrize(("value", "shown"), [("0", "value 0"), ("10001", "value 10001"), ("2.5", "value 2.5"), ('"many"', "value 'many'")])
+BAD_BUDGETS = [("0", "value 0"), ("10001", "value 10001"), ("2.5", "value 2.5"), ('"many"', "value 'many'")]
+
+
+@pytest.mark.parametrize(("value", "shown"), BAD_BUDGETS)
 def test_the_command_line_refuses_a_bad_budget_in_one_line(tmp_path, capsys, value, shown) -> None:
     text = (ROOT / "examples" / "paper_fig2.toml").read_text()
     text = text.replace('algorithm = "discrete"\ngamma = 0.4', f"search_starts = {value}")
