@@ -1,8 +1,8 @@
 """Seeded robustness benchmark: every algorithm on random reachable problems.
 
 Run as ``python benchmarks/robustness.py [--count N] [--seed S] [--algorithms a,b] [--repeat K]
-[--json OUT.json]`` (defaults: 200 problems, seed 2026, every algorithm in
-:data:`mobile_ik.ALGORITHMS`, 3 runs of every solve).
+[--reference-starts R] [--json OUT.json]`` (defaults: 200 problems, seed 2026, every algorithm in
+:data:`mobile_ik.ALGORITHMS`, 3 runs of every solve, a reference search of 512 starts).
 
 The problems (:func:`random_problems`): a car (``length`` = 1) or a unicycle carrying the RTR
 or the RRR arm (``urdf/``), 0 to 2 harmonics per control, a random start pose (x, y in
@@ -17,11 +17,14 @@ result is re-checked by :func:`mobile_ik.verify` (every result with ``--verify-a
 succeeds when it converged and its verified error is at most 1e-9; a *false convergence* is a
 converged status whose verified error is larger (it should never happen).  The table gives,
 per algorithm, the success rate, the successes that are repeatable (final drift
-``‖H(z) − H(z0)‖∞`` ≤ 1e-9), false convergences, median and p90 solve time (``result.seconds``,
-the least of the runs: they must agree bit for bit, the spread is the machine's) and
-iterations over all solves, the median final drift over the successes, and the failures by
-status.  A second table gives the successes, the repeatable ones, the median time and the
-median final drift on the "Fig. 2-size" subset (car, RTR arm, harmonics (0, 0)).
+``‖H(z) − H(z0)‖∞`` ≤ 1e-9), the repeatable successes among the problems where a repeatable
+solution is known to exist (:func:`reference`: a long search of the start's level, many more
+starts than the default budget, found one, or an algorithm returned one), false convergences,
+median, p90 and max solve time (``result.seconds``, the least of the runs: they must agree bit
+for bit, the spread is the machine's) and iterations over all solves, the median final drift
+over the successes, and the failures by status.  A second table gives the successes, the
+repeatable ones, the median time and the median final drift on the "Fig. 2-size" subset (car,
+RTR arm, harmonics (0, 0)).
 Nothing is asserted on wall-clock times.
 """
 
@@ -62,6 +65,8 @@ DEFAULT_REPEAT = 3
 SUCCESS_ERROR = 1e-9
 #: Draws of one case before the generator gives up (a refused start is redrawn).
 MAX_DRAWS = 100
+#: Starts of the reference search (:func:`reference`); the default search tries 32.
+REFERENCE_STARTS = 512
 
 #: The start and target distributions (see the module docstring).
 POSITION_RANGE = 10.0  # m, start x and y
@@ -348,6 +353,28 @@ def run(
     return {name: Summary(name, outcomes[k * n : (k + 1) * n]) for k, name in enumerate(names)}
 
 
+def reference(cases: Sequence[Case], starts: int = REFERENCE_STARTS) -> list[bool]:
+    """Whether a long search of the start's level (``level-search`` with ``starts`` starts and
+    no practical bound on evaluations) finds a verified solution there, per case: an estimate
+    from below of where a repeatable solution exists (a search that finds none proves nothing)."""
+    known = []
+    for case in cases:
+        result = mi.solve(
+            case.problem, algorithm="level-search", search_starts=starts, max_iterations=100_000
+        )
+        known.append(bool(result.converged and mi.verify(result).verified_error <= SUCCESS_ERROR))
+    return known
+
+
+def known_repeatable(summaries: dict[str, Summary], reference_found: Sequence[bool]) -> list[bool]:
+    """Per case: the reference search found a level-set solution, or some algorithm returned a
+    repeatable success."""
+    known = list(reference_found) or [False] * len(next(iter(summaries.values())).outcomes)
+    for summary in summaries.values():
+        known = [k or (o.success and o.repeatable) for k, o in zip(known, summary.outcomes)]
+    return known
+
+
 # -- the report ---------------------------------------------------------------------------
 
 
@@ -365,10 +392,13 @@ def _number(value: float, digits: int = 3) -> str:
     return "–" if not math.isfinite(value) else f"{value:.{digits}g}"
 
 
-def row(summary: Summary) -> dict[str, Any]:
-    """The figures of one algorithm (times in ms)."""
+def row(summary: Summary, known: Sequence[bool] | None = None) -> dict[str, Any]:
+    """The figures of one algorithm (times in ms); ``known``: per case, whether a repeatable
+    solution is known to exist (:func:`known_repeatable`)."""
     outcomes = summary.outcomes
     ms = [o.seconds * 1e3 for o in outcomes]
+    known = [False] * len(outcomes) if known is None else list(known)
+    where = [o for o, k in zip(outcomes, known) if k]
     iterations = [float(o.iterations) for o in outcomes if not o.status.startswith("refused")]
     return {
         "algorithm": summary.algorithm,
@@ -376,6 +406,8 @@ def row(summary: Summary) -> dict[str, Any]:
         "successes": summary.successes,
         "success_rate": summary.successes / summary.count if summary.count else math.nan,
         "repeatable": summary.repeatables,
+        "known_repeatable": len(where),
+        "repeatable_where_known": sum(o.success and o.repeatable for o in where),
         "false_converged": summary.false_convergences,
         "median_ms": _median(ms),
         "p90_ms": _p90(ms),
@@ -388,20 +420,22 @@ def row(summary: Summary) -> dict[str, Any]:
     }
 
 
-def table(summaries: dict[str, Summary]) -> str:
-    """The Markdown table, one row per algorithm."""
+def table(summaries: dict[str, Summary], known: Sequence[bool] | None = None) -> str:
+    """The Markdown table, one row per algorithm (``known``: see :func:`row`)."""
     lines = [
-        "| algorithm | success | repeatable | false converged | median ms | p90 ms | median iterations | "
-        "p90 iterations | median final drift | failures by status |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| algorithm | success | repeatable | repeatable where one is known | false converged | median ms "
+        "| p90 ms | max ms | median iterations | p90 iterations | median final drift | failures by status |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for summary in summaries.values():
-        r = row(summary)
+        r = row(summary, known)
         failures = ", ".join(f"{k} {v}" for k, v in r["failures"].items()) or "none"
+        share = r["repeatable_where_known"] / r["known_repeatable"] if r["known_repeatable"] else math.nan
         lines.append(
             f"| {r['algorithm']} | {r['successes']}/{r['problems']} ({100 * r['success_rate']:.1f} %) "
-            f"| {r['repeatable']} | {r['false_converged']} | {_number(r['median_ms'])} "
-            f"| {_number(r['p90_ms'])} "
+            f"| {r['repeatable']} | {r['repeatable_where_known']}/{r['known_repeatable']} "
+            f"({_number(100 * share)} %) | {r['false_converged']} | {_number(r['median_ms'])} "
+            f"| {_number(r['p90_ms'])} | {_number(r['max_ms'])} "
             f"| {_number(r['median_iterations'])} | {_number(r['p90_iterations'])} "
             f"| {_number(r['median_final_drift'])} | {failures} |"
         )
@@ -459,13 +493,18 @@ def description(count: int, seed: int, wall: float, jobs: int = 1, repeat: int =
     )
 
 
-def to_json(cases: Sequence[Case], summaries: dict[str, Summary], seed: int) -> dict[str, Any]:
+def to_json(
+    cases: Sequence[Case], summaries: dict[str, Summary], seed: int, reference_found: Sequence[bool] = ()
+) -> dict[str, Any]:
     """Everything the tables are made of, per algorithm and per solve."""
+    known = known_repeatable(summaries, reference_found)
     return {
         "count": len(cases),
         "seed": seed,
         "success_error": SUCCESS_ERROR,
-        "algorithms": [row(s) for s in summaries.values()],
+        "reference_found": list(reference_found),
+        "known_repeatable": known,
+        "algorithms": [row(s, known) for s in summaries.values()],
         "fig2_size": fig2_rows(cases, summaries),
         "solves": {
             name: [
@@ -521,7 +560,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=DEFAULT_REPEAT,
         help=f"run every solve this many times, timed by the least (default {DEFAULT_REPEAT})",
     )
+    parser.add_argument(
+        "--reference-starts",
+        type=int,
+        default=REFERENCE_STARTS,
+        help=f"starts of the reference search of each start's level (default {REFERENCE_STARTS}; 0: none)",
+    )
     args = parser.parse_args(argv)
+    if args.reference_starts < 0:
+        parser.error(f"--reference-starts: must be at least 0, got {args.reference_starts}")
     if args.repeat < 1:
         parser.error(f"--repeat: must be at least 1, got {args.repeat}")
     algorithms = (
@@ -540,8 +587,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         except ValueError as exc:
             parser.error(str(exc))
         print(f"{name}: {len(cases)} solves in {time.perf_counter() - began:.1f} s", file=sys.stderr)
+    began = time.perf_counter()
+    found = reference(cases, args.reference_starts) if args.reference_starts else []
+    if found:
+        print(
+            f"reference search: {len(cases)} searches in {time.perf_counter() - began:.1f} s", file=sys.stderr
+        )
     wall = time.perf_counter() - start
-    print(table(summaries))
+    known = known_repeatable(summaries, found)
+    print(table(summaries, known))
+    print()
+    print(
+        f"A repeatable solution is known to exist on {sum(known)} of {len(cases)} problems "
+        f"(the reference search of {args.reference_starts} starts found one on {sum(found)})."
+    )
     print()
     print(description(len(cases), args.seed, wall, args.jobs, args.repeat))
     print()
@@ -549,7 +608,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print()
     print(fig2_table(fig2_rows(cases, summaries)))
     if args.json is not None:
-        args.json.write_text(json.dumps(_json_safe(to_json(cases, summaries, args.seed)), indent=1) + "\n")
+        data = to_json(cases, summaries, args.seed, found)
+        args.json.write_text(json.dumps(_json_safe(data), indent=1) + "\n")
     return 0
 
 
