@@ -19,6 +19,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from .errors import URDFError
+from .urdf_checks import check_tree, read_urdf
 
 __all__ = ["Arm"]
 
@@ -298,8 +299,9 @@ class Arm:
 
     Raises:
         URDFError: with ``key`` ``"urdf"`` or ``"tip"`` (relative to a problem's ``[arm]``
-            table): the file is missing, not UTF-8, not a valid URDF, has an unsupported
-            joint, or lacks the frame ``tip``.
+            table): the file is missing, not a regular file, too large, not UTF-8, not one
+            bounded tree of links (:func:`~mobile_ik.urdf_checks.check_tree`, before Pinocchio
+            reads it), not a valid URDF, has an unsupported joint, or lacks the frame ``tip``.
     """
 
     def __init__(
@@ -314,16 +316,13 @@ class Arm:
         self.path = Path(urdf)
         self.package_dirs = tuple(Path(folder) for folder in package_dirs)
         if text is None:
-            if not self.path.is_file():
-                raise URDFError("URDF file not found", key="urdf", value=str(self.path))
-            try:
-                data = self.path.read_bytes()
-            except OSError as exc:
-                raise URDFError(f"cannot read it: {exc.strerror}", key="urdf", value=str(self.path)) from None
-            text = _decode(data, self.path)
+            text = _decode(read_urdf(self.path), self.path)
         self.text = text
+        tree = check_tree(text, self.path)  # what would crash Pinocchio's parser, before it
         with _LOAD_LOCK:
             _check_once(text, self.path)
+            if tree is None:  # yourdfpy read what Python's XML parser cannot: neither is trusted
+                raise URDFError("not a valid URDF: not well-formed XML", key="urdf", value=str(self.path))
             self.model = _build_model(text, self.path)
         self._local = threading.local()
         for j in range(1, self.model.njoints):

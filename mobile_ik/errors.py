@@ -13,6 +13,7 @@ __all__ = [
     "URDFError",
     "UnknownNameError",
     "printable",
+    "quoted",
 ]
 
 #: Values quoted in messages are shortened to about this many characters.
@@ -39,6 +40,11 @@ def printable(text: object, limit: int | None = None) -> str:
         half = max(limit // 2 - 2, 1)
         clean = f"{clean[:half]} … {clean[-half:]}"
     return clean
+
+
+def quoted(name: object) -> str:
+    """A name (of a joint, a frame, a link) for a message: in single quotes, printable, shortened."""
+    return f"'{printable(name, MESSAGE_VALUE_LIMIT)}'"
 
 
 class MobileIKError(Exception):

@@ -147,7 +147,7 @@ def test_the_text_validated_is_the_text_used(tmp_path: Path, monkeypatch) -> Non
 
 BROKEN = {
     "mismatched tags": ("<robot name='x'><link name='a'></robot>", "Opening and ending tag mismatch"),
-    "two root links": ("<robot name='r'><link name='a'/><link name='b'/></robot>", "Two root links found"),
+    "two root links": ("<robot name='r'><link name='a'/><link name='b'/></robot>", "2 root links: 'a', 'b'"),
     "bad joint type": (_two_joint_urdf("bogus"), "not part of allowed values"),
 }
 

@@ -1,0 +1,153 @@
+"""A URDF text checked before Pinocchio reads it: bounds, one tree, mimic joints, the cache record, names."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import mobile_ik as mi
+from mobile_ik.urdf_checks import URDF_LIMITS
+
+from .conftest import RTR, paper_tables, toml_text
+
+RTR_TEXT = RTR.read_text()
+
+
+def _rtr_plus(extra: str) -> str:
+    return RTR_TEXT.replace("</robot>", f"{extra}</robot>")
+
+
+def _fixed(name: str, parent: str, child: str) -> str:
+    return f'<joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/></joint>'
+
+
+# -- the tree: what would crash Pinocchio's parser, or give it a wrong model ----------------------
+
+TREES = {
+    "two parents": (
+        _rtr_plus(_fixed("loop", "tool", "column")),
+        "link 'column' has two parents: joint 'x1' (from 'base_link') and joint 'loop' (from 'tool')",
+    ),
+    "own parent": (_rtr_plus(_fixed("self", "tool", "tool")), "joint 'self' joins link 'tool' to itself"),
+    "a loop and no root": (
+        RTR_TEXT.replace('<parent link="base_link"/>', '<parent link="tool"/>'),
+        "the joints 'x1', 'x2', 'x3', 'tool_joint' form a loop",
+    ),
+    "two roots": (_rtr_plus('<link name="spare"/>'), "2 root links: 'base_link', 'spare'"),
+    "no root": (
+        '<robot name="ring"><link name="a"/><link name="b"/>'
+        + _fixed("j1", "a", "b")
+        + _fixed("j2", "b", "a")
+        + "</robot>",
+        "no root link: the joints 'j1', 'j2' form a loop",
+    ),
+    "an unknown link": (_rtr_plus(_fixed("j9", "tool", "nowhere")), "joint 'j9' names no link 'nowhere'"),
+    "no parent": (
+        _rtr_plus('<link name="t2"/><joint name="j9" type="fixed"><child link="t2"/></joint>'),
+        "joint 'j9' has no <parent link=…>",
+    ),
+    "a repeated link": (_rtr_plus('<link name="tool"/>'), "two links are named 'tool'"),
+    "a repeated joint": (
+        _rtr_plus('<link name="t2"/>' + _fixed("x1", "tool", "t2")),
+        "two joints are named 'x1'",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", TREES)
+def test_a_urdf_that_is_not_one_tree_is_refused_naming_link_and_joints(tmp_path: Path, case: str) -> None:
+    text, reason = TREES[case]
+    path = tmp_path / "bad.urdf"
+    path.write_text(text)
+    for where, carried in ((path, None), (tmp_path / "gone.urdf", text)):  # a file; a result's text
+        with pytest.raises(mi.URDFError) as info:
+            mi.Arm(where, "tool", text=carried)
+        assert reason in str(info.value) and str(where) in str(info.value), str(info.value)
+        assert info.value.key == "urdf" and "\n" not in str(info.value)
+
+
+def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "mobile_ik", *args], capture_output=True, text=True, timeout=300, cwd=cwd
+    )
+
+
+def test_solve_and_verify_of_a_urdf_with_two_parents_say_one_line(tmp_path: Path) -> None:
+    """Pinocchio's parser crashed the process (exit 139, nothing printed) on this text."""
+    urdf = tmp_path / "two_parents.urdf"
+    urdf.write_text(TREES["two parents"][0])
+    problem = tmp_path / "problem.toml"
+    problem.write_text(toml_text(**paper_tables(arm={"urdf": str(urdf)})))
+    solved = _cli("solve", str(problem), cwd=tmp_path)
+    assert solved.returncode == 2, solved
+    lines = solved.stderr.splitlines()
+    assert len(lines) == 1 and "two_parents.urdf" in lines[0] and "link 'column' has two parents" in lines[0]
+    # a result carrying that text (written by hand: no solve can make one)
+    good = tmp_path / "good.toml"
+    good.write_text(toml_text(**paper_tables()))
+    assert _cli("solve", str(good), "--out", "r.json", cwd=tmp_path).returncode in (0, 1)
+    data = json.loads((tmp_path / "r.json").read_text())
+    data["problem"]["urdf_text"] = TREES["two parents"][0]
+    (tmp_path / "bad.json").write_text(json.dumps(data))
+    for command in (["verify", "bad.json"], ["view", "bad.json", "--html", "page.html"]):
+        checked = _cli(*command, cwd=tmp_path)
+        assert checked.returncode == 2, checked
+        lines = checked.stderr.splitlines()
+        assert len(lines) == 1 and "link 'column' has two parents" in lines[0], checked.stderr
+    assert not (tmp_path / "page.html").exists()
+
+
+# -- bounds: the text's size and the number of joints, before any parser --------------------------
+
+
+def _chain(joints: int) -> str:
+    links = "".join(f'<link name="l{i}"/>' for i in range(joints + 1))
+    chain = "".join(
+        f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        for i in range(joints)
+    )
+    return f'<?xml version="1.0"?><robot name="chain">{links}{chain}</robot>'
+
+
+def test_a_chain_of_too_many_joints_is_refused_up_front(tmp_path: Path) -> None:
+    limit = URDF_LIMITS["joints"]
+    with pytest.raises(mi.URDFError, match=rf"has 2000 joints; at most {limit} are read") as info:
+        mi.Arm(tmp_path / "chain.urdf", "l2000", text=_chain(2000))
+    assert info.value.key == "urdf"
+    assert mi.Arm(tmp_path / "chain.urdf", "l30", text=_chain(30)).p == 30
+
+
+def test_a_urdf_beyond_the_size_bound_is_refused_unread(tmp_path: Path) -> None:
+    limit = URDF_LIMITS["bytes"]
+    path = tmp_path / "huge.urdf"
+    comment = "<!--" + " " * (limit + 16) + "-->"
+    path.write_text(RTR_TEXT.replace("</robot>", f"{comment}</robot>"))
+    message = f"larger than {limit >> 20} MiB; not read"
+    with pytest.raises(mi.URDFError, match=message) as info:
+        mi.Arm(path, "tool")
+    assert info.value.value == str(path)
+    with pytest.raises(mi.URDFError, match="larger than"):  # a result's text: the same bound
+        mi.Arm(path, "tool", text=path.read_text())
+
+
+@pytest.mark.parametrize("what", ["too long", "a folder", "a fifo"])
+def test_a_urdf_name_that_cannot_be_read_is_one_problem_error(tmp_path: Path, what: str) -> None:
+    fifo = tmp_path / "fifo"
+    name = {"too long": "u" * 5000 + ".urdf", "a folder": str(tmp_path), "a fifo": str(fifo)}[what]
+    if what == "a fifo":
+        os.mkfifo(fifo)  # reading it would block
+    problem = tmp_path / "problem.toml"
+    problem.write_text(toml_text(**paper_tables(arm={"urdf": name})))
+    with pytest.raises(mi.ProblemError) as info:
+        mi.load_problem(problem)
+    message = str(info.value)
+    assert info.value.key == "arm.urdf" and "\n" not in message and len(message) < 600, message
+    assert {"too long": "File name too long", "a folder": "is a folder", "a fifo": "not a regular file"}[
+        what
+    ] in message
