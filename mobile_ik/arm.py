@@ -296,6 +296,9 @@ class Arm:
         lock: joints frozen at a value (Pinocchio's reduced model).
         package_dirs: folders holding the packages of ``package://NAME/…`` meshes, for
             drawing (besides ``ROS_PACKAGE_PATH``; :mod:`mobile_ik.viz.meshes`).
+        mesh_dirs: those of ``package_dirs`` meshes may be read from (default: all).  A
+            result file's loader grants only the folders below the result file's own: a
+            result names folders, and must not make a page read a file from elsewhere.
 
     Raises:
         URDFError: with ``key`` ``"urdf"`` or ``"tip"`` (relative to a problem's ``[arm]``
@@ -312,9 +315,12 @@ class Arm:
         text: str | None = None,
         lock: Mapping[str, float] | None = None,
         package_dirs: Sequence[str | Path] = (),
+        mesh_dirs: Sequence[str | Path] | None = None,
     ) -> None:
         self.path = Path(urdf)
         self.package_dirs = tuple(Path(folder) for folder in package_dirs)
+        #: the package folders meshes may be read from (:mod:`mobile_ik.viz.meshes`)
+        self.mesh_dirs = self.package_dirs if mesh_dirs is None else tuple(Path(d) for d in mesh_dirs)
         if text is None:
             text = _decode(read_urdf(self.path), self.path)
         self.text = text

@@ -184,7 +184,7 @@ def problem_from_tables(
     return problem, settings
 
 
-def _arm(arguments: dict[str, Any], text: str) -> Arm:
+def _arm(arguments: dict[str, Any], text: str, mesh_dirs: list[Path] | None = None) -> Arm:
     """The arm of a problem's arguments from the URDF text it carries (its arm keys taken out)."""
     return Arm(
         arguments["urdf"],
@@ -192,7 +192,25 @@ def _arm(arguments: dict[str, Any], text: str) -> Arm:
         text=text,
         lock=arguments.pop("lock", None),
         package_dirs=arguments.pop("package_dirs", ()),
+        mesh_dirs=mesh_dirs,
     )
+
+
+def _below(folder: Path | None, dirs: list[Path]) -> list[Path]:
+    """The folders of ``dirs`` (a relative one taken from ``folder``) that lie below ``folder``:
+    those a result file's meshes may be read from (none without a folder)."""
+    if folder is None:
+        return []
+    out = []
+    for name in dirs:
+        try:
+            root = folder.resolve()
+            real = (root / name).resolve()
+        except (OSError, RuntimeError):  # a loop of symbolic links
+            continue
+        if real.is_relative_to(root):
+            out.append(real)
+    return out
 
 
 def located(exc: ProblemError, source: str = "") -> ProblemError:
@@ -396,11 +414,14 @@ def load_result(path: str | Path) -> Result:
         raise error(f"not a JSON result file ({exc})") from None
     except RecursionError:
         raise error("not a result file: nested too deeply") from None
-    return result_from_dict(data, source=str(path))
+    return result_from_dict(data, source=str(path), folder=path.resolve().parent)
 
 
-def result_from_dict(data: Any, *, source: str = "") -> Result:
+def result_from_dict(data: Any, *, source: str = "", folder: Path | None = None) -> Result:
     """Rebuild a result from :func:`result_to_dict` output, checking every field.
+
+    ``folder`` is the result file's: the result's package folders below it are read meshes
+    from (:attr:`Arm.mesh_dirs <mobile_ik.Arm.mesh_dirs>`); without it, none are.
 
     Raises:
         ResultFileError: one line naming the source, the key and what is wrong.
@@ -411,7 +432,7 @@ def result_from_dict(data: Any, *, source: str = "") -> Result:
     if not isinstance(data, dict) or data.get("format") not in _READABLE_FORMATS:
         raise ResultFileError(f"{where}: not a mobile_ik result (no format '{RESULT_FORMAT}')")
     try:
-        problem, settings = _result_problem(data, where)
+        problem, settings = _result_problem(data, where, folder)
         reader = _Reader(data)
         s, p = problem.basis.size, problem.arm.p
         status = reader.choice("status", [m.value for m in Status])
@@ -456,7 +477,9 @@ def result_from_dict(data: Any, *, source: str = "") -> Result:
     return result
 
 
-def _result_problem(data: Mapping[str, Any], where: str) -> tuple[Problem, SolverSettings]:
+def _result_problem(
+    data: Mapping[str, Any], where: str, folder: Path | None
+) -> tuple[Problem, SolverSettings]:
     tables = data.get("problem")
     if not isinstance(tables, dict):
         raise ProblemError("must be the problem's tables", key="problem")
@@ -478,7 +501,8 @@ def _result_problem(data: Mapping[str, Any], where: str) -> tuple[Problem, Solve
         arguments = _arguments(tables, None)
         if no_map:
             arguments["map"] = None
-        arguments["urdf"] = _arm(arguments, text)
+        mesh_dirs = _below(folder, arguments.get("package_dirs", []))
+        arguments["urdf"] = _arm(arguments, text, mesh_dirs)
         problem = Problem.create(**arguments, source=where)
     except ProblemError as exc:
         raise _located(exc, "", "problem") from None
@@ -761,21 +785,23 @@ def _read_json(path: Path) -> Any:
 def load_path_result(path: str | Path) -> PathResult:
     """Read a path result file written by :func:`save_path_result`."""
     path = Path(path)
-    return path_result_from_dict(_read_json(path), source=str(path))
+    return path_result_from_dict(_read_json(path), source=str(path), folder=path.resolve().parent)
 
 
 def load_any_result(path: str | Path) -> Result | PathResult:
     """Read a result file or a path result file, by its ``format``."""
     path = Path(path)
     data = _read_json(path)
+    folder = path.resolve().parent
     if isinstance(data, dict) and data.get("format") == PATH_FORMAT:
-        return path_result_from_dict(data, source=str(path))
-    return result_from_dict(data, source=str(path))
+        return path_result_from_dict(data, source=str(path), folder=folder)
+    return result_from_dict(data, source=str(path), folder=folder)
 
 
-def path_result_from_dict(data: Any, *, source: str = "") -> PathResult:
+def path_result_from_dict(data: Any, *, source: str = "", folder: Path | None = None) -> PathResult:
     """Rebuild a path result from :func:`path_result_to_dict` output, checking every field
-    (``gap`` and ``lap_gaps`` must be those of the configurations).
+    (``gap`` and ``lap_gaps`` must be those of the configurations); ``folder`` as for
+    :func:`result_from_dict`.
 
     Raises:
         ResultFileError: one line naming the source, the key and what is wrong.
@@ -787,7 +813,7 @@ def path_result_from_dict(data: Any, *, source: str = "") -> PathResult:
     if not isinstance(data, dict) or data.get("format") != PATH_FORMAT:
         raise ResultFileError(f"{where}: not a mobile_ik path result (no format '{PATH_FORMAT}')")
     try:
-        problem, settings = _result_problem(data, where)
+        problem, settings = _result_problem(data, where, folder)
         reader = _Reader(data)
         configurations = reader.matrix("configurations", problem.layout.dim)
         k = configurations.shape[0]

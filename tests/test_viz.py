@@ -433,6 +433,53 @@ def test_package_url_is_not_searched_in_the_urdf_ancestors(
     assert not any(o.endswith("turret_1/shape") for o in summary.objects)
 
 
+@pytest.mark.parametrize("folder", ["root", "dotdot"])
+def test_a_result_file_names_no_folder_meshes_are_read_from(
+    rrr_result: mi.Result,
+    tmp_path: Path,
+    secret: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    folder: str,
+) -> None:
+    """A result's ``package_dirs`` count only below the result file's own folder: ``/`` (or
+    ``../../…``) and a ``package://`` mesh naming a file there embedded its bytes in the page."""
+    from mobile_ik.cli import main
+
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    (tmp_path / "results").mkdir()
+    result_file = tmp_path / "results" / "r.json"
+    rrr_result.save(result_file)
+    data = json.loads(result_file.read_text())
+    mesh = "package://" + str(secret).lstrip("/")  # package "tmp" (or the like) in the folder "/"
+    data["problem"]["arm"]["package_dirs"] = {"root": ["/"], "dotdot": ["/".join([".."] * 40)]}[folder]
+    data["problem"]["urdf_text"] = (
+        (ROOT / "urdf" / "rrr.urdf")
+        .read_text()
+        .replace('filename="meshes/rrr_shoulder.stl"', f'filename="{mesh}"')
+    )
+    result_file.write_text(json.dumps(data))
+    monkeypatch.chdir(tmp_path)
+    page = tmp_path / "page.html"
+    with pytest.warns(viz.VizWarning) as caught:
+        assert main(["view", str(result_file), "--html", str(page)]) == 0
+    assert MARKER.encode() not in _page_payloads(page.read_text()) and MARKER not in page.read_text()
+    (message,) = [str(w.message) for w in caught]
+    assert mesh in message and "not drawn" in message and "outside the result file's folder" in message
+    loaded = mi.Result.load(result_file)
+    with pytest.warns(viz.VizWarning, match=re.escape(mesh)):
+        recorder, summary = _recorded(loaded)
+    assert not any(MARKER.encode() in m for m in recorder.messages())
+    assert summary.arm == "visuals"  # the other visuals drawn
+    # the folders are the result's still (saved again as they were), only not read from
+    assert loaded.to_dict()["problem"]["arm"]["package_dirs"] == data["problem"]["arm"]["package_dirs"]
+    # the user's own folder, given as package_dirs=, is read from
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", viz.VizWarning)
+        recorder, _ = _recorded(loaded, package_dirs=["/"])
+    assert any(MARKER.encode() in m for m in recorder.messages())
+
+
 # -- platform plugins ----------------------------------------------------------------------------
 
 

@@ -7,7 +7,10 @@ only when the file lies under one of the *roots*:
 * the URDF's folder, when the file there is the URDF being drawn (a result names its URDF's
   path but carries the text: a path naming another file grants no folder);
 * the package folders a caller passes (``package_dirs``), the ``ROS_PACKAGE_PATH`` entries and
-  ``<prefix>/share`` of each ``AMENT_PREFIX_PATH`` entry.
+  ``<prefix>/share`` of each ``AMENT_PREFIX_PATH`` entry;
+* the arm's :attr:`~mobile_ik.Arm.mesh_dirs`: the package folders of the user's own problem,
+  and of a result file only those below the result file's folder (a result that names ``/``
+  grants nothing: the meshes it names there are left out, with a warning naming each).
 
 ``package://NAME/rest`` is looked up as ``<root>/NAME/rest`` in each package folder (and as
 ``<root>/rest`` for a root that is the package ``NAME`` itself).  Anything else is refused, so
@@ -35,13 +38,17 @@ class MeshRoots:
     Attributes:
         urdf_folder: the URDF's folder (resolved), or ``None`` when the URDF is not on disk as drawn.
         packages: folders holding packages (resolved), in search order.
+        withheld: some package folders a result file names are not read from (outside its folder).
     """
 
     urdf_folder: Path | None
     packages: tuple[Path, ...]
+    withheld: bool = False
 
     @classmethod
-    def of(cls, urdf: Path, text: str, package_dirs: Sequence[Path] = ()) -> MeshRoots:
+    def of(
+        cls, urdf: Path, text: str, package_dirs: Sequence[Path] = (), *, withheld: bool = False
+    ) -> MeshRoots:
         """The roots of the URDF at ``urdf`` with contents ``text``."""
         try:
             own = urdf.is_file() and urdf.read_bytes().decode("utf-8") == text
@@ -56,7 +63,7 @@ class MeshRoots:
             if entry:
                 dirs.append(Path(entry) / "share")
         packages = tuple(dict.fromkeys(d.resolve() for d in dirs if d.is_dir()))
-        return cls(folder, packages)
+        return cls(folder, packages, withheld)
 
     def allows(self, path: Path) -> bool:
         """Whether the resolved ``path`` lies under one of the roots."""
@@ -88,9 +95,14 @@ class MeshRoots:
             if self.allows(real):
                 return real
             outside = True
+        withheld = (
+            "; the result file's package folders outside the result file's folder are not read from"
+            if self.withheld
+            else ""
+        )
         if outside:
-            return "is refused: it lies outside the URDF's folder and the package folders"
-        return f"is not found {where}"
+            return f"is refused: it lies outside the URDF's folder and the package folders{withheld}"
+        return f"is not found {where}{withheld}"
 
 
 @dataclass(frozen=True)

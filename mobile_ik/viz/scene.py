@@ -152,8 +152,10 @@ def scene(
 
 def _writer(vis: Any, model: _Model) -> _SceneWriter:
     """The writer of ``model``'s drawing under ``vis``'s root; the arm's fallbacks warned."""
-    roots = MeshRoots.of(model.arm.path, model.arm.text, (*model.package_dirs, *model.arm.package_dirs))
-    arm = arm_look(model.arm, roots)
+    source = model.arm  # a result file's folders count below its own folder only (Arm.mesh_dirs)
+    withheld = len(source.mesh_dirs) < len(source.package_dirs)
+    dirs = (*model.package_dirs, *source.mesh_dirs)
+    arm = arm_look(source, MeshRoots.of(source.path, source.text, dirs, withheld=withheld))
     for why in arm.warnings:
         warnings.warn(why, VizWarning, stacklevel=3)
     return _SceneWriter(vis[ROOT], model, PlatformLook(model.platform), arm)
