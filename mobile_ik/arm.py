@@ -18,8 +18,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .errors import URDFError
-from .urdf_checks import check_tree, read_urdf
+from .errors import URDFError, quoted
+from .urdf_checks import Mimic, check_tree, read_urdf
 
 __all__ = ["Arm"]
 
@@ -164,15 +164,8 @@ def _validated(text: str, path: Path) -> Any:
 
 
 def _refuse_unsupported_joints(robot: Any, path: Path) -> None:
-    """Mimic, planar and floating joints: a clear refusal naming the joint."""
+    """Planar and floating joints: a clear refusal naming the joint (mimic joints: :func:`_frozen`)."""
     for joint in robot.robot.joints:
-        if joint.mimic is not None:
-            raise URDFError(
-                f"joint '{joint.name}' mimics '{joint.mimic.joint}'; mimic joints are not supported "
-                "(lock it or remove the mimic tag)",
-                key="urdf",
-                value=str(path),
-            )
         if joint.type not in _SUPPORTED:
             raise URDFError(
                 f"joint '{joint.name}' is of type {joint.type}; {joint.type} joints are not supported "
@@ -266,6 +259,37 @@ def _locked(model: Any, lock: Mapping[str, float]) -> dict[str, float]:
     return out
 
 
+def _frozen(
+    model: Any, lock: Mapping[str, float], mimics: Mapping[str, Mimic], path: Path
+) -> dict[str, float]:
+    """The joints the reduced model freezes: those of ``lock``, and each mimic joint whose
+    leader is locked, at ``multiplier × leader + offset``.  A locked mimic joint is a fixed joint.
+
+    Raises:
+        URDFError: a mimic joint that would move (neither it nor its leader locked).
+    """
+    frozen = dict(lock)
+    for name, mimic in mimics.items():
+        if name in lock or not model.existJointName(name):  # locked, or of a fixed type
+            continue
+        if mimic.leader not in lock:
+            raise URDFError(
+                f"joint {quoted(name)} mimics {quoted(mimic.leader)}; a moving mimic joint is not "
+                f"supported (lock {quoted(name)} or {quoted(mimic.leader)} in [arm] lock, or remove "
+                "the mimic tag)",
+                key="urdf",
+                value=str(path),
+            )
+        frozen[name] = mimic.multiplier * lock[mimic.leader] + mimic.offset
+    if len(frozen) >= model.njoints - 1:
+        raise URDFError(
+            "locks every joint (with the mimic joints that follow); at least one must move",
+            key="lock",
+            value=dict(lock),
+        )
+    return frozen
+
+
 def _reduced_model(model: Any, lock: Mapping[str, float]) -> Any:
     """Pinocchio's model with the locked joints frozen at their values (``buildReducedModel``)."""
     q = pin.neutral(model)
@@ -281,8 +305,9 @@ def _reduced_model(model: Any, lock: Mapping[str, float]) -> Any:
 class Arm:
     """A serial arm from URDF, evaluated by Pinocchio in its own base frame.
 
-    Every moving joint must be revolute or prismatic (one degree of freedom, no
-    ``<mimic>``); the joint positions ``x`` follow Pinocchio's configuration order. The
+    Every moving joint must be revolute or prismatic (one degree of freedom); a ``<mimic>``
+    joint must be locked, or its leader (it is then fixed where it follows the leader). The
+    joint positions ``x`` follow Pinocchio's configuration order. The
     URDF text is validated by yourdfpy and built by Pinocchio: the same text, read once.
 
     Thread safety: :meth:`forward` and :meth:`position` may be called from several
@@ -342,8 +367,9 @@ class Arm:
                 )
         #: joints frozen at a value (``[arm] lock``): removed from ``x`` by Pinocchio's reduced model
         self.lock: dict[str, float] = _locked(self.model, lock or {})
-        if self.lock:
-            self.model = _reduced_model(self.model, self.lock)
+        frozen = _frozen(self.model, self.lock, tree.mimics, self.path)
+        if frozen:
+            self.model = _reduced_model(self.model, frozen)
         if not self.model.existFrame(tip):
             raise URDFError(
                 f"no frame '{tip}' in {self.path.name}; frames: {', '.join(self.frame_names)}",

@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import mobile_ik as mi
@@ -151,3 +152,80 @@ def test_a_urdf_name_that_cannot_be_read_is_one_problem_error(tmp_path: Path, wh
     assert {"too long": "File name too long", "a folder": "is a folder", "a fifo": "not a regular file"}[
         what
     ] in message
+
+
+# -- mimic joints: fixed when locked (or when their leader is) ------------------------------------
+
+
+def _gripper(mimic: str = '<mimic joint="finger1" multiplier="-1" offset="0.01"/>') -> str:
+    """The RTR arm with two fingers on its forearm, sliding along ±y: ``finger2`` mimics ``finger1``."""
+    slide = '<origin xyz="1.0 0 0"/><axis xyz="0 1 0"/>'
+    slide += '<limit lower="-0.05" upper="0.05" effort="1" velocity="1"/>'
+    return _rtr_plus(
+        '<link name="left"/><link name="right"/>'
+        '<joint name="finger1" type="prismatic"><parent link="forearm"/><child link="left"/>'
+        f"{slide}</joint>"
+        '<joint name="finger2" type="prismatic"><parent link="forearm"/><child link="right"/>'
+        f"{slide}{mimic}</joint>"
+    )
+
+
+def _frame(arm: mi.Arm, frame: str, x: np.ndarray) -> np.ndarray:
+    import pinocchio as pin
+
+    data = arm.model.createData()
+    pin.framesForwardKinematics(arm.model, data, arm.configuration(x))
+    return np.asarray(data.oMf[arm.model.getFrameId(frame)].homogeneous)
+
+
+@pytest.mark.parametrize(
+    ("lock", "moving", "as_fixed"),
+    [
+        ({"finger1": 0.02, "finger2": -0.01}, [], {"finger1": 0.02, "finger2": -0.01}),  # as given
+        ({"finger1": 0.02}, [], {"finger1": 0.02, "finger2": -0.02 + 0.01}),  # the mimic follows
+        ({"finger2": 0.03}, ["finger1"], {"finger2": 0.03}),  # the mimic locked: its leader moves
+    ],
+)
+def test_a_locked_mimic_joint_is_a_fixed_joint(
+    tmp_path: Path, lock: dict[str, float], moving: list[str], as_fixed: dict[str, float]
+) -> None:
+    """The arm equals the same URDF without the mimic tag, its fingers locked where the mimic puts them."""
+    arm = mi.Arm(tmp_path / "gripper.urdf", "tool", lock=lock, text=_gripper())
+    plain = mi.Arm(tmp_path / "plain.urdf", "tool", lock=as_fixed, text=_gripper(mimic=""))
+    assert arm.joint_names == ["x1", "x2", "x3", *moving] == plain.joint_names and arm.lock == lock
+    rng = np.random.default_rng(6)
+    for _ in range(10):
+        x = rng.uniform(-0.04, 0.04, arm.p)
+        for frame in ("tool", "left", "right"):
+            np.testing.assert_allclose(_frame(arm, frame, x), _frame(plain, frame, x), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(arm.forward(x)[1], plain.forward(x)[1], rtol=0, atol=1e-15)
+
+
+def test_a_moving_mimic_joint_is_refused_saying_what_to_lock(tmp_path: Path) -> None:
+    for lock in (None, {"x1": 0.0}):
+        with pytest.raises(mi.URDFError) as info:
+            mi.Arm(tmp_path / "gripper.urdf", "tool", lock=lock, text=_gripper())
+        assert (
+            "joint 'finger2' mimics 'finger1'; a moving mimic joint is not supported "
+            "(lock 'finger2' or 'finger1' in [arm] lock, or remove the mimic tag)"
+        ) in str(info.value)
+        assert info.value.key == "urdf"
+
+
+def test_a_problem_file_locking_both_fingers_of_a_mimic_gripper_solves(tmp_path: Path) -> None:
+    """As example-robot-data's Panda (``<mimic>`` on ``panda_finger_joint2``): both fingers locked."""
+    (tmp_path / "gripper.urdf").write_text(_gripper())
+    lock = {"finger1": 0.02, "finger2": -0.01}
+    (tmp_path / "p.toml").write_text(toml_text(**paper_tables(arm={"urdf": "gripper.urdf"})))
+    text = (
+        (tmp_path / "p.toml")
+        .read_text()
+        .replace("[controls]", "[arm.lock]\nfinger1 = 0.02\nfinger2 = -0.01\n\n[controls]")
+    )
+    (tmp_path / "p.toml").write_text(text)
+    problem, settings = mi.load_problem(tmp_path / "p.toml")
+    assert problem.arm.joint_names == ["x1", "x2", "x3"] and problem.arm.lock == lock
+    result = mi.solve(problem, settings)
+    assert result.status == mi.Status.CONVERGED
+    result.save(tmp_path / "r.json")
+    assert mi.Result.load(tmp_path / "r.json").problem.arm.lock == lock
