@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import io
-import logging
 import math
 import os
 import sys
@@ -19,7 +17,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from .errors import URDFError, quoted
-from .urdf_checks import Mimic, check_tree, read_urdf
+from .urdf_checks import Mimic, check_tree, read_urdf, validate_once
 
 __all__ = ["Arm"]
 
@@ -27,43 +25,8 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 FloatArray = NDArray[np.float64]
 
-#: yourdfpy's logger (``logging.getLogger(__name__)`` in ``yourdfpy/urdf.py``).
-_YOURDFPY_LOGGER = "yourdfpy.urdf"
-
 #: Building an arm redirects process-wide state (a logger, file descriptors 1 and 2): one at a time.
 _LOAD_LOCK = threading.Lock()
-
-#: URDF joint types an arm may have; the others are refused by name.
-_SUPPORTED = ("revolute", "continuous", "prismatic", "fixed")
-
-
-class _Collect(logging.Handler):
-    """Keeps the messages of records at ERROR or above."""
-
-    def __init__(self) -> None:
-        super().__init__(logging.DEBUG)
-        self.messages: list[str] = []
-
-    def emit(self, record: logging.LogRecord) -> None:
-        if record.levelno >= logging.ERROR:
-            self.messages.append(record.getMessage())
-
-
-@contextmanager
-def _yourdfpy_log() -> Iterator[list[str]]:
-    """yourdfpy's log records held back (not printed); yields the error messages, in order."""
-    logger = logging.getLogger(_YOURDFPY_LOGGER)
-    handler = _Collect()
-    saved = logger.propagate, logger.level, logger.handlers[:]
-    logger.handlers[:] = [handler]
-    logger.propagate = False
-    logger.setLevel(logging.WARNING)
-    try:
-        yield handler.messages
-    finally:
-        logger.handlers[:] = saved[2]
-        logger.propagate = saved[0]
-        logger.setLevel(saved[1])
 
 
 @contextmanager
@@ -128,93 +91,6 @@ def _decode(data: bytes, path: Path) -> str:
             key="urdf",
             value=str(path),
         ) from None
-
-
-def _validated(text: str, path: Path) -> Any:
-    """yourdfpy's model of ``text`` itself (not of the file at ``path``); URDFError if invalid."""
-    import yourdfpy
-
-    def refuse(reason: str) -> URDFError:
-        return URDFError(f"not a valid URDF: {reason}", key="urdf", value=str(path))
-
-    try:
-        data = text.encode("utf-8")
-    except UnicodeEncodeError:
-        raise URDFError(
-            "not UTF-8 text (it holds unpaired surrogates)", key="urdf", value=str(path)
-        ) from None
-    with _yourdfpy_log() as errors:
-        try:
-            robot = yourdfpy.URDF.load(
-                io.BytesIO(data),
-                build_scene_graph=False,
-                load_meshes=False,
-                build_collision_scene_graph=False,
-                load_collision_meshes=False,
-            )
-        except Exception as exc:  # yourdfpy raises lxml, type and assertion errors alike
-            raise refuse(
-                errors[0] if errors else f"yourdfpy cannot read it ({type(exc).__name__}: {exc})"
-            ) from None
-    if errors:  # yourdfpy recovered from malformed XML: Pinocchio would read it otherwise
-        raise refuse(errors[0])
-    if not robot.validate():
-        raise refuse(str(robot.errors[0]) if robot.errors else "yourdfpy's validation failed")
-    return robot
-
-
-def _refuse_unsupported_joints(robot: Any, path: Path) -> None:
-    """Planar and floating joints: a clear refusal naming the joint (mimic joints: :func:`_frozen`)."""
-    for joint in robot.robot.joints:
-        if joint.type not in _SUPPORTED:
-            raise URDFError(
-                f"joint '{joint.name}' is of type {joint.type}; {joint.type} joints are not supported "
-                f"(only {', '.join(_SUPPORTED)})",
-                key="urdf",
-                value=str(path),
-            )
-
-
-def _check_once(text: str, path: Path) -> None:
-    """:func:`_validated` and :func:`_refuse_unsupported_joints` of ``text``, once per text.
-
-    A text that passed is recorded in the cache folder (an empty file named by
-    :func:`_passed_marker`), and later loads of the same text skip yourdfpy and the trimesh
-    it imports (a third of a second of every command's start).  A text that fails is never
-    recorded: it is refused each time, by the same checks and in the same words.
-    """
-    marker = _passed_marker(text)
-    if marker is not None and marker.is_file():
-        return
-    _refuse_unsupported_joints(_validated(text, path), path)
-    if marker is not None:
-        try:
-            marker.parent.mkdir(parents=True, exist_ok=True)
-            marker.touch()
-        except OSError:  # a read-only cache: validate every time
-            pass
-
-
-def _passed_marker(text: str) -> Path | None:
-    """The cache file recording that ``text`` passed, keyed by the text, this module's source
-    and yourdfpy's source (a change to either checks again); None if a source is unreadable."""
-    import hashlib
-    import importlib.util
-
-    from .platforms import cache_dir
-
-    digest = hashlib.sha256()
-    spec = importlib.util.find_spec("yourdfpy")
-    if spec is None or not spec.submodule_search_locations:
-        return None
-    try:
-        digest.update(Path(__file__).read_bytes())
-        for source in sorted(Path(next(iter(spec.submodule_search_locations))).glob("*.py")):
-            digest.update(source.name.encode() + b"\0" + source.read_bytes())
-    except OSError:
-        return None
-    digest.update(b"\0" + text.encode("utf-8", "surrogatepass"))
-    return cache_dir() / "urdf" / f"{digest.hexdigest()[:32]}.passed"
 
 
 def _build_model(text: str, path: Path) -> Any:
@@ -351,7 +227,7 @@ class Arm:
         self.text = text
         tree = check_tree(text, self.path)  # what would crash Pinocchio's parser, before it
         with _LOAD_LOCK:
-            _check_once(text, self.path)
+            validate_once(text, self.path)
             if tree is None:  # yourdfpy read what Python's XML parser cannot: neither is trusted
                 raise URDFError("not a valid URDF: not well-formed XML", key="urdf", value=str(self.path))
             self.model = _build_model(text, self.path)

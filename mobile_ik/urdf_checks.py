@@ -4,20 +4,26 @@ Pinocchio's URDF parser trusts its input: a link with two parents or a joint fro
 itself crashes the process (a segmentation fault, nothing printed), a loop without a root gives
 an empty model, and neither the text's size nor its number of joints is bounded.  Every URDF
 text, read from a file or carried by a result, passes :func:`check_tree` first (Python's XML
-parser; nothing is built), then yourdfpy's validation (:mod:`mobile_ik.arm`), then Pinocchio.
+parser; nothing is built), then yourdfpy's validation (:func:`validate_once`), then Pinocchio.
 """
 
 from __future__ import annotations
 
+import io
+import logging
+import os
 import stat
+import threading
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from .errors import URDFError, quoted
 
-__all__ = ["URDF_LIMITS", "Mimic", "Tree", "check_tree", "read_urdf"]
+__all__ = ["URDF_LIMITS", "Mimic", "Tree", "check_tree", "read_urdf", "validate_once"]
 
 #: A URDF of more bytes, or of more joints, is refused before it is parsed or built.
 URDF_LIMITS = {"bytes": 20 << 20, "joints": 1000}
@@ -183,3 +189,180 @@ def _mimics(names: list[str], joints: list[ET.Element], path: Path) -> dict[str,
             raise _refuse(f"not a valid URDF: {reason}", path) from None
         out[name] = Mimic(tag.get("joint", ""), multiplier, offset)
     return out
+
+
+# -- yourdfpy's validation, once per text ------------------------------------------------------
+
+#: yourdfpy's logger (``logging.getLogger(__name__)`` in ``yourdfpy/urdf.py``).
+_YOURDFPY_LOGGER = "yourdfpy.urdf"
+
+#: URDF joint types an arm may have; the others are refused by name.
+_SUPPORTED = ("revolute", "continuous", "prismatic", "fixed")
+
+
+class _Collect(logging.Handler):
+    """Keeps the messages of records at ERROR or above."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.DEBUG)
+        self.messages: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if record.levelno >= logging.ERROR:
+            self.messages.append(record.getMessage())
+
+
+@contextmanager
+def _yourdfpy_log() -> Iterator[list[str]]:
+    """yourdfpy's log records held back (not printed); yields the error messages, in order."""
+    logger = logging.getLogger(_YOURDFPY_LOGGER)
+    handler = _Collect()
+    saved = logger.propagate, logger.level, logger.handlers[:]
+    logger.handlers[:] = [handler]
+    logger.propagate = False
+    logger.setLevel(logging.WARNING)
+    try:
+        yield handler.messages
+    finally:
+        logger.handlers[:] = saved[2]
+        logger.propagate = saved[0]
+        logger.setLevel(saved[1])
+
+
+def _validated(text: str, path: Path) -> Any:
+    """yourdfpy's model of ``text`` itself (not of the file at ``path``); URDFError if invalid."""
+    import yourdfpy
+
+    def refuse(reason: str) -> URDFError:
+        return URDFError(f"not a valid URDF: {reason}", key="urdf", value=str(path))
+
+    try:
+        data = text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise URDFError(
+            "not UTF-8 text (it holds unpaired surrogates)", key="urdf", value=str(path)
+        ) from None
+    with _yourdfpy_log() as errors:
+        try:
+            robot = yourdfpy.URDF.load(
+                io.BytesIO(data),
+                build_scene_graph=False,
+                load_meshes=False,
+                build_collision_scene_graph=False,
+                load_collision_meshes=False,
+            )
+        except Exception as exc:  # yourdfpy raises lxml, type and assertion errors alike
+            raise refuse(
+                errors[0] if errors else f"yourdfpy cannot read it ({type(exc).__name__}: {exc})"
+            ) from None
+    if errors:  # yourdfpy recovered from malformed XML: Pinocchio would read it otherwise
+        raise refuse(errors[0])
+    if not robot.validate():
+        raise refuse(str(robot.errors[0]) if robot.errors else "yourdfpy's validation failed")
+    return robot
+
+
+def _refuse_unsupported_joints(robot: Any, path: Path) -> None:
+    """Planar and floating joints: a clear refusal naming the joint (a mimic joint: by the Arm, once
+    its locks are known)."""
+    for joint in robot.robot.joints:
+        if joint.type not in _SUPPORTED:
+            raise URDFError(
+                f"joint '{joint.name}' is of type {joint.type}; {joint.type} joints are not supported "
+                f"(only {', '.join(_SUPPORTED)})",
+                key="urdf",
+                value=str(path),
+            )
+
+
+def validate_once(text: str, path: Path) -> None:
+    """yourdfpy's validation of ``text`` and its joint types, once per text and checker.
+
+    A text that passed is recorded in the cache folder (:func:`_record`), and later loads of
+    the same text skip yourdfpy and the trimesh it imports (a third of a second of every
+    command's start).  A text that fails is never recorded: it is refused each time, by the
+    same checks and in the same words.
+
+    A record vouches only for the text it names: its file name and its contents are digests of
+    the whole text and of the checker (these modules' and yourdfpy's sources), and it counts
+    only in a folder of this user's that no one else may write (created ``0o700``).
+    """
+    record = _record(text)
+    if record is not None and _vouches(*record):
+        return
+    _refuse_unsupported_joints(_validated(text, path), path)
+    if record is not None:
+        _keep(*record)
+
+
+def _record(text: str) -> tuple[Path, bytes] | None:
+    """The cache file that records that ``text`` passed, and its contents; None if a checker's
+    source is unreadable."""
+    import hashlib
+    import importlib.util
+
+    from .platforms import cache_dir
+
+    spec = importlib.util.find_spec("yourdfpy")
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    checker = hashlib.sha256()
+    try:
+        for own in ("arm.py", "urdf_checks.py"):
+            checker.update(own.encode() + b"\0" + (Path(__file__).parent / own).read_bytes())
+        for source in sorted(Path(next(iter(spec.submodule_search_locations))).glob("*.py")):
+            checker.update(source.name.encode() + b"\0" + source.read_bytes())
+    except OSError:
+        return None
+    checked = hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest()
+    contents = f"{_RECORD_HEADER}\nchecker {checker.hexdigest()}\ntext {checked}\n".encode()
+    name = hashlib.sha256(contents).hexdigest()
+    return cache_dir() / "urdf" / f"{name}.passed", contents
+
+
+#: The first line of a validation record (a record of another form vouches for nothing).
+_RECORD_HEADER = "mobile_ik URDF validation record 2"
+
+
+def _vouches(file: Path, contents: bytes) -> bool:
+    """Whether ``file`` is this user's record holding ``contents``, in a folder only this user may write."""
+    if not (_owner_only(file.parent) and _owner_only(file.parent.parent)):
+        return False
+    try:
+        fd = os.open(file, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0))
+    except OSError:
+        return False
+    with os.fdopen(fd, "rb") as fh:
+        info = os.fstat(fh.fileno())
+        if not stat.S_ISREG(info.st_mode) or (os.name == "posix" and info.st_uid != os.getuid()):
+            return False
+        return fh.read(len(contents) + 1) == contents
+
+
+def _keep(file: Path, contents: bytes) -> None:
+    """Write the record (its folders created owner-only); a cache that cannot be written is skipped."""
+    try:
+        for folder in (file.parent.parent, file.parent):
+            if not folder.is_dir():
+                folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+        if not _owner_only(file.parent):
+            return
+        partial = file.with_name(f".{file.name}.{os.getpid()}.{threading.get_ident()}")
+        with open(partial, "wb") as fh:
+            fh.write(contents)
+        os.replace(partial, file)
+    except OSError:  # a read-only cache: validate every time
+        pass
+
+
+def _owner_only(folder: Path) -> bool:
+    """Whether ``folder`` is a folder of this user's that no one else may write."""
+    try:
+        info = folder.stat()
+    except OSError:
+        return False
+    if not stat.S_ISDIR(info.st_mode):
+        return False
+    if os.name != "posix":
+        return True
+    return info.st_uid == os.getuid() and not info.st_mode & (stat.S_IWGRP | stat.S_IWOTH)

@@ -229,3 +229,41 @@ def test_a_problem_file_locking_both_fingers_of_a_mimic_gripper_solves(tmp_path:
     assert result.status == mi.Status.CONVERGED
     result.save(tmp_path / "r.json")
     assert mi.Result.load(tmp_path / "r.json").problem.arm.lock == lock
+
+
+# -- the validation record in the cache folder vouches for its own text only ----------------------
+
+#: An empty <geometry/>: yourdfpy refuses it while Pinocchio would build it.
+UNVALIDATED = _rtr_plus(
+    '<link name="extra"><visual><geometry/></visual></link>' + _fixed("j9", "tool", "extra")
+)
+
+
+def test_a_planted_validation_record_does_not_make_a_bad_urdf_pass(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from mobile_ik import urdf_checks
+
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("MOBILE_IK_CACHE_DIR", str(cache))
+    mi.Arm(RTR, "tool")  # a good text: recorded
+    (good,) = (cache / "urdf").glob("*.passed")
+    assert (cache.stat().st_mode & 0o777, (cache / "urdf").stat().st_mode & 0o777) == (0o700, 0o700)
+    record = urdf_checks._record(UNVALIDATED)
+    assert record is not None and record[0].parent == cache / "urdf"
+    file, contents = record
+
+    def refused() -> None:
+        with pytest.raises(mi.URDFError, match="not a valid URDF"):
+            mi.Arm(tmp_path / "r.urdf", "tool", text=UNVALIDATED)
+
+    for planted in (b"", good.read_bytes()):  # the old empty marker; another text's record
+        file.write_bytes(planted)
+        refused()
+    # the record's own contents, where someone else may write: not trusted either
+    file.write_bytes(contents)
+    (cache / "urdf").chmod(0o777)
+    refused()
+    (cache / "urdf").chmod(0o700)
+    mi.Arm(tmp_path / "r.urdf", "tool", text=UNVALIDATED)  # the owner's own record does vouch
+    assert urdf_checks._record(RTR_TEXT) == (good, good.read_bytes())
