@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .errors import URDFError, quoted
+from .errors import URDFError, printable, quoted
 from .urdf_checks import Mimic, check_tree, read_urdf, validate_once
 
 __all__ = ["Arm"]
@@ -119,7 +119,9 @@ def _locked(model: Any, lock: Mapping[str, float]) -> dict[str, float]:
     for name, value in lock.items():
         if name not in names:
             raise URDFError(
-                f"no joint '{name}' to lock; joints: {', '.join(names)}", key=f"lock.{name}", value=value
+                f"no joint {quoted(name)} to lock; joints: {', '.join(map(printable, names))}",
+                key=f"lock.{name}",
+                value=value,
             )
         v = number(value, f"lock.{name}")
         joint = model.joints[model.getJointId(name)]
@@ -236,7 +238,7 @@ class Arm:
             joint = self.model.joints[j]
             if joint.nv != 1 or joint.nq not in (1, 2):  # a backstop: the URDF types were checked above
                 raise URDFError(
-                    f"joint '{self.model.names[j]}' ({joint.shortname()}) has {joint.nq} configuration "
+                    f"joint {quoted(self.model.names[j])} ({joint.shortname()}) has {joint.nq} configuration "
                     "variables; only revolute, continuous and prismatic joints are supported",
                     key="urdf",
                     value=str(self.path),
@@ -248,7 +250,8 @@ class Arm:
             self.model = _reduced_model(self.model, frozen)
         if not self.model.existFrame(tip):
             raise URDFError(
-                f"no frame '{tip}' in {self.path.name}; frames: {', '.join(self.frame_names)}",
+                f"no frame {quoted(tip)} in {printable(self.path.name)}; frames: "
+                + ", ".join(map(printable, self.frame_names)),
                 key="tip",
                 value=tip,
             )
@@ -276,7 +279,7 @@ class Arm:
         if crossed.size:
             j = int(crossed[0])
             raise URDFError(
-                f"joint '{self.joint_names[j]}' has lower limit {self.lower[j]:g} > upper limit "
+                f"joint {quoted(self.joint_names[j])} has lower limit {self.lower[j]:g} > upper limit "
                 f"{self.upper[j]:g}",
                 key="urdf",
                 value=str(self.path),

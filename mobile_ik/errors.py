@@ -19,18 +19,23 @@ __all__ = [
 #: Values quoted in messages are shortened to about this many characters.
 MESSAGE_VALUE_LIMIT = 120
 
+_SHORT_ESCAPES = {"\n": "\\n", "\t": "\\t", "\r": "\\r"}
+
 
 def printable(text: object, limit: int | None = None) -> str:
-    """``text`` safe to print on a terminal: control and bidirectional characters escaped.
+    """``text`` safe to print on a terminal as one line: control and bidirectional characters escaped.
 
-    Escape sequences (ESC, BEL, …), other C0/C1 controls and format characters such as
-    U+202E (right-to-left override) become ``\\x1b``-style escapes; with ``limit``, the
-    text is shortened to about ``limit`` characters with an ellipsis in the middle.
+    A newline and a tab become ``\\n`` and ``\\t`` (a name holding one printed no forged
+    line); escape sequences (ESC, BEL, …), other C0/C1 controls, line separators and format
+    characters such as U+202E (right-to-left override) become ``\\x1b``-style escapes; with
+    ``limit``, the text is shortened to about ``limit`` characters with an ellipsis in the middle.
     """
     out = []
     for ch in str(text):
         category = unicodedata.category(ch)
-        if ch not in "\n\t" and category in ("Cc", "Cf", "Zl", "Zp"):
+        if ch in _SHORT_ESCAPES:
+            out.append(_SHORT_ESCAPES[ch])
+        elif category in ("Cc", "Cf", "Zl", "Zp"):
             code = ord(ch)
             out.append(f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}")
         else:

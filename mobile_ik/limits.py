@@ -28,6 +28,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import printable
+
 if TYPE_CHECKING:
     from .arm import Arm
     from .platforms import Platform
@@ -81,9 +83,8 @@ class Violation:
 
     def __str__(self) -> str:
         when = "" if self.time is None else f" at t = {self.time:.4g} s"
-        return (
-            f"{self.kind} {self.name} = {self.value:.6g}{when} outside [{self.lower:.6g}, {self.upper:.6g}]"
-        )
+        bounds = f"[{self.lower:.6g}, {self.upper:.6g}]"
+        return f"{self.kind} {printable(self.name)} = {self.value:.6g}{when} outside {bounds}"
 
 
 def joint_violations(arm: Arm, x: FloatArray) -> list[Violation]:

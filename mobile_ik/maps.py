@@ -44,7 +44,7 @@ from numpy.typing import NDArray
 
 from ._lapack import CHECKED_LU, checked_lu_solve
 from .controls import FourierBasis
-from .errors import ProblemError, UnknownNameError
+from .errors import ProblemError, UnknownNameError, printable, quoted
 from .linalg import check_condition
 from .registry import Registry
 
@@ -172,7 +172,9 @@ class Layout:
         if isinstance(joint, str):
             if joint not in self.joint_names:
                 raise ProblemError(
-                    f"no joint '{joint}'; joints: {', '.join(self.joint_names)}", key=key, value=joint
+                    f"no joint {quoted(joint)}; joints: {', '.join(map(printable, self.joint_names))}",
+                    key=key,
+                    value=joint,
                 )
             return self.joint_names.index(joint)
         if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) or not 0 <= joint < self.p:
@@ -313,14 +315,15 @@ def held_joints(layout: Layout, hold: Sequence[int | str] | None, coupled: Seque
     both = [layout.joint_names[j] for j in index if j in coupled]
     if both:
         raise ProblemError(
-            f"joint '{both[0]}' is coupled to a control ([map] joints); a held joint must be another",
+            f"joint {quoted(both[0])} is coupled to a control ([map] joints); a held joint must be another",
             key="hold",
             value=list(hold),
         )
     if len(index) != extra:
+        free = ", ".join(printable(layout.joint_names[j]) for j in uncoupled)
         raise ProblemError(
             f"the arm has p = {layout.p} joints and the task r = {layout.r} coordinates: hold exactly "
-            f"p − r = {extra} joints (uncoupled: {', '.join(layout.joint_names[j] for j in uncoupled)})",
+            f"p − r = {extra} joints (uncoupled: {free})",
             key="hold",
             value=list(hold),
         )
@@ -424,7 +427,7 @@ class CouplingMap:
             return None
         bad = (w == 0.0) | ~np.isfinite(w)
         i = int(np.argmax(bad))
-        return f"coupled joint '{self.layout.joint_names[self.joints[i]]}' reached w(x) = 0"
+        return f"coupled joint {quoted(self.layout.joint_names[self.joints[i]])} reached w(x) = 0"
 
     def crossing(self, previous: FloatArray, z: FloatArray) -> str | None:
         """A coupled weight that changed sign from ``previous`` to ``z``, or None.
@@ -441,7 +444,7 @@ class CouplingMap:
             return None
         i = int(np.argmax(changed))
         name = self.layout.joint_names[self.joints[i]]
-        return f"coupled joint '{name}' crossed w(x) = 0 (from {w_prev[i]:.6g} to {w[i]:.6g})"
+        return f"coupled joint {quoted(name)} crossed w(x) = 0 (from {w_prev[i]:.6g} to {w[i]:.6g})"
 
     # -- StructuredSolve and InvariantManifold ----------------------------------------------
     def _ratios(self, z: FloatArray) -> FloatArray:

@@ -268,7 +268,7 @@ def _refuse_unsupported_joints(robot: Any, path: Path) -> None:
     for joint in robot.robot.joints:
         if joint.type not in _SUPPORTED:
             raise URDFError(
-                f"joint '{joint.name}' is of type {joint.type}; {joint.type} joints are not supported "
+                f"joint {quoted(joint.name)} is of type {joint.type}; {joint.type} joints are not supported "
                 f"(only {', '.join(_SUPPORTED)})",
                 key="urdf",
                 value=str(path),

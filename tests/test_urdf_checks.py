@@ -12,9 +12,11 @@ import numpy as np
 import pytest
 
 import mobile_ik as mi
+from mobile_ik.errors import printable
+from mobile_ik.limits import Violation
 from mobile_ik.urdf_checks import URDF_LIMITS
 
-from .conftest import RTR, paper_tables, toml_text
+from .conftest import RTR, car_problem, paper_tables, toml_text
 
 RTR_TEXT = RTR.read_text()
 
@@ -267,3 +269,54 @@ def test_a_planted_validation_record_does_not_make_a_bad_urdf_pass(
     (cache / "urdf").chmod(0o700)
     mi.Arm(tmp_path / "r.urdf", "tool", text=UNVALIDATED)  # the owner's own record does vouch
     assert urdf_checks._record(RTR_TEXT) == (good, good.read_bytes())
+
+
+# -- one line means one line: names escaped in every message --------------------------------------
+
+FORGED = "mobile-ik: verification: OK"
+#: x2 named with a newline and a forged line, x3 with a tab
+ODD_NAMES = RTR_TEXT.replace('name="x2"', f'name="x2&#10;{FORGED}"').replace('name="x3"', 'name="x3&#9;t"')
+
+
+@pytest.fixture()
+def odd(tmp_path: Path) -> Path:
+    path = tmp_path / "odd.urdf"
+    path.write_text(ODD_NAMES)
+    return path
+
+
+def _one_line(message: str) -> str:
+    assert "\n" not in message and "\t" not in message and "\r" not in message, message
+    return message
+
+
+def test_joint_and_frame_names_are_escaped_in_messages(odd: Path) -> None:
+    arm = mi.Arm(odd, "tool")
+    assert arm.joint_names == ["x1", f"x2\n{FORGED}", "x3\tt"]  # the names themselves are kept
+    with pytest.raises(mi.URDFError) as lock:
+        mi.Arm(odd, "tool", lock={"nope": 0.0})
+    assert rf"joints: x1, x2\n{FORGED}, x3\tt" in _one_line(str(lock.value))
+    with pytest.raises(mi.URDFError) as tip:
+        mi.Arm(odd, "gripper")
+    assert r"x3\tt" in _one_line(str(tip.value))
+    with pytest.raises(mi.URDFError) as tip_named:
+        mi.Arm(odd, "grip\nper")
+    assert r"no frame 'grip\nper'" in _one_line(str(tip_named.value))
+    with pytest.raises(mi.ProblemError) as joints:
+        car_problem(urdf=odd, map="hyperbolic", map_options={"joints": ["x1", "x2\nx"]})
+    assert r"no joint 'x2\nx'" in _one_line(str(joints.value))
+    outside = Violation("joint", f"x2\n{FORGED}", 2.0, -1.0, 1.0)
+    assert _one_line(str(outside)).startswith(rf"joint x2\n{FORGED} = 2")
+    assert printable("a\nb\tc\x1b") == r"a\nb\tc\x1b"
+
+
+def test_the_cli_prints_no_forged_line(odd: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from mobile_ik.cli import main
+
+    problem = tmp_path / "p.toml"
+    text = toml_text(**paper_tables(arm={"urdf": str(odd)}))
+    problem.write_text(text.replace("[controls]", "[arm.lock]\nnope = 0.0\n\n[controls]"))
+    assert main(["solve", str(problem)]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.splitlines()) == 1 and FORGED in err, err
+    assert not any(line.strip() == FORGED for line in err.splitlines())
