@@ -97,6 +97,11 @@ def check_tree(text: str, path: Path) -> Tree | None:
         robot = ET.fromstring(text)
     except ET.ParseError:
         return None
+    if robot.tag.startswith("{"):  # a default namespace (xmlns="…"): urdfdom reads the names alone
+        namespace = robot.tag.partition("}")[0] + "}"
+        for element in robot.iter():
+            if isinstance(element.tag, str) and element.tag.startswith(namespace):
+                element.tag = element.tag[len(namespace) :]
     if robot.tag != "robot":
         raise _refuse(f"not a valid URDF: the root element is {quoted(robot.tag)}, not 'robot'", path)
     joints = robot.findall("joint")
@@ -113,8 +118,8 @@ def check_tree(text: str, path: Path) -> Tree | None:
     for name, joint in zip(names, joints):
         ends = []
         for end in ("parent", "child"):
-            element = joint.find(end)
-            link = None if element is None else element.get("link")
+            found = joint.find(end)
+            link = None if found is None else found.get("link")
             if link is None:
                 raise _refuse(f"not a valid URDF: joint {quoted(name)} has no <{end} link=…>", path)
             if link not in declared:

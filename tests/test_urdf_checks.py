@@ -320,3 +320,14 @@ def test_the_cli_prints_no_forged_line(odd: Path, tmp_path: Path, capsys: pytest
     out, err = capsys.readouterr()
     assert out == "" and len(err.splitlines()) == 1 and FORGED in err, err
     assert not any(line.strip() == FORGED for line in err.splitlines())
+
+
+def test_a_urdf_in_a_default_namespace_is_read(tmp_path: Path) -> None:
+    text = RTR_TEXT.replace('<robot name="rtr">', '<robot name="rtr" xmlns="http://example.com/urdf">')
+    assert mi.Arm(tmp_path / "ns.urdf", "tool", text=text).joint_names == ["x1", "x2", "x3"]
+    with pytest.raises(mi.URDFError, match="link 'column' has two parents"):
+        mi.Arm(
+            tmp_path / "ns.urdf",
+            "tool",
+            text=text.replace("</robot>", _fixed("j", "tool", "column") + "</robot>"),
+        )

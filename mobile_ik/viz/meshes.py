@@ -50,9 +50,10 @@ class MeshRoots:
         cls, urdf: Path, text: str, package_dirs: Sequence[Path] = (), *, withheld: bool = False
     ) -> MeshRoots:
         """The roots of the URDF at ``urdf`` with contents ``text``."""
-        try:
-            own = urdf.is_file() and urdf.read_bytes().decode("utf-8") == text
-        except (OSError, UnicodeDecodeError):
+        try:  # the size first: a result may name any file as its URDF's
+            data = text.encode("utf-8")
+            own = urdf.is_file() and urdf.stat().st_size == len(data) and urdf.read_bytes() == data
+        except (OSError, UnicodeEncodeError):
             own = False
         folder = Path(os.path.abspath(urdf)).parent.resolve() if own else None
         dirs = [Path(d) for d in package_dirs]
