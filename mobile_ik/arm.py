@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import faulthandler
 import math
 import os
 import sys
@@ -34,7 +35,8 @@ def _captured_output() -> Iterator[list[str]]:
     """What C++ code prints on file descriptors 1 and 2 meanwhile (urdfdom's ``Error:`` lines).
 
     The descriptors point at a pipe drained by a thread; the lines are in the yielded list
-    once the ``with`` block has ended. Python's own streams are flushed first.
+    once the ``with`` block has ended. Python's own streams are flushed first.  Meanwhile
+    faulthandler writes to the real standard error: a crash of the C++ code is never silent.
     """
     lines: list[str] = []
     for stream in (sys.stdout, sys.stderr):
@@ -59,9 +61,15 @@ def _captured_output() -> Iterator[list[str]]:
     os.dup2(write_fd, 1)
     os.dup2(write_fd, 2)
     os.close(write_fd)
+    reporting = faulthandler.is_enabled()
+    faulthandler.enable(saved[1])
     try:
         yield lines
     finally:
+        if reporting:  # as it was, on descriptor 2 (restored below)
+            faulthandler.enable(2)
+        else:
+            faulthandler.disable()
         os.dup2(saved[0], 1)
         os.dup2(saved[1], 2)  # the pipe's last write end is closed: the reader sees its end
         for fd in saved:

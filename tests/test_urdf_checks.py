@@ -331,3 +331,17 @@ def test_a_urdf_in_a_default_namespace_is_read(tmp_path: Path) -> None:
             "tool",
             text=text.replace("</robot>", _fixed("j", "tool", "column") + "</robot>"),
         )
+
+
+def test_a_crash_of_pinocchio_s_parser_is_never_silent(tmp_path: Path) -> None:
+    """The backstop: with the checks bypassed, the parser's crash is reported on the real stderr
+    (urdfdom's output is captured meanwhile, which had hidden it)."""
+    script = f"""
+import pathlib, mobile_ik.arm as arm, mobile_ik.urdf_checks as checks
+arm.check_tree = lambda text, path: checks.Tree((), {{}})
+arm.validate_once = lambda text, path: None
+arm.Arm(pathlib.Path("own_parent.urdf"), "tool", text={TREES["own parent"][0]!r})
+"""
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert proc.returncode != 0
+    assert "Fatal Python error: Segmentation fault" in proc.stderr and "_build_model" in proc.stderr
