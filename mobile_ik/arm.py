@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import io
-import logging
+import faulthandler
 import math
 import os
 import sys
@@ -18,7 +17,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .errors import URDFError
+from .errors import URDFError, printable, quoted
+from .urdf_checks import Mimic, check_tree, read_urdf, validate_once
 
 __all__ = ["Arm"]
 
@@ -26,43 +26,8 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 FloatArray = NDArray[np.float64]
 
-#: yourdfpy's logger (``logging.getLogger(__name__)`` in ``yourdfpy/urdf.py``).
-_YOURDFPY_LOGGER = "yourdfpy.urdf"
-
 #: Building an arm redirects process-wide state (a logger, file descriptors 1 and 2): one at a time.
 _LOAD_LOCK = threading.Lock()
-
-#: URDF joint types an arm may have; the others are refused by name.
-_SUPPORTED = ("revolute", "continuous", "prismatic", "fixed")
-
-
-class _Collect(logging.Handler):
-    """Keeps the messages of records at ERROR or above."""
-
-    def __init__(self) -> None:
-        super().__init__(logging.DEBUG)
-        self.messages: list[str] = []
-
-    def emit(self, record: logging.LogRecord) -> None:
-        if record.levelno >= logging.ERROR:
-            self.messages.append(record.getMessage())
-
-
-@contextmanager
-def _yourdfpy_log() -> Iterator[list[str]]:
-    """yourdfpy's log records held back (not printed); yields the error messages, in order."""
-    logger = logging.getLogger(_YOURDFPY_LOGGER)
-    handler = _Collect()
-    saved = logger.propagate, logger.level, logger.handlers[:]
-    logger.handlers[:] = [handler]
-    logger.propagate = False
-    logger.setLevel(logging.WARNING)
-    try:
-        yield handler.messages
-    finally:
-        logger.handlers[:] = saved[2]
-        logger.propagate = saved[0]
-        logger.setLevel(saved[1])
 
 
 @contextmanager
@@ -70,7 +35,8 @@ def _captured_output() -> Iterator[list[str]]:
     """What C++ code prints on file descriptors 1 and 2 meanwhile (urdfdom's ``Error:`` lines).
 
     The descriptors point at a pipe drained by a thread; the lines are in the yielded list
-    once the ``with`` block has ended. Python's own streams are flushed first.
+    once the ``with`` block has ended. Python's own streams are flushed first.  Meanwhile
+    faulthandler writes to the real standard error: a crash of the C++ code is never silent.
     """
     lines: list[str] = []
     for stream in (sys.stdout, sys.stderr):
@@ -95,9 +61,15 @@ def _captured_output() -> Iterator[list[str]]:
     os.dup2(write_fd, 1)
     os.dup2(write_fd, 2)
     os.close(write_fd)
+    reporting = faulthandler.is_enabled()
+    faulthandler.enable(saved[1])
     try:
         yield lines
     finally:
+        if reporting:  # as it was, on descriptor 2 (restored below)
+            faulthandler.enable(2)
+        else:
+            faulthandler.disable()
         os.dup2(saved[0], 1)
         os.dup2(saved[1], 2)  # the pipe's last write end is closed: the reader sees its end
         for fd in saved:
@@ -129,100 +101,6 @@ def _decode(data: bytes, path: Path) -> str:
         ) from None
 
 
-def _validated(text: str, path: Path) -> Any:
-    """yourdfpy's model of ``text`` itself (not of the file at ``path``); URDFError if invalid."""
-    import yourdfpy
-
-    def refuse(reason: str) -> URDFError:
-        return URDFError(f"not a valid URDF: {reason}", key="urdf", value=str(path))
-
-    try:
-        data = text.encode("utf-8")
-    except UnicodeEncodeError:
-        raise URDFError(
-            "not UTF-8 text (it holds unpaired surrogates)", key="urdf", value=str(path)
-        ) from None
-    with _yourdfpy_log() as errors:
-        try:
-            robot = yourdfpy.URDF.load(
-                io.BytesIO(data),
-                build_scene_graph=False,
-                load_meshes=False,
-                build_collision_scene_graph=False,
-                load_collision_meshes=False,
-            )
-        except Exception as exc:  # yourdfpy raises lxml, type and assertion errors alike
-            raise refuse(
-                errors[0] if errors else f"yourdfpy cannot read it ({type(exc).__name__}: {exc})"
-            ) from None
-    if errors:  # yourdfpy recovered from malformed XML: Pinocchio would read it otherwise
-        raise refuse(errors[0])
-    if not robot.validate():
-        raise refuse(str(robot.errors[0]) if robot.errors else "yourdfpy's validation failed")
-    return robot
-
-
-def _refuse_unsupported_joints(robot: Any, path: Path) -> None:
-    """Mimic, planar and floating joints: a clear refusal naming the joint."""
-    for joint in robot.robot.joints:
-        if joint.mimic is not None:
-            raise URDFError(
-                f"joint '{joint.name}' mimics '{joint.mimic.joint}'; mimic joints are not supported "
-                "(lock it or remove the mimic tag)",
-                key="urdf",
-                value=str(path),
-            )
-        if joint.type not in _SUPPORTED:
-            raise URDFError(
-                f"joint '{joint.name}' is of type {joint.type}; {joint.type} joints are not supported "
-                f"(only {', '.join(_SUPPORTED)})",
-                key="urdf",
-                value=str(path),
-            )
-
-
-def _check_once(text: str, path: Path) -> None:
-    """:func:`_validated` and :func:`_refuse_unsupported_joints` of ``text``, once per text.
-
-    A text that passed is recorded in the cache folder (an empty file named by
-    :func:`_passed_marker`), and later loads of the same text skip yourdfpy and the trimesh
-    it imports (a third of a second of every command's start).  A text that fails is never
-    recorded: it is refused each time, by the same checks and in the same words.
-    """
-    marker = _passed_marker(text)
-    if marker is not None and marker.is_file():
-        return
-    _refuse_unsupported_joints(_validated(text, path), path)
-    if marker is not None:
-        try:
-            marker.parent.mkdir(parents=True, exist_ok=True)
-            marker.touch()
-        except OSError:  # a read-only cache: validate every time
-            pass
-
-
-def _passed_marker(text: str) -> Path | None:
-    """The cache file recording that ``text`` passed, keyed by the text, this module's source
-    and yourdfpy's source (a change to either checks again); None if a source is unreadable."""
-    import hashlib
-    import importlib.util
-
-    from .platforms import cache_dir
-
-    digest = hashlib.sha256()
-    spec = importlib.util.find_spec("yourdfpy")
-    if spec is None or not spec.submodule_search_locations:
-        return None
-    try:
-        digest.update(Path(__file__).read_bytes())
-        for source in sorted(Path(next(iter(spec.submodule_search_locations))).glob("*.py")):
-            digest.update(source.name.encode() + b"\0" + source.read_bytes())
-    except OSError:
-        return None
-    digest.update(b"\0" + text.encode("utf-8", "surrogatepass"))
-    return cache_dir() / "urdf" / f"{digest.hexdigest()[:32]}.passed"
-
-
 def _build_model(text: str, path: Path) -> Any:
     """Pinocchio's model of ``text``; what urdfdom prints is caught and its first line reported."""
     model = None
@@ -249,7 +127,9 @@ def _locked(model: Any, lock: Mapping[str, float]) -> dict[str, float]:
     for name, value in lock.items():
         if name not in names:
             raise URDFError(
-                f"no joint '{name}' to lock; joints: {', '.join(names)}", key=f"lock.{name}", value=value
+                f"no joint {quoted(name)} to lock; joints: {', '.join(map(printable, names))}",
+                key=f"lock.{name}",
+                value=value,
             )
         v = number(value, f"lock.{name}")
         joint = model.joints[model.getJointId(name)]
@@ -263,6 +143,37 @@ def _locked(model: Any, lock: Mapping[str, float]) -> dict[str, float]:
     if len(out) >= len(names):
         raise URDFError("locks every joint; at least one must move", key="lock", value=dict(lock))
     return out
+
+
+def _frozen(
+    model: Any, lock: Mapping[str, float], mimics: Mapping[str, Mimic], path: Path
+) -> dict[str, float]:
+    """The joints the reduced model freezes: those of ``lock``, and each mimic joint whose
+    leader is locked, at ``multiplier × leader + offset``.  A locked mimic joint is a fixed joint.
+
+    Raises:
+        URDFError: a mimic joint that would move (neither it nor its leader locked).
+    """
+    frozen = dict(lock)
+    for name, mimic in mimics.items():
+        if name in lock or not model.existJointName(name):  # locked, or of a fixed type
+            continue
+        if mimic.leader not in lock:
+            raise URDFError(
+                f"joint {quoted(name)} mimics {quoted(mimic.leader)}; a moving mimic joint is not "
+                f"supported (lock {quoted(name)} or {quoted(mimic.leader)} in [arm] lock, or remove "
+                "the mimic tag)",
+                key="urdf",
+                value=str(path),
+            )
+        frozen[name] = mimic.multiplier * lock[mimic.leader] + mimic.offset
+    if len(frozen) >= model.njoints - 1:
+        raise URDFError(
+            "locks every joint (with the mimic joints that follow); at least one must move",
+            key="lock",
+            value=dict(lock),
+        )
+    return frozen
 
 
 def _reduced_model(model: Any, lock: Mapping[str, float]) -> Any:
@@ -280,8 +191,9 @@ def _reduced_model(model: Any, lock: Mapping[str, float]) -> Any:
 class Arm:
     """A serial arm from URDF, evaluated by Pinocchio in its own base frame.
 
-    Every moving joint must be revolute or prismatic (one degree of freedom, no
-    ``<mimic>``); the joint positions ``x`` follow Pinocchio's configuration order. The
+    Every moving joint must be revolute or prismatic (one degree of freedom); a ``<mimic>``
+    joint must be locked, or its leader (it is then fixed where it follows the leader). The
+    joint positions ``x`` follow Pinocchio's configuration order. The
     URDF text is validated by yourdfpy and built by Pinocchio: the same text, read once.
 
     Thread safety: :meth:`forward` and :meth:`position` may be called from several
@@ -295,11 +207,15 @@ class Arm:
         lock: joints frozen at a value (Pinocchio's reduced model).
         package_dirs: folders holding the packages of ``package://NAME/…`` meshes, for
             drawing (besides ``ROS_PACKAGE_PATH``; :mod:`mobile_ik.viz.meshes`).
+        mesh_dirs: those of ``package_dirs`` meshes may be read from (default: all).  A
+            result file's loader grants only the folders below the result file's own: a
+            result names folders, and must not make a page read a file from elsewhere.
 
     Raises:
         URDFError: with ``key`` ``"urdf"`` or ``"tip"`` (relative to a problem's ``[arm]``
-            table): the file is missing, not UTF-8, not a valid URDF, has an unsupported
-            joint, or lacks the frame ``tip``.
+            table): the file is missing, not a regular file, too large, not UTF-8, not one
+            bounded tree of links (:func:`~mobile_ik.urdf_checks.check_tree`, before Pinocchio
+            reads it), not a valid URDF, has an unsupported joint, or lacks the frame ``tip``.
     """
 
     def __init__(
@@ -310,38 +226,40 @@ class Arm:
         text: str | None = None,
         lock: Mapping[str, float] | None = None,
         package_dirs: Sequence[str | Path] = (),
+        mesh_dirs: Sequence[str | Path] | None = None,
     ) -> None:
         self.path = Path(urdf)
         self.package_dirs = tuple(Path(folder) for folder in package_dirs)
+        #: the package folders meshes may be read from (:mod:`mobile_ik.viz.meshes`)
+        self.mesh_dirs = self.package_dirs if mesh_dirs is None else tuple(Path(d) for d in mesh_dirs)
         if text is None:
-            if not self.path.is_file():
-                raise URDFError("URDF file not found", key="urdf", value=str(self.path))
-            try:
-                data = self.path.read_bytes()
-            except OSError as exc:
-                raise URDFError(f"cannot read it: {exc.strerror}", key="urdf", value=str(self.path)) from None
-            text = _decode(data, self.path)
+            text = _decode(read_urdf(self.path), self.path)
         self.text = text
+        tree = check_tree(text, self.path)  # what would crash Pinocchio's parser, before it
         with _LOAD_LOCK:
-            _check_once(text, self.path)
+            validate_once(text, self.path)
+            if tree is None:  # yourdfpy read what Python's XML parser cannot: neither is trusted
+                raise URDFError("not a valid URDF: not well-formed XML", key="urdf", value=str(self.path))
             self.model = _build_model(text, self.path)
         self._local = threading.local()
         for j in range(1, self.model.njoints):
             joint = self.model.joints[j]
             if joint.nv != 1 or joint.nq not in (1, 2):  # a backstop: the URDF types were checked above
                 raise URDFError(
-                    f"joint '{self.model.names[j]}' ({joint.shortname()}) has {joint.nq} configuration "
+                    f"joint {quoted(self.model.names[j])} ({joint.shortname()}) has {joint.nq} configuration "
                     "variables; only revolute, continuous and prismatic joints are supported",
                     key="urdf",
                     value=str(self.path),
                 )
         #: joints frozen at a value (``[arm] lock``): removed from ``x`` by Pinocchio's reduced model
         self.lock: dict[str, float] = _locked(self.model, lock or {})
-        if self.lock:
-            self.model = _reduced_model(self.model, self.lock)
+        frozen = _frozen(self.model, self.lock, tree.mimics, self.path)
+        if frozen:
+            self.model = _reduced_model(self.model, frozen)
         if not self.model.existFrame(tip):
             raise URDFError(
-                f"no frame '{tip}' in {self.path.name}; frames: {', '.join(self.frame_names)}",
+                f"no frame {quoted(tip)} in {printable(self.path.name)}; frames: "
+                + ", ".join(map(printable, self.frame_names)),
                 key="tip",
                 value=tip,
             )
@@ -369,7 +287,7 @@ class Arm:
         if crossed.size:
             j = int(crossed[0])
             raise URDFError(
-                f"joint '{self.joint_names[j]}' has lower limit {self.lower[j]:g} > upper limit "
+                f"joint {quoted(self.joint_names[j])} has lower limit {self.lower[j]:g} > upper limit "
                 f"{self.upper[j]:g}",
                 key="urdf",
                 value=str(self.path),
