@@ -31,6 +31,11 @@ class Status(StrEnum):
     ZERO_JOINT = "zero_joint"
     DIVERGED = "diverged"
     STALLED = "stalled"
+    #: the solve spent its bound on the integrator's work (:data:`mobile_ik.algorithms.WORK_BOUND`)
+    WORK_BOUND = "work_bound"
+    #: the task was reached under ``limits = "enforce"``, but a platform state leaves its bound
+    #: along the motion (the state bounds are checked, not enforced): not converged
+    STATE_BOUND = "state_bound"
 
 
 @dataclass(frozen=True)
@@ -213,6 +218,22 @@ def verified_errors(
     return error, task.position_error(positions[0]), task.orientation_error(rotations[0]), found
 
 
+def outside_bounds(
+    status: Status, message: str, mode: str, found: tuple[Violation, ...] | list[Violation]
+) -> tuple[Status, str]:
+    """The status and message of a solve that ended ``status`` with the violations ``found``:
+    under ``limits = "enforce"`` a converged solve whose platform leaves a state bound along
+    the motion is ``state_bound``, not converged (the joint limits are enforced; the platform's
+    state bounds are checked only)."""
+    states = [v for v in found if v.kind == "state"]
+    if mode != "enforce" or status is not Status.CONVERGED or not states:
+        return status, message
+    return Status.STATE_BOUND, (
+        f"the target was reached, but {states[0]} along the motion: under limits = 'enforce' the "
+        "joint limits are kept and the platform's state bounds only checked"
+    )
+
+
 def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
     """Re-check a result by an independent integration; return it with ``verified_error`` set.
 
@@ -222,6 +243,8 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
     orientation errors are re-checked too, and the limits: the returned result's ``limits``
     are those of the re-integrated trajectory, sampled at :data:`VERIFY_STATE_SAMPLES` times.
     A configuration that cannot be integrated (non-finite, or a blow-up) verifies as NaN.
+    Under ``limits = "enforce"`` a converged result whose re-checked motion leaves a state bound
+    is returned with the status ``state_bound`` (:func:`outside_bounds`).
     """
     nan = float("nan")
     orientation = None if result.problem.orientation is None else nan
@@ -234,8 +257,11 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
         error, position, orientation, limits = verified_errors(result, tolerance=tolerance)
     except IntegrationError:
         error = position = nan
+    status, message = outside_bounds(result.status, result.message, result.limits_mode, limits)
     return replace(
         result,
+        status=status,
+        message=message,
         verified_error=error,
         verified_position_error=position,
         verified_orientation_error=orientation,

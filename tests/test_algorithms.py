@@ -441,3 +441,22 @@ def test_the_checked_solve_leaves_its_matrix_as_it_was(order: str) -> None:
     single = np.array([[2.0]])
     np.testing.assert_array_equal(solve_checked(single, np.array([3.0]), "1 × 1"), [1.5])
     np.testing.assert_array_equal(single, [[2.0]])
+
+
+def test_a_runaway_solve_ends_at_the_work_bound(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The integrator work is bounded: with the bound lowered to 2e6 state-steps, Fig. 3's
+    discrete run at a tiny gain (it would take all its 100,000 iterations) ends ``work_bound``
+    after about bound / (steps × states) evaluations."""
+    import mobile_ik.algorithms._run as run_module
+
+    monkeypatch.setattr(run_module, "WORK_BOUND", 2_000_000)
+    problem, settings = mi.load_problem(EXAMPLES / "paper_fig3.toml")
+    result = mi.solve(problem, settings, gamma=1e-9, max_iterations=100_000)
+    assert result.status is mi.Status.WORK_BOUND and not result.converged
+    states = problem.platform.n * (1 + problem.basis.size)
+    steps = problem.kinematics().evaluate(problem.z0).steps
+    assert result.iterations == pytest.approx(2_000_000 / (steps * states), rel=0.2)
+    assert "2e+06 integrator state-steps" in result.message
+    # the bound holds for every phase of auto too
+    monkeypatch.setattr(run_module, "WORK_BOUND", 20_000)
+    assert mi.solve(problem).status is mi.Status.WORK_BOUND

@@ -5,12 +5,13 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 import mobile_ik as mi
-from mobile_ik import files
+from mobile_ik import cli, files
 from mobile_ik.cli import main
 from mobile_ik.limits import Violation, extreme_violations, sampled_extremes, wrapped
 
@@ -301,3 +302,38 @@ def test_a_setting_refused_at_solve_time_names_the_file_and_its_key(
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "p.toml" in err and "key 'solver.projection'" in err
     assert "needs a map with project()" in err
+
+
+def steering_bounded(steering: float, limits: str) -> tuple[mi.Problem, mi.SolverSettings]:
+    """Fig. 3 (whose solutions steer beyond 0.1 rad) with ``|φ| ≤ steering`` and ``[arm] limits``."""
+    problem, _ = mi.load_problem(EXAMPLES / "paper_fig3.toml")
+    tables = files.problem_tables(problem)
+    tables["platform"]["max_steering"] = steering
+    tables["arm"]["limits"] = limits
+    tables["solver"] = {"algorithm": "auto"}
+    return files.problem_from_tables(tables, base=None, source="t")
+
+
+def test_under_enforce_a_solve_outside_a_state_bound_is_not_converged(tmp_path: Path, capsys: Any) -> None:
+    problem, settings = steering_bounded(0.01, "enforce")
+    result = mi.solve(problem, settings)
+    (violation,) = [v for v in result.limits if v.kind == "state"]
+    assert result.status is mi.Status.STATE_BOUND and not result.converged
+    assert result.error < settings.tolerance  # the target was reached
+    assert str(violation) in result.message and "state bounds only checked" in result.message
+    assert abs(violation.value) > 0.01
+    checked = mi.verify(result)  # the dense re-check agrees
+    assert checked.status is mi.Status.STATE_BOUND and checked.verified_error <= 1e-9
+    # checked, not enforced, the same solve converges and reports the excursion
+    relaxed = mi.solve(steering_bounded(0.01, "check")[0], settings)
+    assert relaxed.converged and [v.name for v in relaxed.limits if v.kind == "state"] == ["phi"]
+    # the command line exits 1 and the result file keeps the status
+    text = (EXAMPLES / "paper_fig3.toml").read_text().replace('"../urdf/', f'"{EXAMPLES.parent}/urdf/')
+    text = text.replace("[platform]\n", "[platform]\nmax_steering = 0.01\n")
+    text = text.replace("[arm]\n", '[arm]\nlimits = "enforce"\n')
+    text = text[: text.index("[solver]")] + '[solver]\nalgorithm = "auto"\n'
+    path, out = tmp_path / "p.toml", tmp_path / "r.json"
+    path.write_text(text)
+    assert cli.main(["solve", str(path), "--out", str(out)]) == 1
+    assert mi.Result.load(out).status is mi.Status.STATE_BOUND
+    assert "state_bound" in capsys.readouterr().out

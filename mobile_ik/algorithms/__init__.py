@@ -39,7 +39,7 @@ from ..kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Evaluation, IntegrationErro
 from ..limits import joint_violations, violations, wrapped
 from ..maps import InvariantManifold, Projection
 from ..problem import Problem
-from ..results import Result, Status
+from ..results import Result, Status, outside_bounds
 from ..validate import number, whole_number
 from ._run import KEPT_ITERATES, Progress, Run, StopError
 from .auto import auto
@@ -360,6 +360,7 @@ def solve(
     s = problem.basis.size
     x = _reported_joints(problem, ev.z)
     found = () if mode == "ignore" else violations(problem.arm, problem.platform, x, ev.extremes)
+    status, message = outside_bounds(status, message, mode, found)
     iterates, index = run.history()
     return Result(
         status=status,

@@ -24,6 +24,12 @@ DIVERGENCE_FACTOR = 1e6
 #: (the first and the last always), so a long solve's memory does not grow with its length.
 KEPT_ITERATES = 2048
 
+#: The integrator work a solve may spend, in state-steps (the steps of every integration times
+#: the states it carries, ``n (1 + s)``): about 10–40 s on one core.  A solve that needs more has
+#: run away (a long horizon, many harmonics, a tiny gain and a large iteration bound) and ends
+#: with the status ``work_bound``.
+WORK_BOUND = 2_000_000_000
+
 #: ``progress(iteration, error)`` called after every accepted iterate.
 Progress = Callable[[int, float], None]
 
@@ -45,6 +51,12 @@ class StopError(Exception):
         self.status = status
         self.message = message
 
+    @property
+    def spent(self) -> bool:
+        """Whether a budget ran out (evaluations or work): no phase may go on, unlike a trial
+        point that cannot be evaluated."""
+        return self.status in (Status.MAX_ITERATIONS, Status.WORK_BOUND)
+
 
 @dataclass
 class Run:
@@ -60,6 +72,7 @@ class Run:
             it) instead of being recorded as an event.
         guard_domain: refuse iterates outside the map's domain (algorithms that use the map).
         budget: evaluations allowed (accepted or trial); exceeding it ends the solve.
+        work: the integrator work spent so far, in state-steps (:data:`WORK_BOUND`).
         box: lower and upper bounds on ``z`` (±∞ for λ): with ``[arm] limits = "enforce"``
             every point evaluated is first projected onto them (:mod:`mobile_ik.limits`).
         trail: where a list, every accepted evaluation is appended to it (a search's path).
@@ -74,6 +87,7 @@ class Run:
     flow: bool = False
     guard_domain: bool = True
     budget: int = 10**9
+    work: int = 0
     box: tuple[FloatArray, FloatArray] | None = None
     evaluation: Evaluation | None = None
     events: list[str] = field(default_factory=list)
@@ -94,6 +108,8 @@ class Run:
         self._bounds: tuple[tuple[FloatArray, FloatArray], list[float], list[float]] | None = None
         #: :attr:`box` (or None) and its arrays (:meth:`limits`)
         self._limits: tuple[tuple[FloatArray, FloatArray] | None, tuple[FloatArray, FloatArray]] | None = None
+        #: the states one integration carries: ``q`` and its sensitivity to each coefficient
+        self._states = self.problem.platform.n * (1 + self.problem.basis.size)
 
     @property
     def iterations(self) -> int:
@@ -154,12 +170,43 @@ class Run:
             if reason:
                 raise StopError(Status.ZERO_JOINT, reason)
         try:
-            return self.kin.evaluate(z)
+            evaluation = self.kin.evaluate(z)
         except IntegrationError as exc:
+            self.charge(self.kin.max_steps)
             lam = np.abs(z[: self.problem.basis.size])
             raise StopError(
                 Status.DIVERGED, f"{exc} (the controls ran away: max |λ| = {lam.max():.3g})"
             ) from None
+        self.charge(evaluation.steps)
+        return evaluation
+
+    def attempt(self, z: FloatArray) -> Evaluation | None:
+        """:meth:`evaluate`, or None where ``z`` cannot be evaluated (outside the map's domain, or
+        the platform cannot be integrated): a trial point the algorithm rejects.
+
+        Raises:
+            StopError: a budget ran out (:attr:`StopError.spent`).
+        """
+        try:
+            return self.evaluate(z)
+        except StopError as exc:
+            if exc.spent:
+                raise
+            return None
+
+    def charge(self, steps: int) -> None:
+        """Count an integration of ``steps`` steps against :data:`WORK_BOUND`.
+
+        Raises:
+            StopError: ``work_bound``, the bound is spent.
+        """
+        self.work += steps * self._states
+        if self.work > WORK_BOUND:
+            raise StopError(
+                Status.WORK_BOUND,
+                f"the solve spent its bound of {WORK_BOUND:.3g} integrator state-steps "
+                f"({self.evaluations} evaluations of {self._states} states)",
+            )
 
     def _box_lists(self) -> tuple[list[float], list[float]]:
         """:attr:`box` as lists, for checks in plain Python (quicker than NumPy on a handful)."""

@@ -128,7 +128,7 @@ def _phase(run: Run, settings: SolverSettings, algorithm: Phase) -> tuple[Status
     try:
         return algorithm(run, settings)
     except StopError as exc:
-        if exc.status is Status.MAX_ITERATIONS and run.evaluations >= run.budget:
+        if exc.status is Status.WORK_BOUND or (exc.spent and run.evaluations >= run.budget):
             raise  # the whole solve's work is spent
         return exc.status, exc.message
 
@@ -218,7 +218,7 @@ def _attempt(run: Run, lin: _Linearisation, d: FloatArray, model: float, sigma: 
     ``J d = −e``)."""
     merit = 0.5 * lin.hh + sigma * lin.e_norm
     predicted = merit - 0.5 * model
-    trial = _evaluated(run, lin.ev.z + d) if predicted > 0.0 else None
+    trial = run.attempt(lin.ev.z + d) if predicted > 0.0 else None
     if trial is None:
         return None
     h, e = run.h_residual(trial.z), run.error_vector(trial)
@@ -227,16 +227,6 @@ def _attempt(run: Run, lin: _Linearisation, d: FloatArray, model: float, sigma: 
     if not merit_t < merit:
         return None
     return _Accepted(trial, h, e, hh, e_norm, merit, merit_t, (merit - merit_t) / predicted)
-
-
-def _evaluated(run: Run, z: FloatArray) -> Evaluation | None:
-    """The evaluation at ``z``, or None where ``z`` cannot be evaluated."""
-    try:
-        return run.evaluate(z)
-    except StopError as exc:
-        if exc.status is Status.MAX_ITERATIONS:
-            raise
-        return None
 
 
 def _polish(run: Run, settings: SolverSettings) -> tuple[Status, str]:

@@ -149,6 +149,7 @@ class _Level:
         self.kin.max_steps = run.kin.max_steps
         self.evaluations = 0
         self.budget = 0
+        self.run = run
 
     def point(self, x: FloatArray) -> FloatArray:
         """``z`` on the level at joints ``x``: ``λ = on_manifold(c, x)``; for a map without it, the
@@ -181,10 +182,14 @@ class _Level:
         self.evaluations += 1
         if self.evaluations > self.budget:
             raise StopError(Status.MAX_ITERATIONS, f"the search spent its {self.budget} evaluations")
+        kin = kin or self.kin
         try:
-            return (kin or self.kin).evaluate(z)
+            evaluation = kin.evaluate(z)
         except IntegrationError:
+            self.run.charge(kin.max_steps)
             return None
+        self.run.charge(evaluation.steps)
+        return evaluation
 
 
 def search(run: Run, settings: SolverSettings) -> str:
@@ -234,8 +239,10 @@ def search(run: Run, settings: SolverSettings) -> str:
                     continue
                 solutions.append((distance(problem, path[-1].z, z0), tried, path))
                 solutions.sort(key=lambda item: item[0])
-    except StopError as exc:  # the search's evaluations are spent
-        ended = exc.message
+    except StopError as exc:
+        if exc.status is not Status.MAX_ITERATIONS:
+            raise  # the solve's work bound: no phase may go on
+        ended = exc.message  # the search's evaluations are spent
     finally:
         run.evaluations += level.evaluations
     if not solutions:
@@ -449,25 +456,16 @@ def _full_descent(
 ) -> list[Evaluation] | None:
     """``newton`` on ``F = (H − c, e)`` from ``start`` (a map without the level's
     parametrisation) in a run of its own: the accepted evaluations, the root last, or None."""
-    sub = Run(run.problem, run.kin, run.hmap, run.level, None, box=run.box, trail=[])
+    sub = Run(run.problem, run.kin, run.hmap, run.level, None, box=run.box, trail=[], work=run.work)
     try:
-        ev = _evaluated(sub, start)
+        ev = sub.attempt(start)
         if ev is None:
             return None
         sub.accept(ev)
         status, _ = newton(sub, replace(settings, max_iterations=START_ITERATIONS), impatient=True)
     finally:
         level.evaluations += sub.evaluations
+        run.work = sub.work
     if status is not Status.CONVERGED or sub.drift[-1] > REPEATABLE_DRIFT:
         return None
     return sub.trail
-
-
-def _evaluated(run: Run, z: FloatArray) -> Evaluation | None:
-    """The evaluation at ``z``, or None where ``z`` cannot be evaluated (the budget's end raises)."""
-    try:
-        return run.evaluate(z)
-    except StopError as exc:
-        if exc.status is Status.MAX_ITERATIONS:
-            raise
-        return None

@@ -18,7 +18,7 @@ from scipy.linalg import LinAlgError, solve
 from ..engine import SingularError, extended_jacobian
 from ..kinematics import Evaluation
 from ..results import Status
-from ._run import Run, StopError, largest_magnitude
+from ._run import Run, largest_magnitude
 
 if TYPE_CHECKING:
     from . import SolverSettings
@@ -154,11 +154,8 @@ def _direction(run: Run, ev: Evaluation, F: FloatArray) -> tuple[FloatArray, Flo
 
 def _trial(run: Run, z: FloatArray) -> tuple[Evaluation, FloatArray, float] | None:
     """``(evaluation, F, ‖F‖²)`` at ``z``, or None where ``z`` cannot be evaluated."""
-    try:
-        ev = run.evaluate(z)
-    except StopError as exc:
-        if exc.status is Status.MAX_ITERATIONS:
-            raise
+    ev = run.attempt(z)
+    if ev is None:
         return None  # outside the map's domain, or the platform cannot be integrated
     F = _residual(run, ev)
     phi = float(F @ F)

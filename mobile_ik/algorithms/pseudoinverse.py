@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from .._lapack import LAPACK
 from ..kinematics import Evaluation
 from ..results import Status
-from ._run import Run, StopError, largest_magnitude
+from ._run import Run, largest_magnitude
 from ._steps import damped_least_squares
 
 if TYPE_CHECKING:
@@ -123,10 +123,5 @@ def _scale(normal: FloatArray) -> float:
 
 
 def _trial(run: Run, z: FloatArray) -> tuple[Evaluation, FloatArray] | None:
-    try:
-        ev = run.evaluate(z)
-    except StopError as exc:
-        if exc.status is Status.MAX_ITERATIONS:
-            raise
-        return None
-    return ev, run.error_vector(ev)
+    ev = run.attempt(z)
+    return None if ev is None else (ev, run.error_vector(ev))
