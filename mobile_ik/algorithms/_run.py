@@ -77,6 +77,7 @@ class Run:
             every point evaluated is first projected onto them (:mod:`mobile_ik.limits`).
         trail: where a list, every accepted evaluation is appended to it (a search's path).
         search: what a level search did (:mod:`.level_search`), where one ran.
+        closest: the point on the level of least task error that search evaluated.
     """
 
     problem: Problem
@@ -100,6 +101,7 @@ class Run:
     previous: FloatArray | None = None
     trail: list[Evaluation] | None = None
     search: Search | None = None
+    closest: FloatArray | None = None
 
     def __post_init__(self) -> None:
         self.domain = self.hmap if isinstance(self.hmap, Domain) else None

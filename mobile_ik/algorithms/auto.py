@@ -98,6 +98,13 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         run.restart(f"pseudo-inverse {status.value} ({message}); pseudo-inverse from z0")
         run.accept(start)
         status, message = _phase(run, settings, pseudoinverse)
+    closest = None if status is Status.CONVERGED or run.closest is None else run.attempt(run.closest)
+    if closest is not None:
+        run.restart(
+            f"pseudo-inverse {status.value} ({message}); pseudo-inverse from the search's closest point"
+        )
+        run.accept(closest)
+        status, message = _phase(run, settings, pseudoinverse)
     if status is not Status.CONVERGED:
         return status, f"the target was not reached: pseudo-inverse {status.value} ({message}); {searched}"
     reached, reached_drift = run.evaluation, run.drift[-1]

@@ -150,6 +150,8 @@ class _Level:
         self.evaluations = 0
         self.budget = 0
         self.run = run
+        #: the point of least task error evaluated, and that error squared
+        self.closest: tuple[FloatArray, float] | None = None
 
     def point(self, x: FloatArray) -> FloatArray:
         """``z`` on the level at joints ``x``: ``λ = on_manifold(c, x)``; for a map without it, the
@@ -189,6 +191,9 @@ class _Level:
             self.run.charge(kin.max_steps)
             return None
         self.run.charge(evaluation.steps)
+        error = float(evaluation.e @ evaluation.e)
+        if self.closest is None or error < self.closest[1]:
+            self.closest = (evaluation.z, error)
         return evaluation
 
 
@@ -245,6 +250,7 @@ def search(run: Run, settings: SolverSettings) -> str:
         ended = exc.message  # the search's evaluations are spent
     finally:
         run.evaluations += level.evaluations
+        run.closest = None if level.closest is None else level.closest[0]
     if not solutions:
         reason = f"no solution on the start's level found in {tried} starts"
         run.search = Search(tried, 0, budget, None, reason)
