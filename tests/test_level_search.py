@@ -52,7 +52,7 @@ def test_every_solution_the_search_returns_lies_on_the_level_and_verifies(cases)
         if not result.converged:
             assert result.status is mi.Status.STALLED and result.search.solutions == 0
             starts = result.search.starts
-            assert result.message == f"no solution on the start's level found in {starts} starts"
+            assert result.message.startswith(f"no solution on the start's level found in {starts} starts")
             continue
         found += 1
         assert drift(case.problem, result.z) <= 1e-9 and result.repeatable
@@ -67,6 +67,9 @@ def test_auto_returns_the_search_solution_where_newton_from_z0_stalls(cases) -> 
     for case in cases:
         newton = mi.solve(case.problem, algorithm="newton")
         result = mi.solve(case.problem)
+        if result.status is mi.Status.STATE_BOUND:  # reached, but the car steers beyond its bound
+            assert [v.name for v in result.limits if v.kind == "state"] == ["phi"]
+            continue
         assert result.converged and mi.verify(result).verified_error <= 1e-9
         if newton.converged and result.search is None:
             continue  # auto's own Newton converged: no search
@@ -215,3 +218,24 @@ def test_design_ranges_follow_the_joint_kinds_and_limits() -> None:
     box[0][s + 1], box[1][s + 1] = 0.3, 0.8
     lower, upper = level_search.design_ranges(problem, (box[0][s:], box[1][s:]))
     assert (lower[1], upper[1]) == (0.3, 0.8)
+
+
+def test_under_enforced_limits_no_search_solution_leaves_a_state_bound() -> None:
+    """Fig. 3's level-set solutions steer beyond 0.1 rad: with ``|φ| ≤ 0.1`` enforced they are
+    refused and the report says so; with 0.3 the returned one stays inside, checked densely."""
+    from mobile_ik import files
+
+    def bounded(steering: float) -> mi.Problem:
+        problem, _ = mi.load_problem(ROOT / "examples" / "paper_fig3.toml")
+        tables = files.problem_tables(problem)
+        tables["platform"]["max_steering"] = steering
+        tables["arm"]["limits"] = "enforce"
+        return files.problem_from_tables(tables, base=None, source="t")[0]
+
+    refused = mi.solve(bounded(0.1), algorithm="level-search")
+    assert refused.status is mi.Status.STALLED and refused.search.solutions == 0
+    assert refused.search.reason.endswith("found outside a platform state bound)")
+    kept = mi.solve(bounded(0.3), algorithm="level-search")
+    assert kept.converged and kept.repeatable and kept.limits == ()
+    _, qs, _ = mi.simulate(kept.problem, kept.z, 1001)
+    assert np.abs(qs[:, 3]).max() <= 0.3

@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from ..engine import ExtendedSolver, SingularError, solver_for
 from ..kinematics import Evaluation, IntegrationError, Kinematics
+from ..limits import extreme_violations
 from ..maps import AugmentingMap, Domain
 from ..problem import Problem
 from ..results import Search, Status
@@ -181,6 +182,15 @@ class Run:
             ) from None
         self.charge(evaluation.steps)
         return evaluation
+
+    def outside(self, evaluation: Evaluation) -> bool:
+        """Whether a platform state leaves its bound along the motion (at the integrator's steps)
+        where the limits are enforced (:attr:`box`): a solution the searching algorithms refuse
+        (the solve would end ``state_bound``)."""
+        if self.box is None:
+            return False
+        platform = self.problem.platform
+        return bool(extreme_violations(platform.state, platform.state_bounds(), evaluation.extremes))
 
     def attempt(self, z: FloatArray) -> Evaluation | None:
         """:meth:`evaluate`, or None where ``z`` cannot be evaluated (outside the map's domain, or

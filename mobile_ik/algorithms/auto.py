@@ -80,7 +80,9 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     start = run.evaluate(run.problem.z0)
     run.accept(start)
     status, message = _phase(run, short, partial(newton, impatient=True))
-    if status is Status.CONVERGED:
+    if status is Status.CONVERGED and run.evaluation is not None and run.outside(run.evaluation):
+        status, message = Status.STALLED, "its solution leaves a platform state bound"
+    elif status is Status.CONVERGED:
         return status, f"newton: {message}"
     stopped = run.evaluation
     assert stopped is not None
@@ -115,8 +117,11 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     # polishing cannot lower the drift: where the search found no less, it is not tried
     if run.drift[-1] < reached_drift:
         status, _ = _phase(run, settings, _polish)
-    if status is not Status.CONVERGED or not run.drift[-1] < reached_drift:
-        run.restart("back to the pseudo-inverse's solution (no less drift was found)")
+    assert run.evaluation is not None
+    leaves = run.outside(run.evaluation) and not run.outside(reached)
+    if status is not Status.CONVERGED or not run.drift[-1] < reached_drift or leaves:
+        why = "its motion stays within the state bounds" if leaves else "no less drift was found"
+        run.restart(f"back to the pseudo-inverse's solution ({why})")
         run.accept(reached)
     drift = run.drift[-1]
     kind = "repeatable" if drift <= REPEATABLE_DRIFT else "not repeatable"

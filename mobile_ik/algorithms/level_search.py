@@ -212,6 +212,7 @@ def search(run: Run, settings: SolverSettings) -> str:
     #: (distance from z0, start number, the start and the path from it at full accuracy)
     solutions: list[tuple[float, int, list[Evaluation]]] = []
     tried, nearer, ended = 0, 0, "every start was tried"
+    outside = 0  # solutions refused: a platform state leaves an enforced bound
     try:
         candidates = _candidates(level, SCREENED * budget)
         own = next(candidates, None)  # x0 on the level
@@ -219,6 +220,8 @@ def search(run: Run, settings: SolverSettings) -> str:
         if start is not None:
             tried = 1
             path = _descend(run, settings, level, start)
+            if path is not None and run.outside(path[-1]):
+                path, outside = None, outside + 1
             if path is not None:
                 solutions.append((distance(problem, path[-1].z, z0), 1, path))
                 ended = "the start's own joints led to it"
@@ -242,6 +245,9 @@ def search(run: Run, settings: SolverSettings) -> str:
                 path = _descend(run, settings, level, start)
                 if path is None or any(_same_root(problem, path[-1].z, o[2][-1].z) for o in solutions):
                     continue
+                if run.outside(path[-1]):
+                    outside += 1
+                    continue
                 solutions.append((distance(problem, path[-1].z, z0), tried, path))
                 solutions.sort(key=lambda item: item[0])
     except StopError as exc:
@@ -253,6 +259,8 @@ def search(run: Run, settings: SolverSettings) -> str:
         run.closest = None if level.closest is None else level.closest[0]
     if not solutions:
         reason = f"no solution on the start's level found in {tried} starts"
+        if outside:
+            reason += f" ({outside} found outside a platform state bound)"
         run.search = Search(tried, 0, budget, None, reason)
         return ""
     near, index, path = solutions[0]
