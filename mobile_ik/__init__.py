@@ -36,6 +36,8 @@ _HOMES = {
     "MobileManipulator": "kinematics",
     "simulate": "kinematics",
     "MAPS": "maps",
+    "Motion": "motion",
+    "NotVerifiedError": "motion",
     "AugmentingMap": "maps",
     "CouplingMap": "maps",
     "Layout": "maps",
@@ -70,6 +72,7 @@ if TYPE_CHECKING:
     from .files import load_problem
     from .kinematics import Evaluation, IntegrationError, Kinematics, MobileManipulator, simulate
     from .maps import MAPS, AugmentingMap, CouplingMap, Layout, make_map, register_map
+    from .motion import Motion, NotVerifiedError
     from .paths import PathResult, PathSpec, follow
     from .platforms import PLATFORMS, Platform, make_platform, register_platform
     from .problem import Problem
@@ -106,6 +109,8 @@ __all__ = [
     "Layout",
     "MobileIKError",
     "MobileManipulator",
+    "Motion",
+    "NotVerifiedError",
     "PathResult",
     "PathSpec",
     "Platform",

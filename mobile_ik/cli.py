@@ -595,6 +595,13 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from .export import export_file
+
+    _say(export_file(args.file, args.out, samples=args.samples, check=not args.no_check))
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``mobile-ik``."""
     parser = argparse.ArgumentParser(
@@ -673,6 +680,16 @@ def build_parser() -> argparse.ArgumentParser:
     p_reach.add_argument("--scheduler", metavar="ADDRESS", help="solve on a Dask cluster (tcp://host:port)")
     p_reach.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p_reach.set_defaults(run=_cmd_reach)
+    p_export = sub.add_parser(
+        "export", parents=[common], help="write the motion of a result: t, q(t), u(t), x(t), tool pose"
+    )
+    p_export.add_argument("file", help="result or path result file (JSON)")
+    p_export.add_argument(
+        "--samples", type=int, default=101, metavar="N", help="times on [0, T] (2 to 100000)"
+    )
+    p_export.add_argument("--out", required=True, metavar="MOTION.csv|.json", help="motion file")
+    p_export.add_argument("--no-check", action="store_true", help="export a result that does not verify")
+    p_export.set_defaults(run=_cmd_export)
     p_list = sub.add_parser("list", parents=[common], help="list the registered platforms and maps")
     p_list.set_defaults(run=_cmd_list)
     return parser

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import ProblemError
+from .motion import Motion, path_motions
 from .problem import Problem
 from .results import Result, Status
 from .validate import MAX_VECTOR_LENGTH, number, vector, whole_number
@@ -274,6 +275,13 @@ class PathResult:
         if self.problem.map is None:
             raise ProblemError("this path's map was not saved with it (it declared no spec)", key="map")
         return np.asarray(self.problem.map.value(self.problem.z0), dtype=float)
+
+    def motions(self, samples: int = 101, *, check: bool = True) -> list[Motion]:
+        """One motion per path sample, in path order (:func:`mobile_ik.motion.path_motions`):
+        sample k's platform from ``q0`` under its controls, its arm from the joints it was
+        solved from (sample k − 1's, ``x0`` for the first) to its own; each checked against
+        its target unless ``check`` is False."""
+        return path_motions(self, samples, check=check)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (format ``mobile_ik.path/1``, see :mod:`mobile_ik.files`)."""

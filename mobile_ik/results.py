@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate
 from .limits import Violation, sampled_extremes, violations
+from .motion import Motion, motion
 
 if TYPE_CHECKING:
     from .algorithms import SolverSettings
@@ -147,6 +148,13 @@ class Result:
         if self.iterate_index is None:
             return np.arange(self.iterates.shape[0], dtype=np.int64)
         return self.iterate_index
+
+    def motion(self, samples: int = 101, *, check: bool = True) -> Motion:
+        """The motion to execute: ``t``, ``q(t)``, ``u(t)``, ``x(t)`` and the tool pose at
+        ``samples`` evenly spaced times on ``[0, T]`` (:func:`mobile_ik.motion.motion`; the
+        joints move linearly in time from ``x0`` to ``x``).  With ``check``, a result whose
+        re-integrated task error exceeds 1e-9 is refused (:class:`~mobile_ik.motion.NotVerifiedError`)."""
+        return motion(self, samples, check=check)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (format ``mobile_ik.result/2``, see :mod:`mobile_ik.files`)."""
