@@ -212,3 +212,14 @@ def test_motion_at_a_configuration(fig2_result: mi.Result) -> None:
     with pytest.raises(mi.NotVerifiedError):
         motion_at(problem, problem.z0, 5)
     assert motion_at(problem, problem.z0, 5, check=False).error > 1e-3
+
+
+def test_a_pose_task_ends_at_the_target_pose() -> None:
+    problem, settings = mi.load_problem(EXAMPLES / "ur5_car_pose.toml")
+    result = mi.solve(problem, settings)
+    found = result.motion(11)
+    assert problem.orientation is not None
+    np.testing.assert_allclose(found.rotations()[-1], problem.orientation, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(found.position[-1], problem.target, rtol=0, atol=1e-9)
+    assert found.error == pytest.approx(mi.verify(result).verified_error, rel=1e-12, abs=1e-15)
+    assert found.joint_names == tuple(problem.arm.joint_names) and found.x.shape == (11, 6)
