@@ -129,6 +129,19 @@ def test_each_sample_is_warm_started_from_the_previous(newton_path: mi.PathResul
     assert newton_path.algorithm == "newton" and newton_path.seconds > 0
 
 
+@pytest.mark.parametrize("name", ["circle_follow.toml", "paper_fig3.toml"])
+def test_auto_starts_on_the_level_and_closes_three_laps(name: str) -> None:
+    """With auto the first sample is solved by the search of the start's level where Newton from
+    z0 stalls (Fig. 3), so the whole path lies on one level and closes lap after lap."""
+    problem, _ = mi.load_problem(EXAMPLES / name)
+    center = problem.target - np.array([0.3, 0.0, 0.0])
+    spec = mi.PathSpec("circle", center=center, radius=0.3, samples=50, laps=3)
+    path = mi.follow(problem, spec, algorithm="auto")
+    assert path.status is mi.Status.CONVERGED
+    assert path.lap_gaps.shape == (3,) and np.all(path.lap_gaps <= 1e-8)
+    assert np.max(path.drift) <= 1e-9
+
+
 def test_pseudoinverse_drifts_lap_after_lap(pinv_path: mi.PathResult, newton_path: mi.PathResult) -> None:
     assert pinv_path.status is mi.Status.CONVERGED and pinv_path.max_error < 1e-10
     assert pinv_path.gap is not None and pinv_path.gap > 1e-4
