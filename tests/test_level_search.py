@@ -239,3 +239,20 @@ def test_under_enforced_limits_no_search_solution_leaves_a_state_bound() -> None
     assert kept.converged and kept.repeatable and kept.limits == ()
     _, qs, _ = mi.simulate(kept.problem, kept.z, 1001)
     assert np.abs(qs[:, 3]).max() <= 0.3
+
+
+def test_the_search_serves_pose_tasks_on_real_arms() -> None:
+    """The real-arm benchmark's Panda pose problems 7 and 13 (fingers locked, a held joint,
+    limits enforced): Newton from z0 stalls and the search finds the level's solution."""
+    import real_arms
+
+    cases = real_arms.random_problems(14, 2026)
+    for case in (cases[7], cases[13]):
+        problem = case.problem
+        assert problem.task.r == 6 and problem.arm.p == 7
+        assert not mi.solve(problem, algorithm="newton").converged
+        result = mi.verify(mi.solve(problem))
+        assert result.converged and result.repeatable and result.search.solutions >= 1
+        assert drift(problem, result.z) <= 1e-9
+        assert result.verified_position_error <= 1e-9 and result.verified_orientation_error <= 1e-9
+        assert np.all(problem.arm.lower <= result.x) and np.all(result.x <= problem.arm.upper)
