@@ -290,8 +290,9 @@ class Outcome:
         return self.status
 
 
-def solve_ipopt(case: Any, formulation: str = "lsq") -> Outcome:
-    """Build, solve and verify one case by CasADi + IPOPT."""
+def solve_ipopt(case: Any, formulation: str = "lsq", repeat: int = 1) -> Outcome:
+    """Build, solve and verify one case by CasADi + IPOPT; the solve is run ``repeat`` times
+    (the same answer bit for bit), timed by the least."""
     problem = case.problem
     began = time.perf_counter()
     solver = build_solver(problem, formulation)
@@ -299,11 +300,18 @@ def solve_ipopt(case: Any, formulation: str = "lsq") -> Outcome:
     arguments: dict[str, Any] = {"x0": problem.z0}
     if formulation == "feasibility":
         arguments["lbg"] = arguments["ubg"] = problem.target
-    began = time.perf_counter()
-    solution = solver(**arguments)
-    seconds = time.perf_counter() - began
+    seconds = math.inf
+    first: np.ndarray | None = None
+    for _ in range(repeat):
+        began = time.perf_counter()
+        solution = solver(**arguments)
+        seconds = min(seconds, time.perf_counter() - began)
+        z = np.asarray(solution["x"], dtype=float).ravel()
+        if first is None:
+            first = z
+        elif not np.array_equal(z, first):
+            raise RuntimeError(f"IPOPT on {case.label}: a repeated solve gave another answer")
     stats = solver.stats()
-    z = np.asarray(solution["x"], dtype=float).ravel()
     converged = bool(stats["success"])
     verified = verified_error(problem, z) if converged else math.nan
     if formulation == "lsq":
@@ -322,9 +330,9 @@ def solve_ipopt(case: Any, formulation: str = "lsq") -> Outcome:
     )
 
 
-def solve_project(case: Any) -> Outcome:
-    """``mi.solve(problem)`` (auto), verified as in robustness.py."""
-    outcome = rb.solve_case(case, "auto")
+def solve_project(case: Any, repeat: int = 1) -> Outcome:
+    """``mi.solve(problem)`` (auto) run ``repeat`` times, timed by the least, verified as in robustness.py."""
+    outcome = rb.solve_case(case, "auto", repeat=repeat)
     return Outcome(
         outcome.label,
         outcome.status,
@@ -336,19 +344,20 @@ def solve_project(case: Any) -> Outcome:
 
 
 def run(
-    cases: Sequence[Any], formulation: str = "lsq", *, progress: bool = False
+    cases: Sequence[Any], formulation: str = "lsq", *, repeat: int = 1, progress: bool = False
 ) -> dict[str, list[Outcome]]:
-    """Both methods on every case, one case at a time (the project, then IPOPT)."""
+    """Both methods on every case, one case at a time (the project, then IPOPT), each solve
+    run ``repeat`` times and timed by the least."""
     project: list[Outcome] = []
     ipopt: list[Outcome] = []
     for i, case in enumerate(cases):
-        project.append(solve_project(case))
-        ipopt.append(solve_ipopt(case, formulation))
+        project.append(solve_project(case, repeat))
+        ipopt.append(solve_ipopt(case, formulation, repeat))
         if progress:
             print(
                 f"{i + 1}/{len(cases)} {case.label}: project {project[-1].status} "
-                f"{project[-1].seconds * 1e3:.1f} ms, ipopt {ipopt[-1].status} {ipopt[-1].seconds * 1e3:.1f} ms "
-                f"(verified {ipopt[-1].verified_error:.1e})",
+                f"{project[-1].seconds * 1e3:.1f} ms, IPOPT {ipopt[-1].status} "
+                f"{ipopt[-1].seconds * 1e3:.1f} ms (verified {ipopt[-1].verified_error:.1e})",
                 file=sys.stderr,
             )
     return {"mobile_ik auto": project, f"CasADi + IPOPT ({formulation}, RK4-{RK4_STEPS})": ipopt}
@@ -397,7 +406,8 @@ def _number(value: float, digits: int = 3) -> str:
 def table(rows: Sequence[dict[str, Any]]) -> str:
     """The Markdown table; the ratio is each method's median over the first's."""
     lines = [
-        "| method | success | median ms | p90 ms | max ms | median / project's | median iterations | failures |",
+        "| method | success | median ms | p90 ms | max ms | median / project's | median iterations "
+        "| failures |",
         "|---|---|---|---|---|---|---|---|",
     ]
     base = rows[0]["median_ms"]
@@ -431,13 +441,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--formulation", choices=FORMULATIONS, default="lsq", help="IPOPT's NLP (default lsq)"
     )
     parser.add_argument("--json", type=Path, help="also write the figures and every solve to this JSON file")
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=rb.DEFAULT_REPEAT,
+        help=f"run every solve this many times, timed by the least (default {rb.DEFAULT_REPEAT})",
+    )
     parser.add_argument("--progress", action="store_true", help="one line per problem on stderr")
     args = parser.parse_args(argv)
     if args.count < 1:
         parser.error(f"--count: must be at least 1, got {args.count}")
+    if args.repeat < 1:
+        parser.error(f"--repeat: must be at least 1, got {args.repeat}")
     start = time.perf_counter()
     cases = rb.random_problems(args.count, args.seed)
-    results = run(cases, args.formulation, progress=args.progress)
+    results = run(cases, args.formulation, repeat=args.repeat, progress=args.progress)
     wall = time.perf_counter() - start
     rows = [row(method, outcomes) for method, outcomes in results.items()]
     print(table(rows))
@@ -447,7 +465,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"process; success: the solver's and a verified error ≤ {SUCCESS_ERROR:g} (DOP853 re-check); "
         f"times: result.seconds and the IPOPT call; IPOPT graph + solver build: median "
         f"{_number(rows[1]['median_build_ms'])} ms (not in its times); "
-        f"Python {host.python_version()}, CasADi {ca.__version__}, mobile_ik {mi.__version__}; wall {wall:.0f} s"
+        f"least of {args.repeat} runs; Python {host.python_version()}, CasADi {ca.__version__}, "
+        f"mobile_ik {mi.__version__}; wall {wall:.0f} s"
     )
     if args.json is not None:
         document = {
@@ -456,6 +475,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "formulation": args.formulation,
             "rk4_steps": RK4_STEPS,
             "ipopt_tol": IPOPT_TOL,
+            "repeat": args.repeat,
             "success_error": SUCCESS_ERROR,
             "methods": rows,
             "solves": {
