@@ -1,7 +1,8 @@
 """Peer benchmark: CasADi + IPOPT by single shooting against ``mi.solve`` on the robustness problems.
 
 Run as ``pip install ".[peer]"`` then ``python benchmarks/peer_casadi.py [--count N] [--seed S]
-[--formulation lsq|feasibility] [--json OUT.json]`` (defaults: 100 problems, seed 2026).
+[--repeat K] [--formulation lsq|feasibility] [--steps 300] [--json OUT.json] [--progress]``
+(defaults: 100 problems, seed 2026, the least of 3 runs of every solve).
 
 The problems are those of ``benchmarks/robustness.py`` (its :func:`random_problems`): a car
 or a unicycle carrying the RTR or the RRR arm, 0 to 2 harmonics per control, the target the
@@ -19,9 +20,12 @@ Pinocchio model (joint placements, joint axes from the joint motion subspaces, t
 placement): Pinocchio's CasADi bindings are not in the PyPI wheel.  The NLP is the one a user
 would write first, the least-squares ``min ½‖K(z) − y_d‖²`` with no constraints
 (``--formulation feasibility`` poses ``K(z) = y_d`` as equality constraints with a zero
-objective instead), solved by IPOPT from the problem's own ``z0`` with its defaults (exact
-Hessian by CasADi's automatic differentiation, MUMPS) but ``tol`` = :data:`IPOPT_TOL` (the
-default 1e-8 stops at errors of about 1e-5), ``max_iter`` = 1000 and ``print_level`` 0.
+objective instead: fewer iterations, but with nothing to hold z near z0 its answers wander to
+larger controls, where RK4-300 is less accurate, and fewer of them verify), solved by IPOPT
+from the problem's own ``z0`` with its defaults (exact Hessian by CasADi's automatic
+differentiation, MUMPS) but ``tol`` = :data:`IPOPT_TOL` (the default 1e-8 stops at errors
+‖K(z) − y_d‖ of 1e-10 to 6e-9 m on these problems), ``max_iter`` = 1000 and ``print_level`` 0.
+IPOPT's "Solved_To_Acceptable_Level" counts as its success (CasADi's ``stats()["success"]``).
 
 **The check** is the project's own independent re-check (:func:`mobile_ik.results.verified_errors`
 without the limits): the platform re-integrated by SciPy's DOP853 at rtol = atol = 1e-13
@@ -30,10 +34,12 @@ without the limits): the platform re-integrated by SciPy's DOP853 at rtol = atol
 when IPOPT reports success and the verified error is at most 1e-9 (``SUCCESS_ERROR`` of
 robustness.py); the project's ``mi.solve(problem)`` (``auto``) when it converged and
 ``mi.verify(result).verified_error`` is at most 1e-9, as in robustness.py.  RK4-300 is not
-exact: its global error on ``K`` is about ``h⁴`` times the size of the fifth derivatives of the
-trajectory (``h = T/300``), up to about 1e-7 m on these problems, so an IPOPT optimum of the
-discretised problem can be exact to 1e-12 and still miss the true target by more than 1e-9;
-such solves are counted as failures ("off by the RK4 error" in the failures column).
+exact: its global error on ``K`` is O(h⁴), ``h = T/300``, 1e-11 to 3e-10 m at the problems'
+z0 and z*, but 1e-9 to 2e-8 m at some least-squares answers (larger controls), so an answer
+exact to 1e-12 for the discretised problem can miss the true target by more than 1e-9:
+such a solve is a failure, "off by the RK4 error" in the failures column (``--steps`` sets
+the steps, e.g. to see how many of those a finer grid recovers, at proportional cost).  A
+least-squares solve can also stop at a stationary point off the target ("local minimum").
 
 Both are run on every problem in the same process, one after the other (the project first).
 Times: the project's ``result.seconds``; IPOPT's the wall time of the ``solver(...)`` call alone
@@ -210,10 +216,10 @@ def kinematics_function(problem: mi.Problem, steps: int = RK4_STEPS) -> ca.Funct
     return ca.Function("K", [z], [y])
 
 
-def build_solver(problem: mi.Problem, formulation: str = "lsq") -> ca.Function:
+def build_solver(problem: mi.Problem, formulation: str = "lsq", steps: int = RK4_STEPS) -> ca.Function:
     """The IPOPT solver of the problem (see the module docstring); call it with ``x0 = z0``
     (and ``lbg = ubg = y_d`` for ``feasibility``)."""
-    z, y = transcribe(problem)
+    z, y = transcribe(problem, steps)
     target = ca.DM(problem.target)
     options: dict[str, Any] = {
         "print_time": False,
@@ -286,16 +292,16 @@ class Outcome:
         if self.converged and self.model_error <= SUCCESS_ERROR:
             return "off by the RK4 error"
         if self.converged:
-            return "false converged"
+            return "local minimum"
         return self.status
 
 
-def solve_ipopt(case: Any, formulation: str = "lsq", repeat: int = 1) -> Outcome:
+def solve_ipopt(case: Any, formulation: str = "lsq", repeat: int = 1, steps: int = RK4_STEPS) -> Outcome:
     """Build, solve and verify one case by CasADi + IPOPT; the solve is run ``repeat`` times
     (the same answer bit for bit), timed by the least."""
     problem = case.problem
     began = time.perf_counter()
-    solver = build_solver(problem, formulation)
+    solver = build_solver(problem, formulation, steps)
     build = time.perf_counter() - began
     arguments: dict[str, Any] = {"x0": problem.z0}
     if formulation == "feasibility":
@@ -344,7 +350,12 @@ def solve_project(case: Any, repeat: int = 1) -> Outcome:
 
 
 def run(
-    cases: Sequence[Any], formulation: str = "lsq", *, repeat: int = 1, progress: bool = False
+    cases: Sequence[Any],
+    formulation: str = "lsq",
+    *,
+    repeat: int = 1,
+    steps: int = RK4_STEPS,
+    progress: bool = False,
 ) -> dict[str, list[Outcome]]:
     """Both methods on every case, one case at a time (the project, then IPOPT), each solve
     run ``repeat`` times and timed by the least."""
@@ -352,7 +363,7 @@ def run(
     ipopt: list[Outcome] = []
     for i, case in enumerate(cases):
         project.append(solve_project(case, repeat))
-        ipopt.append(solve_ipopt(case, formulation, repeat))
+        ipopt.append(solve_ipopt(case, formulation, repeat, steps))
         if progress:
             print(
                 f"{i + 1}/{len(cases)} {case.label}: project {project[-1].status} "
@@ -360,7 +371,7 @@ def run(
                 f"{ipopt[-1].seconds * 1e3:.1f} ms (verified {ipopt[-1].verified_error:.1e})",
                 file=sys.stderr,
             )
-    return {"mobile_ik auto": project, f"CasADi + IPOPT ({formulation}, RK4-{RK4_STEPS})": ipopt}
+    return {"mobile_ik auto": project, f"CasADi + IPOPT ({formulation}, RK4-{steps})": ipopt}
 
 
 # -- the report ---------------------------------------------------------------------------
@@ -440,6 +451,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--formulation", choices=FORMULATIONS, default="lsq", help="IPOPT's NLP (default lsq)"
     )
+    parser.add_argument(
+        "--steps", type=int, default=RK4_STEPS, help=f"RK4 steps over [0, T] (default {RK4_STEPS})"
+    )
     parser.add_argument("--json", type=Path, help="also write the figures and every solve to this JSON file")
     parser.add_argument(
         "--repeat",
@@ -451,11 +465,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.count < 1:
         parser.error(f"--count: must be at least 1, got {args.count}")
+    if args.steps < 1:
+        parser.error(f"--steps: must be at least 1, got {args.steps}")
     if args.repeat < 1:
         parser.error(f"--repeat: must be at least 1, got {args.repeat}")
     start = time.perf_counter()
     cases = rb.random_problems(args.count, args.seed)
-    results = run(cases, args.formulation, repeat=args.repeat, progress=args.progress)
+    results = run(cases, args.formulation, repeat=args.repeat, steps=args.steps, progress=args.progress)
     wall = time.perf_counter() - start
     rows = [row(method, outcomes) for method, outcomes in results.items()]
     print(table(rows))
@@ -473,7 +489,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "count": len(cases),
             "seed": args.seed,
             "formulation": args.formulation,
-            "rk4_steps": RK4_STEPS,
+            "rk4_steps": args.steps,
             "ipopt_tol": IPOPT_TOL,
             "repeat": args.repeat,
             "success_error": SUCCESS_ERROR,

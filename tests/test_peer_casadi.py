@@ -118,9 +118,10 @@ def test_the_table_counts_add_up() -> None:
         pc.Outcome("a", "Solve_Succeeded", True, 1e-12, 0.01, 5),
         pc.Outcome("b", "Solve_Succeeded", True, 1e-8, 0.02, 5, model_error=1e-13),
         pc.Outcome("c", "Maximum_Iterations_Exceeded", False, float("nan"), 0.03, 1000),
+        pc.Outcome("d", "Solve_Succeeded", True, 2.2, 0.04, 19, model_error=2.2),
     ]
     r = pc.row("x", outcomes)
     assert r["successes"] == 1
-    assert r["failures"] == {"off by the RK4 error": 1, "Maximum_Iterations_Exceeded": 1}
-    assert r["median_ms"] == pytest.approx(20.0)
-    assert "1/3 (33 %)" in pc.table([r])
+    assert r["failures"] == {"off by the RK4 error": 1, "Maximum_Iterations_Exceeded": 1, "local minimum": 1}
+    assert r["median_ms"] == pytest.approx(25.0)
+    assert "1/4 (25 %)" in pc.table([r])
