@@ -1,8 +1,8 @@
 """Peer benchmark: CasADi + IPOPT by single shooting against ``mi.solve`` on the robustness problems.
 
 Run as ``pip install ".[peer]"`` then ``python benchmarks/peer_casadi.py [--count N] [--seed S]
-[--repeat K] [--formulation lsq|feasibility] [--steps 300] [--json OUT.json] [--progress]``
-(defaults: 100 problems, seed 2026, the least of 3 runs of every solve).
+[--repeat K] [--formulation lsq|feasibility] [--steps 300] [--algorithm auto] [--json OUT.json]
+[--progress]`` (defaults: 100 problems, seed 2026, the least of 3 runs of every solve).
 
 The problems are those of ``benchmarks/robustness.py`` (its :func:`random_problems`): a car
 or a unicycle carrying the RTR or the RRR arm, 0 to 2 harmonics per control, the target the
@@ -42,6 +42,10 @@ the steps, e.g. to see how many of those a finer grid recovers, at proportional 
 least-squares solve can also stop at a stationary point off the target ("local minimum").
 
 Both are run on every problem in the same process, one after the other (the project first).
+``auto`` is the project's default and does more than reach the target: when Newton from z0
+stalls on the start's invariant level it searches that level for the nearest solution
+(repeatability), which is most of its time on these problems; ``--algorithm newton`` times
+its Newton phase alone (22 of the first 30 problems stall then, in a median 5 ms).
 Times: the project's ``result.seconds``; IPOPT's the wall time of the ``solver(...)`` call alone
 (building the graph and the solver is reported separately as a median).  Nothing is asserted
 on wall-clock times; the machine's load shows in both.
@@ -336,9 +340,10 @@ def solve_ipopt(case: Any, formulation: str = "lsq", repeat: int = 1, steps: int
     )
 
 
-def solve_project(case: Any, repeat: int = 1) -> Outcome:
-    """``mi.solve(problem)`` (auto) run ``repeat`` times, timed by the least, verified as in robustness.py."""
-    outcome = rb.solve_case(case, "auto", repeat=repeat)
+def solve_project(case: Any, repeat: int = 1, algorithm: str = "auto") -> Outcome:
+    """``mi.solve(problem, algorithm=algorithm)`` run ``repeat`` times, timed by the least,
+    verified as in robustness.py."""
+    outcome = rb.solve_case(case, algorithm, repeat=repeat)
     return Outcome(
         outcome.label,
         outcome.status,
@@ -355,6 +360,7 @@ def run(
     *,
     repeat: int = 1,
     steps: int = RK4_STEPS,
+    algorithm: str = "auto",
     progress: bool = False,
 ) -> dict[str, list[Outcome]]:
     """Both methods on every case, one case at a time (the project, then IPOPT), each solve
@@ -362,7 +368,7 @@ def run(
     project: list[Outcome] = []
     ipopt: list[Outcome] = []
     for i, case in enumerate(cases):
-        project.append(solve_project(case, repeat))
+        project.append(solve_project(case, repeat, algorithm))
         ipopt.append(solve_ipopt(case, formulation, repeat, steps))
         if progress:
             print(
@@ -371,7 +377,7 @@ def run(
                 f"{ipopt[-1].seconds * 1e3:.1f} ms (verified {ipopt[-1].verified_error:.1e})",
                 file=sys.stderr,
             )
-    return {"mobile_ik auto": project, f"CasADi + IPOPT ({formulation}, RK4-{steps})": ipopt}
+    return {f"mobile_ik {algorithm}": project, f"CasADi + IPOPT ({formulation}, RK4-{steps})": ipopt}
 
 
 # -- the report ---------------------------------------------------------------------------
@@ -454,6 +460,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--steps", type=int, default=RK4_STEPS, help=f"RK4 steps over [0, T] (default {RK4_STEPS})"
     )
+    parser.add_argument(
+        "--algorithm",
+        choices=tuple(mi.ALGORITHMS),
+        default="auto",
+        help="the project's algorithm (default auto, mi.solve's default)",
+    )
     parser.add_argument("--json", type=Path, help="also write the figures and every solve to this JSON file")
     parser.add_argument(
         "--repeat",
@@ -471,7 +483,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--repeat: must be at least 1, got {args.repeat}")
     start = time.perf_counter()
     cases = rb.random_problems(args.count, args.seed)
-    results = run(cases, args.formulation, repeat=args.repeat, steps=args.steps, progress=args.progress)
+    results = run(
+        cases,
+        args.formulation,
+        repeat=args.repeat,
+        steps=args.steps,
+        algorithm=args.algorithm,
+        progress=args.progress,
+    )
     wall = time.perf_counter() - start
     rows = [row(method, outcomes) for method, outcomes in results.items()]
     print(table(rows))
@@ -489,6 +508,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "count": len(cases),
             "seed": args.seed,
             "formulation": args.formulation,
+            "algorithm": args.algorithm,
             "rk4_steps": args.steps,
             "ipopt_tol": IPOPT_TOL,
             "repeat": args.repeat,
