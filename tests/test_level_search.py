@@ -63,7 +63,7 @@ def test_every_solution_the_search_returns_lies_on_the_level_and_verifies(cases)
 
 
 def test_auto_returns_the_search_solution_where_newton_from_z0_stalls(cases) -> None:
-    searched = 0
+    searched = unsearched = 0
     for case in cases:
         newton = mi.solve(case.problem, algorithm="newton")
         result = mi.solve(case.problem)
@@ -71,9 +71,13 @@ def test_auto_returns_the_search_solution_where_newton_from_z0_stalls(cases) -> 
             assert [v.name for v in result.limits if v.kind == "state"] == ["phi"]
             continue
         assert result.converged and mi.verify(result).verified_error <= 1e-9
-        if newton.converged and result.search is None:
-            continue  # auto's own Newton converged: no search
-        assert result.search is not None
+        assert result.search is not None  # every auto result says how hard it looked
+        if result.search.starts == 0:  # Newton from z0 or the least-drift search was repeatable
+            assert result.repeatable and result.search.reason.endswith(": no search")
+            assert result.search.distance == pytest.approx(metric(case.problem, result.z), rel=1e-12)
+            unsearched += 1
+            continue
+        assert not newton.converged or newton.limits  # Newton from z0 stalls, or leaves a bound
         if result.search.solutions:
             searched += 1
             assert result.repeatable and drift(case.problem, result.z) <= 1e-9
@@ -82,7 +86,7 @@ def test_auto_returns_the_search_solution_where_newton_from_z0_stalls(cases) -> 
         else:
             assert not result.repeatable or result.final_drift <= 1e-9
             assert "no solution on the start's level found" in result.message
-    assert searched >= 3
+    assert searched >= 1 and unsearched >= 3
 
 
 def test_the_nearest_of_the_solutions_found_is_returned(cases, monkeypatch) -> None:

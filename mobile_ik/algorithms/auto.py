@@ -1,9 +1,10 @@
-"""``auto``, the default: the repeatable solution where one is reachable, else the least drift.
+"""``auto``, the default: the repeatable solution where one is found, else the least drift.
 
 1. ``newton`` from ``z0`` (:mod:`.newton`), impatient: where it converges, the solution lies
    on the initial invariant manifold (repeatable).  It gives up at its first accepted step
    that decreases ``‖F‖²`` by less than 5 % (no sign of quadratic convergence) instead of
-   creeping towards the local minimum of ``‖F‖`` where it would stall.
+   creeping towards the local minimum of ``‖F‖`` where it would stall.  A solution whose
+   platform leaves an enforced state bound counts as stalled.
 2. Otherwise ``pseudoinverse`` reaches the target (:mod:`.pseudoinverse`) from where Newton
    stopped (near the manifold, often near the target), or failing that from ``z0``; and
    from there the solution of least drift is sought — ``min ½‖h‖²``, ``h = H(z) − H(z0)``,
@@ -17,14 +18,20 @@
    ``½‖h‖² + σ‖e‖``.  Where a repeatable solution is near, ``h → 0`` and the step is the
    Newton step on ``F`` (quadratic); otherwise the iteration ends where ``½‖h‖²`` has
    settled near the target, where the merit stops decreasing, or after six rejected steps
-   in a row — a stationary point (``J̄`` singular there).
-3. Minimum-norm Gauss–Newton steps bring the task error below the tolerance; they are not
-   tried where the search found no less drift than the pseudo-inverse's solution, and they
-   stop at the first step that does not decrease the error.  Where they fail, the
-   pseudo-inverse's solution is returned.
+   in a row — a stationary point (``J̄`` singular there).  Minimum-norm Gauss–Newton steps
+   then bring the task error below the tolerance; where they fail, or found no less drift, the
+   pseudo-inverse's solution is kept.
+3. Where that is not repeatable, the search of the start's level (:mod:`.level_search`),
+   first from the least-drift point put on the level: the nearest solution it finds is the
+   answer; where it finds none, the least-drift point is, and the message says so ("no
+   solution on the start's level found in N starts").  Where the pseudo-inverse reached no
+   target at all, the search runs from ``z0``'s level alone, and failing it the pseudo-inverse
+   once more from the search's closest point.
 
-The result says how repeatable it is: ``final_drift`` and ``repeatable`` (≤ 1e-9).  What each
-phase costs, in evaluations of ``K``, is in docs/design.md §1.7.
+The result says how repeatable it is (``final_drift``, ``repeatable``: ≤ 1e-9) and how hard
+it looked (``search``: a :class:`~mobile_ik.results.Search` with no starts where Newton or the
+least-drift search was already repeatable).  What each phase costs is in docs/design.md §1.7
+and §1.10.
 """
 
 from __future__ import annotations
@@ -41,11 +48,11 @@ from numpy.typing import NDArray
 
 from .._lapack import LAPACK
 from ..kinematics import Evaluation
-from ..results import Status
+from ..results import Search, Status
 from ._run import Run, StopError, largest_magnitude
 from ._steps import least_drift_step
+from .level_search import DEFAULT_STARTS, distance, search
 from .level_search import prepare as prepare_level_search
-from .level_search import search
 from .newton import REPEATABLE_DRIFT, newton
 from .pseudoinverse import prepare as prepare_pseudoinverse
 from .pseudoinverse import pseudoinverse
@@ -75,7 +82,8 @@ FloatArray = NDArray[np.float64]
 
 
 def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
-    """Newton first; if it fails, the reachable solution of least drift (module docstring)."""
+    """Newton; if it stalls, the least drift along the target, and the search of the start's level
+    from there where that is not repeatable (module docstring)."""
     short = replace(settings, max_iterations=min(settings.max_iterations, NEWTON_ITERATIONS))
     start = run.evaluate(run.problem.z0)
     run.accept(start)
@@ -83,37 +91,72 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     if status is Status.CONVERGED and run.evaluation is not None and run.outside(run.evaluation):
         status, message = Status.STALLED, "its solution leaves a platform state bound"
     elif status is Status.CONVERGED:
+        _unsearched(run, settings, "newton from z0 reached the target on the start's level")
         return status, f"newton: {message}"
     stopped = run.evaluation
     assert stopped is not None
-    run.restart(f"newton {status.value} ({message}); a search of the start's level")
-    found = search(run, settings)
+    run.guard_domain = False
+    run.restart(f"newton {status.value} ({message}); pseudo-inverse from there")
+    status, message = _reach(run, settings, [stopped, start])
+    if status is not Status.CONVERGED:  # the search may still find the target on the level
+        run.restart(f"pseudo-inverse {status.value} ({message}); a search of the start's level")
+        found = search(run, settings)
+        if found:
+            return Status.CONVERGED, f"converged {found} (repeatable)"
+        assert run.search is not None
+        closest = [] if run.closest is None else [run.attempt(run.closest)]
+        run.restart(f"{run.search.reason}; pseudo-inverse from the search's closest point")
+        status, message = _reach(run, settings, [ev for ev in closest if ev is not None])
+        if status is not Status.CONVERGED:
+            return status, f"the target was not reached: pseudo-inverse {status.value} ({message})"
+        drift = _least_drift_along(run, settings)
+        return Status.CONVERGED, _least_drift_message(drift, run.search.reason)
+    drift = _least_drift_along(run, settings)
+    if drift <= REPEATABLE_DRIFT:
+        _unsearched(run, settings, "the least-drift search along the target ended on the start's level")
+        return Status.CONVERGED, _least_drift_message(drift, "")
+    answer = run.evaluation
+    assert answer is not None
+    run.restart("not repeatable; a search of the start's level, first from the least-drift point")
+    found = search(run, settings, extra=[answer.z[run.problem.basis.size :]])
     if found:
         return Status.CONVERGED, f"converged {found} (repeatable)"
     assert run.search is not None
-    searched = run.search.reason
-    run.guard_domain = False
-    run.restart(f"{searched}; pseudo-inverse from where newton stopped")
-    run.accept(stopped)
-    status, message = _phase(run, settings, pseudoinverse)
-    if status is not Status.CONVERGED:
-        run.restart(f"pseudo-inverse {status.value} ({message}); pseudo-inverse from z0")
-        run.accept(start)
+    run.restart(f"{run.search.reason}; back to the least-drift point")
+    run.accept(answer)
+    return Status.CONVERGED, _least_drift_message(drift, run.search.reason)
+
+
+def _unsearched(run: Run, settings: SolverSettings, how: str) -> None:
+    """Report a repeatable answer found before any search of the level (:attr:`Run.search`)."""
+    z = run.z
+    budget = settings.search_starts or DEFAULT_STARTS
+    run.search = Search(0, 1, budget, distance(run.problem, z, run.problem.z0), f"{how}: no search")
+
+
+def _reach(run: Run, settings: SolverSettings, starts: list[Evaluation]) -> tuple[Status, str]:
+    """The pseudo-inverse from each of ``starts`` in turn until one reaches the target."""
+    status, message = Status.STALLED, "no start"
+    for k, ev in enumerate(starts):
+        if k:
+            run.restart(f"pseudo-inverse {status.value} ({message}); pseudo-inverse from z0")
+        if ev is not run.evaluation:
+            run.accept(ev)
         status, message = _phase(run, settings, pseudoinverse)
-    closest = None if status is Status.CONVERGED or run.closest is None else run.attempt(run.closest)
-    if closest is not None:
-        run.restart(
-            f"pseudo-inverse {status.value} ({message}); pseudo-inverse from the search's closest point"
-        )
-        run.accept(closest)
-        status, message = _phase(run, settings, pseudoinverse)
-    if status is not Status.CONVERGED:
-        return status, f"the target was not reached: pseudo-inverse {status.value} ({message}); {searched}"
+        if status is Status.CONVERGED:
+            break
+    return status, message
+
+
+def _least_drift_along(run: Run, settings: SolverSettings) -> float:
+    """From the pseudo-inverse's solution (the run's iterate), the least-drift search along the
+    target and the polish; back to that solution where they found no less drift, or left a
+    state bound it keeps.  Returns the final drift."""
     reached, reached_drift = run.evaluation, run.drift[-1]
     assert reached is not None
     run.restart("towards the least drift along the target")
-
     _phase(run, settings, _least_drift)
+    status = Status.STALLED
     # polishing cannot lower the drift: where the search found no less, it is not tried
     if run.drift[-1] < reached_drift:
         status, _ = _phase(run, settings, _polish)
@@ -123,9 +166,13 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         why = "its motion stays within the state bounds" if leaves else "no less drift was found"
         run.restart(f"back to the pseudo-inverse's solution ({why})")
         run.accept(reached)
-    drift = run.drift[-1]
+    return run.drift[-1]
+
+
+def _least_drift_message(drift: float, searched: str) -> str:
     kind = "repeatable" if drift <= REPEATABLE_DRIFT else "not repeatable"
-    return Status.CONVERGED, f"converged with the least drift found, {drift:.3g} ({kind}): {searched}"
+    tail = f": {searched}" if searched else ""
+    return f"converged with the least drift found, {drift:.3g} ({kind}){tail}"
 
 
 def prepare(run: Run, evaluation: Evaluation) -> None:

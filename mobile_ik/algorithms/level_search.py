@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
@@ -197,9 +197,12 @@ class _Level:
         return evaluation
 
 
-def search(run: Run, settings: SolverSettings) -> str:
+def search(run: Run, settings: SolverSettings, extra: Sequence[FloatArray] = ()) -> str:
     """Search the level ``run.level`` (module docstring); the nearest solution found becomes the
     run's iterate, after its start.
+
+    ``extra``: joints to start from after ``x0`` (put on the level), before the design: where one
+    leads to a solution, one block of the design's starts nearer to ``z0`` is tried too.
 
     Returns:
         How it was found (``""`` where none was); :attr:`Run.search` reports the search.
@@ -211,25 +214,30 @@ def search(run: Run, settings: SolverSettings) -> str:
     z0 = problem.z0
     #: (distance from z0, start number, the start and the path from it at full accuracy)
     solutions: list[tuple[float, int, list[Evaluation]]] = []
-    tried, nearer, ended = 0, 0, "every start was tried"
+    tried, nearer, ended, refine = 0, 0, "every start was tried", False
     outside = 0  # solutions refused: a platform state leaves an enforced bound
     try:
         candidates = _candidates(level, SCREENED * budget)
         own = next(candidates, None)  # x0 on the level
-        start = None if own is None else level.evaluate(own)
-        if start is not None:
-            tried = 1
+        priors = [] if own is None else [own]
+        priors += [z for z in (level.point(np.array(x, dtype=float)) for x in extra) if level.usable(z)]
+        for index, z in enumerate(priors):
+            start = level.evaluate(z)
+            if start is None:
+                continue
+            tried += 1
             path = _descend(run, settings, level, start)
             if path is not None and run.outside(path[-1]):
                 path, outside = None, outside + 1
             if path is not None:
-                solutions.append((distance(problem, path[-1].z, z0), 1, path))
-                ended = "the start's own joints led to it"
-        while not solutions and tried < budget:
+                solutions.append((distance(problem, path[-1].z, z0), tried, path))
+                ended = "the start's own joints led to it" if index == 0 else "from a given start"
+                refine = index > 0  # one block of nearer starts (module docstring)
+                break
+        while (refine or not solutions) and tried < budget:
             block = min(BLOCK, budget - tried)
-            screened = [
-                ev for ev in map(level.evaluate, itertools.islice(candidates, SCREENED * block)) if ev
-            ]
+            drawn = itertools.islice(candidates, SCREENED * block)
+            screened = [ev for ev in map(level.evaluate, drawn) if ev is not None]
             if not screened:
                 break
             screened.sort(key=lambda ev: float(ev.e @ ev.e))
@@ -250,6 +258,8 @@ def search(run: Run, settings: SolverSettings) -> str:
                     continue
                 solutions.append((distance(problem, path[-1].z, z0), tried, path))
                 solutions.sort(key=lambda item: item[0])
+            if refine:
+                break
     except StopError as exc:
         if exc.status is not Status.MAX_ITERATIONS:
             raise  # the solve's work bound: no phase may go on
