@@ -261,10 +261,11 @@ def _inputs(problem: Problem | Sequence[Problem], targets: Any, starts: Any) -> 
         try:
             out.append(problem.replace(**changes))
         except ProblemError as exc:
-            name = "targets" if exc.key == "target" else "starts" if exc.key == "q0" else ""
+            head, bracket, entry = exc.key.partition("[")  # "target" or "target[0]"
+            name = "targets" if head == "target" else "starts" if head == "q0" else ""
             if not name:
                 raise
-            raise exc.with_key(f"{name}[{i if sizes[name] > 1 else 0}]") from None
+            raise exc.with_key(f"{name}[{i if sizes[name] > 1 else 0}]{bracket}{entry}") from None
     return out
 
 
@@ -611,28 +612,38 @@ def _connect(address: Any) -> Any:
 
 # -- input files --------------------------------------------------------------------------
 
-#: Rows a targets or starts file may hold (a larger file is refused before it is read whole).
+#: Rows a targets or starts file may hold, and the bytes it may have: both are checked before
+#: the file is parsed whole (the size before it is read; the rows as they are parsed, 8 bytes
+#: a number kept), so that a file of millions of rows is refused in bounded memory.  128 MiB
+#: holds a million rows of full-precision numbers in a CSV file, or of 16 columns in a .npy.
 MAX_ROWS = 1_000_000
+MAX_ROWS_BYTES = 128 << 20
 
 
 def read_rows(path: str | os.PathLike[str], columns: Sequence[str]) -> FloatArray:
     """A (k, len(columns)) array of finite numbers from a ``.csv`` or ``.npy`` file, k ≥ 1.
 
     A CSV file has one row per line, comma-separated; blank lines and lines starting with
-    ``#`` are skipped, and a first line of names (``x,y,z``) is a header.  A ``.npy`` file
-    holds a 2-D array of numbers (or a 1-D one: a single row).
+    ``#`` are skipped, and a first line of names (``x,y,z``) is a header; a UTF-8 byte-order
+    mark is skipped, and a quote left open is refused.  A ``.npy`` file holds a 2-D array of
+    real numbers (or a 1-D one: a single row).  The file must be a regular file of at most
+    :data:`MAX_ROWS_BYTES` bytes and :data:`MAX_ROWS` rows.
 
     Raises:
         ProblemError: naming the file, the row and column (key) and the value at fault.
     """
+    from ._io import read_bytes
+
     shown = os.fspath(path)
     suffix = os.path.splitext(shown)[1].lower()
     if suffix not in (".csv", ".npy"):
         raise ProblemError("must be a .csv or .npy file", source=shown)
-    if not os.path.isfile(shown):
-        reason = "is a folder, not a file" if os.path.isdir(shown) else "file not found"
-        raise ProblemError(reason, source=shown)
-    rows = _npy_rows(shown, len(columns)) if suffix == ".npy" else _csv_rows(shown, columns)
+
+    def error(reason: str) -> ProblemError:
+        return ProblemError(reason, source=shown)
+
+    data = read_bytes(shown, MAX_ROWS_BYTES, error)
+    rows = _npy_rows(data, shown, len(columns)) if suffix == ".npy" else _csv_rows(data, shown, columns)
     if rows.shape[0] == 0:
         raise ProblemError(
             f"has no rows; needs rows of {len(columns)} numbers ({', '.join(columns)})", source=shown
@@ -649,43 +660,51 @@ def read_rows(path: str | os.PathLike[str], columns: Sequence[str]) -> FloatArra
     return rows
 
 
-def _csv_rows(path: str, columns: Sequence[str]) -> FloatArray:
+def _csv_rows(data: bytes, path: str, columns: Sequence[str]) -> FloatArray:
+    """The rows of a CSV file's bytes, converted as they are parsed (at most :data:`MAX_ROWS`)."""
     import csv
+    import io
+    from array import array
 
     width = len(columns)
     try:
-        with open(path, encoding="utf-8", newline="") as fh:
-            lines = list(
-                csv.reader(line for line in fh if line.strip() and not line.lstrip().startswith("#"))
-            )
-    except OSError as exc:
-        raise ProblemError(f"cannot read it: {exc.strerror}", source=path) from None
-    except (UnicodeDecodeError, csv.Error) as exc:
-        reason = "not UTF-8 text" if isinstance(exc, UnicodeDecodeError) else str(exc)
-        raise ProblemError(f"cannot read it as CSV: {reason}", source=path) from None
-    if lines and all(not _is_float(cell) for cell in lines[0]):
-        lines = lines[1:]  # a header
-    if len(lines) > MAX_ROWS:
-        raise ProblemError(f"has {len(lines)} rows; at most {MAX_ROWS} are accepted", source=path)
-    out = np.empty((len(lines), width))
-    for i, cells in enumerate(lines):
-        if len(cells) != width:
-            raise ProblemError(
-                f"has {len(cells)} columns; needs {width} ({', '.join(columns)})",
-                key=f"row {i + 1}",
-                value=",".join(cells),
-                source=path,
-            )
-        for j, cell in enumerate(cells):
-            if not _is_float(cell):
+        text = data.decode("utf-8-sig")  # a byte-order mark is not part of the first cell
+    except UnicodeDecodeError:
+        raise ProblemError("cannot read it as CSV: not UTF-8 text", source=path) from None
+    del data
+    lines = (
+        line for line in io.StringIO(text, newline="") if line.strip() and not line.lstrip().startswith("#")
+    )
+    values = array("d")
+    count = 0
+    try:
+        for number, cells in enumerate(csv.reader(lines, strict=True)):
+            if number == 0 and all(not _is_float(cell) for cell in cells):
+                continue  # a header
+            count += 1
+            if count > MAX_ROWS:
                 raise ProblemError(
-                    "must be a number",
-                    key=f"row {i + 1}, column {columns[j]}",
-                    value=cell.strip(),
+                    f"has more than {MAX_ROWS} rows; at most {MAX_ROWS} are accepted", source=path
+                )
+            if len(cells) != width:
+                raise ProblemError(
+                    f"has {len(cells)} columns; needs {width} ({', '.join(columns)})",
+                    key=f"row {count}",
+                    value=",".join(cells),
                     source=path,
                 )
-            out[i, j] = float(cell)
-    return out
+            for j, cell in enumerate(cells):
+                if not _is_float(cell):
+                    raise ProblemError(
+                        "must be a number",
+                        key=f"row {count}, column {columns[j]}",
+                        value=cell.strip(),
+                        source=path,
+                    )
+                values.append(float(cell))
+    except csv.Error as exc:
+        raise ProblemError(f"cannot read it as CSV: {exc}", source=path) from None
+    return np.frombuffer(values, dtype=float).reshape(count, width).copy()
 
 
 def _is_float(text: str) -> bool:
@@ -696,15 +715,17 @@ def _is_float(text: str) -> bool:
     return True
 
 
-def _npy_rows(path: str, width: int) -> FloatArray:
+def _npy_rows(data: bytes, path: str, width: int) -> FloatArray:
+    """The rows of a ``.npy`` file's bytes: real numbers only (no complex, object or bool array)."""
+    import io
+
     try:
-        arr = np.load(path, allow_pickle=False, mmap_mode="r")
-    except OSError as exc:
-        raise ProblemError(f"cannot read it: {exc.strerror or exc}", source=path) from None
-    except ValueError as exc:
+        arr = np.load(io.BytesIO(data), allow_pickle=False)
+    except (OSError, ValueError, EOFError) as exc:
         raise ProblemError(f"not a .npy array of numbers: {exc}", source=path) from None
-    if not isinstance(arr, np.ndarray) or not (np.issubdtype(arr.dtype, np.number) and arr.dtype != np.bool_):
-        raise ProblemError("must hold an array of numbers", source=path, value=str(getattr(arr, "dtype", "")))
+    if not isinstance(arr, np.ndarray) or arr.dtype.kind not in "iuf":
+        kind = str(getattr(arr, "dtype", type(arr).__name__))
+        raise ProblemError("must hold an array of real numbers (integer or float)", source=path, value=kind)
     if arr.ndim == 1 and arr.size == width:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != width:
@@ -712,7 +733,8 @@ def _npy_rows(path: str, width: int) -> FloatArray:
         raise ProblemError(f"has shape {shape}; needs k rows of {width} columns", source=path)
     if arr.shape[0] > MAX_ROWS:
         raise ProblemError(f"has {arr.shape[0]} rows; at most {MAX_ROWS} are accepted", source=path)
-    return np.array(arr, dtype=float)
+    with np.errstate(over="ignore"):  # a float128 beyond a float's range: inf, refused as such
+        return np.array(arr, dtype=float)
 
 
 # -- output files -------------------------------------------------------------------------

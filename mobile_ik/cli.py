@@ -79,10 +79,16 @@ def _drop_stdout() -> None:
 
 def _check_output(path: str, what: str) -> Path:
     """``path`` as a Path if a file can be written there; otherwise a one-line error."""
+    from ._io import check_target
+
     out = Path(path)
     shown = printable(path)
     if out.is_dir():
         raise MobileIKError(f"{shown}: cannot write the {what}: it is a folder")
+    try:  # a FIFO, a device node, a socket or a symbolic link is not replaced
+        check_target(out)
+    except OSError as exc:
+        raise MobileIKError(f"{shown}: cannot write the {what}: {exc.strerror}") from None
     folder = out.parent
     if not folder.is_dir():
         raise MobileIKError(f"{shown}: cannot write the {what}: folder '{printable(folder)}' does not exist")
@@ -458,7 +464,10 @@ def _cmd_batch(args: argparse.Namespace) -> int:
                 progress=progress,
                 check=True,
             )
-        except ProblemError as exc:  # the solve names arguments; the file has keys
+        except ProblemError as exc:  # the solve names arguments; the files have keys
+            for name, given in (("targets", args.targets), ("starts", args.starts)):
+                if exc.key.startswith(f"{name}["):  # a row of that file: named by its file
+                    raise exc.located(given) from None
             raise located(exc) from None
     wall = time.perf_counter() - began
     records = [r.to_dict() for r in results]

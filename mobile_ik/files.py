@@ -14,10 +14,11 @@ makes a command allocate or run without bound.
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -25,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._io import atomic_writer
+from ._io import atomic_writer, read_bytes
 from .arm import Arm
 from .errors import ProblemError, ResultFileError
 from .limits import MODES, Violation
@@ -70,8 +71,11 @@ _READABLE_FORMATS = ("mobile_ik.result/1", RESULT_FORMAT)
 #: The format tag of path result files (:class:`mobile_ik.PathResult`).
 PATH_FORMAT = "mobile_ik.path/1"
 
-#: Largest files read: a problem file, a result file (bytes).
-FILE_LIMITS = {"problem_bytes": 1 << 20, "result_bytes": 256 << 20}
+#: Largest files read (bytes): a problem file (1 MiB), a result or path result file (64 MiB;
+#: one carries at most 100,001-entry histories, 2,048 iterates or 10,000 samples and its URDF
+#: text, a few MiB for the shipped arms; JSON costs up to about 25 times its size in memory
+#: once parsed).  A result larger than the read limit is not written.
+FILE_LIMITS = {"problem_bytes": 1 << 20, "result_bytes": 64 << 20}
 
 
 @dataclass(frozen=True)
@@ -124,6 +128,7 @@ SCHEMA: tuple[Entry, ...] = (
 #: Tables whose other keys are a plugin's options, and the argument that takes them.
 _OPEN_TABLES = {"platform": "platform_options", "map": "map_options"}
 _TABLES = ("platform", "arm", "controls", "task", "map", "solver", "path")
+_REQUIRED_TABLES = tuple(dict.fromkeys(entry.table for entry in SCHEMA if entry.required))
 _BY_ARGUMENT = {entry.argument: f"{entry.table}.{entry.key}" for entry in SCHEMA}
 
 
@@ -170,8 +175,11 @@ def problem_from_tables(
 
     if isinstance(data, Mapping) and "path" in data:  # read by load_path_problem alone
         data = {table: content for table, content in data.items() if table != "path"}
-    try:
+    try:  # its keys are the file's already
         arguments = _arguments(data, base)
+    except ProblemError as exc:
+        raise exc.located(source) from None
+    try:
         if urdf_text is not None:
             arguments["urdf"] = _arm(arguments, urdf_text)
         problem = Problem.create(**arguments, source=source)
@@ -213,15 +221,36 @@ def settings_from_table(table: Mapping[str, Any]) -> SolverSettings:
 
 
 def _arguments(data: Mapping[str, Any], base: Path | None) -> dict[str, Any]:
-    """The :meth:`Problem.create` arguments of a problem file's tables (shapes checked)."""
+    """The :meth:`Problem.create` arguments of a problem file's tables (shapes checked).
+
+    Raises:
+        ProblemError: keyed as in the file (``"arm.urdf"``), not by argument.
+    """
     if not isinstance(data, Mapping):
         raise ProblemError("must be a table of tables", value=type(data).__name__)
     for table, content in data.items():
         if table not in _TABLES:
-            raise ProblemError(f"unknown table; tables: {', '.join(_TABLES)}", key=str(table))
+            close = difflib.get_close_matches(str(table), _TABLES, n=1)
+            hint = f" (did you mean [{close[0]}]?)" if close else ""
+            raise ProblemError(f"unknown table{hint}; tables: {', '.join(_TABLES)}", key=str(table))
         if not isinstance(content, Mapping):
-            raise ProblemError("must be a table", key=table, value=content)
+            raise ProblemError(f"must be a table ([{table}]), not a single value", key=table, value=content)
+    if not data:
+        raise ProblemError(f"no tables; a problem file needs [{'], ['.join(_REQUIRED_TABLES)}]")
+    known = {(e.table, e.key) for e in SCHEMA}
     arguments: dict[str, Any] = {}
+    for table, content in data.items():  # unknown keys first: a typo is also a missing key
+        extra = {k: v for k, v in content.items() if (table, k) not in known}
+        if table in _OPEN_TABLES:
+            arguments[_OPEN_TABLES[table]] = extra
+        elif table != "solver" and extra:
+            key, value = next(iter(extra.items()))
+            takes = [e.key for e in SCHEMA if e.table == table]
+            close = difflib.get_close_matches(str(key), takes, n=1)
+            missing = f" '{table}.{close[0]}' is missing" if close and close[0] not in content else ""
+            hint = f" (did you mean '{close[0]}'?{missing})" if close else ""
+            reason = f"unknown key{hint}; [{table}] takes {', '.join(takes)}"
+            raise ProblemError(reason, key=f"{table}.{key}", value=value)
     for entry in SCHEMA:
         where = f"{entry.table}.{entry.key}"
         found = data.get(entry.table)
@@ -234,15 +263,6 @@ def _arguments(data: Mapping[str, Any], base: Path | None) -> dict[str, Any]:
         if entry.kind == "string" and not isinstance(value, str):
             raise ProblemError("must be a string", key=where, value=value)
         arguments[entry.argument] = value
-    known = {(e.table, e.key) for e in SCHEMA}
-    for table, content in data.items():
-        extra = {k: v for k, v in content.items() if (table, k) not in known}
-        if table in _OPEN_TABLES:
-            arguments[_OPEN_TABLES[table]] = extra
-        elif table != "solver" and extra:
-            key, value = next(iter(extra.items()))
-            takes = ", ".join(e.key for e in SCHEMA if e.table == table)
-            raise ProblemError(f"unknown key; [{table}] takes {takes}", key=f"{table}.{key}", value=value)
     urdf = Path(arguments["urdf"])
     if base is not None and not urdf.is_absolute():
         urdf = base / urdf
@@ -276,21 +296,6 @@ def problem_tables(problem: Problem) -> dict[str, Any]:
     return tables
 
 
-def _read_bounded(path: Path, limit: int, error: Callable[[str], Exception]) -> bytes:
-    try:
-        with path.open("rb") as fh:
-            data = fh.read(limit + 1)
-    except FileNotFoundError:
-        raise error("file not found") from None
-    except IsADirectoryError:
-        raise error("is a folder, not a file") from None
-    except OSError as exc:
-        raise error(f"cannot read: {exc.strerror}") from None
-    if len(data) > limit:
-        raise error(f"larger than {limit // 1024} KiB; not read")
-    return data
-
-
 def load_problem(path: str | Path) -> tuple[Problem, SolverSettings]:
     """Read a TOML problem file (format in the README); a ``[path]`` table is ignored.
 
@@ -308,7 +313,7 @@ def _read_toml(path: Path) -> dict[str, Any]:
     def error(reason: str) -> ProblemError:
         return ProblemError(reason, source=source)
 
-    raw = _read_bounded(path, FILE_LIMITS["problem_bytes"], error)
+    raw = read_bytes(path, FILE_LIMITS["problem_bytes"], error)
     try:
         return tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
@@ -317,6 +322,8 @@ def _read_toml(path: Path) -> dict[str, Any]:
         raise error(f"not valid TOML: {exc}") from None
     except RecursionError:
         raise error("not a problem file: nested too deeply") from None
+    except ValueError:  # an integer of more than sys.get_int_max_str_digits() digits
+        raise error("not a problem file: a number with thousands of digits") from None
 
 
 # -- results ------------------------------------------------------------------------------
@@ -375,7 +382,15 @@ def _json_text(data: dict[str, Any]) -> str:
 
 
 def _write_whole(text: str, path: str | Path) -> None:
+    """Write a result's JSON text whole or not at all; one larger than a result file may be
+    when read back (:data:`FILE_LIMITS`) is not written."""
     data = text.encode()
+    limit = FILE_LIMITS["result_bytes"]
+    if len(data) > limit:
+        raise ResultFileError(
+            f"{path}: the result is {len(data) >> 20} MiB of JSON, larger than a result file may be "
+            f"({limit >> 20} MiB); not written"
+        )
     with atomic_writer(path) as fh:
         fh.write(data)
 
@@ -383,19 +398,7 @@ def _write_whole(text: str, path: str | Path) -> None:
 def load_result(path: str | Path) -> Result:
     """Read a result file written by :func:`save_result` (or a ``mobile_ik.result/1`` file)."""
     path = Path(path)
-
-    def error(reason: str) -> ResultFileError:
-        return ResultFileError(f"{path}: {reason}")
-
-    raw = _read_bounded(path, FILE_LIMITS["result_bytes"], error)
-    try:
-        data = json.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise error(f"not UTF-8 text (byte {exc.start})") from None
-    except json.JSONDecodeError as exc:
-        raise error(f"not a JSON result file ({exc})") from None
-    except RecursionError:
-        raise error("not a result file: nested too deeply") from None
+    data = _read_json(path)
     return result_from_dict(data, source=str(path))
 
 
@@ -411,6 +414,7 @@ def result_from_dict(data: Any, *, source: str = "") -> Result:
     if not isinstance(data, dict) or data.get("format") not in _READABLE_FORMATS:
         raise ResultFileError(f"{where}: not a mobile_ik result (no format '{RESULT_FORMAT}')")
     try:
+        _known_keys(data, RESULT_KEYS)
         problem, settings = _result_problem(data, where)
         reader = _Reader(data)
         s, p = problem.basis.size, problem.arm.p
@@ -456,6 +460,36 @@ def result_from_dict(data: Any, *, source: str = "") -> Result:
     return result
 
 
+#: The keys of a result file (``converged``, ``final_drift`` and ``repeatable`` are written
+#: for its readers and recomputed when it loads); any other key is refused.
+RESULT_KEYS = (
+    *("format", "status", "converged", "iterations", "error", "verified_error", "position_error"),
+    *("orientation_error", "verified_position_error", "verified_orientation_error", "limits_mode"),
+    *("limits", "seconds", "message", "events", "lambda", "x", "q_final", "manifold_drift"),
+    *("final_drift", "repeatable", "error_history", "drift_history", "iterates", "iterate_index"),
+    *("problem", "solver"),
+)
+#: The keys of a path result file; any other key is refused.
+PATH_RESULT_KEYS = (
+    *("format", "status", "algorithm", "samples", "laps", "closed", "gap", "lap_gaps", "max_error"),
+    *("seconds", "configurations", "targets", "errors", "drift", "statuses", "problem", "solver"),
+)
+
+
+def unknown_key(key: str, known: Sequence[str], where: str = "") -> ProblemError:
+    """The error for an unknown ``key``, naming the closest of ``known`` if one is close."""
+    close = difflib.get_close_matches(key, known, n=1)
+    hint = f" (did you mean '{close[0]}'?)" if close else ""
+    takes = f"; {where} takes {', '.join(known)}" if where else ""
+    return ProblemError(f"unknown key{hint}{takes}", key=key)
+
+
+def _known_keys(data: Mapping[str, Any], known: Sequence[str]) -> None:
+    for key in data:
+        if key not in known:
+            raise unknown_key(str(key), known)
+
+
 def _result_problem(data: Mapping[str, Any], where: str) -> tuple[Problem, SolverSettings]:
     tables = data.get("problem")
     if not isinstance(tables, dict):
@@ -474,8 +508,11 @@ def _result_problem(data: Mapping[str, Any], where: str) -> tuple[Problem, Solve
     solver = data.get("solver")
     if not isinstance(solver, dict):
         raise ProblemError("must be the solver table", key="solver")
-    try:
+    try:  # its keys are the file's already
         arguments = _arguments(tables, None)
+    except ProblemError as exc:
+        raise exc.located("", "problem") from None
+    try:
         if no_map:
             arguments["map"] = None
         arguments["urdf"] = _arm(arguments, text)
@@ -657,7 +694,9 @@ def path_from_table(table: Any, problem: Problem, *, source: str = "") -> PathSp
         return ProblemError(reason, key=f"path.{key}" if key else "path", value=value, source=source)
 
     if not isinstance(table, Mapping):
-        raise error("must be a table", "", table)
+        raise error(
+            f"must be a table [path] with a kind ({', '.join(PATH_KINDS)}), not a single value", "", table
+        )
     if "kind" not in table:
         raise error(f"missing key (one of {', '.join(PATH_KINDS)})", "kind")
     kind = table["kind"]
@@ -693,6 +732,14 @@ def load_path_problem(path: str | Path) -> tuple[Problem, SolverSettings, PathSp
     source = str(path)
     data = _read_toml(path)
     if "path" not in data:
+        inside = [t for t, content in data.items() if isinstance(content, Mapping) and "path" in content]
+        if inside:  # ``path = …`` written below another table's header belongs to that table
+            raise ProblemError(
+                f"must be a table [path], not a key of [{inside[0]}]",
+                key=f"{inside[0]}.path",
+                value=data[inside[0]]["path"],
+                source=source,
+            )
         raise ProblemError("missing table [path] (the path to follow)", key="path", source=source)
     problem, settings = problem_from_tables(data, base=path.resolve().parent, source=source)
     return problem, settings, path_from_table(data["path"], problem, source=source)
@@ -747,7 +794,7 @@ def _read_json(path: Path) -> Any:
     def error(reason: str) -> ResultFileError:
         return ResultFileError(f"{path}: {reason}")
 
-    raw = _read_bounded(path, FILE_LIMITS["result_bytes"], error)
+    raw = read_bytes(path, FILE_LIMITS["result_bytes"], error)
     try:
         return json.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
@@ -756,6 +803,8 @@ def _read_json(path: Path) -> Any:
         raise error(f"not a JSON result file ({exc})") from None
     except RecursionError:
         raise error("not a result file: nested too deeply") from None
+    except ValueError:  # an integer of more than sys.get_int_max_str_digits() digits
+        raise error("not a result file: a number with thousands of digits") from None
 
 
 def load_path_result(path: str | Path) -> PathResult:
@@ -787,6 +836,7 @@ def path_result_from_dict(data: Any, *, source: str = "") -> PathResult:
     if not isinstance(data, dict) or data.get("format") != PATH_FORMAT:
         raise ResultFileError(f"{where}: not a mobile_ik path result (no format '{PATH_FORMAT}')")
     try:
+        _known_keys(data, PATH_RESULT_KEYS)
         problem, settings = _result_problem(data, where)
         reader = _Reader(data)
         configurations = reader.matrix("configurations", problem.layout.dim)

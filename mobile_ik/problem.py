@@ -29,13 +29,17 @@ from .platforms import Platform, make_platform
 from .tasks import Task, target_rotation
 from .validate import number, vector, whole_number
 
-__all__ = ["LIMITS", "Problem"]
+__all__ = ["LIMITS", "MAX_MAGNITUDE", "Problem"]
 
 FloatArray = NDArray[np.float64]
 
 #: Sizes a problem may have, so that no input makes a solve allocate or run without bound:
 #: harmonics per control, control coefficients ``s`` in all, the horizon ``T`` in seconds.
 LIMITS: dict[str, int] = {"harmonics": 50, "coefficients": 400, "horizon": 10_000}
+#: The largest magnitude of an entry of ``q0``, ``x0``, ``lambda0`` and ``target`` (metres,
+#: radians, control units): far beyond any robot's, and far enough below the largest float
+#: that no product of a solve overflows (a target of 1e308 printed overflow warnings).
+MAX_MAGNITUDE = 1e9
 
 
 @contextmanager
@@ -302,4 +306,4 @@ def _vectors(platform: Platform, arm: Arm, basis: FourierBasis, **given: Any) ->
         "lambda0": (basis.size, f" for harmonics {list(basis.harmonics)}"),
         "target": (3, ""),
     }
-    return {key: vector(value, key, *shapes[key]) for key, value in given.items()}
+    return {key: vector(value, key, *shapes[key], bound=MAX_MAGNITUDE) for key, value in given.items()}

@@ -60,8 +60,11 @@ def whole_number(value: Any, key: str, *, minimum: int = 1, at_most: int | None 
     return int(value)
 
 
-def vector(value: Any, key: str, length: int | None = None, what: str = "") -> FloatArray:
-    """``value`` as a 1-D float array of finite numbers (``length`` entries, if given).
+def vector(
+    value: Any, key: str, length: int | None = None, what: str = "", *, bound: float | None = None
+) -> FloatArray:
+    """``value`` as a 1-D float array of finite numbers (``length`` entries, if given; each
+    within ``±bound``, if given).
 
     ``what`` is appended to the length message, e.g. ``" (states x, y, theta)"``.
     """
@@ -85,4 +88,7 @@ def vector(value: Any, key: str, length: int | None = None, what: str = "") -> F
         raise ProblemError("must be finite numbers", key=key, value=list(items))
     if length is not None and arr.size != length:
         raise ProblemError(f"needs {length} entries{what}, got {arr.size}", key=key, value=list(items))
+    if bound is not None and arr.size and float(np.max(np.abs(arr))) > bound:
+        i = int(np.argmax(np.abs(arr)))
+        raise ProblemError(f"must be within ±{bound:g}", key=f"{key}[{i}]", value=float(arr[i]))
     return arr

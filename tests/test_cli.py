@@ -294,7 +294,8 @@ def test_plot_command_writes_the_figure_and_refuses_bad_input(tmp_path: Path, fi
     [
         ({"map": {"foo": 1}}, ["map.foo", "no option 'foo'", "joints"]),
         ({"platform": {"length": 0.0}}, ["platform.length", "0.0", "> 0"]),
-        ({"controls": {"lambda0": [1e300, 1e300]}}, ["controls.lambda0", "cannot be integrated"]),
+        ({"controls": {"lambda0": [1e300, 1e300]}}, ["controls.lambda0[0]", "must be within ±1e+09"]),
+        ({"controls": {"lambda0": [1e9, 1e9]}}, ["controls.lambda0", "cannot be integrated"]),
     ],
 )
 def test_bad_options_and_unintegrable_starts(tmp_path: Path, capsys, changes, words) -> None:

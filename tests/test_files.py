@@ -115,7 +115,7 @@ def test_a_huge_target_is_refused_quickly_in_one_short_line(tmp_path: Path, caps
     start = time.perf_counter()
     line = refused(capsys, "solve", str(path))
     assert time.perf_counter() - start < 10
-    assert len(line) < 300 and "KiB" in line
+    assert len(line) < 300 and "larger than the limit of 1 MiB" in line
 
 
 def test_problem_error_keys_in_python_name_arguments() -> None:
