@@ -550,7 +550,9 @@ def _run_dask(
             return future
 
         futures: dict[Any, int] = {}
-        running = as_completed([submit(c) for c in range(len(chunks))])
+        # the client's loop given: a client of our own is nobody's default (without it,
+        # as_completed looked for a default client: "No clients found" on a real cluster)
+        running = as_completed([submit(c) for c in range(len(chunks))], loop=client.loop)
         done = 0
         for future in running:
             c = futures.pop(future)

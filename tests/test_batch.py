@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -397,3 +398,107 @@ def test_problems_and_results_pickle_and_solve_the_same_bits(name: str) -> None:
     assert again.iterations == result.iterations and np.array_equal(again.iterates, result.iterates)
     back = pickle.loads(pickle.dumps(result))
     assert back.problem == problem and np.array_equal(back.z, result.z) and back.limits == result.limits
+
+
+# -- a real Dask cluster: ``dask scheduler`` and ``dask worker`` processes ------------------------
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+@pytest.fixture(scope="module")
+def dask_cluster() -> Iterator[str]:
+    """The address of a scheduler and one worker (one thread) started as the ``dask`` command
+    starts them on a cluster, on 127.0.0.1; both stopped at the end, whatever happened."""
+    distributed = pytest.importorskip("distributed")
+    dask = Path(sys.executable).with_name("dask")
+    if not dask.exists():
+        pytest.skip("no dask command next to this Python")
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    processes: list[subprocess.Popen[bytes]] = []
+    try:
+        common = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+        processes.append(
+            subprocess.Popen(
+                [
+                    str(dask),
+                    "scheduler",
+                    "--host",
+                    "127.0.0.1",
+                    "--port",
+                    address.rsplit(":", 1)[1],
+                    "--no-dashboard",
+                    "--no-show",
+                ],
+                **common,
+            )
+        )
+        processes.append(
+            subprocess.Popen(
+                [
+                    str(dask),
+                    "worker",
+                    address,
+                    "--nworkers",
+                    "1",
+                    "--nthreads",
+                    "1",
+                    "--no-dashboard",
+                    "--host",
+                    "127.0.0.1",
+                ],
+                **common,
+            )
+        )
+        deadline = time.monotonic() + 90
+        while True:  # until the scheduler answers and the worker has joined it
+            try:
+                with distributed.Client(address, timeout=5, set_as_default=False) as client:
+                    client.wait_for_workers(1, timeout=60)
+                break
+            except (OSError, TimeoutError):
+                if time.monotonic() > deadline or any(p.poll() is not None for p in processes):
+                    pytest.fail("the dask scheduler or worker did not start")
+                time.sleep(0.5)
+        yield address
+    finally:
+        for process in reversed(processes):
+            process.terminate()
+        for process in reversed(processes):
+            try:
+                process.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+
+
+@pytest.mark.slow
+def test_cli_batch_on_a_real_dask_cluster_by_address(
+    dask_cluster: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], fig2_auto: mi.Problem
+) -> None:
+    """Before: exit 3, ``ValueError: No clients found`` (as_completed looked for a default client)."""
+    rows = targets(5)
+    t = write_csv(tmp_path / "t.csv", rows.tolist())
+    out = tmp_path / "r.jsonl"
+    code = main(["batch", str(FIG2), "--targets", str(t), "--scheduler", dask_cluster, "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code in (0, 1), err
+    assert "internal error" not in err and "batch: " in err
+    records = [json.loads(line) for line in out.read_text().splitlines()]
+    serial = mi.solve_many(mi.load_problem(FIG2)[0], rows, settings=mi.load_problem(FIG2)[1], workers=1)
+    assert [r["iterations"] for r in records] == [r.iterations for r in serial]
+    assert [r["lambda"] for r in records] == [r.lam.tolist() for r in serial]
+    # the API by address, twice (each call opens and closes its own client)
+    for _ in range(2):
+        assert_same_bits(
+            mi.solve_many(fig2_auto, rows[:3], scheduler=dask_cluster), serial_of(fig2_auto, rows[:3])
+        )
+
+
+def serial_of(problem: mi.Problem, rows: np.ndarray) -> list[mi.Result]:
+    return mi.solve_many(problem, rows, workers=1)
