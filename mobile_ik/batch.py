@@ -31,12 +31,14 @@ from __future__ import annotations
 import math
 import os
 import pickle
+import signal
 import threading
 import uuid
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import fields
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -145,9 +147,45 @@ class _Job(NamedTuple):
 
 
 def _init_worker(started: Any) -> None:
-    """A local worker's initializer: the queue it reports each chunk's start on."""
+    """A local worker's initializer: the queue it reports each chunk's start on.
+
+    A worker ignores Ctrl-C: a terminal sends it to the whole process group, and the caller
+    stops its workers itself (each would print a traceback of its own).  It was started with
+    SIGINT blocked (:func:`_spawning`), so none arrives before this point either.
+    """
     global _started
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _started = started
+
+
+@contextmanager
+def _spawning() -> Iterator[None]:
+    """Start processes in the block without a stop signal landing half-way.
+
+    SIGINT is blocked in this thread, and the processes started inherit the mask: a Ctrl-C
+    during a worker's start-up (seconds of imports, before :func:`_init_worker`) reaches
+    only the caller.  In the main thread the Python handlers of SIGINT, SIGTERM (and
+    SIGALRM, by which ``mobile-ik`` retries a stop signal that came during an import) only
+    record the signal meanwhile, and the recorded one is handled when the block ends, so that
+    a KeyboardInterrupt never leaves a process started but not yet known to its pool.
+    """
+    deferred: list[int] = []
+    previous: dict[int, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+        for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM):  # SIGALRM: the CLI's retry
+            handler = signal.getsignal(signum)
+            if callable(handler):
+                previous[signum] = handler
+                signal.signal(signum, lambda number, _frame: deferred.append(number))
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        for restored, handler in previous.items():
+            signal.signal(restored, handler)
+        for number in deferred[:1]:
+            previous[number](number, None)
 
 
 def _run_chunk(job: _Job, number: int, items: list[_Item]) -> list[_Payload]:
@@ -397,17 +435,19 @@ def _pool_round(
     Returns:
         The chunks lost to a broken pool: those a worker had started, those still waiting.
     """
-    pool = _take_pool(width) if kept else _Pool(width)
+    pool: _Pool | None = None
     futures: dict[Future[list[_Payload]], int] = {}
     finished: set[int] = set()
     broken = False
     try:
-        try:
-            futures = {pool.executor.submit(_run_chunk, job, c, chunks[c]): c for c in batch}
-        except BrokenProcessPool:  # a kept pool whose worker died while it waited: a fresh one
-            pool.close()
-            pool = _Pool(width)
-            futures = {pool.executor.submit(_run_chunk, job, c, chunks[c]): c for c in batch}
+        with _spawning():  # the pool's processes start at the first submissions
+            pool = _take_pool(width) if kept else _Pool(width)
+            try:
+                futures = {pool.executor.submit(_run_chunk, job, c, chunks[c]): c for c in batch}
+            except BrokenProcessPool:  # a kept pool whose worker died while it waited: a fresh one
+                pool.close()
+                pool = _Pool(width)
+                futures = {pool.executor.submit(_run_chunk, job, c, chunks[c]): c for c in batch}
         pending = set(futures)
         while pending:
             ready, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -424,8 +464,9 @@ def _pool_round(
                 done[0] += len(payloads)
                 if progress is not None:
                     progress(done[0], len(out))
-    except BaseException:
-        pool.close()
+    except BaseException as exc:  # Ctrl-C, SIGTERM: the workers are stopped, not waited for
+        if pool is not None:
+            pool.close(now=not isinstance(exc, Exception))
         raise
     if broken or not kept:
         began = {number for token, number in pool.started_chunks() if token == job.token}
@@ -461,9 +502,13 @@ class _Pool:
             reports.append(self.started.get())
         return reports
 
-    def close(self) -> None:
+    def close(self, *, now: bool = False) -> None:
+        """Shut the pool down: after the running chunks, or ``now`` (its processes terminated)."""
         if self.idle is not None:
             self.idle.cancel()
+        if now:  # no public way before Python 3.14's ProcessPoolExecutor.terminate_workers
+            for process in list(getattr(self.executor, "_processes", {}).values()):
+                process.terminate()
         self.executor.shutdown(wait=True, cancel_futures=True)
 
 

@@ -13,7 +13,8 @@ Exit status:
   output path that cannot be written (one line on stderr, no traceback);
 * 3: an internal error (any other exception): one line asking for a report; ``--debug``
   prints the traceback instead;
-* 130: interrupted (Ctrl-C).
+* 130: interrupted (Ctrl-C), 143: terminated (SIGTERM): one line, the worker processes of a
+  batch stopped.
 
 When stdout is closed early (``mobile-ik solve p.toml | head -3``), the rest of the output
 is dropped quietly and the status is the one the command would have had; a broken pipe
@@ -28,12 +29,14 @@ import math
 import os
 import signal
 import sys
+import threading
 import time
 import traceback
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from types import FrameType
 from typing import TYPE_CHECKING, Any, TextIO
 
 from . import __version__
@@ -713,8 +716,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     args = build_parser().parse_args(argv)
     warnings.formatwarning = _one_line_warning
-    with _fewer_collections(paused=args.command in ONE_SHOT and not getattr(args, "view", False)):
-        status = _run(args)
+    with (
+        _fewer_collections(paused=args.command in ONE_SHOT and not getattr(args, "view", False)),
+        _interrupts() as caught,
+    ):
+        status = _run(args, caught)
     if argv is None:
         gc.freeze()
     return status
@@ -745,17 +751,123 @@ def _fewer_collections(*, paused: bool) -> Iterator[None]:
             gc.enable()
 
 
-def _run(args: argparse.Namespace) -> int:
-    """The command ``args`` names; errors become their exit status (see the module docstring)."""
+#: The signals that stop a command, and the line it ends with (exit status 128 + the signal).
+STOP_SIGNALS = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated"}
+
+
+#: Seconds after which a stop signal that came during an import is tried again (SIGALRM).
+STOP_RETRY = 0.02
+
+
+@contextmanager
+def _interrupts() -> Iterator[list[int]]:
+    """Ctrl-C and SIGTERM raise KeyboardInterrupt once, and are recorded in the yielded list.
+
+    Raised where it lands, a Ctrl-C may surface as another error: inside numba's dispatch of
+    a compiled function it became ``SystemError: … returned a result with an exception set``
+    (an internal error, exit 3, in 12 of 30 tries).  With the signal recorded, whatever the
+    command then raises (or even if a library swallowed the KeyboardInterrupt) ends as
+    stopped: one line, exit 128 + the signal.  It is not raised inside an import or code run
+    by ``exec`` of a string (scipy imports NumPy so): a half-imported module would stay
+    broken, and a KeyboardInterrupt out of ``exec`` makes Python end the process by SIGINT
+    whatever its exit status; it is tried again :data:`STOP_RETRY` s later (SIGALRM) until
+    it lands outside.  A second signal while the command cleans up (the worker processes of
+    a batch are stopped) is recorded, not raised into the clean-up.  Only the main thread of
+    a process whose handlers are Python's defaults installs them (a SIGINT ignored by the
+    shell, ``nohup`` or ``&``, stays ignored).
+    """
+    caught: list[int] = []
+    raised: list[bool] = []
+
+    def stop(signum: int, frame: FrameType | None) -> None:
+        if signum != signal.SIGALRM:
+            caught.append(signum)
+        if not caught or raised:
+            return
+        if _inside_import_or_exec(frame):
+            signal.setitimer(signal.ITIMER_REAL, STOP_RETRY)
+            return
+        raised.append(True)
+        # what the interrupted code leaves half-built may fail in its finaliser ("Exception
+        # ignored in: <function ObjectRef.__del__ …>" from llvmlite): the process is ending
+        sys.unraisablehook = _ignore_unraisable
+        raise KeyboardInterrupt
+
+    defaults = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for signum, default in defaults.items():
+            if signal.getsignal(signum) is default:
+                previous[signum] = signal.signal(signum, stop)
+        if previous and signal.getsignal(signal.SIGALRM) is signal.SIG_DFL:
+            previous[signal.SIGALRM] = signal.signal(signal.SIGALRM, stop)
     try:
-        return int(args.run(args))
-    except MobileIKError as exc:
+        yield caught
+    finally:
+        if signal.SIGALRM in previous:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+def _inside_import_or_exec(frame: FrameType | None) -> bool:
+    """Whether ``frame`` runs inside an import or code that ``exec`` compiled from a string."""
+    while frame is not None:
+        name = frame.f_code.co_filename
+        if name == "<string>" or name.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _ignore_unraisable(_unraisable: Any) -> None:
+    """``sys.unraisablehook`` once the command was stopped: nothing more is printed."""
+
+
+def _stopped_by(caught: list[int], exc: BaseException | None) -> int | None:
+    """The signal that stopped the command: recorded, or a KeyboardInterrupt raised or found in
+    the chain of ``exc`` (a SystemError of numba's holds it as its context); else None."""
+    if caught:
+        return caught[0]
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return int(signal.SIGINT)
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def _run(args: argparse.Namespace, caught: list[int] | None = None) -> int:
+    """The command ``args`` names; errors become their exit status (see the module docstring).
+
+    ``caught``: the stop signals received meanwhile (:func:`_interrupts`).
+    """
+    caught = [] if caught is None else caught
+    try:
+        status = int(args.run(args))
+    except BaseException as exc:
+        signum = _stopped_by(caught, exc)
+        return _failed(exc, args.debug) if signum is None else _stopped(signum)
+    if caught:  # a library swallowed the KeyboardInterrupt; the command was stopped all the same
+        return _stopped(caught[0])
+    return status
+
+
+def _stopped(signum: int) -> int:
+    print(f"mobile-ik: {STOP_SIGNALS.get(signal.Signals(signum), 'interrupted')}", file=sys.stderr)
+    return 128 + signum
+
+
+def _failed(exc: BaseException, debug: bool) -> int:
+    """The exit status of a command that raised ``exc`` (not a stop signal), after its line."""
+    if isinstance(exc, MobileIKError):
         print(f"mobile-ik: error: {printable(exc)}", file=sys.stderr)
         return EXIT_USAGE
-    except ImportError as exc:
+    if isinstance(exc, ImportError):
         extra = _missing_extra(exc)
         if extra is None:
-            return _report_internal(exc, args.debug)
+            return _report_internal(exc, debug)
         module = printable(exc.name)
         print(
             f'mobile-ik: error: this command needs the "{extra}" extra ({module} is not installed): '
@@ -763,14 +875,12 @@ def _run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("mobile-ik: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # the reader of stdout has gone, outside _say
+    if isinstance(exc, BrokenPipeError):  # the reader of stdout has gone, outside _say
         _drop_stdout()
         return EXIT_BROKEN_PIPE
-    except Exception as exc:
-        return _report_internal(exc, args.debug)
+    if isinstance(exc, Exception):
+        return _report_internal(exc, debug)
+    raise exc  # SystemExit and the like
 
 
 def _report_internal(exc: BaseException, debug: bool) -> int:

@@ -6,8 +6,10 @@ import io
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -467,3 +469,64 @@ def test_follow_progress_counts_samples_on_a_terminal(
     proc = run_cli("follow", str(file), "--json")
     assert proc.returncode == 0 and "sample" not in proc.stderr  # stderr is a pipe here
     assert json.loads(proc.stdout)["laps"] == 3
+
+
+# -- signals (issue 16, item 4) ---------------------------------------------------------------
+
+
+def _long_problem(tmp_path: Path) -> Path:
+    """A problem that iterates for seconds (an unreachable target, small steps)."""
+    tables = paper_tables(
+        task={"target": [3.0, 3.0, 1.0]},
+        solver={"max_iterations": 100_000, "tolerance": 1e-14, "gamma": 0.01},
+    )
+    path = tmp_path / "long.toml"
+    path.write_text(toml_text(**tables))
+    return path
+
+
+def _signalled(args: list[str], delay: float, signum: int, group: bool) -> subprocess.Popen[str]:
+    """``mobile-ik ARGS`` in a session of its own, sent ``signum`` after ``delay`` seconds: to its
+    whole process group, as a terminal's Ctrl-C is, or to the command alone (``kill``)."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mobile_ik", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        # SIGINT as a terminal gives it (a test run in the background inherits it ignored)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    timer = threading.Timer(delay, (os.killpg if group else os.kill), (proc.pid, signum))
+    timer.start()
+    proc.timer = timer  # type: ignore[attr-defined]
+    return proc
+
+
+@pytest.mark.slow
+def test_ctrl_c_and_sigterm_end_with_one_line_and_128_plus_the_signal(tmp_path: Path) -> None:
+    """Before: 12 of 30 Ctrl-Cs during a solve were exit 3 (a SystemError from numba), a Ctrl-C
+    during a batch printed dozens of lines of worker tracebacks, SIGTERM warned of leaked
+    semaphores.  Now each is one line and 130 (SIGINT) or 143 (SIGTERM), workers included."""
+    problem = _long_problem(tmp_path)
+    rows = tmp_path / "t.csv"
+    rows.write_text("\n".join(f"{3 + 0.01 * i},3,1" for i in range(8)) + "\n")
+    batch = ["batch", str(problem), "--targets", str(rows), "--workers", "2", "--quiet"]
+    runs = [
+        *((["solve", str(problem), "--quiet"], delay, signal.SIGINT, True) for delay in (2.5, 3.2, 3.9)),
+        (batch, 4.5, signal.SIGINT, True),
+        (batch, 5.0, signal.SIGTERM, False),
+    ]
+    started = [(_signalled(*run), run) for run in runs]  # side by side: about 10 s in all
+    try:
+        for proc, (args, delay, signum, _) in started:
+            out, err = proc.communicate(timeout=120)
+            word = "interrupted" if signum == signal.SIGINT else "terminated"
+            assert (proc.returncode, err) == (128 + signum, f"mobile-ik: {word}\n"), (args[0], delay, err)
+            assert out == ""
+    finally:  # whatever failed, no process of the test is left running
+        for proc, _ in started:
+            proc.timer.cancel()  # type: ignore[attr-defined]
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
