@@ -214,9 +214,8 @@ def settings_from_table(table: Mapping[str, Any]) -> SolverSettings:
 
     for key, value in table.items():
         if key not in SETTINGS_FIELDS:
-            raise ProblemError(
-                f"unknown key; [solver] takes {', '.join(sorted(SETTINGS_FIELDS))}", key=key, value=value
-            )
+            error = unknown_key(str(key), sorted(SETTINGS_FIELDS), "[solver]")
+            raise ProblemError(error.reason, key=key, value=value)
     return SolverSettings(**dict(table))
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -408,10 +408,21 @@ def simulate(
     lam, x = z[: basis.size], z[basis.size :]
 
     def rhs(time: float, q: FloatArray) -> FloatArray:
+        if not np.isfinite(q).all():  # a blow-up inside a step (a plugin's math.cos(inf) raises)
+            return np.full(platform.n, np.nan)
         return platform.G(q) @ (basis.matrix(time) @ lam)
 
-    solver = DOP853(rhs, 0.0, problem.q0, horizon, rtol=tolerance, atol=tolerance)
-    qs = np.empty((t.size, platform.n))
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # a blow-up: an error below
+        return _integrate(
+            problem, DOP853(rhs, 0.0, problem.q0, horizon, rtol=tolerance, atol=tolerance), t, x
+        )
+
+
+def _integrate(
+    problem: Problem, solver: Any, t: FloatArray, x: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`simulate`'s steps of ``solver`` through the sample times ``t``."""
+    qs = np.empty((t.size, problem.platform.n))
     k = 0
     while k < t.size and t[k] <= 0.0:
         qs[k] = problem.q0

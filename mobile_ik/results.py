@@ -196,7 +196,8 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
     kinematics: no part of the solver's compiled kernel is used.  The position and
     orientation errors are re-checked too, and the limits: the returned result's ``limits``
     are those of the re-integrated trajectory, sampled at :data:`VERIFY_STATE_SAMPLES` times.
-    A configuration that cannot be integrated (non-finite, or a blow-up) verifies as NaN.
+    A configuration that cannot be integrated (non-finite, or a blow-up) verifies as NaN,
+    without floating-point warnings.
     """
     nan = float("nan")
     orientation = None if result.problem.orientation is None else nan
@@ -205,8 +206,9 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
             result, verified_error=nan, verified_position_error=nan, verified_orientation_error=orientation
         )
     limits = result.limits
-    try:
-        error, position, orientation, limits = verified_errors(result, tolerance=tolerance)
+    try:  # a blow-up is a NaN error, not floating-point warnings (a result file's λ of 1e308)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            error, position, orientation, limits = verified_errors(result, tolerance=tolerance)
     except IntegrationError:
         error = position = nan
     return replace(

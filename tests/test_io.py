@@ -22,6 +22,7 @@ import pytest
 
 import mobile_ik as mi
 from mobile_ik import _io, batch, files
+from mobile_ik.cli import main
 
 from .conftest import EXAMPLES, paper_tables, toml_text
 from .test_files import refused, write
@@ -287,3 +288,21 @@ def test_an_unterminated_quote_in_a_csv_is_refused(tmp_path: Path, capsys: Any) 
     t.write_text('0,0,1\n0,"0,1\n')
     line = refused(capsys, "batch", str(FIG2), "--targets", str(t), "--workers", "1")
     assert f"{t}: cannot read it as CSV: unexpected end of data" in line
+
+
+def test_a_typo_in_the_solver_table_names_the_closest_key(tmp_path: Path, capsys: Any) -> None:
+    tables = paper_tables()
+    tables["solver"]["tolerence"] = tables["solver"].pop("tolerance")
+    line = refused(capsys, "solve", str(write(tmp_path, toml_text(**tables))))
+    assert "key 'solver.tolerence'" in line and "did you mean 'tolerance'?" in line
+
+
+def test_a_result_with_runaway_controls_verifies_as_failed_without_warnings(
+    tmp_path: Path, capsys: Any, saved: dict, no_warnings: None
+) -> None:
+    """Before: overflow warnings, then (with any warning an error) ``ValueError: math domain error``."""
+    path = write(tmp_path, json.dumps(dict(saved, **{"lambda": [1e308, 1e308]})), "r.json")
+    assert main(["verify", str(path)]) == 1
+    captured = capsys.readouterr()
+    assert "verification: FAILED" in captured.out and "re-integrated nan" in captured.out
+    assert captured.err == ""
