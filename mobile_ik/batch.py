@@ -158,6 +158,13 @@ def _init_worker(started: Any) -> None:
     _started = started
 
 
+#: The signals whose Python handlers :func:`_spawning` defers (SIGALRM: ``mobile-ik``'s retry
+#: of a stop signal that came during an import).
+_DEFERRED_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGALRM") if hasattr(signal, name)
+)
+
+
 @contextmanager
 def _spawning() -> Iterator[None]:
     """Start processes in the block without a stop signal landing half-way.
@@ -172,16 +179,25 @@ def _spawning() -> Iterator[None]:
     deferred: list[int] = []
     previous: dict[int, Any] = {}
     if threading.current_thread() is threading.main_thread():
-        for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM):  # SIGALRM: the CLI's retry
+        for signum in _DEFERRED_SIGNALS:
             handler = signal.getsignal(signum)
             if callable(handler):
                 previous[signum] = handler
                 signal.signal(signum, lambda number, _frame: deferred.append(number))
-    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    # multiprocessing starts its resource tracker with SIGINT blocked and then *unblocks* it:
+    # started inside the block (at a pool's first queue), it would undo the mask for the
+    # workers started after it
+    from multiprocessing import resource_tracker
+
+    masks = hasattr(signal, "pthread_sigmask")  # POSIX
+    if masks:
+        resource_tracker.ensure_running()
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        if masks:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         for restored, handler in previous.items():
             signal.signal(restored, handler)
         for number in deferred[:1]:

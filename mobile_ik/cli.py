@@ -779,12 +779,14 @@ def _interrupts() -> Iterator[list[int]]:
     caught: list[int] = []
     raised: list[bool] = []
 
+    alarm = getattr(signal, "SIGALRM", None)  # POSIX
+
     def stop(signum: int, frame: FrameType | None) -> None:
-        if signum != signal.SIGALRM:
+        if signum != alarm:
             caught.append(signum)
         if not caught or raised:
             return
-        if _inside_import_or_exec(frame):
+        if alarm is not None and _inside_import_or_exec(frame):
             signal.setitimer(signal.ITIMER_REAL, STOP_RETRY)
             return
         raised.append(True)
@@ -799,12 +801,14 @@ def _interrupts() -> Iterator[list[int]]:
         for signum, default in defaults.items():
             if signal.getsignal(signum) is default:
                 previous[signum] = signal.signal(signum, stop)
-        if previous and signal.getsignal(signal.SIGALRM) is signal.SIG_DFL:
-            previous[signal.SIGALRM] = signal.signal(signal.SIGALRM, stop)
+        if previous and alarm is not None and signal.getsignal(alarm) is signal.SIG_DFL:
+            previous[alarm] = signal.signal(alarm, stop)
+        elif alarm is not None:
+            alarm = None  # not ours: a stop signal is raised where it lands
     try:
         yield caught
     finally:
-        if signal.SIGALRM in previous:
+        if alarm in previous:
             signal.setitimer(signal.ITIMER_REAL, 0)
         for signum, handler in previous.items():
             signal.signal(signum, handler)

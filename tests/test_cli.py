@@ -514,6 +514,7 @@ def test_ctrl_c_and_sigterm_end_with_one_line_and_128_plus_the_signal(tmp_path: 
     batch = ["batch", str(problem), "--targets", str(rows), "--workers", "2", "--quiet"]
     runs = [
         *((["solve", str(problem), "--quiet"], delay, signal.SIGINT, True) for delay in (2.5, 3.2, 3.9)),
+        (batch, 2.0, signal.SIGINT, True),  # while the workers start (their imports)
         (batch, 4.5, signal.SIGINT, True),
         (batch, 5.0, signal.SIGTERM, False),
     ]
