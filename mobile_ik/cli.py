@@ -815,8 +815,10 @@ def _interrupts() -> Iterator[list[int]]:
 
 
 def _inside_import_or_exec(frame: FrameType | None) -> bool:
-    """Whether ``frame`` runs inside an import or code that ``exec`` compiled from a string."""
-    while frame is not None:
+    """Whether ``frame`` runs inside an import or code that ``exec`` compiled from a string,
+    within the command (the frames that called :func:`_run`, ``python -c`` among them, are
+    not looked at)."""
+    while frame is not None and frame.f_code is not _run.__code__:
         name = frame.f_code.co_filename
         if name == "<string>" or name.startswith("<frozen importlib"):
             return True
