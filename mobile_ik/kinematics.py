@@ -408,9 +408,10 @@ def simulate(
     lam, x = z[: basis.size], z[basis.size :]
 
     def rhs(time: float, q: FloatArray) -> FloatArray:
-        if not np.isfinite(q).all():  # a blow-up inside a step (a plugin's math.cos(inf) raises)
+        try:
+            return platform.G(q) @ (basis.matrix(time) @ lam)
+        except (ValueError, OverflowError):  # a blow-up inside a step: a plugin's math.cos(inf)
             return np.full(platform.n, np.nan)
-        return platform.G(q) @ (basis.matrix(time) @ lam)
 
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # a blow-up: an error below
         return _integrate(
