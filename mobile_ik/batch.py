@@ -31,12 +31,14 @@ from __future__ import annotations
 import math
 import os
 import pickle
+import signal
 import threading
 import uuid
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import fields
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -145,9 +147,61 @@ class _Job(NamedTuple):
 
 
 def _init_worker(started: Any) -> None:
-    """A local worker's initializer: the queue it reports each chunk's start on."""
+    """A local worker's initializer: the queue it reports each chunk's start on.
+
+    A worker ignores Ctrl-C: a terminal sends it to the whole process group, and the caller
+    stops its workers itself (each would print a traceback of its own).  It was started with
+    SIGINT blocked (:func:`_spawning`), so none arrives before this point either.
+    """
     global _started
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _started = started
+
+
+#: The signals whose Python handlers :func:`_spawning` defers (SIGALRM: ``mobile-ik``'s retry
+#: of a stop signal that came during an import).
+_DEFERRED_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGALRM") if hasattr(signal, name)
+)
+
+
+@contextmanager
+def _spawning() -> Iterator[None]:
+    """Start processes in the block without a stop signal landing half-way.
+
+    SIGINT is blocked in this thread, and the processes started inherit the mask: a Ctrl-C
+    during a worker's start-up (seconds of imports, before :func:`_init_worker`) reaches
+    only the caller.  In the main thread the Python handlers of SIGINT, SIGTERM (and
+    SIGALRM, by which ``mobile-ik`` retries a stop signal that came during an import) only
+    record the signal meanwhile, and the recorded one is handled when the block ends, so that
+    a KeyboardInterrupt never leaves a process started but not yet known to its pool.
+    """
+    deferred: list[int] = []
+    previous: dict[int, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+        for signum in _DEFERRED_SIGNALS:
+            handler = signal.getsignal(signum)
+            if callable(handler):
+                previous[signum] = handler
+                signal.signal(signum, lambda number, _frame: deferred.append(number))
+    # multiprocessing starts its resource tracker with SIGINT blocked and then *unblocks* it:
+    # started inside the block (at a pool's first queue), it would undo the mask for the
+    # workers started after it
+    from multiprocessing import resource_tracker
+
+    masks = hasattr(signal, "pthread_sigmask")  # POSIX
+    if masks:
+        resource_tracker.ensure_running()
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        if masks:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        for restored, handler in previous.items():
+            signal.signal(restored, handler)
+        for number in deferred[:1]:
+            previous[number](number, None)
 
 
 def _run_chunk(job: _Job, number: int, items: list[_Item]) -> list[_Payload]:
@@ -261,10 +315,11 @@ def _inputs(problem: Problem | Sequence[Problem], targets: Any, starts: Any) -> 
         try:
             out.append(problem.replace(**changes))
         except ProblemError as exc:
-            name = "targets" if exc.key == "target" else "starts" if exc.key == "q0" else ""
+            head, bracket, entry = exc.key.partition("[")  # "target" or "target[0]"
+            name = "targets" if head == "target" else "starts" if head == "q0" else ""
             if not name:
                 raise
-            raise exc.with_key(f"{name}[{i if sizes[name] > 1 else 0}]") from None
+            raise exc.with_key(f"{name}[{i if sizes[name] > 1 else 0}]{bracket}{entry}") from None
     return out
 
 
@@ -396,17 +451,19 @@ def _pool_round(
     Returns:
         The chunks lost to a broken pool: those a worker had started, those still waiting.
     """
-    pool = _take_pool(width) if kept else _Pool(width)
+    pool: _Pool | None = None
     futures: dict[Future[list[_Payload]], int] = {}
     finished: set[int] = set()
     broken = False
     try:
-        try:
-            futures = {pool.executor.submit(_run_chunk, job, c, chunks[c]): c for c in batch}
-        except BrokenProcessPool:  # a kept pool whose worker died while it waited: a fresh one
-            pool.close()
-            pool = _Pool(width)
-            futures = {pool.executor.submit(_run_chunk, job, c, chunks[c]): c for c in batch}
+        with _spawning():  # the pool's processes start at the first submissions
+            pool = _take_pool(width) if kept else _Pool(width)
+            try:
+                futures = {pool.executor.submit(_run_chunk, job, c, chunks[c]): c for c in batch}
+            except BrokenProcessPool:  # a kept pool whose worker died while it waited: a fresh one
+                pool.close()
+                pool = _Pool(width)
+                futures = {pool.executor.submit(_run_chunk, job, c, chunks[c]): c for c in batch}
         pending = set(futures)
         while pending:
             ready, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -423,8 +480,9 @@ def _pool_round(
                 done[0] += len(payloads)
                 if progress is not None:
                     progress(done[0], len(out))
-    except BaseException:
-        pool.close()
+    except BaseException as exc:  # Ctrl-C, SIGTERM: the workers are stopped, not waited for
+        if pool is not None:
+            pool.close(now=not isinstance(exc, Exception))
         raise
     if broken or not kept:
         began = {number for token, number in pool.started_chunks() if token == job.token}
@@ -460,9 +518,13 @@ class _Pool:
             reports.append(self.started.get())
         return reports
 
-    def close(self) -> None:
+    def close(self, *, now: bool = False) -> None:
+        """Shut the pool down: after the running chunks, or ``now`` (its processes terminated)."""
         if self.idle is not None:
             self.idle.cancel()
+        if now:  # no public way before Python 3.14's ProcessPoolExecutor.terminate_workers
+            for process in list(getattr(self.executor, "_processes", {}).values()):
+                process.terminate()
         self.executor.shutdown(wait=True, cancel_futures=True)
 
 
@@ -549,7 +611,9 @@ def _run_dask(
             return future
 
         futures: dict[Any, int] = {}
-        running = as_completed([submit(c) for c in range(len(chunks))])
+        # the client's loop given: a client of our own is nobody's default (without it,
+        # as_completed looked for a default client: "No clients found" on a real cluster)
+        running = as_completed([submit(c) for c in range(len(chunks))], loop=client.loop)
         done = 0
         for future in running:
             c = futures.pop(future)
@@ -611,28 +675,38 @@ def _connect(address: Any) -> Any:
 
 # -- input files --------------------------------------------------------------------------
 
-#: Rows a targets or starts file may hold (a larger file is refused before it is read whole).
+#: Rows a targets or starts file may hold, and the bytes it may have: both are checked before
+#: the file is parsed whole (the size before it is read; the rows as they are parsed, 8 bytes
+#: a number kept), so that a file of millions of rows is refused in bounded memory.  128 MiB
+#: holds a million rows of full-precision numbers in a CSV file, or of 16 columns in a .npy.
 MAX_ROWS = 1_000_000
+MAX_ROWS_BYTES = 128 << 20
 
 
 def read_rows(path: str | os.PathLike[str], columns: Sequence[str]) -> FloatArray:
     """A (k, len(columns)) array of finite numbers from a ``.csv`` or ``.npy`` file, k ≥ 1.
 
     A CSV file has one row per line, comma-separated; blank lines and lines starting with
-    ``#`` are skipped, and a first line of names (``x,y,z``) is a header.  A ``.npy`` file
-    holds a 2-D array of numbers (or a 1-D one: a single row).
+    ``#`` are skipped, and a first line of names (``x,y,z``) is a header; a UTF-8 byte-order
+    mark is skipped, and a quote left open is refused.  A ``.npy`` file holds a 2-D array of
+    real numbers (or a 1-D one: a single row).  The file must be a regular file of at most
+    :data:`MAX_ROWS_BYTES` bytes and :data:`MAX_ROWS` rows.
 
     Raises:
         ProblemError: naming the file, the row and column (key) and the value at fault.
     """
+    from ._io import read_bytes
+
     shown = os.fspath(path)
     suffix = os.path.splitext(shown)[1].lower()
     if suffix not in (".csv", ".npy"):
         raise ProblemError("must be a .csv or .npy file", source=shown)
-    if not os.path.isfile(shown):
-        reason = "is a folder, not a file" if os.path.isdir(shown) else "file not found"
-        raise ProblemError(reason, source=shown)
-    rows = _npy_rows(shown, len(columns)) if suffix == ".npy" else _csv_rows(shown, columns)
+
+    def error(reason: str) -> ProblemError:
+        return ProblemError(reason, source=shown)
+
+    data = read_bytes(shown, MAX_ROWS_BYTES, error)
+    rows = _npy_rows(data, shown, len(columns)) if suffix == ".npy" else _csv_rows(data, shown, columns)
     if rows.shape[0] == 0:
         raise ProblemError(
             f"has no rows; needs rows of {len(columns)} numbers ({', '.join(columns)})", source=shown
@@ -649,43 +723,51 @@ def read_rows(path: str | os.PathLike[str], columns: Sequence[str]) -> FloatArra
     return rows
 
 
-def _csv_rows(path: str, columns: Sequence[str]) -> FloatArray:
+def _csv_rows(data: bytes, path: str, columns: Sequence[str]) -> FloatArray:
+    """The rows of a CSV file's bytes, converted as they are parsed (at most :data:`MAX_ROWS`)."""
     import csv
+    import io
+    from array import array
 
     width = len(columns)
     try:
-        with open(path, encoding="utf-8", newline="") as fh:
-            lines = list(
-                csv.reader(line for line in fh if line.strip() and not line.lstrip().startswith("#"))
-            )
-    except OSError as exc:
-        raise ProblemError(f"cannot read it: {exc.strerror}", source=path) from None
-    except (UnicodeDecodeError, csv.Error) as exc:
-        reason = "not UTF-8 text" if isinstance(exc, UnicodeDecodeError) else str(exc)
-        raise ProblemError(f"cannot read it as CSV: {reason}", source=path) from None
-    if lines and all(not _is_float(cell) for cell in lines[0]):
-        lines = lines[1:]  # a header
-    if len(lines) > MAX_ROWS:
-        raise ProblemError(f"has {len(lines)} rows; at most {MAX_ROWS} are accepted", source=path)
-    out = np.empty((len(lines), width))
-    for i, cells in enumerate(lines):
-        if len(cells) != width:
-            raise ProblemError(
-                f"has {len(cells)} columns; needs {width} ({', '.join(columns)})",
-                key=f"row {i + 1}",
-                value=",".join(cells),
-                source=path,
-            )
-        for j, cell in enumerate(cells):
-            if not _is_float(cell):
+        text = data.decode("utf-8-sig")  # a byte-order mark is not part of the first cell
+    except UnicodeDecodeError:
+        raise ProblemError("cannot read it as CSV: not UTF-8 text", source=path) from None
+    del data
+    lines = (
+        line for line in io.StringIO(text, newline="") if line.strip() and not line.lstrip().startswith("#")
+    )
+    values = array("d")
+    count = 0
+    try:
+        for number, cells in enumerate(csv.reader(lines, strict=True)):
+            if number == 0 and all(not _is_float(cell) for cell in cells):
+                continue  # a header
+            count += 1
+            if count > MAX_ROWS:
                 raise ProblemError(
-                    "must be a number",
-                    key=f"row {i + 1}, column {columns[j]}",
-                    value=cell.strip(),
+                    f"has more than {MAX_ROWS} rows; at most {MAX_ROWS} are accepted", source=path
+                )
+            if len(cells) != width:
+                raise ProblemError(
+                    f"has {len(cells)} columns; needs {width} ({', '.join(columns)})",
+                    key=f"row {count}",
+                    value=",".join(cells),
                     source=path,
                 )
-            out[i, j] = float(cell)
-    return out
+            for j, cell in enumerate(cells):
+                if not _is_float(cell):
+                    raise ProblemError(
+                        "must be a number",
+                        key=f"row {count}, column {columns[j]}",
+                        value=cell.strip(),
+                        source=path,
+                    )
+                values.append(float(cell))
+    except csv.Error as exc:
+        raise ProblemError(f"cannot read it as CSV: {exc}", source=path) from None
+    return np.frombuffer(values, dtype=float).reshape(count, width).copy()
 
 
 def _is_float(text: str) -> bool:
@@ -696,15 +778,17 @@ def _is_float(text: str) -> bool:
     return True
 
 
-def _npy_rows(path: str, width: int) -> FloatArray:
+def _npy_rows(data: bytes, path: str, width: int) -> FloatArray:
+    """The rows of a ``.npy`` file's bytes: real numbers only (no complex, object or bool array)."""
+    import io
+
     try:
-        arr = np.load(path, allow_pickle=False, mmap_mode="r")
-    except OSError as exc:
-        raise ProblemError(f"cannot read it: {exc.strerror or exc}", source=path) from None
-    except ValueError as exc:
+        arr = np.load(io.BytesIO(data), allow_pickle=False)
+    except (OSError, ValueError, EOFError) as exc:
         raise ProblemError(f"not a .npy array of numbers: {exc}", source=path) from None
-    if not isinstance(arr, np.ndarray) or not (np.issubdtype(arr.dtype, np.number) and arr.dtype != np.bool_):
-        raise ProblemError("must hold an array of numbers", source=path, value=str(getattr(arr, "dtype", "")))
+    if not isinstance(arr, np.ndarray) or arr.dtype.kind not in "iuf":
+        kind = str(getattr(arr, "dtype", type(arr).__name__))
+        raise ProblemError("must hold an array of real numbers (integer or float)", source=path, value=kind)
     if arr.ndim == 1 and arr.size == width:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != width:
@@ -712,7 +796,8 @@ def _npy_rows(path: str, width: int) -> FloatArray:
         raise ProblemError(f"has shape {shape}; needs k rows of {width} columns", source=path)
     if arr.shape[0] > MAX_ROWS:
         raise ProblemError(f"has {arr.shape[0]} rows; at most {MAX_ROWS} are accepted", source=path)
-    return np.array(arr, dtype=float)
+    with np.errstate(over="ignore"):  # a float128 beyond a float's range: inf, refused as such
+        return np.array(arr, dtype=float)
 
 
 # -- output files -------------------------------------------------------------------------
