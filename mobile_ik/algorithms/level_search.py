@@ -3,35 +3,44 @@
 On the level ``H(z) = c`` (``c = H(z0)``) the inverse is a function of the target, so a
 solution there is repeatable (docs/design.md §1.6).  Newton from ``z0`` finds one only when
 ``z0`` lies in its basin; the level set has several parts (each coupled joint's sign, folds
-past the poles ``x_j = 0``) and the solutions are often on another part (docs/design.md §8).
-The search tries a deterministic, well-spread set of starts on the level:
+past the poles ``x_j = 0``) and the solutions are often on another part (docs/design.md §1.10).
+The search tries a deterministic, well-spread set of starts on the level (docs/design.md
+§1.10 has what was measured for each choice):
 
-1. **Starts.**  The first is the start's own joints ``x0``; the others come from a scrambled
-   Sobol design (:class:`scipy.stats.qmc.Sobol`, a fixed seed: the same starts in every
-   process) over each free joint's range — a revolute joint's ``[−π, π]``, a prismatic
-   joint's ``[−2, 2]`` m, each cut to its URDF limits — so every sign branch of the coupled
-   joints is covered from the first few starts on.  A map's held joints keep their values.
-   Each start is put on the level (``λ = on_manifold(c, x)``); starts outside the map's
-   domain or with a control coefficient above :data:`LARGEST_CONTROL` (a coupled joint near
-   its pole) are skipped.  The starts are tried nearest to ``z0`` first (:func:`distance`).
+1. **Starts.**  The first is the start's own joints ``x0``, then any joints the caller gives
+   (``auto``: its least-drift point), then ``x0`` with the coupled joints' signs changed
+   (every other sign branch, fewest changes first), then the Halton sequence (:func:`halton`)
+   over each free joint's range — a revolute joint's ``[−π, π]``, a prismatic joint's
+   ``±PRISMATIC_RANGE`` m, cut to its URDF limits and to enforced limits
+   (:func:`design_ranges`).  A map's held joints keep their values.  Each start is put on the
+   level (``λ = on_manifold(c, x)``); starts outside the map's domain or with a control
+   coefficient above :data:`LARGEST_CONTROL` (a coupled joint near its pole) are skipped.
+   After the first starts, the candidates come in blocks of ``SCREENED × BLOCK``: each is
+   evaluated once and the ``BLOCK`` of least task error are descended from, in that order.
 2. **Newton on the level.**  For a map with the
    :class:`~mobile_ik.maps.InvariantManifold` capability the level is parametrised by the
    free joints, so the search solves the ``r`` equations ``e(λ(x), x) = 0`` in the ``r`` free
    joints by Newton's method in a trust region (the step ``−E⁻¹ e``, ``E`` of eq. 16, no
    entry changing by more than the radius; a step is accepted when ``‖e‖`` decreases, the
    radius follows the gain ratio), never crossing a pole of the map, within enforced joint
-   limits.  Every iterate is on the level to rounding.  A start is given up after
+   limits.  Every iterate is on the level to rounding.  It runs at the integrator tolerance
+   :data:`SEARCH_TOLERANCE` down to :data:`SEARCH_ERROR`, and the root is then polished at the
+   solve's own accuracy (so every reported number is the solve's).  A start is given up after
    :data:`START_ITERATIONS` steps, when the radius collapses, or after
    :data:`HESITANT_STEPS` accepted steps in a row that decrease ``‖e‖²`` by less than
    :data:`HESITANT_SHARE` (no sign of Newton's quadratic convergence: a local minimum of
    ``‖e‖`` on the level).  For another map, ``newton`` on the full ``F(z) = (H − c, e)``
    runs from each start instead (put on the level by the map's projection where it has one).
-3. **Which solution.**  Roots found twice (joints within :data:`SAME_ROOT`) count once.  The
-   search returns the solution nearest to ``z0`` by :func:`distance`, and it stops early at
-   the first untried start that is farther from ``z0`` than the nearest solution found (a
-   Newton run mostly ends near its start, so farther starts rarely give a nearer solution),
-   or when the budget is spent: ``search_starts`` starts (default :data:`DEFAULT_STARTS`,
-   ``[solver] search_starts``) and ``4 × max_iterations`` evaluations of ``K``.
+3. **Which solution.**  Roots found twice (joints within :data:`SAME_ROOT`) count once, and a
+   root whose platform leaves an enforced state bound is refused.  The search returns the
+   solution nearest to ``z0`` by :func:`distance`.  It stops at a solution from ``x0`` itself;
+   after a solution from a given start it tries one block of the design; otherwise, once it
+   has a solution, it tries at most :data:`NEARER_STARTS` more starts nearer to ``z0`` than it
+   (a Newton run mostly ends near its start, so a farther start rarely gives a nearer solution:
+   a heuristic, not a bound), or stops when the budget is spent: ``search_starts`` starts
+   (default :data:`DEFAULT_STARTS`, ``[solver] search_starts``) and ``4 × max_iterations``
+   evaluations of ``K``.  Nothing is random: the same problem gives the same answer, bit for
+   bit, in every process.
 
 What it did is reported as a :class:`~mobile_ik.results.Search` (``Result.search``).
 """
