@@ -97,36 +97,24 @@ def random_problems(count: int, seed: int) -> list[rb.Case]:
             )
             lam_star = rb._coefficients(rng, basis, rng.uniform(-TARGET_SPEED, TARGET_SPEED), 1.0)
             z_star = np.concatenate([lam_star, _joints(rng, arm, coupled)])
-            try:
-                draft = mi.Problem.create(
-                    platform=platform,
-                    platform_options=options,
-                    q0=q0,
-                    urdf=arm,
-                    x0=x0,
-                    harmonics=harmonics,
-                    lambda0=lambda0,
-                    target=np.zeros(3),
-                    quaternion=(0.0, 0.0, 0.0, 1.0),
-                    mount=mount,
-                )
+            arguments = {
+                "platform": platform,
+                "platform_options": options,
+                "q0": q0,
+                "urdf": arm,
+                "x0": x0,
+                "harmonics": harmonics,
+                "lambda0": lambda0,
+                "mount": mount,
+            }
+            try:  # the target pose is K(z*) by the problem's own kinematics (a placeholder first)
+                draft = mi.Problem.create(**arguments, target=np.zeros(3), quaternion=(0.0, 0.0, 0.0, 1.0))
                 kin = draft.kinematics()
                 kin.evaluate(draft.z0)
                 goal = kin.evaluate(z_star)
             except (mi.ProblemError, mi.IntegrationError):
                 continue
-            problem = mi.Problem.create(
-                platform=platform,
-                platform_options=options,
-                q0=q0,
-                urdf=arm,
-                x0=x0,
-                harmonics=harmonics,
-                lambda0=lambda0,
-                target=goal.y,
-                rotation=goal.rotation,
-                mount=mount,
-            )
+            problem = mi.Problem.create(**arguments, target=goal.y, rotation=goal.rotation)
             cases.append(rb.Case(f"{platform}/{name}/{harmonics}", problem, z_star))
             break
         else:

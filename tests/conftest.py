@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import sys
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
@@ -114,3 +116,16 @@ def forbid(monkeypatch: pytest.MonkeyPatch, target: str, what: str) -> None:
         raise AssertionError(what)
 
     monkeypatch.setattr(target, refuse)
+
+
+def load_benchmark(file: str, name: str) -> ModuleType:
+    """``benchmarks/<file>`` imported by path as module ``name`` (benchmarks/ is not a package),
+    once per process."""
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / file)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses look their module up while the class is built
+    spec.loader.exec_module(module)
+    return module

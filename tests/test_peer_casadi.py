@@ -6,16 +6,14 @@ Skipped without CasADi (``pip install ".[peer]"``); CI installs ``.[test]`` only
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from .conftest import load_benchmark
+
 ca = pytest.importorskip("casadi")
 
-BENCHMARK = Path(__file__).resolve().parent.parent / "benchmarks" / "peer_casadi.py"
 SEED = 2026
 COUNT = 10  # cases 0-9 of the benchmark's default set: every platform and arm, harmonics 0 to 2
 #: K by RK4 with 300 steps against the project's adaptive integration (rtol = atol = 1e-12):
@@ -27,19 +25,7 @@ RK4_TOLERANCE = 1e-8
 FK_TOLERANCE = 1e-12
 
 
-def _load_benchmark():  # type: ignore[no-untyped-def]
-    name = "peer_casadi_benchmark"
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, BENCHMARK)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses look their module up while the class is built
-    spec.loader.exec_module(module)
-    return module
-
-
-pc = _load_benchmark()
+pc = load_benchmark("peer_casadi.py", "peer_casadi_benchmark")
 
 
 @pytest.fixture(scope="module")

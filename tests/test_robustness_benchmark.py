@@ -3,34 +3,19 @@
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import mobile_ik as mi
 
-BENCHMARK = Path(__file__).resolve().parent.parent / "benchmarks" / "robustness.py"
+from .conftest import load_benchmark
+
 SEED = 3  # six problems whose discrete solves take about 2 s together (some seeds take 30 s)
 COUNT = 6
 
 
-def _load_benchmark():  # type: ignore[no-untyped-def]
-    """The benchmark module, imported by path (benchmarks/ is not a package)."""
-    name = "robustness_benchmark"
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, BENCHMARK)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses look their module up while the class is built
-    spec.loader.exec_module(module)
-    return module
-
-
-rb = _load_benchmark()
+rb = load_benchmark("robustness.py", "robustness_benchmark")
 
 
 @pytest.fixture(scope="module")

@@ -314,32 +314,25 @@ def _descend(run: Run, settings: SolverSettings, level: _Level, start: Evaluatio
 
 def _candidates(level: _Level, count: int) -> Iterator[FloatArray]:
     """Up to ``count`` usable points on the level: ``x0``, ``x0`` with the coupled joints' signs
-    changed (every other sign branch), then the scrambled Sobol design (module docstring)."""
+    changed (every other sign branch), then the Halton design (module docstring)."""
+    joints = itertools.chain(_sign_branches(level), _designed(level, 64 * count))
+    return itertools.islice((z for z in map(level.point, joints) if level.usable(z)), count)
+
+
+def _designed(level: _Level, limit: int) -> Iterator[FloatArray]:
+    """The first ``limit`` joints of the design over :func:`design_ranges` (the held joints at
+    ``x0``'s values; the design's first point, the corner of every range, left out): a bound
+    where most points are unusable."""
     problem = level.problem
     x0, free = problem.x0, level.free
     lower, upper = design_ranges(problem, level.box)
     lower, upper = lower[free], upper[free]
-    given = 0
-    for x in _sign_branches(level):
-        z = level.point(x)
-        if level.usable(z):
-            yield z
-            given += 1
-            if given >= count:
-                return
-    drawn = 1  # the design's first point, the corner of every range, is left out
-    for _ in range(64):  # batches of the design: a bound where most points are unusable
-        batch = max(8, count - given)
+    batch = 64
+    for drawn in range(1, 1 + limit, batch):
         for point in design(drawn, batch, free.size):
             x = x0.copy()
             x[free] = lower + point * (upper - lower)
-            z = level.point(x)
-            if level.usable(z):
-                yield z
-                given += 1
-                if given >= count:
-                    return
-        drawn += batch
+            yield x
 
 
 def design(start: int, count: int, dims: int) -> FloatArray:
