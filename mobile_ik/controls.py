@@ -32,6 +32,9 @@ class FourierBasis:
     harmonics: tuple[int, ...]
     horizon: float = 1.0
     _offsets: tuple[int, ...] = field(init=False, repr=False, compare=False)
+    _frequencies: FloatArray = field(init=False, repr=False, compare=False)
+    _sine: NDArray[np.bool_] = field(init=False, repr=False, compare=False)
+    _owner: NDArray[np.intp] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         harmonics = tuple(self.harmonics)
@@ -44,6 +47,19 @@ class FourierBasis:
         object.__setattr__(self, "horizon", horizon)
         sizes = [1 + 2 * h for h in self.harmonics]
         object.__setattr__(self, "_offsets", tuple(int(o) for o in np.cumsum([0, *sizes])))
+        # per coefficient: its frequency j ω (0 for a constant) and whether it multiplies a sine
+        # (the row is where(sine, sin(j ω t), cos(j ω t)), cos(0) = 1 exactly), and its control
+        multiples: list[float] = []
+        sine: list[bool] = []
+        for h in self.harmonics:
+            multiples.append(0.0)
+            sine.append(False)
+            for j in range(1, h + 1):
+                multiples += [j, j]
+                sine += [True, False]
+        object.__setattr__(self, "_frequencies", np.array(multiples) * self.omega)
+        object.__setattr__(self, "_sine", np.array(sine, dtype=bool))
+        object.__setattr__(self, "_owner", np.repeat(np.arange(len(sizes)), sizes))
 
     @property
     def m(self) -> int:
@@ -70,14 +86,8 @@ class FourierBasis:
 
     def row(self, t: float) -> FloatArray:
         """The stacked basis values ``[P_{s_1}(t), …, P_{s_m}(t)]``, shape (s,)."""
-        out = np.empty(self.size)
-        for i, h in enumerate(self.harmonics):
-            k = self._offsets[i]
-            out[k] = 1.0
-            j = np.arange(1, h + 1)
-            out[k + 1 : k + 1 + 2 * h : 2] = np.sin(j * self.omega * t)
-            out[k + 2 : k + 2 + 2 * h : 2] = np.cos(j * self.omega * t)
-        return out
+        phase = self._frequencies * t
+        return np.where(self._sine, np.sin(phase), np.cos(phase))
 
     def matrix(self, t: float) -> FloatArray:
         """The block-diagonal ``P(t)``, shape (m, s)."""
@@ -92,5 +102,9 @@ class FourierBasis:
         """``u(t) = P(t) λ``; shape (m,) for scalar t, (len(t), m) for an array of times."""
         lam = np.asarray(lam, dtype=float)
         if np.ndim(t) == 0:
-            return self.matrix(float(t)) @ lam
-        return np.array([self.matrix(float(ti)) @ lam for ti in np.asarray(t)])
+            return self._sums(self.row(float(t)) * lam)
+        return np.array([self._sums(self.row(float(ti)) * lam) for ti in np.asarray(t)])
+
+    def _sums(self, terms: FloatArray) -> FloatArray:
+        """The sum of ``terms`` over each control's coefficients, shape (m,)."""
+        return np.bincount(self._owner, terms, minlength=self.m).astype(float)

@@ -409,7 +409,7 @@ def simulate(
 
     def rhs(time: float, q: FloatArray) -> FloatArray:
         try:
-            return platform.G(q) @ (basis.matrix(time) @ lam)
+            return platform.G(q) @ basis.controls(lam, time)
         except (ValueError, OverflowError):  # a blow-up inside a step: a plugin's math.cos(inf)
             return np.full(platform.n, np.nan)
 

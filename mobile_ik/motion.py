@@ -237,7 +237,7 @@ def path_motions(path: PathResult, samples: int = 101, *, check: bool = True) ->
 
 def _controls(basis: FourierBasis, lam: FloatArray, t: FloatArray) -> FloatArray:
     """``u(t_k) = P(t_k) λ`` at every sample, (N, m)."""
-    return np.array([basis.matrix(float(tk)) @ lam for tk in t]).reshape(t.size, basis.m)
+    return basis.controls(lam, t).reshape(t.size, basis.m)
 
 
 def _tool_poses(problem: Problem, q: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray]:
