@@ -240,8 +240,10 @@ def search(run: Run, settings: SolverSettings, extra: Sequence[FloatArray] = ())
                 path, outside = None, outside + 1
             if path is not None:
                 solutions.append((distance(problem, path[-1].z, z0), tried, path))
-                ended = "the start's own joints led to it" if index == 0 else "from a given start"
+                ended = "the start's own joints led to it"
                 refine = index > 0  # one block of nearer starts (module docstring)
+                if refine:
+                    ended = "a given start led to it, then the nearer starts of one block were tried"
                 break
         while (refine or not solutions) and tried < budget:
             block = min(BLOCK, budget - tried)
@@ -265,6 +267,8 @@ def search(run: Run, settings: SolverSettings, extra: Sequence[FloatArray] = ())
                 if run.outside(path[-1]):
                     outside += 1
                     continue
+                if not solutions:
+                    ended = "the starts of its block nearer to z0 were tried"
                 solutions.append((distance(problem, path[-1].z, z0), tried, path))
                 solutions.sort(key=lambda item: item[0])
             if refine:
