@@ -15,8 +15,7 @@ __version__ = "0.1.0"
 #: ``import mobile_ik`` and ``mobile-ik --version`` load no numerical library, and a command
 #: loads only what it uses.
 _HOMES = {
-    "ALGORITHMS": "algorithms",
-    "SolverSettings": "algorithms",
+    "ALGORITHMS": "settings",
     "solve": "algorithms",
     "Arm": "arm",
     "solve_many": "batch",
@@ -57,13 +56,14 @@ _HOMES = {
     "RegistryError": "registry",
     "Result": "results",
     "Search": "results",
-    "Status": "results",
+    "SolverSettings": "settings",
+    "Status": "settings",
     "trajectory": "results",
     "verify": "results",
 }
 
 if TYPE_CHECKING:
-    from .algorithms import ALGORITHMS, SolverSettings, solve
+    from .algorithms import solve
     from .arm import Arm
     from .batch import solve_many
     from .controls import FourierBasis
@@ -78,7 +78,8 @@ if TYPE_CHECKING:
     from .problem import Problem
     from .reach import ReachabilityMap, ReachGrid, reachability
     from .registry import RegistryError
-    from .results import Result, Search, Status, trajectory, verify
+    from .results import Result, Search, trajectory, verify
+    from .settings import ALGORITHMS, SolverSettings, Status
 
 
 def __getattr__(name: str) -> Any:

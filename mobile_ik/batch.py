@@ -46,10 +46,11 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .algorithms import SolverSettings, settings_for, solve
+from .algorithms import settings_for, solve
 from .errors import MobileIKError, ProblemError
 from .problem import Problem
 from .results import Result, verify
+from .settings import SolverSettings
 
 __all__ = [
     "BatchProgress",

@@ -8,7 +8,7 @@ this module alone turns them into file keys (``"platform.q0"``, ``"map.joints"``
 :func:`problem_tables` reads back equal, and so does a result.
 
 Limits (:data:`FILE_LIMITS`, :data:`mobile_ik.problem.LIMITS`,
-:data:`mobile_ik.algorithms.MAX_ITERATIONS`) are checked on every load, so that no file
+:data:`mobile_ik.settings.MAX_ITERATIONS`) are checked on every load, so that no file
 makes a command allocate or run without bound.
 """
 
@@ -22,7 +22,7 @@ import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,13 +31,11 @@ from ._io import atomic_writer, read_bytes
 from .arm import Arm
 from .errors import ProblemError, ResultFileError
 from .limits import MODES, Violation
+from .paths import MAX_PATH_SAMPLES, PATH_KINDS, PathResult, PathSpec
 from .problem import Problem
+from .results import Result, Search
+from .settings import MAX_ITERATIONS, MAX_STARTS, OPTIONS, SETTINGS_FIELDS, SolverSettings, Status
 from .validate import MAX_VECTOR_LENGTH
-
-if TYPE_CHECKING:
-    from .algorithms import SolverSettings
-    from .paths import PathResult, PathSpec
-    from .results import Result, Search
 
 __all__ = [
     "FILE_LIMITS",
@@ -141,7 +139,6 @@ def file_key(key: str) -> str:
     base = head.split("[", 1)[0]
     if base in _BY_ARGUMENT:
         return _BY_ARGUMENT[base] + head[len(base) :] + (sep + rest if sep else "")
-    from .algorithms import SETTINGS_FIELDS
 
     if base in SETTINGS_FIELDS:
         return f"solver.{key}"
@@ -229,7 +226,6 @@ def located(exc: ProblemError, source: str = "") -> ProblemError:
 
 def settings_from_table(table: Mapping[str, Any]) -> SolverSettings:
     """:class:`SolverSettings` from a ``[solver]`` table (keys = its fields)."""
-    from .algorithms import SETTINGS_FIELDS, SolverSettings
 
     for key, value in table.items():
         if key not in SETTINGS_FIELDS:
@@ -430,7 +426,6 @@ def result_from_dict(data: Any, *, source: str = "", folder: Path | None = None)
     Raises:
         ResultFileError: one line naming the source, the key and what is wrong.
     """
-    from .results import Result, Status
 
     where = source or "input"
     if not isinstance(data, dict) or data.get("format") not in _READABLE_FORMATS:
@@ -546,7 +541,6 @@ def _result_problem(
         problem = Problem.create(**arguments, source=where)
     except ProblemError as exc:
         raise _located(exc, "", "problem") from None
-    from .algorithms import OPTIONS, SETTINGS_FIELDS
 
     missing = [key for key in SETTINGS_FIELDS if key not in solver and key not in OPTIONS]
     if missing:  # a result says how it was solved, whole
@@ -560,8 +554,6 @@ def _result_problem(
 
 def _search(value: Any) -> Search | None:
     """A result's ``search`` entry, checked: None, or what the level search did."""
-    from .algorithms import MAX_STARTS
-    from .results import Search
 
     if value is None:
         return None
@@ -632,7 +624,6 @@ class _Reader:
         return str(value)
 
     def count(self, key: str) -> int:
-        from .algorithms import MAX_ITERATIONS
 
         value = self.get(key)
         if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_ITERATIONS:
@@ -742,7 +733,6 @@ def path_from_table(table: Any, problem: Problem, *, source: str = "") -> PathSp
     Raises:
         ProblemError: naming the source, the key (``path.radius``) and the value.
     """
-    from .paths import PATH_KINDS, PathSpec
 
     def error(reason: str, key: str, value: Any = None) -> ProblemError:
         return ProblemError(reason, key=f"path.{key}" if key else "path", value=value, source=source)
@@ -885,8 +875,6 @@ def path_result_from_dict(data: Any, *, source: str = "", folder: Path | None = 
     Raises:
         ResultFileError: one line naming the source, the key and what is wrong.
     """
-    from .paths import MAX_PATH_SAMPLES, PathResult
-    from .results import Status
 
     where = source or "input"
     if not isinstance(data, dict) or data.get("format") != PATH_FORMAT:

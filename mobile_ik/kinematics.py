@@ -16,6 +16,7 @@ from .arm import Arm
 from .controls import FourierBasis
 from .errors import MobileIKError
 from .platforms import Platform
+from .settings import DEFAULT_ATOL, DEFAULT_RTOL
 from .tasks import Task
 
 if TYPE_CHECKING:
@@ -36,11 +37,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: Default local-error tolerances of the compiled integrator.  At these values the error
-#: reported by a solve and the error re-checked by :func:`mobile_ik.verify` agree to
-#: better than 1e-11 on the paper's problems (README, "Accuracy").
-DEFAULT_RTOL = 1e-12
-DEFAULT_ATOL = 1e-12
 #: Steps one evaluation's integration may take at most (see :attr:`Kinematics.max_steps`).
 MAX_STEPS = 100_000
 

@@ -11,7 +11,9 @@ and the configuration does not come back: the gap grows lap after lap.
 Paths are described by :class:`PathSpec` (a problem file's ``[path]`` table, see
 :mod:`mobile_ik.files`), or given as a ``k × 3`` array of targets.  A path has at most
 :data:`MAX_PATH_SAMPLES` samples (``samples · laps``), so that no input makes a command run
-without bound.
+without bound.  The path result file (``mobile_ik.path/1``) is the file layer's:
+:meth:`PathResult.to_dict`, :meth:`~PathResult.to_json`, :meth:`~PathResult.save` and
+:meth:`~PathResult.load` are thin wrappers of :mod:`mobile_ik.files`, imported when called.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -29,11 +31,9 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import ProblemError
 from .motion import Motion, path_motions
 from .problem import Problem
-from .results import Result, Status
+from .results import Result
+from .settings import SolverSettings, Status
 from .validate import MAX_VECTOR_LENGTH, number, vector, whole_number
-
-if TYPE_CHECKING:
-    from .algorithms import SolverSettings
 
 __all__ = ["MAX_PATH_SAMPLES", "PATH_KINDS", "PathProgress", "PathResult", "PathSpec", "follow"]
 

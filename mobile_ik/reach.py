@@ -24,10 +24,10 @@ from numpy.typing import NDArray
 
 from .errors import ProblemError
 from .problem import Problem
+from .settings import SolverSettings
 from .validate import is_number
 
 if TYPE_CHECKING:
-    from .algorithms import SolverSettings
     from .batch import BatchProgress
 
 __all__ = ["MAX_GRID_POINTS", "REACH_FORMAT", "ReachGrid", "ReachabilityMap", "reachability"]
@@ -260,7 +260,6 @@ def reachability(
     Raises:
         ProblemError: a bad grid (key ``grid``), or what :func:`mobile_ik.solve_many` raises.
     """
-    from .algorithms import SolverSettings
     from .batch import solve_many
 
     if not isinstance(grid, ReachGrid):

@@ -1,9 +1,17 @@
-"""Results of a solve: a typed object, a self-contained JSON file, and independent re-checks."""
+"""Results of a solve: the typed value (:class:`Result`, :class:`Search`) and its independent
+re-checks (:func:`verify`, :func:`trajectory`).
+
+The result file (JSON, ``mobile_ik.result/2``) is the file layer's (:mod:`mobile_ik.files`):
+:meth:`Result.to_dict`, :meth:`~Result.to_json`, :meth:`~Result.save`,
+:meth:`~Result.from_dict` and :meth:`~Result.load` are thin wrappers of it, each importing it
+when called, so that importing this module never imports the file layer (the one upward import
+``tests/test_layers.py`` allows). :class:`~mobile_ik.settings.Status` is re-exported from
+:mod:`mobile_ik.settings`.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -13,30 +21,14 @@ from numpy.typing import NDArray
 from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate
 from .limits import Violation, sampled_extremes, violations
 from .motion import Motion, motion
+from .settings import REPEATABLE_DRIFT, SolverSettings, Status
 
 if TYPE_CHECKING:
-    from .algorithms import SolverSettings
     from .problem import Problem
 
 __all__ = ["VERIFY_TOLERANCE", "Result", "Search", "Status", "trajectory", "verify"]
 
 FloatArray = NDArray[np.float64]
-
-
-class Status(StrEnum):
-    """How a solve ended."""
-
-    CONVERGED = "converged"
-    MAX_ITERATIONS = "max_iterations"
-    SINGULAR = "singular"
-    ZERO_JOINT = "zero_joint"
-    DIVERGED = "diverged"
-    STALLED = "stalled"
-    #: the solve spent its bound on the integrator's work (:data:`mobile_ik.algorithms.WORK_BOUND`)
-    WORK_BOUND = "work_bound"
-    #: the task was reached under ``limits = "enforce"``, but a platform state leaves its bound
-    #: along the motion (the state bounds are checked, not enforced): not converged
-    STATE_BOUND = "state_bound"
 
 
 @dataclass(frozen=True)
@@ -143,8 +135,6 @@ class Result:
     @property
     def repeatable(self) -> bool:
         """Whether the returned iterate lies on the initial invariant manifold (drift ≤ 1e-9)."""
-        from .algorithms import REPEATABLE_DRIFT
-
         return bool(self.final_drift <= REPEATABLE_DRIFT)
 
     @property

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -35,18 +35,29 @@ from numpy.typing import NDArray
 
 from ..engine import SingularError
 from ..errors import ProblemError
-from ..kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Evaluation, IntegrationError
+from ..kinematics import Evaluation, IntegrationError
 from ..limits import joint_violations, violations, wrapped
 from ..maps import InvariantManifold, Projection
 from ..problem import Problem
-from ..results import Result, Status, outside_bounds
-from ..validate import number, whole_number
+from ..results import Result, outside_bounds
+from ..settings import (
+    ALGORITHMS,
+    DEFAULT_GAMMA,
+    DEFAULT_STARTS,
+    MAX_ITERATIONS,
+    MAX_STARTS,
+    OPTIONS,
+    REPEATABLE_DRIFT,
+    SETTINGS_FIELDS,
+    SolverSettings,
+    Status,
+)
 from ._run import KEPT_ITERATES, Progress, Run, StopError
 from .auto import auto
 from .auto import prepare as prepare_auto
-from .level_search import DEFAULT_STARTS, MAX_STARTS, level_search
+from .level_search import level_search
 from .level_search import prepare as prepare_level_search
-from .newton import REPEATABLE_DRIFT, newton
+from .newton import newton
 from .paper import continuous, discrete, prepare_reduced, reduced
 from .pseudoinverse import prepare as prepare_pseudoinverse
 from .pseudoinverse import pseudoinverse
@@ -58,6 +69,7 @@ __all__ = [
     "KEPT_ITERATES",
     "MAX_ITERATIONS",
     "MAX_STARTS",
+    "OPTIONS",
     "REPEATABLE_DRIFT",
     "SETTINGS_FIELDS",
     "Algorithm",
@@ -68,10 +80,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: Largest ``max_iterations`` accepted (with the kept history, memory stays bounded).
-MAX_ITERATIONS = 100_000
-#: The gain of the paper's algorithms when none is given.
-DEFAULT_GAMMA = 0.4
 #: An evaluation may take this many times the integration steps of the start (at least
 #: :data:`MIN_STEP_BOUND`); controls that need more have run away (status ``diverged``).
 #: Besides bounding the cost of a wild iterate, the bound keeps results checkable: with a
@@ -79,8 +87,6 @@ DEFAULT_GAMMA = 0.4
 #: re-integrated to errors above 1e-9.
 STEP_GROWTH = 200
 MIN_STEP_BOUND = 10_000
-#: ``[solver] projection`` values.
-PROJECTIONS = ("none", "orthogonal")
 
 
 @dataclass(frozen=True)
@@ -89,7 +95,6 @@ class Algorithm:
 
     Attributes:
         run: ``run(state, settings) -> (status, message)``.
-        options: the settings it takes beyond the common ones.
         needs: map capabilities (protocols of :mod:`mobile_ik.maps`) it requires.
         flow: a pole of the map stops it (it cannot jump over one).
         uses_map: it steps by the map (iterates must stay in the map's domain).
@@ -102,7 +107,6 @@ class Algorithm:
     """
 
     run: Callable[[Run, SolverSettings], tuple[Status, str]]
-    options: frozenset[str] = frozenset()
     needs: tuple[type, ...] = ()
     flow: bool = False
     uses_map: bool = True
@@ -111,105 +115,16 @@ class Algorithm:
 
 
 _ALGORITHMS = {
-    "auto": Algorithm(auto, frozenset({"search_starts"}), bounded=True, prepare=prepare_auto),
-    "level-search": Algorithm(
-        level_search, frozenset({"search_starts"}), bounded=True, prepare=prepare_level_search
-    ),
+    "auto": Algorithm(auto, bounded=True, prepare=prepare_auto),
+    "level-search": Algorithm(level_search, bounded=True, prepare=prepare_level_search),
     "newton": Algorithm(newton, bounded=True),
     "pseudoinverse": Algorithm(pseudoinverse, uses_map=False, bounded=True, prepare=prepare_pseudoinverse),
-    "discrete": Algorithm(discrete, frozenset({"gamma", "projection"})),
-    "continuous": Algorithm(continuous, frozenset({"gamma"}), flow=True),
-    "reduced": Algorithm(
-        reduced, frozenset({"gamma"}), (InvariantManifold,), flow=True, prepare=prepare_reduced
-    ),
+    "discrete": Algorithm(discrete),
+    "continuous": Algorithm(continuous, flow=True),
+    "reduced": Algorithm(reduced, needs=(InvariantManifold,), flow=True, prepare=prepare_reduced),
 }
-#: Names of the algorithms :func:`solve` runs (``[solver] algorithm``), the default first.
-ALGORITHMS = tuple(_ALGORITHMS)
-#: The settings that are options of some algorithms only (None where not given).
-OPTIONS = ("gamma", "projection", "search_starts")
-
-
-@dataclass(frozen=True)
-class SolverSettings:
-    """How to solve: algorithm, its options, stopping rule, integrator accuracy.
-
-    Errors name the field (``"gamma"``); a problem file's ``[solver]`` table has the same keys.
-
-    Attributes:
-        algorithm: one of :data:`ALGORITHMS`; default ``"auto"``.
-        gamma: the gain γ > 0 of the paper's algorithms (eqs. 15, 17, 19); None: their
-            default :data:`DEFAULT_GAMMA`.  Refused for the others.
-        projection: ``discrete`` only: ``"none"`` (the paper's scheme, the default) or
-            ``"orthogonal"`` (each iterate projected onto the initial invariant manifold).
-        search_starts: ``auto`` and ``level-search``: the starts the search of the start's
-            invariant level may try, a whole number in 1 … :data:`MAX_STARTS`; None: their
-            default :data:`DEFAULT_STARTS`.  Refused for the others.
-        tolerance: stop when ``|K(z) − y_d| < tolerance`` (Euclidean norm, metres).
-        max_iterations: bound on the iterations, at most :data:`MAX_ITERATIONS`; it bounds
-            the work too (evaluations of ``K`` are capped at a fixed multiple of it).
-        rtol: relative local-error tolerance of the platform integrator.
-        atol: absolute local-error tolerance of the platform integrator.
-    """
-
-    algorithm: str = "auto"
-    gamma: float | None = None
-    projection: str | None = None
-    search_starts: int | None = None
-    tolerance: float = 1e-10
-    max_iterations: int = 1000
-    rtol: float = DEFAULT_RTOL
-    atol: float = DEFAULT_ATOL
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.algorithm, str) or self.algorithm not in _ALGORITHMS:
-            raise ProblemError(
-                f"unknown algorithm; available: {', '.join(ALGORITHMS)}",
-                key="algorithm",
-                value=self.algorithm,
-            )
-        takes = _ALGORITHMS[self.algorithm].options
-        for option in OPTIONS:
-            if getattr(self, option) is not None and option not in takes:
-                users = ", ".join(name for name, a in _ALGORITHMS.items() if option in a.options)
-                raise ProblemError(
-                    f"algorithm '{self.algorithm}' takes no {option} (it is an option of {users})",
-                    key=option,
-                    value=getattr(self, option),
-                )
-        if self.gamma is not None:
-            object.__setattr__(self, "gamma", number(self.gamma, "gamma", positive=True))
-        if self.projection is not None and self.projection not in PROJECTIONS:
-            raise ProblemError(
-                f"must be one of {', '.join(PROJECTIONS)}", key="projection", value=self.projection
-            )
-        if self.search_starts is not None:
-            whole_number(self.search_starts, "search_starts", at_most=MAX_STARTS)
-        for name in ("tolerance", "rtol", "atol"):
-            object.__setattr__(self, name, number(getattr(self, name), name, positive=True))
-        whole_number(self.max_iterations, "max_iterations", at_most=MAX_ITERATIONS)
-
-    @property
-    def gain(self) -> float:
-        """γ as used: :attr:`gamma`, or :data:`DEFAULT_GAMMA`."""
-        return DEFAULT_GAMMA if self.gamma is None else self.gamma
-
-    def to_dict(self) -> dict[str, Any]:
-        """The ``[solver]`` table (options not given are left out)."""
-        return {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None}
-
-    def with_changes(self, **changes: Any) -> SolverSettings:
-        """These settings with some fields changed; a new ``algorithm`` drops the options of
-        the old one that it does not take (options given in ``changes`` are checked)."""
-        current = self.to_dict()
-        algorithm = changes.get("algorithm", self.algorithm)
-        if algorithm in _ALGORITHMS and algorithm != self.algorithm:
-            takes = _ALGORITHMS[algorithm].options
-            current = {k: v for k, v in current.items() if k not in OPTIONS or k in takes}
-        return SolverSettings(**{**current, **changes})
-
-
-#: The keys of a ``[solver]`` table.
-SETTINGS_FIELDS = tuple(f.name for f in fields(SolverSettings))
+if tuple(_ALGORITHMS) != ALGORITHMS:  # the settings' schema names these algorithms, in this order
+    raise ImportError("mobile_ik.settings.ALGORITHMS and the algorithm table disagree")
 
 
 def settings_for(problem: Problem, settings: SolverSettings | None, **overrides: Any) -> SolverSettings:

@@ -15,7 +15,8 @@ from ..kinematics import Evaluation, IntegrationError, Kinematics
 from ..limits import extreme_violations
 from ..maps import AugmentingMap, Domain
 from ..problem import Problem
-from ..results import Search, Status
+from ..results import Search
+from ..settings import Status
 
 FloatArray = NDArray[np.float64]
 

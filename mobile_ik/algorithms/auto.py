@@ -48,12 +48,13 @@ from numpy.typing import NDArray
 
 from .._lapack import LAPACK
 from ..kinematics import Evaluation
-from ..results import Search, Status
+from ..results import Search
+from ..settings import DEFAULT_STARTS, REPEATABLE_DRIFT, Status
 from ._run import Run, StopError, largest_magnitude
 from ._steps import least_drift_step
-from .level_search import DEFAULT_STARTS, distance, search
+from .level_search import distance, search
 from .level_search import prepare as prepare_level_search
-from .newton import REPEATABLE_DRIFT, newton
+from .newton import newton
 from .pseudoinverse import prepare as prepare_pseudoinverse
 from .pseudoinverse import pseudoinverse
 

@@ -52,19 +52,16 @@ from ..kinematics import Evaluation, IntegrationError, Kinematics
 from ..linalg import SingularError, solve_checked
 from ..maps import Domain, InvariantManifold, Projection
 from ..problem import Problem
-from ..results import Search, Status
+from ..results import Search
+from ..settings import DEFAULT_STARTS, REPEATABLE_DRIFT, Status
 from ._run import Run, StopError, largest_magnitude
-from .newton import REPEATABLE_DRIFT, newton
+from .newton import newton
 
 if TYPE_CHECKING:
     from . import SolverSettings
 
 FloatArray = NDArray[np.float64]
 
-#: Starts tried when ``[solver] search_starts`` is not given.
-DEFAULT_STARTS = 32
-#: The largest ``search_starts`` accepted.
-MAX_STARTS = 10_000
 #: A start whose control coefficients exceed this (in magnitude) is skipped: a coupled joint
 #: that near its pole makes the platform race (the problems' controls are of order 1–10).
 LARGEST_CONTROL = 60.0

@@ -17,7 +17,7 @@ from scipy.linalg import LinAlgError, solve
 
 from ..engine import SingularError, extended_jacobian
 from ..kinematics import Evaluation
-from ..results import Status
+from ..settings import REPEATABLE_DRIFT, Status
 from ._run import Run, largest_magnitude
 
 if TYPE_CHECKING:
@@ -25,8 +25,6 @@ if TYPE_CHECKING:
 
 FloatArray = NDArray[np.float64]
 
-#: A solution is repeatable when ``‖H(z) − H(z0)‖∞`` is at most this.
-REPEATABLE_DRIFT = 1e-9
 #: Initial trust radius (largest change of any entry of ``z`` in one step).
 _INITIAL_RADIUS = 3.0
 #: A radius below this (relative to ``1 + ‖z‖∞``): no step decreases ``‖F‖``.

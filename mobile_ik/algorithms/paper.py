@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from ..engine import SingularError, extended_jacobian, solve_checked
 from ..kinematics import Evaluation
 from ..maps import InvariantManifold, Projection
-from ..results import Status
+from ..settings import Status
 from ._run import Run, StopError
 
 if TYPE_CHECKING:

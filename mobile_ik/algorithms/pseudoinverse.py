@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from .._lapack import LAPACK
 from ..kinematics import Evaluation
-from ..results import Status
+from ..settings import Status
 from ._run import Run, largest_magnitude
 from ._steps import damped_least_squares
 
