@@ -285,26 +285,26 @@ class PathResult:
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (format ``mobile_ik.path/1``, see :mod:`mobile_ik.files`)."""
-        from .files import path_result_to_dict
+        from .files.path import path_result_to_dict
 
         return path_result_to_dict(self)
 
     def to_json(self) -> str:
         """The path result as JSON text; non-finite numbers are written as ``null``."""
-        from .files import path_result_json
+        from .files.path import path_result_json
 
         return path_result_json(self)
 
     def save(self, path: str | Path) -> None:
         """Write the JSON file whole or not at all (temporary file, then rename)."""
-        from .files import save_path_result
+        from .files.path import save_path_result
 
         save_path_result(self, path)
 
     @classmethod
     def load(cls, path: str | Path) -> PathResult:
         """Read a path result file written by :meth:`save` (every field checked)."""
-        from .files import load_path_result
+        from .files.path import load_path_result
 
         return load_path_result(path)
 

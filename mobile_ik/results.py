@@ -152,34 +152,34 @@ class Result:
         return motion(self, samples, check=check)
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict (format ``mobile_ik.result/2``, see :mod:`mobile_ik.files`)."""
-        from .files import result_to_dict
+        """A JSON-ready dict (format ``mobile_ik.result/2``, see :mod:`mobile_ik.files.result_json`)."""
+        from .files.result_json import result_to_dict
 
         return result_to_dict(self)
 
     def to_json(self) -> str:
         """The result as JSON text; non-finite numbers are written as ``null``."""
-        from .files import result_json
+        from .files.result_json import result_json
 
         return result_json(self)
 
     def save(self, path: str | Path) -> None:
         """Write the JSON file whole or not at all (temporary file, then rename)."""
-        from .files import save_result
+        from .files.result_json import save_result
 
         save_result(self, path)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, source: str = "") -> Result:
         """Rebuild a result from :meth:`to_dict` output (every field checked)."""
-        from .files import result_from_dict
+        from .files.result_json import result_from_dict
 
         return result_from_dict(data, source=source)
 
     @classmethod
     def load(cls, path: str | Path) -> Result:
         """Read a result file written by :meth:`save`."""
-        from .files import load_result
+        from .files.result_json import load_result
 
         return load_result(path)
 

@@ -1,0 +1,360 @@
+"""The problem file (TOML): its tables and keys, read and written from one schema.
+
+Core classes raise :class:`~mobile_ik.errors.ProblemError` with keys relative to
+themselves (``Problem.create`` names its arguments: ``"q0"``, ``"map_options.joints"``);
+this module alone turns them into file keys (``"platform.q0"``, ``"map.joints"``), through
+:data:`SCHEMA`, which drives both reading (:func:`problem_from_tables`) and writing
+(:func:`problem_tables`).  Loading is the exact inverse of dumping: a problem written by
+:func:`problem_tables` reads back equal.  A result file carries its problem as these tables
+and the URDF text (:func:`problem_json`, :func:`result_problem`).
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .._io import read_bytes
+from ..arm import Arm
+from ..errors import ProblemError
+from ..problem import Problem
+from ..settings import OPTIONS, SETTINGS_FIELDS, SolverSettings
+from ._common import FILE_LIMITS, unknown_key
+
+__all__ = [
+    "SCHEMA",
+    "Entry",
+    "file_key",
+    "load_problem",
+    "located",
+    "problem_from_tables",
+    "problem_json",
+    "problem_tables",
+    "read_toml",
+    "result_problem",
+    "settings_from_table",
+]
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One key of a problem file.
+
+    Attributes:
+        table: the table (``"arm"``).
+        key: the key in it (``"x0"``).
+        argument: the :meth:`Problem.create` argument it feeds (``"x0"``).
+        dump: the value written for a problem.
+        required: whether a problem file must give it.
+        kind: ``"string"`` for keys that must be strings (checked before building).
+    """
+
+    table: str
+    key: str
+    argument: str
+    dump: Callable[[Problem], Any]
+    required: bool = False
+    kind: str = ""
+
+
+def _rotation(problem: Problem) -> list[list[float]] | None:
+    """A pose task's orientation as written: its rotation matrix (any given form converts to it)."""
+    return None if problem.orientation is None else problem.orientation.tolist()
+
+
+#: The problem file's tables and keys (the ``[solver]`` table is the settings' fields).
+SCHEMA: tuple[Entry, ...] = (
+    Entry("platform", "name", "platform", lambda p: p.platform.name, required=True, kind="string"),
+    Entry("platform", "q0", "q0", lambda p: p.q0.tolist(), required=True),
+    Entry("arm", "urdf", "urdf", lambda p: str(p.arm.path.resolve()), required=True, kind="string"),
+    Entry("arm", "tip", "tip", lambda p: p.arm.tip, kind="string"),
+    Entry("arm", "x0", "x0", lambda p: p.x0.tolist(), required=True),
+    Entry("arm", "mount", "mount", lambda p: p.mount.tolist()),
+    Entry("arm", "mount_rpy", "mount_rpy", lambda p: p.mount_rpy.tolist() if p.mount_rpy.any() else None),
+    Entry("arm", "lock", "lock", lambda p: dict(p.arm.lock) or None),
+    Entry("arm", "limits", "limits", lambda p: p.limits, kind="string"),
+    Entry("arm", "package_dirs", "package_dirs", lambda p: [str(d) for d in p.arm.package_dirs] or None),
+    Entry("controls", "horizon", "horizon", lambda p: p.basis.horizon),
+    Entry("controls", "harmonics", "harmonics", lambda p: list(p.basis.harmonics), required=True),
+    Entry("controls", "lambda0", "lambda0", lambda p: p.lambda0.tolist(), required=True),
+    Entry("task", "target", "target", lambda p: p.target.tolist(), required=True),
+    Entry("task", "quaternion", "quaternion", lambda p: None),
+    Entry("task", "rpy", "rpy", lambda p: None),
+    Entry("task", "rotation", "rotation", _rotation),
+    Entry("map", "name", "map", lambda p: (p.map_spec or {}).get("name")),
+)
+
+
+#: Tables whose other keys are a plugin's options, and the argument that takes them.
+_OPEN_TABLES = {"platform": "platform_options", "map": "map_options"}
+
+
+_TABLES = ("platform", "arm", "controls", "task", "map", "solver", "path")
+
+
+_REQUIRED_TABLES = tuple(dict.fromkeys(entry.table for entry in SCHEMA if entry.required))
+
+
+_BY_ARGUMENT = {entry.argument: f"{entry.table}.{entry.key}" for entry in SCHEMA}
+
+
+def file_key(key: str) -> str:
+    """The file key of a :meth:`Problem.create` or settings error key."""
+    head, sep, rest = key.partition(".")
+    if head in ("platform_options", "map_options"):
+        return f"{head.removesuffix('_options')}.{rest}"
+    base = head.split("[", 1)[0]
+    if base in _BY_ARGUMENT:
+        return _BY_ARGUMENT[base] + head[len(base) :] + (sep + rest if sep else "")
+
+    if base in SETTINGS_FIELDS:
+        return f"solver.{key}"
+    return key
+
+
+def _located(exc: ProblemError, source: str, prefix: str = "") -> ProblemError:
+    key = file_key(exc.key) if exc.key else ""
+    key = f"{prefix}.{key}" if prefix and key else (key or prefix)
+    return exc.with_key(key).located(source)
+
+
+def problem_from_tables(
+    data: Mapping[str, Any], *, base: Path | None, source: str, urdf_text: str | None = None
+) -> tuple[Problem, SolverSettings]:
+    """Build a problem and settings from the tables of a problem file.
+
+    A ``[path]`` table is ignored here (:func:`load_path_problem` reads it).
+
+    Args:
+        data: the tables.
+        base: the folder relative URDF paths resolve against (None: paths are absolute).
+        source: the file name, for messages.
+        urdf_text: the URDF itself (a result carries it); otherwise the file is read.
+
+    Raises:
+        ProblemError: naming the source, the file key and the value.
+    """
+
+    if isinstance(data, Mapping) and "path" in data:  # read by load_path_problem alone
+        data = {table: content for table, content in data.items() if table != "path"}
+    try:  # its keys are the file's already
+        arguments = _arguments(data, base)
+    except ProblemError as exc:
+        raise exc.located(source) from None
+    try:
+        if urdf_text is not None:
+            arguments["urdf"] = _arm(arguments, urdf_text)
+        problem = Problem.create(**arguments, source=source)
+    except ProblemError as exc:
+        raise _located(exc, source) from None
+    try:
+        settings = settings_from_table(data.get("solver", {}))
+    except ProblemError as exc:
+        raise exc.with_key(f"solver.{exc.key}").located(source) from None
+    return problem, settings
+
+
+def _arm(arguments: dict[str, Any], text: str, mesh_dirs: list[Path] | None = None) -> Arm:
+    """The arm of a problem's arguments from the URDF text it carries (its arm keys taken out)."""
+    return Arm(
+        arguments["urdf"],
+        arguments.pop("tip", "tool"),
+        text=text,
+        lock=arguments.pop("lock", None),
+        package_dirs=arguments.pop("package_dirs", ()),
+        mesh_dirs=mesh_dirs,
+    )
+
+
+def _below(folder: Path | None, dirs: list[Path]) -> list[Path]:
+    """The folders of ``dirs`` (a relative one taken from ``folder``) that lie below ``folder``:
+    those a result file's meshes may be read from (none without a folder)."""
+    if folder is None:
+        return []
+    out = []
+    for name in dirs:
+        try:
+            root = folder.resolve()
+            real = (root / name).resolve()
+        except (OSError, RuntimeError):  # a loop of symbolic links
+            continue
+        if real.is_relative_to(root):
+            out.append(real)
+    return out
+
+
+def located(exc: ProblemError, source: str = "") -> ProblemError:
+    """A core error (keys relative to :meth:`Problem.create`'s arguments) in file terms."""
+    return _located(exc, source or exc.source)
+
+
+def settings_from_table(table: Mapping[str, Any]) -> SolverSettings:
+    """:class:`SolverSettings` from a ``[solver]`` table (keys = its fields)."""
+
+    for key, value in table.items():
+        if key not in SETTINGS_FIELDS:
+            error = unknown_key(str(key), sorted(SETTINGS_FIELDS), "[solver]")
+            raise ProblemError(error.reason, key=key, value=value)
+    return SolverSettings(**dict(table))
+
+
+def _arguments(data: Mapping[str, Any], base: Path | None) -> dict[str, Any]:
+    """The :meth:`Problem.create` arguments of a problem file's tables (shapes checked).
+
+    Raises:
+        ProblemError: keyed as in the file (``"arm.urdf"``), not by argument.
+    """
+    if not isinstance(data, Mapping):
+        raise ProblemError("must be a table of tables", value=type(data).__name__)
+    for table, content in data.items():
+        if table not in _TABLES:
+            close = difflib.get_close_matches(str(table), _TABLES, n=1)
+            hint = f" (did you mean [{close[0]}]?)" if close else ""
+            raise ProblemError(f"unknown table{hint}; tables: {', '.join(_TABLES)}", key=str(table))
+        if not isinstance(content, Mapping):
+            raise ProblemError(f"must be a table ([{table}]), not a single value", key=table, value=content)
+    if not data:
+        raise ProblemError(f"no tables; a problem file needs [{'], ['.join(_REQUIRED_TABLES)}]")
+    known = {(e.table, e.key) for e in SCHEMA}
+    arguments: dict[str, Any] = {}
+    for table, content in data.items():  # unknown keys first: a typo is also a missing key
+        extra = {k: v for k, v in content.items() if (table, k) not in known}
+        if table in _OPEN_TABLES:
+            arguments[_OPEN_TABLES[table]] = extra
+        elif table != "solver" and extra:
+            key, value = next(iter(extra.items()))
+            takes = [e.key for e in SCHEMA if e.table == table]
+            close = difflib.get_close_matches(str(key), takes, n=1)
+            missing = f" '{table}.{close[0]}' is missing" if close and close[0] not in content else ""
+            hint = f" (did you mean '{close[0]}'?{missing})" if close else ""
+            reason = f"unknown key{hint}; [{table}] takes {', '.join(takes)}"
+            raise ProblemError(reason, key=f"{table}.{key}", value=value)
+    for entry in SCHEMA:
+        where = f"{entry.table}.{entry.key}"
+        found = data.get(entry.table)
+        if found is None or entry.key not in found:
+            if entry.required:
+                reason = f"missing table [{entry.table}]" if found is None else "missing key"
+                raise ProblemError(reason, key=where)
+            continue
+        value = found[entry.key]
+        if entry.kind == "string" and not isinstance(value, str):
+            raise ProblemError("must be a string", key=where, value=value)
+        arguments[entry.argument] = value
+    urdf = Path(arguments["urdf"])
+    if base is not None and not urdf.is_absolute():
+        urdf = base / urdf
+    arguments["urdf"] = urdf
+    if "package_dirs" in arguments:  # relative folders resolve like the URDF
+        dirs = arguments["package_dirs"]
+        if isinstance(dirs, (str, bytes)) or not isinstance(dirs, list) or len(dirs) > 100:
+            raise ProblemError("must be a list of folder names", key="arm.package_dirs", value=dirs)
+        for i, folder in enumerate(dirs):
+            if not isinstance(folder, str) or not folder:
+                raise ProblemError("must be a folder name", key=f"arm.package_dirs[{i}]", value=folder)
+        arguments["package_dirs"] = [
+            base / folder if base is not None and not Path(folder).is_absolute() else Path(folder)
+            for folder in dirs
+        ]
+    return arguments
+
+
+def problem_tables(problem: Problem) -> dict[str, Any]:
+    """The problem as the tables of a problem file (URDF path absolute); the inverse of
+    :func:`problem_from_tables`.  A map without a spec gives no ``[map]`` table."""
+    tables: dict[str, dict[str, Any]] = {}
+    for entry in SCHEMA:
+        value = entry.dump(problem)
+        if value is not None:
+            tables.setdefault(entry.table, {})[entry.key] = value
+    tables["platform"].update(problem.platform.values)
+    spec = problem.map_spec
+    if spec is not None:
+        tables["map"].update({k: v for k, v in spec.items() if k != "name"})
+    return tables
+
+
+def load_problem(path: str | Path) -> tuple[Problem, SolverSettings]:
+    """Read a TOML problem file (format in the README); a ``[path]`` table is ignored.
+
+    Raises:
+        ProblemError: naming the file, the key and the value at fault.
+    """
+    path = Path(path)
+    return problem_from_tables(read_toml(path), base=path.resolve().parent, source=str(path))
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """The tables of a TOML problem file, read within :data:`FILE_LIMITS`."""
+    source = str(path)
+
+    def error(reason: str) -> ProblemError:
+        return ProblemError(reason, source=source)
+
+    raw = read_bytes(path, FILE_LIMITS["problem_bytes"], error)
+    try:
+        return tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise error(f"not UTF-8 text (byte {exc.start})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"not valid TOML: {exc}") from None
+    except RecursionError:
+        raise error("not a problem file: nested too deeply") from None
+    except ValueError:  # an integer of more than sys.get_int_max_str_digits() digits
+        raise error("not a problem file: a number with thousands of digits") from None
+
+
+def problem_json(problem: Problem) -> dict[str, Any]:
+    """The problem's tables as a result file holds them (with the URDF text)."""
+    tables = problem_tables(problem)
+    if problem.map_spec is None:
+        tables["map"] = None
+    tables["urdf_text"] = problem.arm.text
+    return tables
+
+
+def result_problem(
+    data: Mapping[str, Any], where: str, folder: Path | None
+) -> tuple[Problem, SolverSettings]:
+    tables = data.get("problem")
+    if not isinstance(tables, dict):
+        raise ProblemError("must be the problem's tables", key="problem")
+    tables = dict(tables)
+    text = tables.pop("urdf_text", None)
+    if not isinstance(text, str):
+        raise ProblemError("must be the URDF text", key="problem.urdf_text")
+    if "path" in tables:  # a result holds one problem, not the path it may have been a sample of
+        raise ProblemError("unknown table in a result's problem", key="problem.path")
+    if tables.get("map") in (None, {}):  # a map that declared no spec
+        tables.pop("map", None)
+        no_map = True
+    else:
+        no_map = False
+    solver = data.get("solver")
+    if not isinstance(solver, dict):
+        raise ProblemError("must be the solver table", key="solver")
+    try:  # its keys are the file's already
+        arguments = _arguments(tables, None)
+    except ProblemError as exc:
+        raise exc.located("", "problem") from None
+    try:
+        if no_map:
+            arguments["map"] = None
+        mesh_dirs = _below(folder, arguments.get("package_dirs", []))
+        arguments["urdf"] = _arm(arguments, text, mesh_dirs)
+        problem = Problem.create(**arguments, source=where)
+    except ProblemError as exc:
+        raise _located(exc, "", "problem") from None
+
+    missing = [key for key in SETTINGS_FIELDS if key not in solver and key not in OPTIONS]
+    if missing:  # a result says how it was solved, whole
+        raise ProblemError("missing key", key=f"solver.{missing[0]}")
+    try:
+        settings = settings_from_table(solver)
+    except ProblemError as exc:
+        raise exc.with_key(f"solver.{exc.key}") from None
+    return problem, settings
