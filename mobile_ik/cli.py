@@ -432,13 +432,11 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 def _cmd_batch(args: argparse.Namespace) -> int:
     """``batch``: one result per input, in input order, as JSON Lines (each ``solve --json``'s
-    object) or, for ``--out *.parquet``, one Parquet table (:func:`mobile_ik.batch.write_parquet`)."""
-    import json
-
+    object) or, for ``--out *.parquet``, one Parquet table (:func:`mobile_ik.files.rows.write_parquet`)."""
     from . import load_problem, solve_many
     from ._io import atomic_writer
-    from .batch import read_rows, write_parquet
     from .files import located
+    from .files.rows import jsonl_text, read_rows, write_parquet
 
     _check_workers(args.workers)
     parquet = bool(args.out) and Path(args.out).suffix.lower() == ".parquet"
@@ -478,7 +476,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         if parquet:
             write_parquet(records, args.out)
         else:
-            text = "".join(json.dumps(record, allow_nan=False) + "\n" for record in records)
+            text = jsonl_text(records)
             if args.out:
                 with atomic_writer(args.out) as fh:
                     fh.write(text.encode())

@@ -121,19 +121,19 @@ def test_the_workers_stay_up_for_the_next_call_and_shut_down_on_request(
 ) -> None:
     batch.shutdown_workers()
     monkeypatch.setenv(PIDS, str(tmp_path))
-    monkeypatch.setattr(batch, "_chunk_hook", record_pid)
+    monkeypatch.setattr(batch.local, "_chunk_hook", record_pid)
     assert_same_bits(mi.solve_many(fig2_auto, targets(12), workers=2), serial12)
-    kept = batch._kept
+    kept = batch.local._kept
     assert kept is not None
     # another problem (another base) on the same processes: its own bits, not the last batch's
     unicycle, _ = mi.load_problem(EXAMPLES / "unicycle_rtr.toml")
     rows = unicycle.target + np.random.default_rng(4).uniform(-0.05, 0.05, size=(6, 3))
     assert_same_bits(mi.solve_many(unicycle, rows, workers=2), mi.solve_many(unicycle, rows, workers=1))
-    assert batch._kept is kept
+    assert batch.local._kept is kept
     pids = {int(p.name) for p in tmp_path.iterdir()}
     assert 1 <= len(pids) <= 2  # no process was started for the second call
     batch.shutdown_workers()
-    assert batch._kept is None
+    assert batch.local._kept is None
     for pid in pids:  # the processes have exited
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)
@@ -144,7 +144,7 @@ def test_a_killed_worker_is_reported_and_its_chunk_retried(
 ) -> None:
     monkeypatch.setenv(MARKER, str(tmp_path / "killed"))
     batch.shutdown_workers()  # workers started from now on see the marker's variable
-    monkeypatch.setattr(batch, "_chunk_hook", kill_once)
+    monkeypatch.setattr(batch.local, "_chunk_hook", kill_once)
     with pytest.warns(batch.WorkerLostWarning, match=rf"died while solving inputs .*{KILLED_INPUT}"):
         results = mi.solve_many(fig2_auto, targets(6), workers=2)
     assert (tmp_path / "killed").exists()  # the worker did die
@@ -154,7 +154,7 @@ def test_a_killed_worker_is_reported_and_its_chunk_retried(
 def test_a_chunk_that_kills_twice_names_its_inputs_and_keeps_the_rest(
     fig2_auto: mi.Problem, serial12: list[mi.Result], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(batch, "_chunk_hook", kill_always)
+    monkeypatch.setattr(batch.local, "_chunk_hook", kill_always)
     with pytest.warns(batch.WorkerLostWarning), pytest.raises(batch.WorkerLostError) as caught:
         mi.solve_many(fig2_auto, targets(6), workers=2)
     error = caught.value

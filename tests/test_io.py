@@ -23,6 +23,7 @@ import pytest
 import mobile_ik as mi
 from mobile_ik import _io, batch, files
 from mobile_ik.cli import main
+from mobile_ik.files import rows
 
 from .conftest import EXAMPLES, paper_tables, toml_text
 from .test_files import refused, write
@@ -188,7 +189,7 @@ def test_a_result_larger_than_a_result_file_may_be_is_not_written(
 def test_a_csv_is_refused_at_its_row_limit_while_it_is_parsed(
     tmp_path: Path, capsys: Any, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(batch, "MAX_ROWS", 10)
+    monkeypatch.setattr(rows, "MAX_ROWS", 10)
     many = tmp_path / "t.csv"
     many.write_text("x,y,z\n" + "0,0,1\n" * 11 + "a,b\n")  # the bad last row is never reached
     line = refused(capsys, "batch", str(FIG2), "--targets", str(many), "--workers", "1")

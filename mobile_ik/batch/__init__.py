@@ -1,0 +1,70 @@
+"""Many solves at once: one problem with many targets or start states, or a list of problems.
+
+:func:`solve_many` runs the solves serially in this process, on a pool of local worker
+processes, or on a Dask cluster, and returns the results in input order, equal bit for
+bit to the serial ones (same iterates, same iterations).
+
+Work is shipped in chunks of inputs.  Problems are not sent whole with every input: the
+problems of a batch share a few *bases* (platform, arm, controls, mount, task orientation
+and map: :meth:`Problem.structure`), pickled once per batch and unpickled once per worker
+(a local worker at its first chunk of the batch, a Dask broadcast); an input is then only
+its arrays ``q0``, ``x0``, ``lambda0`` and ``target``.
+
+The local worker processes stay up after a call, for the next one with as many workers
+(:data:`POOL_IDLE_SECONDS` unused; :func:`shutdown_workers` stops them at once): starting
+them, with Python, Pinocchio and the compiled kernels, costs about a second.  A local
+worker process that dies mid-batch (killed, out of memory, a crash in compiled code)
+breaks the pool.  The chunks it had finished are kept; the chunks it was solving are
+reported by a :class:`WorkerLostWarning` and retried once, each alone in a fresh
+one-process pool, and the chunks that had not started are resubmitted.  A chunk that
+kills its worker again raises :class:`WorkerLostError`, which names its inputs and
+carries every other result.  On Dask the scheduler first reschedules the tasks of a lost
+worker itself; a chunk that still fails (``KilledWorker``) is warned about, resubmitted
+once, and then raises :class:`WorkerLostError` the same way.
+
+The package follows these seams: :mod:`.api` (what is solved: :func:`solve_many`'s inputs),
+``_work`` (a chunk and its items, shared), :mod:`.local` (the local pool) and
+:mod:`.cluster` (Dask).  The batch files — the targets and starts ``mobile-ik batch`` reads, the
+JSON lines and Parquet it writes — are the file layer's (:mod:`mobile_ik.files.rows`);
+``read_rows``, ``flat_record``, ``write_parquet``, ``MAX_ROWS`` and ``MAX_ROWS_BYTES`` still
+resolve here, on first use (a module ``__getattr__``: the file layer sits above this one).
+This module only re-exports.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from ._work import CHUNKS_PER_WORKER, MAX_CHUNK, BatchProgress, WorkerLostError, WorkerLostWarning
+from .api import solve_many
+from .cluster import CONNECT_TIMEOUT, MAX_DASK_CHUNK
+from .local import POOL_IDLE_SECONDS, shutdown_workers
+
+__all__ = [
+    "CHUNKS_PER_WORKER",
+    "CONNECT_TIMEOUT",
+    "MAX_CHUNK",
+    "MAX_DASK_CHUNK",
+    "MAX_ROWS",
+    "MAX_ROWS_BYTES",
+    "POOL_IDLE_SECONDS",
+    "BatchProgress",
+    "WorkerLostError",
+    "WorkerLostWarning",
+    "flat_record",
+    "read_rows",
+    "shutdown_workers",
+    "solve_many",
+    "write_parquet",
+]
+
+#: Names of the batch files that moved up to the file layer, resolved on first use.
+_ROWS = ("MAX_ROWS", "MAX_ROWS_BYTES", "flat_record", "read_rows", "write_parquet")
+
+
+def __getattr__(name: str) -> Any:
+    """A name of :data:`_ROWS`, from :mod:`mobile_ik.files.rows` (PEP 562)."""
+    if name not in _ROWS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module("mobile_ik.files.rows"), name)

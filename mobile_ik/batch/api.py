@@ -1,0 +1,154 @@
+"""What a batch solves: :func:`solve_many`'s inputs checked and expanded (one problem with many
+targets or starts, or a list of problems), run serially here, on local workers
+(:mod:`.local`) or on a Dask cluster (:mod:`.cluster`), the results in input order."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..algorithms import settings_for, solve
+from ..errors import ProblemError
+from ..problem import Problem
+from ..results import Result, verify
+from ..settings import SolverSettings
+from ._work import BatchProgress, WorkerLostError, _items, _structure
+from .cluster import _run_dask
+from .local import _run_local
+
+FloatArray = NDArray[np.float64]
+
+
+def solve_many(
+    problem: Problem | Sequence[Problem],
+    targets: ArrayLike | None = None,
+    starts: ArrayLike | None = None,
+    settings: SolverSettings | None = None,
+    *,
+    workers: int | None = None,
+    scheduler: Any = None,
+    progress: BatchProgress | None = None,
+    check: bool = False,
+) -> list[Result]:
+    """Solve many problems; the results in input order, equal bit for bit to serial solves.
+
+    Args:
+        problem: one problem, or a list of problems (then no ``targets`` nor ``starts``).
+        targets: tool targets ``y_d``, shape (k, 3), metres; default: the problem's.
+        starts: initial platform states ``q0``, shape (k, n); default: the problem's.  With
+            both, the same number of rows, or one of them a single row (used for every input).
+        settings: solver settings for every solve (default :class:`SolverSettings`).
+        workers: local worker processes; None: ``os.cpu_count()``; 1: serial, in this process.
+        scheduler: a Dask scheduler address (``"tcp://host:port"``) or a
+            ``dask.distributed.Client``: run the chunks on that cluster (``workers`` is
+            then ignored).  Dask is imported only then.
+        progress: called as ``progress(done, total)`` after each chunk.
+        check: re-check each result by :func:`mobile_ik.verify` where it was solved.
+
+    Returns:
+        One :class:`Result` per input, in input order.
+
+    Raises:
+        ProblemError: a bad ``targets`` or ``starts`` row (key ``targets[i]``,
+            ``starts[i]``), bad ``workers``, or what :func:`mobile_ik.solve` raises.
+        WorkerLostError: a chunk killed its worker process twice (see the module docstring).
+        MobileIKError: the Dask scheduler cannot be reached.
+    """
+    problems = _inputs(problem, targets, starts)
+    settings = settings or SolverSettings()
+    for base in {_structure(p): p for p in problems}.values():
+        settings_for(base, settings)  # refused here, not in every worker
+    count = workers if workers is not None else (os.cpu_count() or 1)
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ProblemError("must be a whole number ≥ 1", key="workers", value=workers)
+    if scheduler is None and (count == 1 or len(problems) <= 1):
+        return _serial(problems, settings, check, progress)
+    bases, items = _items(problems)
+    if scheduler is not None:
+        payloads, lost = _run_dask(scheduler, bases, items, settings, check, progress)
+    else:
+        payloads, lost = _run_local(count, bases, items, settings, check, progress)
+    results = [
+        None if payload is None else Result(**payload, problem=p, settings=settings)
+        for payload, p in zip(payloads, problems)
+    ]
+    if lost:
+        raise WorkerLostError(lost, results)
+    return results  # type: ignore[return-value]
+
+
+def _inputs(problem: Problem | Sequence[Problem], targets: Any, starts: Any) -> list[Problem]:
+    """The problem of every input, each validated (errors name ``targets[i]``, ``starts[i]``)."""
+    if not isinstance(problem, Problem):
+        problems = list(problem)
+        if targets is not None or starts is not None:
+            raise ProblemError("targets and starts go with one problem, not a list", key="targets")
+        for i, p in enumerate(problems):
+            if not isinstance(p, Problem):
+                raise ProblemError("must be a Problem", key=f"problem[{i}]", value=type(p).__name__)
+        return problems
+    rows = {
+        "targets": _rows(targets, "targets", 3),
+        "starts": _rows(starts, "starts", problem.platform.n),
+    }
+    sizes = {name: 0 if r is None else len(r) for name, r in rows.items()}
+    counts = {n for n in sizes.values() if n > 1}
+    if len(counts) > 1:
+        raise ProblemError(
+            f"{sizes['starts']} starts for {sizes['targets']} targets; give as many, or a single one",
+            key="starts",
+        )
+    total = counts.pop() if counts else 1
+    out = []
+    for i in range(total):
+        changes = {}
+        for name, arg in (("targets", "target"), ("starts", "q0")):
+            given = rows[name]
+            if given is not None:
+                changes[arg] = given[0 if len(given) == 1 else i]
+        try:
+            out.append(problem.replace(**changes))
+        except ProblemError as exc:
+            head, bracket, entry = exc.key.partition("[")  # "target" or "target[0]"
+            name = "targets" if head == "target" else "starts" if head == "q0" else ""
+            if not name:
+                raise
+            raise exc.with_key(f"{name}[{i if sizes[name] > 1 else 0}]{bracket}{entry}") from None
+    return out
+
+
+def _rows(value: Any, key: str, width: int) -> FloatArray | None:
+    """``value`` as a (k, width) float array, k ≥ 1 (a single row may be 1-D)."""
+    if value is None:
+        return None
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ProblemError("must be an array of numbers", key=key) from None
+    if arr.ndim == 1 and arr.size == width:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != width:
+        raise ProblemError(f"must have shape (k, {width})", key=key, value=list(arr.shape))
+    if arr.shape[0] == 0:
+        raise ProblemError("has no rows", key=key)
+    bad = np.argwhere(~np.isfinite(arr))
+    if bad.size:
+        i, j = (int(v) for v in bad[0])
+        raise ProblemError("must be finite numbers", key=f"{key}[{i}][{j}]", value=float(arr[i, j]))
+    return arr
+
+
+def _serial(
+    problems: list[Problem], settings: SolverSettings, check: bool, progress: BatchProgress | None
+) -> list[Result]:
+    out = []
+    for done, p in enumerate(problems, 1):
+        result = solve(p, settings)
+        out.append(verify(result) if check else result)
+        if progress is not None:
+            progress(done, len(problems))
+    return out
