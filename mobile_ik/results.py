@@ -11,6 +11,7 @@ when called, so that importing this module never imports the file layer (the one
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -18,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import ResultFileError
 from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate
 from .limits import Violation, sampled_extremes, violations
 from .motion import Motion, motion
@@ -26,7 +28,7 @@ from .settings import REPEATABLE_DRIFT, SolverSettings, Status
 if TYPE_CHECKING:
     from .problem import Problem
 
-__all__ = ["VERIFY_TOLERANCE", "Result", "Search", "Status", "trajectory", "verify"]
+__all__ = ["VERIFY_TOLERANCE", "Result", "Search", "Status", "trajectory", "verification_agrees", "verify"]
 
 FloatArray = NDArray[np.float64]
 
@@ -267,3 +269,30 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
         verified_orientation_error=orientation,
         limits=limits,
     )
+
+
+def verification_agrees(result: Result) -> bool:
+    """Whether an independent re-integration confirms a result (``mobile-ik verify``).
+
+    With ``tol`` the solver tolerance the result was solved to, ``reported`` its error and
+    ``verified`` the error re-integrated by :func:`verify` (SciPy DOP853):
+
+    * a result that claims convergence agrees when ``verified ≤ 10 · tol``;
+    * any other result agrees when ``|verified − reported| ≤ max(1e-9, 1e-6 · reported)``
+      (it reports its error truthfully, whatever its status).
+
+    A missing or non-finite ``verified`` never agrees.
+
+    Raises:
+        ResultFileError: the result's solver settings carry no usable ``tolerance``.
+    """
+    verified = result.verified_error
+    if verified is None or not math.isfinite(verified):
+        return False
+    if not result.converged:
+        reported = float(result.error)
+        return math.isfinite(reported) and abs(verified - reported) <= max(1e-9, 1e-6 * abs(reported))
+    tolerance = getattr(result.settings, "tolerance", None)
+    if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float)) or not tolerance > 0:
+        raise ResultFileError(f"the result's solver settings have no valid tolerance ({tolerance!r})")
+    return verified <= 10 * float(tolerance)

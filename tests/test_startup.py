@@ -200,7 +200,7 @@ def test_one_shot_commands_pause_the_collector_and_the_others_raise_its_threshol
         return run
 
     for name in ("list", "batch", "solve"):
-        monkeypatch.setattr(cli, f"_cmd_{name}", recorder(name))
+        monkeypatch.setattr(cli.commands, f"_cmd_{name}", recorder(name))
     before = (gc.isenabled(), gc.get_threshold())
     assert main(["list"]) == 0
     assert main(["solve", "p.toml"]) == 0

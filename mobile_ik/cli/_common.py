@@ -1,0 +1,66 @@
+"""What the commands and the entry point share: the exit statuses, the optional extras, the
+lines on stdout that stop quietly when the reader has gone, and the check of an output path."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from ..errors import MobileIKError, printable
+
+EXIT_OK = 0
+
+
+EXIT_NOT_CONVERGED = 1
+
+
+EXIT_USAGE = 2
+
+
+EXIT_INTERNAL = 3
+
+
+EXIT_BROKEN_PIPE = 141
+
+
+#: Optional extras: top-level module → extra of the ``mobile-ik`` distribution.
+EXTRAS = {"matplotlib": "viz", "dask": "cluster", "distributed": "cluster", "pyarrow": "parquet"}
+
+
+def _say(text: str = "") -> None:
+    """Print a line on stdout; if the reader has gone (``| head``), drop this and the rest."""
+    try:
+        print(text, flush=True)
+    except BrokenPipeError:
+        _drop_stdout()
+
+
+def _drop_stdout() -> None:
+    """Point stdout at the null device, so later writes and the final flush succeed."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):  # no descriptor behind sys.stdout: replace the object
+        sys.stdout = open(os.devnull, "w")  # until the process ends
+
+
+def _check_output(path: str, what: str) -> Path:
+    """``path`` as a Path if a file can be written there; otherwise a one-line error."""
+    from .._io import check_target
+
+    out = Path(path)
+    shown = printable(path)
+    if out.is_dir():
+        raise MobileIKError(f"{shown}: cannot write the {what}: it is a folder")
+    try:  # a FIFO, a device node, a socket or a symbolic link is not replaced
+        check_target(out)
+    except OSError as exc:
+        raise MobileIKError(f"{shown}: cannot write the {what}: {exc.strerror}") from None
+    folder = out.parent
+    if not folder.is_dir():
+        raise MobileIKError(f"{shown}: cannot write the {what}: folder '{printable(folder)}' does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise MobileIKError(f"{shown}: cannot write the {what}: folder '{printable(folder)}' is not writable")
+    return out

@@ -1,0 +1,335 @@
+"""The commands of ``mobile-ik``: one ``_cmd_NAME(args) -> exit status`` each, importing what
+they use when they run (``mobile-ik --version`` loads no numerical library)."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ..errors import MobileIKError, ProblemError, printable
+from ._common import EXIT_NOT_CONVERGED, EXIT_OK, _check_output, _say
+from .reports import ProgressLine, _batch_summary, _path_summary, _reach_summary, _summary
+
+if TYPE_CHECKING:
+    from ..paths import PathResult
+    from ..results import Result
+
+
+def _cmd_solve(args: argparse.Namespace) -> int:
+    if args.view:  # the viewer must stop on the first Ctrl-C, even one during the start-up
+        with _signals_as_flag() as stopping:
+            return _solve(args, stopping)
+    return _solve(args, None)
+
+
+def _solve(args: argparse.Namespace, stopping: list[int] | None) -> int:
+    from .. import load_problem, solve, verify  # the public API, wherever it is defined
+    from ..files import located
+
+    problem, settings = load_problem(args.file)
+    for path, what in ((args.out, "result"), (args.html, "page")):
+        if path:  # refused before solving, not after
+            _check_output(path, what)
+    line = None if args.quiet else ProgressLine.for_stream(sys.stderr)
+
+    def progress(iteration: int, error: float) -> None:
+        if stopping:  # a Ctrl-C while solving for the viewer: stop here, not in an import
+            raise KeyboardInterrupt
+        if line is not None:
+            line(iteration, error)
+
+    try:
+        result = verify(solve(problem, settings, progress=progress))
+    except ProblemError as exc:  # the solve names arguments; the file has keys
+        raise located(exc) from None
+    finally:
+        if line is not None:
+            line.close()
+    if args.out:
+        _save(result, args.out, "the result")
+    _say(result.to_json() if args.json else _summary(result))
+    _show(result, args, stopping)
+    return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
+
+
+def _save(result: Result | PathResult, path: str, what: str) -> None:
+    """``result.save(path)`` (whole or not at all); an OS error is one line naming the path."""
+    try:
+        result.save(path)
+    except OSError as exc:
+        raise MobileIKError(f"{printable(path)}: cannot write {what}: {exc.strerror}") from None
+
+
+def _cmd_follow(args: argparse.Namespace) -> int:
+    from .. import follow
+    from ..files import load_path_problem, located
+
+    problem, settings, spec = load_path_problem(args.file)
+    for path, what in ((args.out, "path result"), (args.html, "page")):
+        if path:  # refused before solving, not after
+            _check_output(path, what)
+    line = None if args.quiet else ProgressLine.for_stream(sys.stderr)
+    try:
+        result = follow(problem, spec, settings, progress=None if line is None else line.samples)
+    except ProblemError as exc:  # the solves name arguments; the file has keys
+        raise located(exc) from None
+    finally:
+        if line is not None:
+            line.close()
+    if args.out:
+        _save(result, args.out, "the path result")
+    _say(result.to_json() if args.json else _path_summary(result))
+    args.view = False
+    _show(result, args)
+    return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
+
+
+def _show(result: Result | PathResult, args: argparse.Namespace, stopping: list[int] | None = None) -> None:
+    """Write ``--html`` and, with ``--view`` (or for ``view`` without ``--html``), serve."""
+    if not (args.html or args.view):
+        return
+    from .. import viz
+
+    if args.html:
+        try:
+            path = viz.write_html(result, args.html)
+        except OSError as exc:
+            raise MobileIKError(f"{printable(args.html)}: cannot write the page: {exc.strerror}") from None
+        print(f"wrote {printable(path)}", file=sys.stderr if getattr(args, "json", False) else sys.stdout)
+    if args.view:
+        _serve(result, args.port, stopping if stopping is not None else [])
+
+
+@contextmanager
+def _signals_as_flag() -> Iterator[list[int]]:
+    """Ctrl-C and SIGTERM only append to the yielded list while the block runs.
+
+    Raised as KeyboardInterrupt during an import, the first Ctrl-C would be swallowed by
+    trimesh's ``except BaseException`` around its optional imports (loading a result or a
+    problem imports it), and the viewer would never stop.
+    """
+    stopping: list[int] = []
+
+    def stop(signum: int, _frame: object) -> None:
+        stopping.append(signum)
+
+    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield stopping
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _serve(result: Result | PathResult, port: int | None, stopping: list[int]) -> None:
+    """Serve the result on 127.0.0.1 until Ctrl-C or SIGTERM (``stopping`` fills), then close."""
+    from .. import viz
+
+    if stopping:
+        return
+    viewer = None
+    try:
+        viewer = viz.serve(result, port=port)
+        if not stopping:
+            print(f"viewer: {viewer.url}  (Ctrl-C to stop)", file=sys.stderr, flush=True)
+        while not stopping and viewer.wait(0.2):
+            pass
+    finally:
+        if viewer is not None:
+            viewer.close()
+            print("viewer stopped", file=sys.stderr, flush=True)
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from ..files import load_any_result
+
+    args.view = not args.html
+    if not args.view:
+        _show(load_any_result(args.file), args)
+        return EXIT_OK
+    with _signals_as_flag() as stopping:
+        _show(load_any_result(args.file), args, stopping)
+    return EXIT_OK
+
+
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from .. import Result, verify
+    from ..results import verification_agrees
+
+    result = verify(Result.load(args.file))
+    ok = verification_agrees(result)
+    verified = "not run" if result.verified_error is None else f"{result.verified_error:.6g}"
+    reported = f"reported error {result.error:.6g}, re-integrated {verified}"
+    line = f"verification: {'OK' if ok else 'FAILED'} ({reported})"
+    if args.json:
+        _say(result.to_json())
+        print(line, file=sys.stderr)
+    else:
+        _say(_summary(result) + "\n" + line)
+    return EXIT_OK if ok else EXIT_NOT_CONVERGED
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from .. import plots
+    from ..files import load_any_result
+
+    out = _check_output(args.output, "figure")
+    result = load_any_result(args.file)
+    try:
+        plots.save(result, out)
+    except OSError as exc:
+        raise MobileIKError(f"{printable(out)}: cannot write the figure: {exc.strerror}") from None
+    _say(f"wrote {printable(out)}")
+    return EXIT_OK
+
+
+def _cmd_batch(args: argparse.Namespace) -> int:
+    """``batch``: one result per input, in input order, as JSON Lines (each ``solve --json``'s
+    object) or, for ``--out *.parquet``, one Parquet table (:func:`mobile_ik.files.rows.write_parquet`)."""
+    from .. import load_problem, solve_many
+    from .._io import atomic_writer
+    from ..files import located
+    from ..files.rows import jsonl_text, read_rows, write_parquet
+
+    _check_workers(args.workers)
+    parquet = bool(args.out) and Path(args.out).suffix.lower() == ".parquet"
+    if parquet:  # a missing extra is said before solving, not after
+        import pyarrow  # noqa: F401
+    problem, settings = load_problem(args.file)
+    if args.out:  # refused before solving, not after
+        _check_output(args.out, "results")
+    targets = read_rows(args.targets, ("x", "y", "z"))
+    starts = None if args.starts is None else read_rows(args.starts, problem.platform.state)
+    if starts is not None and len(starts) != len(targets) and 1 not in (len(starts), len(targets)):
+        raise MobileIKError(
+            f"{printable(args.starts)}: {len(starts)} start rows for {len(targets)} target rows in "
+            f"{printable(args.targets)}; give as many, or a single row"
+        )
+    began = time.perf_counter()
+    with _progress_bar(max(len(targets), 0 if starts is None else len(starts)), args.quiet) as progress:
+        try:
+            results = solve_many(
+                problem,
+                targets,
+                starts,
+                settings,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                progress=progress,
+                check=True,
+            )
+        except ProblemError as exc:  # the solve names arguments; the files have keys
+            for name, given in (("targets", args.targets), ("starts", args.starts)):
+                if exc.key.startswith(f"{name}["):  # a row of that file: named by its file
+                    raise exc.located(given) from None
+            raise located(exc) from None
+    wall = time.perf_counter() - began
+    records = [r.to_dict() for r in results]
+    try:
+        if parquet:
+            write_parquet(records, args.out)
+        else:
+            text = jsonl_text(records)
+            if args.out:
+                with atomic_writer(args.out) as fh:
+                    fh.write(text.encode())
+            else:
+                _say(text.removesuffix("\n"))
+    except OSError as exc:
+        raise MobileIKError(f"{printable(args.out)}: cannot write the results: {exc.strerror}") from None
+    print(_batch_summary(results, wall), file=sys.stderr)
+    return EXIT_OK if all(r.converged for r in results) else EXIT_NOT_CONVERGED
+
+
+def _check_workers(workers: int | None) -> None:
+    if workers is not None and workers < 1:
+        raise MobileIKError(f"--workers: must be a whole number ≥ 1, got {workers}")
+
+
+@contextmanager
+def _progress_bar(total: int, quiet: bool) -> Iterator[Callable[[int, int], None] | None]:
+    """A progress bar of ``total`` solves on stderr, if it is a terminal and not ``quiet``:
+    yields its ``progress(done, total)`` (else None) and closes it after the block."""
+    if quiet or not sys.stderr.isatty():
+        yield None
+        return
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="solve", file=sys.stderr)
+    try:
+        yield lambda done, _total: bar.update(done - bar.n)
+    finally:
+        bar.close()
+
+
+def _cmd_reach(args: argparse.Namespace) -> int:
+    """``reach``: a grid of targets solved from the problem's start; a heat map and/or its data."""
+    import json
+
+    from .. import load_problem, reachability
+    from .._io import atomic_writer
+    from ..files import located
+    from ..plots import FORMATS
+    from ..reach import ReachGrid
+
+    _check_workers(args.workers)
+    try:
+        grid = ReachGrid.parse(args.grid)
+    except ProblemError as exc:
+        raise MobileIKError(f"--grid '{printable(args.grid, 120)}': {exc.reason}") from None
+    suffix = Path(args.out).suffix.lower() if args.out else ""
+    if args.out and suffix not in (*FORMATS, ".json"):
+        kinds = ", ".join((*FORMATS, ".json"))
+        raise MobileIKError(
+            f"--out: unknown format '{printable(suffix)}' of '{printable(args.out)}' (use {kinds})"
+        )
+    if suffix in FORMATS:  # a missing extra is said before solving, not after
+        import matplotlib  # noqa: F401
+    problem, settings = load_problem(args.file)
+    if args.out:  # refused before solving, not after
+        _check_output(args.out, "map")
+    with _progress_bar(grid.nx * grid.ny, args.quiet) as progress:
+        try:
+            found = reachability(
+                problem, grid, settings, workers=args.workers, scheduler=args.scheduler, progress=progress
+            )
+        except ProblemError as exc:  # the solve names arguments; the file has keys
+            raise located(exc) from None
+    text = json.dumps(found.to_dict(), allow_nan=False)
+    if args.out:
+        try:
+            if suffix == ".json":
+                with atomic_writer(args.out) as fh:
+                    fh.write(text.encode() + b"\n")
+            else:
+                from .. import plots
+
+                plots.save(found, args.out)
+        except OSError as exc:
+            raise MobileIKError(f"{printable(args.out)}: cannot write the map: {exc.strerror}") from None
+    _say(text if args.json else _reach_summary(found))
+    if args.out:
+        print(f"wrote {printable(args.out)}", file=sys.stderr if args.json else sys.stdout)
+    return EXIT_OK
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    from ..maps import MAPS
+    from ..platforms import PLATFORMS
+
+    _say("platforms: " + printable(", ".join(PLATFORMS.names())))
+    _say("maps:      " + printable(", ".join(MAPS.names())))
+    return EXIT_OK
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from ..export import export_file
+
+    _say(export_file(args.file, args.out, samples=args.samples, check=not args.no_check))
+    return EXIT_OK
