@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import importlib
 import json
 import os
 import subprocess
@@ -121,8 +122,11 @@ def test_the_public_names_resolve_to_their_modules() -> None:
     assert mi.verify is mobile_ik.results.verify
     assert mi.reachability is mobile_ik.reach.reachability
     assert set(mi.__all__) <= set(dir(mi))
+    assert sorted(mi._HOMES) == sorted(mi.__all__)  # every public name has a home, and only those
     for name in mi.__all__:
-        assert getattr(mi, name) is not None
+        home = importlib.import_module(f"mobile_ik.{mi._HOMES[name]}")
+        assert name in home.__all__, f"{name} is not public in {home.__name__}"
+        assert getattr(mi, name) is getattr(home, name)
     with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
         _ = mi.nonexistent  # type: ignore[attr-defined]
 
