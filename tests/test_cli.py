@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import math
@@ -24,13 +25,25 @@ JSON_KEYS = {"status", "iterations", "error", "lambda", "x", "q_final", "verifie
 
 
 def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ)
+    """``mobile-ik ARGS`` run in this process (``main(argv)``), its stdout and stderr captured
+    (neither a terminal); the tests of the process itself use :func:`run_process`."""
+    out, err = io.StringIO(), io.StringIO()
+    with (
+        contextlib.chdir(cwd or Path.cwd()),
+        contextlib.redirect_stdout(out),
+        contextlib.redirect_stderr(err),
+    ):
+        code = main(list(args))
+    return subprocess.CompletedProcess(["mobile-ik", *args], code, out.getvalue(), err.getvalue())
+
+
+def run_process(*args: str) -> subprocess.CompletedProcess[str]:
+    """``python -m mobile_ik ARGS`` in a process of its own."""
     return subprocess.run(
         [sys.executable, "-m", "mobile_ik", *args],
         capture_output=True,
         text=True,
-        cwd=cwd,
-        env=env,
+        env=dict(os.environ),
         timeout=300,
     )
 
@@ -99,7 +112,7 @@ def test_result_file_is_written_whole_or_not_at_all(
 def _bad(tmp_path: Path, text: str) -> tuple[int, str, str]:
     path = tmp_path / "problem.toml"
     path.write_text(text)
-    proc = run_cli("solve", str(path))
+    proc = run_process("solve", str(path))
     return proc.returncode, proc.stdout, proc.stderr
 
 
@@ -217,7 +230,7 @@ def test_no_traceback_from_the_real_process(tmp_path: Path) -> None:
     code, out, err = _bad(tmp_path, toml_text(**paper_tables(platform={"name": "tank"})))
     assert code == 2
     assert "Traceback" not in err and out == ""
-    proc = run_cli("verify", str(EXAMPLES / "paper_fig2.toml"))
+    proc = run_process("verify", str(EXAMPLES / "paper_fig2.toml"))
     assert proc.returncode == 2 and "Traceback" not in proc.stderr and "not a JSON result" in proc.stderr
 
 
@@ -466,6 +479,7 @@ def test_follow_progress_counts_samples_on_a_terminal(
     assert main(["follow", str(file), "--json"]) == 0
     assert made and "sample     1 of 13" in terminal.getvalue()
     assert terminal.getvalue().endswith("\r")  # erased at the end
+    monkeypatch.undo()  # the real ProgressLine.for_stream and sys.stderr
     proc = run_cli("follow", str(file), "--json")
     assert proc.returncode == 0 and "sample" not in proc.stderr  # stderr is a pipe here
     assert json.loads(proc.stdout)["laps"] == 3
