@@ -58,6 +58,7 @@ __all__ = [
     "Domain",
     "InvariantManifold",
     "Layout",
+    "ProductInvariants",
     "Projection",
     "StructuredSolve",
     "make_map",
@@ -130,6 +131,18 @@ class Projection(Protocol):
 
     def project(self, z: FloatArray, level: FloatArray, branch: FloatArray) -> FloatArray:
         """The Euclidean nearest point of ``{H = level}`` to ``z`` on the branch of ``branch``."""
+        ...
+
+
+@runtime_checkable
+class ProductInvariants(Protocol):
+    """A map whose control components are the products ``x_{j_i} λ^i_k`` themselves (weight
+    ``w(x) = x``: the hyperbolic map, eq. 7), so that its invariants can be named by joint and
+    coefficient (the figure's panel (d))."""
+
+    def invariant_terms(self) -> Sequence[tuple[int, int, int]]:
+        """``(i, k, j)`` for each product ``x_j λ^i_k`` (control i, coefficient k, joint j), in
+        the order of ``λ``."""
         ...
 
 

@@ -7,7 +7,8 @@ a path result.
     its plugin's visual parts flattened to the plane, the tool path ``y(t)`` (x-y projection) and the target;
 (b) the task-space error ``|K(z) − y_d|`` against iterations, on a log scale;
 (c) the controls ``u(t) = P(t) λ`` of the solution over ``[0, T]``;
-(d) the invariants ``x_{j_i} λ^i`` of the hyperbolic map (eq. 7) against iterations, one
+(d) the invariants ``x_{j_i} λ^i`` of a map that declares them products (the hyperbolic map,
+    eq. 7: :class:`~mobile_ik.maps.ProductInvariants`) against iterations, one
     line per coefficient, so that the drift of the iterates from the invariant manifold
     ``x_{j_i} λ^i = c_i`` is visible (for another map: ``H(z)``).
 
@@ -35,6 +36,7 @@ from numpy.typing import NDArray
 from ._io import atomic_writer
 from .errors import MobileIKError
 from .kinematics import simulate
+from .maps import ProductInvariants
 from .paths import PathResult
 from .reach import ReachabilityMap
 from .results import Result
@@ -368,16 +370,13 @@ def _invariants(result: Result) -> tuple[list[str], list[str], FloatArray] | Non
         return None
     z = np.asarray(result.iterates, dtype=float)
     basis, names = problem.basis, problem.arm.joint_names
-    joints = getattr(hmap, "joints", None)
-    if (problem.map_spec or {}).get("name") == "hyperbolic" and joints is not None:
-        s = basis.size
+    if isinstance(hmap, ProductInvariants):  # the map says its invariants are products
+        s, blocks = basis.size, basis.blocks()
         keys, labels, columns = [], [], []
-        for i, block in enumerate(basis.blocks()):
-            j = joints[i]
-            for k in range(block.stop - block.start):
-                keys.append(f"{i}:{k}")
-                labels.append(f"{names[j]} λ{_sup(i + 1)}{_sub(k)}")
-                columns.append(z[:, s + j] * z[:, block.start + k])
+        for i, k, j in hmap.invariant_terms():
+            keys.append(f"{i}:{k}")
+            labels.append(f"{names[j]} λ{_sup(i + 1)}{_sub(k)}")
+            columns.append(z[:, s + j] * z[:, blocks[i].start + k])
         return keys, labels, np.column_stack(columns)
     values = np.array([np.asarray(hmap.value(zi), dtype=float) for zi in z])
     keys = [str(r) for r in range(values.shape[1])]

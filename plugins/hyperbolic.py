@@ -37,6 +37,14 @@ class HyperbolicMap(CouplingMap):
         slopes.setflags(write=False)
         return slopes
 
+    def invariant_terms(self) -> list[tuple[int, int, int]]:
+        """``(i, k, j)`` for each product ``x_j λ^i_k``, a component of ``H`` (``w(x) = x``;
+        :class:`~mobile_ik.maps.ProductInvariants`)."""
+        blocks = self.layout.basis.blocks()
+        return [
+            (i, k, self.joints[i]) for i, block in enumerate(blocks) for k in range(block.stop - block.start)
+        ]
+
     def project(self, z: FloatArray, level: FloatArray, branch: FloatArray) -> FloatArray:
         """The Euclidean nearest point of ``{x_{j_i} λ^i = c_i}`` to ``z``, per coupled control.
 
