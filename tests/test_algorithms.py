@@ -186,6 +186,7 @@ def test_newton_stalls_honestly_on_fig2(fig2) -> None:
     assert np.all(np.diff(_residual_norms(problem, r.iterates)) < 0)
 
 
+@pytest.mark.slow
 def test_pseudoinverse_reaches_the_target_but_drifts(fig3) -> None:
     problem, _ = fig3
     r = mi.verify(mi.solve(problem, algorithm="pseudoinverse"))
@@ -195,6 +196,7 @@ def test_pseudoinverse_reaches_the_target_but_drifts(fig3) -> None:
     assert r.iterations < 30
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper_fig2", "paper_fig3", "unicycle_rtr", "rrr_car"])
 def test_auto_reaches_every_shipped_example_and_says_how_repeatable(name: str) -> None:
     problem, _ = mi.load_problem(EXAMPLES / f"{name}.toml")
@@ -406,6 +408,7 @@ print("ok")
 """
 
 
+@pytest.mark.slow
 def test_the_compiled_steps_are_loaded_before_a_solve_is_timed() -> None:
     """In a fresh process, no compiled function gains a specialisation during the timed part
     of a solve (numba's loading of one takes milliseconds: it would be in ``seconds``)."""

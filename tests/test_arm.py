@@ -27,6 +27,7 @@ def eq18(q: np.ndarray, x: np.ndarray, l2: float = 0.5, l3: float = 1.0) -> np.n
     )
 
 
+@pytest.mark.slow
 def test_rtr_on_car_equals_eq18_at_random_configurations() -> None:
     kin = car_problem().kinematics()
     rng = np.random.default_rng(18)
@@ -168,6 +169,7 @@ def test_a_broken_urdf_is_one_line_and_nothing_else_printed(tmp_path: Path, capf
     assert not [r for r in caplog.records if r.name.startswith("yourdfpy")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", BROKEN)
 def test_the_cli_says_one_line_for_a_broken_urdf(tmp_path: Path, name: str) -> None:
     urdf = tmp_path / "broken.urdf"

@@ -72,6 +72,7 @@ def test_serial_batch_is_solve_in_input_order(fig2_auto: mi.Problem, serial12: l
         assert result.iterations == alone.iterations and np.array_equal(result.z, alone.z)
 
 
+@pytest.mark.slow
 def test_two_local_workers_give_the_serial_bits(fig2_auto: mi.Problem, serial12: list[mi.Result]) -> None:
     done: list[tuple[int, int]] = []
     results = mi.solve_many(fig2_auto, targets(12), workers=2, progress=lambda d, t: done.append((d, t)))
@@ -79,6 +80,7 @@ def test_two_local_workers_give_the_serial_bits(fig2_auto: mi.Problem, serial12:
     assert done[-1] == (12, 12) and [d for d, _ in done] == sorted(d for d, _ in done)
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_serial_bits(fig2_auto: mi.Problem, serial12: list[mi.Result]) -> None:
     distributed = pytest.importorskip("distributed")
     with (
@@ -116,6 +118,7 @@ def record_pid(inputs: list[int]) -> None:
     Path(os.environ[PIDS], str(os.getpid())).touch()
 
 
+@pytest.mark.slow
 def test_the_workers_stay_up_for_the_next_call_and_shut_down_on_request(
     fig2_auto: mi.Problem, serial12: list[mi.Result], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -139,6 +142,7 @@ def test_the_workers_stay_up_for_the_next_call_and_shut_down_on_request(
             os.kill(pid, 0)
 
 
+@pytest.mark.slow
 def test_a_killed_worker_is_reported_and_its_chunk_retried(
     fig2_auto: mi.Problem, serial12: list[mi.Result], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -151,6 +155,7 @@ def test_a_killed_worker_is_reported_and_its_chunk_retried(
     assert_same_bits(results, serial12[:6])
 
 
+@pytest.mark.slow
 def test_a_chunk_that_kills_twice_names_its_inputs_and_keeps_the_rest(
     fig2_auto: mi.Problem, serial12: list[mi.Result], monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -176,6 +181,7 @@ def test_bad_arguments_name_the_row_and_the_argument(fig2_auto: mi.Problem) -> N
             mi.solve_many(fig2_auto, targets(2), workers=workers)  # type: ignore[arg-type]
 
 
+@pytest.mark.slow
 def test_the_local_path_does_not_import_dask() -> None:
     code = (
         "import sys, mobile_ik as mi\n"
@@ -224,6 +230,7 @@ def test_cli_batch_writes_solve_json_objects_in_input_order(
     assert "median solve time" in captured.err and "\r" not in captured.err  # no bar off a terminal
 
 
+@pytest.mark.slow
 def test_cli_batch_exit_status_and_stdout(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     good = write_csv(tmp_path / "good.csv", [[0.0, 0.0, 1.0], [0.01, 0.0, 1.0]], header="")
     assert main(["batch", str(FIG2), "--targets", str(good), "--workers", "1", "--quiet"]) == 0
@@ -308,6 +315,7 @@ def test_cli_batch_bad_starts_and_options(tmp_path: Path, capsys: pytest.Capture
         )
 
 
+@pytest.mark.slow
 def test_cli_batch_parquet_is_the_json_lines_as_a_table(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -373,6 +381,7 @@ def test_cli_batch_parquet_without_pyarrow_names_the_extra(
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_cli_batch_unreachable_scheduler_fails_fast(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

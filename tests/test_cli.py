@@ -226,6 +226,7 @@ def test_an_arm_with_more_joints_holds_the_last_uncoupled_ones(tmp_path: Path) -
     assert problem.map.value(problem.z0)[-1] == 0.5
 
 
+@pytest.mark.slow
 def test_no_traceback_from_the_real_process(tmp_path: Path) -> None:
     code, out, err = _bad(tmp_path, toml_text(**paper_tables(platform={"name": "tank"})))
     assert code == 2
@@ -281,6 +282,7 @@ def test_json_on_stdout_is_never_mixed_with_progress(tmp_path: Path) -> None:
     assert "iteration" not in proc.stderr  # stderr is a pipe here
 
 
+@pytest.mark.slow
 def test_plot_command_writes_the_figure_and_refuses_bad_input(tmp_path: Path, fig2_result: mi.Result) -> None:
     result_file = tmp_path / "fig2.json"
     fig2_result.save(result_file)
@@ -383,6 +385,7 @@ def test_solve_refuses_an_unwritable_out_before_solving(tmp_path: Path, monkeypa
     assert err.count("\n") == 1 and str(out) in err and "does not exist" in err, err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["solve", "verify"])
 def test_stdout_closed_early_ends_quietly(tmp_path: Path, fig3_result: mi.Result, command: str) -> None:
     if command == "solve":

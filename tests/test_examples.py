@@ -17,6 +17,7 @@ def run(name: str) -> str:
     return proc.stdout
 
 
+@pytest.mark.slow
 def test_custom_platform_example() -> None:
     out = run("custom_platform.py")
     match = re.search(r"converged: (\d+) iterations, error (\S+), verified (\S+)", out)
@@ -24,6 +25,7 @@ def test_custom_platform_example() -> None:
     assert float(match.group(3)) < 1e-9
 
 
+@pytest.mark.slow
 def test_custom_map_example_object_and_name_agree() -> None:
     out = run("custom_map.py")
     lines = [line for line in out.splitlines() if "converged" in line]
@@ -32,6 +34,7 @@ def test_custom_map_example_object_and_name_agree() -> None:
     assert float(re.search(r"verified error (\S+),", lines[0]).group(1)) < 1e-9
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["solve_fig2.py"])
 def test_python_api_example(name: str) -> None:
     out = run(name)

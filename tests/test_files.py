@@ -250,6 +250,7 @@ def test_a_map_object_round_trips_through_its_spec(tmp_path: Path) -> None:
     assert back.to_json() == result.to_json()
 
 
+@pytest.mark.slow
 def test_a_long_solve_keeps_a_bounded_history(fig3: tuple[mi.Problem, mi.SolverSettings]) -> None:
     from mobile_ik.algorithms import KEPT_ITERATES
 
@@ -316,6 +317,7 @@ def _toml_value(value: Any) -> str:
     return repr(value)
 
 
+@pytest.mark.slow
 @settings(
     max_examples=120,
     deadline=5000,
@@ -450,6 +452,7 @@ def test_any_problem_dumps_and_reloads_equal(spec: dict) -> None:
     assert files.problem_tables(back) == tables
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=20_000, derandomize=True)
 @given(spec=_PROBLEMS, iterations=st.integers(1, 6), algorithm=st.sampled_from(["discrete", "reduced"]))
 def test_any_result_reloads_equal(spec: dict, iterations: int, algorithm: str) -> None:
@@ -469,6 +472,7 @@ def test_a_path_table_in_a_result_is_refused_by_name(tmp_path: Path, capsys: Any
     assert "key 'problem.path'" in refused(capsys, "verify", str(file))
 
 
+@pytest.mark.slow
 def test_a_result_with_wild_controls_verifies_as_failed_quickly(
     tmp_path: Path, capsys: Any, saved: dict
 ) -> None:

@@ -122,6 +122,7 @@ def test_the_nearest_of_the_solutions_found_is_returned(cases, monkeypatch) -> N
     pytest.fail("no problem with two level-set solutions among the cases")
 
 
+@pytest.mark.slow
 def test_the_search_gives_the_same_answer_in_another_process(cases) -> None:
     case = next(c for c in cases if mi.solve(c.problem).search is not None)
     index = cases.index(case)

@@ -356,6 +356,7 @@ def test_follow_without_a_path_table_is_bad_input(capsys: pytest.CaptureFixture[
 # -- plot and view of a path file ------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_plot_and_view_of_a_path_file(pinv_path: mi.PathResult, tmp_path: Path) -> None:
     file = tmp_path / "pinv.json"
     pinv_path.save(file)

@@ -198,6 +198,7 @@ def kernel_cache(tmp_path: Path, monkeypatch) -> Path:
     sys.modules.pop("helper_plugin_mod", None)
 
 
+@pytest.mark.slow
 def test_a_changed_module_level_helper_regenerates_the_kernel(tmp_path: Path, kernel_cache: Path) -> None:
     q = np.array([0.0, 0.0, 0.3])
     first = _import_plugin(tmp_path, PLUGIN_WITH_HELPER.format(rate="1"))()
@@ -223,6 +224,7 @@ def test_a_corrupted_or_edited_kernel_file_is_regenerated(tmp_path: Path, kernel
     assert cls().G(q)[2, 1] == 1.0
 
 
+@pytest.mark.slow
 def test_a_cache_hit_does_not_import_sympy(tmp_path: Path) -> None:
     env = dict(os.environ, MOBILE_IK_CACHE_DIR=str(tmp_path / "cache"))
     code = (

@@ -189,6 +189,7 @@ def test_invariants_function_matches_the_panel(fig3_result: mi.Result) -> None:
         assert np.array_equal(data(found[f"invariant:{key}"])[1], values[:, c])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("suffix", [".png", ".svg", ".pdf", ".PNG"])
 def test_save_writes_a_valid_file(fig2_result: mi.Result, tmp_path: Path, suffix: str) -> None:
     import matplotlib.image
@@ -246,11 +247,13 @@ def test_a_saved_and_loaded_result_plots_the_same(fig3_result: mi.Result, tmp_pa
         np.testing.assert_allclose(data(a[gid])[1], data(b[gid])[1], rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_import_mobile_ik_does_not_load_matplotlib() -> None:
     code = "import sys, mobile_ik, mobile_ik.plots; assert 'matplotlib' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_example_regenerates_both_paper_figures(tmp_path: Path) -> None:
     proc = subprocess.run(
         [sys.executable, str(EXAMPLES / "plot_paper_figures.py"), str(tmp_path)],
@@ -306,6 +309,7 @@ def test_an_open_path_has_no_gap_panel(pinv_path: mi.PathResult) -> None:
     np.testing.assert_array_equal(data(found["path-error"])[1], open_path.errors)
 
 
+@pytest.mark.slow
 def test_save_of_a_path_result(pinv_path: mi.PathResult, tmp_path: Path) -> None:
     out = plots.save(pinv_path, tmp_path / "path.svg")
     root = ET.parse(out).getroot()

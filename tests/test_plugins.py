@@ -109,6 +109,7 @@ def plugin_path(tmp_path: Path) -> Path:
     return site
 
 
+@pytest.mark.slow
 def test_third_party_plugin_is_used_by_name_from_toml(tmp_path: Path, plugin_path: Path) -> None:
     problem = tmp_path / "trailer.toml"
     problem.write_text(PROBLEM.format(urdf=RTR))

@@ -65,6 +65,7 @@ def warm() -> None:
     mi.verify(mi.solve(*mi.load_problem(EXAMPLES / "paper_fig2.toml")))
 
 
+@pytest.mark.slow
 def test_load_solve_and_verify_import_none_of_the_optional_libraries(warm: None) -> None:
     found = imported_after(
         f"""
@@ -85,6 +86,7 @@ def test_load_solve_and_verify_import_none_of_the_optional_libraries(warm: None)
     assert [name for name in NOT_ON_THE_SOLVE_PATH if found[name]] == []
 
 
+@pytest.mark.slow
 def test_the_solve_command_imports_none_of_them(warm: None) -> None:
     found = imported_after(
         f"""
@@ -157,6 +159,7 @@ def test_the_tableau_and_the_solver_are_scipys() -> None:
     assert steps > 10
 
 
+@pytest.mark.slow
 def test_a_urdf_text_is_validated_once_and_a_bad_one_every_time(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -80,6 +80,7 @@ def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     )
 
 
+@pytest.mark.slow
 def test_solve_and_verify_of_a_urdf_with_two_parents_say_one_line(tmp_path: Path) -> None:
     """Pinocchio's parser crashed the process (exit 139, nothing printed) on this text."""
     urdf = tmp_path / "two_parents.urdf"

@@ -175,6 +175,7 @@ def test_motion_ends_at_the_solution(fig2_result: mi.Result) -> None:
     np.testing.assert_allclose(target[:3, 3], fig2_result.problem.target)  # type: ignore[index]
 
 
+@pytest.mark.slow
 def test_iterations_clip_is_sampled(fig3_result: mi.Result) -> None:
     assert fig3_result.iterations > 400
     _, summary = _recorded(fig3_result, max_iterates=60)
@@ -183,6 +184,7 @@ def test_iterations_clip_is_sampled(fig3_result: mi.Result) -> None:
     assert list(summary.iterates) == sorted(set(summary.iterates))
 
 
+@pytest.mark.slow
 def test_iterations_hidden_unless_asked(fig2_result: mi.Result) -> None:
     for show in (False, True):
         recorder, _ = _recorded(fig2_result, show_iterations=show)
