@@ -36,10 +36,10 @@ from numpy.typing import NDArray
 from ..engine import SingularError
 from ..errors import ProblemError
 from ..kinematics import Evaluation, IntegrationError
-from ..limits import joint_violations, violations, wrapped
+from ..limits import joint_violations
 from ..maps import InvariantManifold, Projection
 from ..problem import Problem
-from ..results import Result, outside_bounds
+from ..results import Result
 from ..settings import (
     ALGORITHMS,
     DEFAULT_GAMMA,
@@ -271,35 +271,7 @@ def solve(
         raise ProblemError(
             f"the initial configuration cannot be evaluated: {message}", key="x0", source=problem.source
         )
-    ev = run.evaluation
-    s = problem.basis.size
-    x = _reported_joints(problem, ev.z)
-    found = () if mode == "ignore" else violations(problem.arm, problem.platform, x, ev.extremes)
-    status, message = outside_bounds(status, message, mode, found)
-    iterates, index = run.history()
-    return Result(
-        status=status,
-        iterations=run.iterations,
-        error=run.errors[-1],
-        error_history=np.asarray(run.errors),
-        lam=ev.z[:s].copy(),
-        x=x,
-        q_final=ev.q_final.copy(),
-        manifold_drift=max(run.drift),
-        drift_history=np.asarray(run.drift),
-        iterates=iterates,
-        message=message,
-        events=tuple(run.events),
-        seconds=seconds,
-        problem=problem,
-        settings=settings,
-        iterate_index=index,
-        position_error=problem.task.position_error(ev.y),
-        orientation_error=problem.task.orientation_error(ev.rotation),
-        limits=found,
-        limits_mode=mode,
-        search=run.search,
-    )
+    return run.result(status, message, seconds=seconds, settings=settings, limits_mode=mode)
 
 
 #: The kinds of solve whose compiled steps are loaded in this process (see :func:`_prepare`).
@@ -315,19 +287,3 @@ def _prepare(algorithm: Algorithm, run: Run, start: Evaluation) -> None:
         return
     algorithm.prepare(run, start)
     _PREPARED.add(kind)
-
-
-def _reported_joints(problem: Problem, z: FloatArray) -> FloatArray:
-    """The joints of ``z``, continuous joints' angles wrapped to (−π, π] where that leaves
-    the map's value unchanged (the tool is where it was: the angle enters through cos, sin)."""
-    s = problem.basis.size
-    x = z[s:].copy()
-    turning = problem.arm.continuous
-    if turning.any():
-        turned = x.copy()
-        turned[turning] = wrapped(x[turning])
-        hmap = problem.map
-        assert hmap is not None
-        if np.array_equal(hmap.value(np.concatenate([z[:s], turned])), hmap.value(z)):
-            x = turned
-    return x

@@ -12,11 +12,11 @@ from numpy.typing import NDArray
 
 from ..engine import ExtendedSolver, SingularError, solver_for
 from ..kinematics import Evaluation, IntegrationError, Kinematics
-from ..limits import extreme_violations
+from ..limits import extreme_violations, violations, wrapped
 from ..maps import AugmentingMap, Domain
 from ..problem import Problem
-from ..results import Search
-from ..settings import Status
+from ..results import Result, Search, outside_bounds
+from ..settings import SolverSettings, Status
 
 FloatArray = NDArray[np.float64]
 
@@ -290,3 +290,57 @@ class Run:
             index.append(self.iterations)
         numbers = None if len(index) == self.iterations + 1 else np.asarray(index, dtype=np.int64)
         return np.asarray(kept), numbers
+
+    def result(
+        self, status: Status, message: str, *, seconds: float, settings: SolverSettings, limits_mode: str
+    ) -> Result:
+        """The solve's :class:`~mobile_ik.Result`: the last good iterate (continuous joints'
+        angles wrapped where the map allows, :func:`reported_joints`), its histories, and the
+        status once the joint limits and state bounds are checked (``limits_mode``)."""
+        ev = self.evaluation
+        assert ev is not None  # solve raised where no iterate was evaluated
+        problem = self.problem
+        s = problem.basis.size
+        x = reported_joints(problem, ev.z)
+        found = () if limits_mode == "ignore" else violations(problem.arm, problem.platform, x, ev.extremes)
+        status, message = outside_bounds(status, message, limits_mode, found)
+        iterates, index = self.history()
+        return Result(
+            status=status,
+            iterations=self.iterations,
+            error=self.errors[-1],
+            error_history=np.asarray(self.errors),
+            lam=ev.z[:s].copy(),
+            x=x,
+            q_final=ev.q_final.copy(),
+            manifold_drift=max(self.drift),
+            drift_history=np.asarray(self.drift),
+            iterates=iterates,
+            message=message,
+            events=tuple(self.events),
+            seconds=seconds,
+            problem=problem,
+            settings=settings,
+            iterate_index=index,
+            position_error=problem.task.position_error(ev.y),
+            orientation_error=problem.task.orientation_error(ev.rotation),
+            limits=found,
+            limits_mode=limits_mode,
+            search=self.search,
+        )
+
+
+def reported_joints(problem: Problem, z: FloatArray) -> FloatArray:
+    """The joints of ``z``, continuous joints' angles wrapped to (−π, π] where that leaves
+    the map's value unchanged (the tool is where it was: the angle enters through cos, sin)."""
+    s = problem.basis.size
+    x = z[s:].copy()
+    turning = problem.arm.continuous
+    if turning.any():
+        turned = x.copy()
+        turned[turning] = wrapped(x[turning])
+        hmap = problem.map
+        assert hmap is not None
+        if np.array_equal(hmap.value(np.concatenate([z[:s], turned])), hmap.value(z)):
+            x = turned
+    return x
