@@ -9,7 +9,9 @@ status.  :func:`mobile_ik.plots.reach_figure` draws it as heat maps with the pla
 start; ``mobile-ik reach`` does both from a problem file.
 
 A grid has at most :data:`MAX_GRID_POINTS` points, so that no input makes a command run
-without bound.
+without bound.  The map's JSON (``mobile_ik.reach/1``) is the file layer's
+(:mod:`mobile_ik.files.reach_json`): :meth:`ReachabilityMap.to_dict` is a thin wrapper of it, and
+``REACH_FORMAT`` resolves here on first use.
 """
 
 from __future__ import annotations
@@ -30,14 +32,12 @@ from .validate import is_number
 if TYPE_CHECKING:
     from .batch import BatchProgress
 
-__all__ = ["MAX_GRID_POINTS", "REACH_FORMAT", "ReachGrid", "ReachabilityMap", "reachability"]
+__all__ = ["MAX_GRID_POINTS", "ReachGrid", "ReachabilityMap", "reachability"]
 
 FloatArray = NDArray[np.float64]
 
 #: Largest number of grid points (``nx · ny``).
 MAX_GRID_POINTS = 100_000
-#: The ``format`` of :meth:`ReachabilityMap.to_dict`.
-REACH_FORMAT = "mobile_ik.reach/1"
 #: The form of a grid's text.
 GRID_FORM = "x0:x1:nx, y0:y1:ny, z"
 
@@ -202,32 +202,12 @@ class ReachabilityMap:
         return self.settings.algorithm
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict (format :data:`REACH_FORMAT`): the grid, the start, the counts and
-        the ``ny × nx`` arrays as nested lists (rows: ``y``); non-finite numbers as None."""
+        """A JSON-ready dict (format ``mobile_ik.reach/1``): the grid, the start, the counts and
+        the ``ny × nx`` arrays as nested lists (rows: ``y``); non-finite numbers as None.  A thin
+        wrapper of :func:`mobile_ik.files.reach_json.reach_to_dict`, the format's owner."""
+        from .files.reach_json import reach_to_dict
 
-        def finite(values: FloatArray) -> list[list[float | None]]:
-            return [[float(v) if math.isfinite(v) else None for v in row] for row in values.tolist()]
-
-        return {
-            "format": REACH_FORMAT,
-            "grid": self.grid.text,
-            "xs": self.xs.tolist(),
-            "ys": self.ys.tolist(),
-            "z": self.z,
-            "algorithm": self.algorithm,
-            "start": {"q0": self.problem.q0.tolist(), "x0": self.problem.x0.tolist()},
-            "points": int(self.success.size),
-            "converged": int(self.success.sum()),
-            "repeatable_count": int(self.repeatable.sum()),
-            "success": self.success.tolist(),
-            "repeatable": self.repeatable.tolist(),
-            "iterations": self.iterations.tolist(),
-            "error": finite(self.error),
-            "final_drift": finite(self.final_drift),
-            "status": self.status.tolist(),
-            "seconds": self.seconds,
-            "source": self.problem.source,
-        }
+        return reach_to_dict(self)
 
 
 def reachability(
@@ -283,3 +263,13 @@ def reachability(
         problem=problem,
         settings=settings,
     )
+
+
+def __getattr__(name: str) -> Any:
+    """``REACH_FORMAT``, from :mod:`mobile_ik.files.reach_json` (PEP 562: the file layer sits
+    above this module)."""
+    if name != "REACH_FORMAT":
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from .files.reach_json import REACH_FORMAT
+
+    return REACH_FORMAT

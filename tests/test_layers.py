@@ -37,11 +37,13 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
 )
 
 #: Upward imports allowed (importer, imported): persistence methods kept on the value types
-#: for the public API (``Result.to_dict/save/load/from_dict``, ``PathResult.save/load``),
+#: for the public API (``Result.to_dict/save/load/from_dict``, ``PathResult.save/load``,
+#: ``ReachabilityMap.to_dict``),
 #: thin wrappers of the file layer, each import inside the method.
 FACADES = {
     ("results", "files"),
     ("paths", "files"),
+    ("reach", "files"),
 }
 
 

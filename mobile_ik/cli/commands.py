@@ -270,11 +270,11 @@ def _progress_bar(total: int, quiet: bool) -> Iterator[Callable[[int, int], None
 
 def _cmd_reach(args: argparse.Namespace) -> int:
     """``reach``: a grid of targets solved from the problem's start; a heat map and/or its data."""
-    import json
 
     from .. import load_problem, reachability
     from .._io import atomic_writer
     from ..files import located
+    from ..files.reach_json import reach_json
     from ..plots import FORMATS
     from ..reach import ReachGrid
 
@@ -301,7 +301,7 @@ def _cmd_reach(args: argparse.Namespace) -> int:
             )
         except ProblemError as exc:  # the solve names arguments; the file has keys
             raise located(exc) from None
-    text = json.dumps(found.to_dict(), allow_nan=False)
+    text = reach_json(found)
     if args.out:
         try:
             if suffix == ".json":

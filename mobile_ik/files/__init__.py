@@ -6,6 +6,7 @@ module                 format
 :mod:`.problem_toml`   the problem file (TOML), from one :data:`SCHEMA`; file keys in errors
 :mod:`.result_json`    the result file (JSON, ``mobile_ik.result/2``; ``/1`` still loads)
 :mod:`.path`           the ``[path]`` table and the path result file (``mobile_ik.path/1``)
+:mod:`.reach_json`     the reachability map (``mobile_ik.reach/1``)
 :mod:`.rows`           the batch files: targets and starts (CSV, ``.npy``) in, JSON lines and
                        Parquet out
 ``_common``            shared: file size limits, the bounded JSON reader, the whole-file
