@@ -134,25 +134,8 @@ class Problem:
         Raises:
             ProblemError: naming the offending argument (``key``) and value.
         """
-        if isinstance(platform, str):
-            try:
-                with _argument("platform_options"):
-                    plat = make_platform(platform, **dict(platform_options or {}))
-            except UnknownNameError as exc:
-                raise exc.with_key("platform") from None
-        else:
-            plat = platform
-        if isinstance(urdf, Arm):
-            if lock is not None and dict(lock) != urdf.lock:
-                raise ProblemError("lock the joints when the Arm is built: Arm(..., lock=...)", key="lock")
-            if package_dirs is not None and tuple(Path(d) for d in package_dirs) != urdf.package_dirs:
-                raise ProblemError(
-                    "give the package folders when the Arm is built: Arm(..., package_dirs=...)",
-                    key="package_dirs",
-                )
-            arm = urdf
-        else:
-            arm = Arm(urdf, tip, lock=lock, package_dirs=package_dirs or ())
+        plat = _platform(platform, platform_options)
+        arm = _arm(urdf, tip, lock, package_dirs)
         basis = _basis(harmonics, horizon)
         if basis.m != plat.m:
             raise ProblemError(
@@ -168,18 +151,7 @@ class Problem:
         if limits is not None and limits not in MODES:
             raise ProblemError(f"must be one of {', '.join(MODES)}", key="limits", value=limits)
         layout = Layout(basis, tuple(arm.joint_names), 3 if orientation is None else 6)
-        hmap: AugmentingMap | None
-        if isinstance(map, str):
-            try:
-                hmap = make_map(map, layout, **dict(map_options or {}))
-            except ProblemError as exc:  # the map's name is the argument ``map``
-                raise (exc.with_key("map") if exc.key == "name" else exc.located("", "map_options")) from None
-        elif map is None:
-            hmap = None
-        else:
-            with _argument("map_options"):
-                check_shape(map, layout)
-            hmap = map
+        hmap = _map(map, map_options, layout)
         problem = cls(
             plat,
             arm,
@@ -276,6 +248,53 @@ class Problem:
 
     def __hash__(self) -> int:
         return hash(self._identity())
+
+
+def _platform(platform: Platform | str, options: Mapping[str, Any] | None) -> Platform:
+    """The platform of :meth:`Problem.create`: the object, or one made by name from ``options``."""
+    if not isinstance(platform, str):
+        return platform
+    try:
+        with _argument("platform_options"):
+            return make_platform(platform, **dict(options or {}))
+    except UnknownNameError as exc:
+        raise exc.with_key("platform") from None
+
+
+def _arm(
+    urdf: str | Path | Arm,
+    tip: str,
+    lock: Mapping[str, float] | None,
+    package_dirs: Sequence[str | Path] | None,
+) -> Arm:
+    """The arm of :meth:`Problem.create`: the object (its locks and package folders are its own),
+    or one built from the URDF file."""
+    if not isinstance(urdf, Arm):
+        return Arm(urdf, tip, lock=lock, package_dirs=package_dirs or ())
+    if lock is not None and dict(lock) != urdf.lock:
+        raise ProblemError("lock the joints when the Arm is built: Arm(..., lock=...)", key="lock")
+    if package_dirs is not None and tuple(Path(d) for d in package_dirs) != urdf.package_dirs:
+        raise ProblemError(
+            "give the package folders when the Arm is built: Arm(..., package_dirs=...)",
+            key="package_dirs",
+        )
+    return urdf
+
+
+def _map(
+    hmap: AugmentingMap | str | None, options: Mapping[str, Any] | None, layout: Layout
+) -> AugmentingMap | None:
+    """The map of :meth:`Problem.create`: one made by name for ``layout``, the object (its shape
+    checked), or None."""
+    if isinstance(hmap, str):
+        try:
+            return make_map(hmap, layout, **dict(options or {}))
+        except ProblemError as exc:  # the map's name is the argument ``map``
+            raise (exc.with_key("map") if exc.key == "name" else exc.located("", "map_options")) from None
+    if hmap is not None:
+        with _argument("map_options"):
+            check_shape(hmap, layout)
+    return hmap
 
 
 def _basis(harmonics: Sequence[int], horizon: float) -> FourierBasis:
