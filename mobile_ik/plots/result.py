@@ -1,0 +1,275 @@
+"""The four panels of the paper's Figs. 2 and 3 for a solve result (:func:`figure`) and the
+invariants panel (d) plots (:func:`invariants`)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..kinematics import simulate
+from ..maps import ProductInvariants
+from ..results import Result
+from ..visuals import footprints
+from ._common import (
+    _PLATFORM_COLOR,
+    _TARGET_COLOR,
+    _TOOL_COLOR,
+    _label_panels,
+    _new_figure,
+    _note_panel,
+    _sub,
+    _sup,
+    _vec,
+)
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+FloatArray = NDArray[np.float64]
+
+
+#: The ``gid`` of each artist :func:`figure` draws (``{i}``: control, ``{k}``: coefficient,
+#: ``{r}``: row of ``H``, ``{which}``: ``start`` or ``final``).
+GIDS = {
+    "panels": "panel:path, panel:error, panel:controls, panel:invariants (the Axes)",
+    "path": "platform-path, tool-path, target, pose:{which} (the arm base, a Line2D), "
+    "part:{which}:{name} (each visual part of the platform flattened to the plane, a Polygon), arm:{which}",
+    "error": "error, tolerance",
+    "controls": "control:{i}",
+    "invariants": "invariant:{i}:{k} (hyperbolic), invariant:{r} (another map), invariants-note",
+}
+
+
+#: Samples of ``[0, T]`` for the paths and the controls.
+SAMPLES = 401
+
+
+def figure(result: Result, *, title: str | None = None, samples: int = SAMPLES) -> Figure:
+    """The four panels of the paper's Figs. 2 and 3 for a result.
+
+    Paths and controls come from an independent integration (:func:`mobile_ik.trajectory`),
+    the error and the invariants from the result's iterates.
+
+    Args:
+        result: a solve result (from :func:`mobile_ik.solve` or :meth:`mobile_ik.Result.load`).
+        title: the figure title; default two lines: the platform, ``q0``, the harmonics and the
+            algorithm, then how the solve ended.
+        samples: number of evenly spaced times in ``[0, T]`` for the paths and controls.
+
+    Returns:
+        A :class:`matplotlib.figure.Figure` (not registered with pyplot) with an Agg canvas;
+        its Axes and artists carry the gids listed in :data:`GIDS`.
+
+    Raises:
+        ResultFileError: the result's problem cannot be rebuilt or re-integrated.
+    """
+    problem = result.problem
+    platform, basis = problem.platform, problem.basis
+    fig = _new_figure(11.0, 8.6)
+    axes = fig.subplots(2, 2)
+    ax_path, ax_error, ax_controls, ax_inv = axes[0, 0], axes[0, 1], axes[1, 0], axes[1, 1]
+
+    t, q, y = simulate(problem, result.z, int(samples))
+    _path_panel(ax_path, result, q, y)
+    _error_panel(ax_error, result)
+    _controls_panel(ax_controls, result, platform, basis, t)
+    _invariants_panel(ax_inv, result)
+
+    _label_panels((ax_path, ax_error, ax_controls, ax_inv), ("path", "error", "controls", "invariants"))
+    fig.suptitle(title if title is not None else _default_title(result, platform, basis), fontsize=12)
+    return fig
+
+
+def invariants(result: Result) -> tuple[list[str], FloatArray] | None:
+    """The quantities panel (d) plots, per iterate.
+
+    For the hyperbolic map, ``x_{j_i} λ^i_k`` for every control i and coefficient k (the
+    invariant manifold of eq. 17 is ``x_{j_i} λ^i = c_i``); for another map, ``H(z)``.
+
+    Args:
+        result: a solve result.
+
+    Returns:
+        ``(keys, values)``: ``keys[c]`` is ``"i:k"`` (hyperbolic) or ``"r"`` (row of H) and
+        becomes the gid ``invariant:<key>``; ``values`` has shape (iterations + 1, len(keys)).
+        None when the result has no map (a map object that declared no spec, read back
+        from a file).
+    """
+    found = _invariants(result)
+    return None if found is None else (found[0], found[2])
+
+
+def _path_panel(ax: Axes, result: Result, q: FloatArray, y: FloatArray) -> None:
+    """The mount path, the tool path, the target, and the platform at ``q0`` and ``q(T)``."""
+    from matplotlib.patches import Polygon
+
+    problem = result.problem
+    platform = problem.platform
+    poses = np.array([platform.mount_pose(qi) for qi in q], dtype=float)
+    ax.plot(
+        poses[:, 0], poses[:, 1], color=_PLATFORM_COLOR, lw=1.8, label="platform path", gid="platform-path"
+    )
+    ax.plot(y[:, 0], y[:, 1], color=_TOOL_COLOR, lw=1.6, ls="--", label="tool path y(t)", gid="tool-path")
+    target = problem.target
+    ax.plot(
+        [target[0]],
+        [target[1]],
+        ls="none",
+        marker="*",
+        ms=14,
+        color=_TARGET_COLOR,
+        mec="white",
+        mew=0.6,
+        label=f"target y_d = {_vec(target)}",
+        gid="target",
+        zorder=6,
+    )
+    for which, qi, yi, alpha in (("start", q[0], y[0], 0.55), ("final", result.q_final, y[-1], 0.9)):
+        for n, (part, outline) in enumerate(footprints(platform, qi)):
+            ax.add_patch(
+                Polygon(
+                    outline,
+                    closed=True,
+                    fc=part.colour[:3],
+                    ec=_PLATFORM_COLOR,
+                    lw=0.8,
+                    alpha=alpha,
+                    zorder=3 + n / 100,
+                    gid=f"part:{which}:{part.name}",
+                    label=("start pose q0" if which == "start" else "final pose q(T)") if n == 0 else None,
+                )
+            )
+        base = problem.manipulator.base_transform(qi)[:2, 3]
+        ax.plot(
+            [base[0]], [base[1]], ls="none", marker="o", ms=3.5, color="black", zorder=5, gid=f"pose:{which}"
+        )
+        ax.plot(
+            [base[0], yi[0]],
+            [base[1], yi[1]],
+            color="0.35",
+            lw=1.0,
+            ls=":",
+            zorder=4,
+            gid=f"arm:{which}",
+            label="arm (x-y projection) at t = 0, T" if which == "start" else None,
+        )
+
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_title("platform and tool paths")
+    ax.legend(loc="best", fontsize=8.5, framealpha=0.9)
+
+
+def _error_panel(ax: Axes, result: Result) -> None:
+    errors = np.asarray(result.error_history, dtype=float)
+    its = np.arange(errors.size)
+    ax.semilogy(
+        its,
+        errors,
+        color="black",
+        lw=1.5,
+        marker="." if errors.size <= 80 else None,
+        ms=4,
+        label="|K(z) − y_d|",
+        gid="error",
+    )
+    tolerance = result.settings.tolerance
+    if tolerance:
+        ax.axhline(
+            float(tolerance),
+            color=_TARGET_COLOR,
+            lw=1.0,
+            ls="--",
+            label=f"tolerance {tolerance:g}",
+            gid="tolerance",
+        )
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("task-space error")
+    ax.set_title(f"task-space error ({result.iterations} iterations, final {result.error:.3g})")
+    ax.set_xlim(0, max(1, errors.size - 1))
+    ax.legend(loc="upper right", fontsize=8.5)
+
+
+def _controls_panel(ax: Axes, result: Result, platform: Any, basis: Any, t: FloatArray) -> None:
+    u = basis.controls(result.lam, t)
+    names = tuple(platform.controls) or tuple(f"u{i + 1}" for i in range(basis.m))
+    for i in range(basis.m):
+        ax.plot(t, u[:, i], lw=1.8, label=f"u{i + 1} = {names[i]}", gid=f"control:{i}")
+    ax.axhline(0.0, color="0.5", lw=0.7)
+    ax.set_xlim(0.0, basis.horizon)
+    ax.set_xlabel("t")
+    ax.set_ylabel("u(t)")
+    ax.set_title(f"controls of the solution, s = {_vec(basis.harmonics, '{:d}')}")
+    ax.legend(loc="best", fontsize=8.5)
+
+
+def _invariants_panel(ax: Axes, result: Result) -> None:
+    found = _invariants(result)
+    if found is None:
+        text = "the result's map declared no spec:\nits invariants were not saved with it"
+        _note_panel(ax, text, "invariants-note", "invariants (not available)")
+        return
+    keys, labels, values = found
+    its = result.iterate_numbers
+    hyperbolic = bool(keys) and ":" in keys[0]
+    styles = ("-", "--", "-.", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 1)))
+    for c, (key, label) in enumerate(zip(keys, labels)):
+        # hyperbolic: colour per control, line style per coefficient (equal lines stay visible)
+        i, k = (int(n) for n in key.split(":")) if hyperbolic else (c, 0)
+        color = f"C{i % 10}"
+        ax.plot(
+            its,
+            values[:, c],
+            lw=1.6,
+            color=color,
+            ls=styles[k % len(styles)],
+            label=label,
+            gid=f"invariant:{key}",
+        )
+        ax.axhline(values[0, c], color=color, lw=0.8, ls=":", alpha=0.6)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel(r"$x_{j_i}\,\lambda^i$" if hyperbolic else r"$H(z)$")
+    drift = f", max drift {result.manifold_drift:.3g}" if np.isfinite(result.manifold_drift) else ""
+    ax.set_title((r"invariants $x_{j_i}\,\lambda^i$" if hyperbolic else r"augmenting map $H(z)$") + drift)
+    ax.set_xlim(0, max(1, result.iterations))
+    ax.legend(
+        loc="best",
+        fontsize=8,
+        ncol=2 if len(keys) > 3 else 1,
+        title="dotted: initial values c",
+        title_fontsize=8,
+    )
+
+
+def _invariants(result: Result) -> tuple[list[str], list[str], FloatArray] | None:
+    problem = result.problem
+    hmap = problem.map
+    if hmap is None:
+        return None
+    z = np.asarray(result.iterates, dtype=float)
+    basis, names = problem.basis, problem.arm.joint_names
+    if isinstance(hmap, ProductInvariants):  # the map says its invariants are products
+        s, blocks = basis.size, basis.blocks()
+        keys, labels, columns = [], [], []
+        for i, k, j in hmap.invariant_terms():
+            keys.append(f"{i}:{k}")
+            labels.append(f"{names[j]} λ{_sup(i + 1)}{_sub(k)}")
+            columns.append(z[:, s + j] * z[:, blocks[i].start + k])
+        return keys, labels, np.column_stack(columns)
+    values = np.array([np.asarray(hmap.value(zi), dtype=float) for zi in z])
+    keys = [str(r) for r in range(values.shape[1])]
+    return keys, [f"H{_sub(r + 1)}" for r in range(values.shape[1])], values
+
+
+def _default_title(result: Result, platform: Any, basis: Any) -> str:
+    q0 = result.problem.q0
+    gamma = result.settings.gamma
+    how = result.settings.algorithm + ("" if gamma is None else f", γ = {gamma:g}")
+    return (
+        f"{platform.name} + arm, q0 = {_vec(q0)}, s = {_vec(basis.harmonics, '{:d}')} ({how})\n"
+        f"{result.status.value} in {result.iterations} iterations, error {result.error:.5g}"
+    )
