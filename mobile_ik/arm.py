@@ -191,9 +191,10 @@ def _reduced_model(model: Any, lock: Mapping[str, float]) -> Any:
 class Arm:
     """A serial arm from URDF, evaluated by Pinocchio in its own base frame.
 
-    Every moving joint must be revolute or prismatic (one degree of freedom); a ``<mimic>``
-    joint must be locked, or its leader (it is then fixed where it follows the leader). The
-    joint positions ``x`` follow Pinocchio's configuration order. The
+    Every moving joint must be revolute, continuous or prismatic (one degree of freedom: a
+    continuous joint is one angle in ``x``, ``(cos, sin)`` in Pinocchio's configuration,
+    :meth:`configuration`); a ``<mimic>`` joint must be locked, or its leader (it is then fixed
+    where it follows the leader). The joint positions ``x`` follow Pinocchio's configuration order. The
     URDF text is validated by yourdfpy and built by Pinocchio: the same text, read once.
 
     Thread safety: :meth:`forward` and :meth:`position` may be called from several

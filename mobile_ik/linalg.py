@@ -1,4 +1,8 @@
-"""The checked linear solve every algorithm uses: LU with a condition estimate, never a silent NaN."""
+"""The checked linear solve: LU with a condition estimate (compiled, :mod:`mobile_ik._lapack`),
+never a silent NaN.  The engine solves the extended Jacobian with it where the map has no
+structured solve, and the level search the matrix ``E`` of eq. (16); the coupling maps' structured
+solve calls the same routines, and the other phases of the algorithms solve in their own
+compiled steps (:mod:`mobile_ik.algorithms._steps`)."""
 
 from __future__ import annotations
 
