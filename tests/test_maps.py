@@ -1,4 +1,5 @@
-"""Augmenting maps and the engine: eq. (14) for every shipped map, DH against differences."""
+"""Augmenting maps and the engine: eq. (14) for every shipped map (DH against differences:
+test_derivatives)."""
 
 from __future__ import annotations
 
@@ -47,17 +48,6 @@ def test_structured_solve_agrees_with_the_generic_engine(name: str, options: dic
         a, b = rng.normal(size=ev.z.size - 3), rng.normal(size=3)
         d = hmap.structured_solve(ev, a, b)
         np.testing.assert_allclose(jbar @ d, np.concatenate([a, b]), rtol=0, atol=1e-9)
-
-
-@pytest.mark.parametrize(("name", "options"), SHIPPED)
-def test_map_jacobian_matches_central_differences(name: str, options: dict) -> None:
-    h = 1e-6
-    for hmap, ev in _evaluations(name, options):
-        z = ev.z
-        DH_fd = np.column_stack(
-            [(hmap.value(z + h * e) - hmap.value(z - h * e)) / (2 * h) for e in np.eye(z.size)]
-        )
-        np.testing.assert_allclose(hmap.jacobian(z), DH_fd, atol=1e-8)
 
 
 def test_eq19_is_the_discrete_extended_jacobian_step() -> None:

@@ -1,4 +1,5 @@
-"""Platform plugins: vector fields, A = ∂(G u)/∂q against finite differences, registry."""
+"""Platform plugins: vector fields, the generated kernels and their cache, registry (A = ∂(G u)/∂q
+against finite differences: test_derivatives)."""
 
 from __future__ import annotations
 
@@ -14,23 +15,6 @@ import pytest
 
 import mobile_ik as mi
 from mobile_ik import _kernel, platforms
-
-
-@pytest.mark.parametrize("name", ["car", "unicycle"])
-def test_drift_jacobian_matches_central_differences(name: str) -> None:
-    plat = mi.make_platform(name)
-    rng = np.random.default_rng(7)
-    h = 1e-6
-    for _ in range(20):
-        q, u = rng.uniform(-3, 3, plat.n), rng.uniform(-3, 3, plat.m)
-        A_fd = np.column_stack(
-            [(plat.G(q + h * e) @ u - plat.G(q - h * e) @ u) / (2 * h) for e in np.eye(plat.n)]
-        )
-        np.testing.assert_allclose(plat.A(q, u), A_fd, atol=1e-8)
-        P_fd = np.column_stack(
-            [(plat.mount_pose(q + h * e) - plat.mount_pose(q - h * e)) / (2 * h) for e in np.eye(plat.n)]
-        )
-        np.testing.assert_allclose(plat.mount_pose_jacobian(q), P_fd, atol=1e-8)
 
 
 @numba.njit

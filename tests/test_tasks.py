@@ -134,24 +134,6 @@ def test_too_few_joints_for_a_pose_names_what_to_change() -> None:
 # -- the error and its Jacobian -------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("build", [ur5_car, panda_unicycle])
-def test_pose_jacobian_matches_central_differences(build) -> None:  # type: ignore[no-untyped-def]
-    problem = build()
-    kin = problem.kinematics()
-    rng = np.random.default_rng(3)
-    z = problem.z0 + 0.05 * rng.standard_normal(problem.z0.size)
-    ev = kin.evaluate(z)
-    assert ev.e.shape == (6,) and ev.J.shape == (6, z.size)
-    h = 1e-6
-    numeric = np.empty_like(ev.J)
-    for i in range(z.size):
-        step = np.zeros(z.size)
-        step[i] = h
-        numeric[:, i] = (kin.evaluate(z + step).e - kin.evaluate(z - step).e) / (2 * h)
-    # central differences: O(h²) truncation and O(ε/h) rounding, both below 1e-8 here
-    np.testing.assert_allclose(ev.J, numeric, rtol=0, atol=2e-8 * max(1.0, float(np.abs(ev.J).max())))
-
-
 def test_pose_error_is_log6_of_the_relative_pose() -> None:
     problem = ur5_car()
     ev = problem.kinematics().evaluate(problem.z0)
