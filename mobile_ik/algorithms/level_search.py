@@ -54,6 +54,7 @@ from ..maps import Domain, InvariantManifold, Projection
 from ..problem import Problem
 from ..results import Search
 from ..settings import DEFAULT_STARTS, REPEATABLE_DRIFT, Status
+from ..settings import MAX_STARTS as MAX_STARTS  # its home before mobile_ik.settings
 from ._run import Run, StopError, largest_magnitude
 from .newton import newton
 
