@@ -1,42 +1,36 @@
-"""Results of a solve: a typed object, a self-contained JSON file, and independent re-checks."""
+"""Results of a solve: the typed value (:class:`Result`, :class:`Search`) and its independent
+re-checks (:func:`verify`, :func:`trajectory`).
+
+The result file (JSON, ``mobile_ik.result/2``) is the file layer's (:mod:`mobile_ik.files`):
+:meth:`Result.to_dict`, :meth:`~Result.to_json`, :meth:`~Result.save`,
+:meth:`~Result.from_dict` and :meth:`~Result.load` are thin wrappers of it, each importing it
+when called, so that importing this module never imports the file layer (the one upward import
+``tests/test_layers.py`` allows). :class:`~mobile_ik.settings.Status` is re-exported from
+:mod:`mobile_ik.settings`.
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
-from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import ResultFileError
 from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate
 from .limits import Violation, sampled_extremes, violations
 from .motion import Motion, motion
+from .settings import REPEATABLE_DRIFT, SolverSettings, Status
 
 if TYPE_CHECKING:
-    from .algorithms import SolverSettings
     from .problem import Problem
 
-__all__ = ["VERIFY_TOLERANCE", "Result", "Search", "Status", "trajectory", "verify"]
+__all__ = ["VERIFY_TOLERANCE", "Result", "Search", "Status", "trajectory", "verification_agrees", "verify"]
 
 FloatArray = NDArray[np.float64]
-
-
-class Status(StrEnum):
-    """How a solve ended."""
-
-    CONVERGED = "converged"
-    MAX_ITERATIONS = "max_iterations"
-    SINGULAR = "singular"
-    ZERO_JOINT = "zero_joint"
-    DIVERGED = "diverged"
-    STALLED = "stalled"
-    #: the solve spent its bound on the integrator's work (:data:`mobile_ik.algorithms.WORK_BOUND`)
-    WORK_BOUND = "work_bound"
-    #: the task was reached under ``limits = "enforce"``, but a platform state leaves its bound
-    #: along the motion (the state bounds are checked, not enforced): not converged
-    STATE_BOUND = "state_bound"
 
 
 @dataclass(frozen=True)
@@ -143,8 +137,6 @@ class Result:
     @property
     def repeatable(self) -> bool:
         """Whether the returned iterate lies on the initial invariant manifold (drift ≤ 1e-9)."""
-        from .algorithms import REPEATABLE_DRIFT
-
         return bool(self.final_drift <= REPEATABLE_DRIFT)
 
     @property
@@ -162,34 +154,34 @@ class Result:
         return motion(self, samples, check=check)
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict (format ``mobile_ik.result/2``, see :mod:`mobile_ik.files`)."""
-        from .files import result_to_dict
+        """A JSON-ready dict (format ``mobile_ik.result/2``, see :mod:`mobile_ik.files.result_json`)."""
+        from .files.result_json import result_to_dict
 
         return result_to_dict(self)
 
     def to_json(self) -> str:
         """The result as JSON text; non-finite numbers are written as ``null``."""
-        from .files import result_json
+        from .files.result_json import result_json
 
         return result_json(self)
 
     def save(self, path: str | Path) -> None:
         """Write the JSON file whole or not at all (temporary file, then rename)."""
-        from .files import save_result
+        from .files.result_json import save_result
 
         save_result(self, path)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, source: str = "") -> Result:
         """Rebuild a result from :meth:`to_dict` output (every field checked)."""
-        from .files import result_from_dict
+        from .files.result_json import result_from_dict
 
         return result_from_dict(data, source=source)
 
     @classmethod
     def load(cls, path: str | Path) -> Result:
         """Read a result file written by :meth:`save`."""
-        from .files import load_result
+        from .files.result_json import load_result
 
         return load_result(path)
 
@@ -277,3 +269,30 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
         verified_orientation_error=orientation,
         limits=limits,
     )
+
+
+def verification_agrees(result: Result) -> bool:
+    """Whether an independent re-integration confirms a result (``mobile-ik verify``).
+
+    With ``tol`` the solver tolerance the result was solved to, ``reported`` its error and
+    ``verified`` the error re-integrated by :func:`verify` (SciPy DOP853):
+
+    * a result that claims convergence agrees when ``verified ≤ 10 · tol``;
+    * any other result agrees when ``|verified − reported| ≤ max(1e-9, 1e-6 · reported)``
+      (it reports its error truthfully, whatever its status).
+
+    A missing or non-finite ``verified`` never agrees.
+
+    Raises:
+        ResultFileError: the result's solver settings carry no usable ``tolerance``.
+    """
+    verified = result.verified_error
+    if verified is None or not math.isfinite(verified):
+        return False
+    if not result.converged:
+        reported = float(result.error)
+        return math.isfinite(reported) and abs(verified - reported) <= max(1e-9, 1e-6 * abs(reported))
+    tolerance = getattr(result.settings, "tolerance", None)
+    if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float)) or not tolerance > 0:
+        raise ResultFileError(f"the result's solver settings have no valid tolerance ({tolerance!r})")
+    return verified <= 10 * float(tolerance)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import importlib
 import json
 import os
 import subprocess
@@ -64,6 +65,7 @@ def warm() -> None:
     mi.verify(mi.solve(*mi.load_problem(EXAMPLES / "paper_fig2.toml")))
 
 
+@pytest.mark.slow
 def test_load_solve_and_verify_import_none_of_the_optional_libraries(warm: None) -> None:
     found = imported_after(
         f"""
@@ -84,6 +86,7 @@ def test_load_solve_and_verify_import_none_of_the_optional_libraries(warm: None)
     assert [name for name in NOT_ON_THE_SOLVE_PATH if found[name]] == []
 
 
+@pytest.mark.slow
 def test_the_solve_command_imports_none_of_them(warm: None) -> None:
     found = imported_after(
         f"""
@@ -121,8 +124,11 @@ def test_the_public_names_resolve_to_their_modules() -> None:
     assert mi.verify is mobile_ik.results.verify
     assert mi.reachability is mobile_ik.reach.reachability
     assert set(mi.__all__) <= set(dir(mi))
+    assert sorted(mi._HOMES) == sorted(mi.__all__)  # every public name has a home, and only those
     for name in mi.__all__:
-        assert getattr(mi, name) is not None
+        home = importlib.import_module(f"mobile_ik.{mi._HOMES[name]}")
+        assert name in home.__all__, f"{name} is not public in {home.__name__}"
+        assert getattr(mi, name) is getattr(home, name)
     with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
         _ = mi.nonexistent  # type: ignore[attr-defined]
 
@@ -153,6 +159,7 @@ def test_the_tableau_and_the_solver_are_scipys() -> None:
     assert steps > 10
 
 
+@pytest.mark.slow
 def test_a_urdf_text_is_validated_once_and_a_bad_one_every_time(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -200,7 +207,7 @@ def test_one_shot_commands_pause_the_collector_and_the_others_raise_its_threshol
         return run
 
     for name in ("list", "batch", "solve"):
-        monkeypatch.setattr(cli, f"_cmd_{name}", recorder(name))
+        monkeypatch.setattr(cli.commands, f"_cmd_{name}", recorder(name))
     before = (gc.isenabled(), gc.get_threshold())
     assert main(["list"]) == 0
     assert main(["solve", "p.toml"]) == 0
