@@ -246,6 +246,24 @@ def test_cli_batch_exit_status_and_stdout(tmp_path: Path, capsys: pytest.Capture
     assert "failures by status: diverged 1" in captured.err
 
 
+def test_cli_batch_verifies_every_record_unless_told_not_to(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    good = write_csv(tmp_path / "good.csv", [[0.0, 0.0, 1.0], [0.01, 0.0, 1.0]], header="")
+    assert main(["batch", str(FIG2), "--targets", str(good), "--workers", "1", "--quiet"]) == 0
+    captured = capsys.readouterr()
+    checked = [json.loads(line) for line in captured.out.splitlines()]
+    assert all(r["verified_error"] is not None and r["verified_error"] <= 1e-9 for r in checked)
+    assert "every result re-checked by an independent integration" in captured.err
+    args = ["batch", str(FIG2), "--targets", str(good), "--workers", "1", "--quiet", "--no-verify"]
+    assert main(args) == 0
+    captured = capsys.readouterr()
+    unchecked = [json.loads(line) for line in captured.out.splitlines()]
+    assert [r["verified_error"] for r in unchecked] == [None, None]
+    assert [r["lambda"] for r in unchecked] == [r["lambda"] for r in checked]  # the same solves
+    assert "results not re-checked (--no-verify)" in captured.err
+
+
 def test_cli_batch_starts_broadcast_a_single_target(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -222,7 +222,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
                 workers=args.workers,
                 scheduler=args.scheduler,
                 progress=progress,
-                check=True,
+                check=not args.no_verify,
             )
         except ProblemError as exc:  # the solve names arguments; the files have keys
             for name, given in (("targets", args.targets), ("starts", args.starts)):
@@ -243,7 +243,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
                 _say(text.removesuffix("\n"))
     except OSError as exc:
         raise MobileIKError(f"{printable(args.out)}: cannot write the results: {exc.strerror}") from None
-    print(_batch_summary(results, wall), file=sys.stderr)
+    print(_batch_summary(results, wall, verified=not args.no_verify), file=sys.stderr)
     return EXIT_OK if all(r.converged for r in results) else EXIT_NOT_CONVERGED
 
 

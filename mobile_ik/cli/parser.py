@@ -71,6 +71,12 @@ def build_parser() -> argparse.ArgumentParser:
     p_batch.add_argument("--workers", type=int, help="local worker processes (default: all cores; 1: serial)")
     p_batch.add_argument("--scheduler", metavar="ADDRESS", help="solve on a Dask cluster (tcp://host:port)")
     p_batch.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p_batch.add_argument(
+        "--no-verify",
+        action="store_true",
+        help="do not re-check each result by an independent integration (by default every one is; "
+        "the records' verified errors are then null and the summary says so)",
+    )
     p_batch.set_defaults(run=commands._cmd_batch)
     p_reach = sub.add_parser(
         "reach",

@@ -165,7 +165,7 @@ def _reach_summary(found: Any) -> str:
     return "\n".join(lines)
 
 
-def _batch_summary(results: list[Result], wall: float) -> str:
+def _batch_summary(results: list[Result], wall: float, *, verified: bool = True) -> str:
     from collections import Counter
 
     import numpy as np
@@ -177,6 +177,9 @@ def _batch_summary(results: list[Result], wall: float) -> str:
     lines = [
         f"batch: {converged} of {count} inputs converged ({100 * converged / count:.1f} %)",
         f"median solve time: {median:.3g} ms; wall time {wall:.3g} s ({count / wall:.4g} solves/s)",
+        "every result re-checked by an independent integration"
+        if verified
+        else "results not re-checked (--no-verify): their verified errors are null",
     ]
     if failures:
         lines.append("failures by status: " + ", ".join(f"{k} {n}" for k, n in failures.most_common()))
