@@ -16,6 +16,7 @@ import pytest
 import mobile_ik as mi
 from mobile_ik import batch
 from mobile_ik.cli import main
+from mobile_ik.files import rows as row_files
 
 from .conftest import EXAMPLES, forbid, without_module
 
@@ -346,7 +347,7 @@ def test_cli_batch_parquet_is_the_json_lines_as_a_table(
     for out in (jsonl, parquet):
         assert main(["batch", str(FIG2), "--targets", str(t), "--out", str(out), "--workers", "1"]) == 1
     capsys.readouterr()
-    records = [batch.flat_record(json.loads(line)) for line in jsonl.read_text().splitlines()]
+    records = [row_files.flat_record(json.loads(line)) for line in jsonl.read_text().splitlines()]
     table = pq.read_table(parquet)
     assert table.num_rows == 3
     assert table.column_names == list(records[0])  # every key, in the order of the JSON record
@@ -371,7 +372,7 @@ def test_cli_batch_parquet_is_the_json_lines_as_a_table(
 def test_parquet_is_written_whole_or_not_at_all(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     pq = pytest.importorskip("pyarrow.parquet")
     out = tmp_path / "r.parquet"
-    batch.write_parquet([{"a": 1, "b": {"c": [1.0, None]}}, {"a": "one"}], out)
+    row_files.write_parquet([{"a": 1, "b": {"c": [1.0, None]}}, {"a": "one"}], out)
     table = pq.read_table(out)
     assert table.to_pylist() == [{"a": "1", "b.c": [1.0, None]}, {"a": '"one"', "b.c": None}]  # mixed: JSON
 
@@ -380,7 +381,7 @@ def test_parquet_is_written_whole_or_not_at_all(tmp_path: Path, monkeypatch: pyt
 
     monkeypatch.setattr(pq, "write_table", fail)
     with pytest.raises(OSError):
-        batch.write_parquet([{"a": 2}], out)
+        row_files.write_parquet([{"a": 2}], out)
     assert [p.name for p in tmp_path.iterdir()] == ["r.parquet"]  # the old file, no temporary one
     assert pq.read_table(out).num_rows == 2
 
@@ -529,3 +530,18 @@ def test_cli_batch_on_a_real_dask_cluster_by_address(
 
 def serial_of(problem: mi.Problem, rows: np.ndarray) -> list[mi.Result]:
     return mi.solve_many(problem, rows, workers=1)
+
+
+def test_the_batch_files_old_names_still_resolve_and_warn() -> None:
+    """``mobile_ik.batch.read_rows`` and its kin moved to :mod:`mobile_ik.files.rows`: the old
+    names are the same objects, each use warning and naming the new home."""
+    from mobile_ik import reach
+    from mobile_ik.files import reach_json
+
+    for name in ("MAX_ROWS", "MAX_ROWS_BYTES", "flat_record", "read_rows", "write_parquet"):
+        with pytest.warns(DeprecationWarning, match=f"mobile_ik.files.rows.{name}"):
+            assert getattr(batch, name) is getattr(row_files, name)
+    with pytest.warns(DeprecationWarning, match="mobile_ik.files.reach_json.REACH_FORMAT"):
+        assert reach.REACH_FORMAT == reach_json.REACH_FORMAT
+    with pytest.raises(AttributeError):
+        batch.no_such_name  # noqa: B018

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 import mobile_ik as mi
-from mobile_ik import _io, batch, files
+from mobile_ik import _io, files
 from mobile_ik.cli import main
 from mobile_ik.files import rows
 
@@ -280,9 +280,9 @@ def test_a_path_key_inside_another_table(tmp_path: Path, capsys: Any) -> None:
 def test_a_csv_with_a_byte_order_mark_and_no_header(tmp_path: Path) -> None:
     t = tmp_path / "t.csv"
     t.write_bytes(b"\xef\xbb\xbf0,0,1\n0.1,0,1\n")
-    np.testing.assert_array_equal(batch.read_rows(t, ("x", "y", "z")), [[0, 0, 1], [0.1, 0, 1]])
+    np.testing.assert_array_equal(rows.read_rows(t, ("x", "y", "z")), [[0, 0, 1], [0.1, 0, 1]])
     t.write_bytes(b"\xef\xbb\xbfx,y,z\n0,0,1\n")
-    np.testing.assert_array_equal(batch.read_rows(t, ("x", "y", "z")), [[0, 0, 1]])
+    np.testing.assert_array_equal(rows.read_rows(t, ("x", "y", "z")), [[0, 0, 1]])
 
 
 def test_an_unterminated_quote_in_a_csv_is_refused(tmp_path: Path, capsys: Any) -> None:

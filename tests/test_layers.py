@@ -49,12 +49,14 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
 
 #: Upward imports allowed (importer, imported): persistence methods kept on the value types
 #: for the public API (``Result.to_dict/save/load/from_dict``, ``PathResult.save/load``,
-#: ``ReachabilityMap.to_dict``),
-#: thin wrappers of the file layer, each import inside the method.
+#: ``ReachabilityMap.to_dict``), thin wrappers of the file layer, each import inside the
+#: method; and the deprecated aliases of names that moved up to it (``batch.read_rows`` and
+#: its kin, ``reach.REACH_FORMAT``), inside the module's ``__getattr__``, which warns.
 FACADES = {
     ("results", "files"),
     ("paths", "files"),
     ("reach", "files"),
+    ("batch", "files"),
 }
 
 

@@ -27,13 +27,14 @@ The package follows these seams: :mod:`.api` (what is solved: :func:`solve_many`
 :mod:`.cluster` (Dask).  The batch files — the targets and starts ``mobile-ik batch`` reads, the
 JSON lines and Parquet it writes — are the file layer's (:mod:`mobile_ik.files.rows`);
 ``read_rows``, ``flat_record``, ``write_parquet``, ``MAX_ROWS`` and ``MAX_ROWS_BYTES`` still
-resolve here, on first use (a module ``__getattr__``: the file layer sits above this one).
-This module only re-exports.
+resolve here, deprecated: each use warns and names its home (a module ``__getattr__`` whose
+import of the file layer, which sits above this one, is the layer table's documented
+exception for deprecated aliases).  This module only re-exports.
 """
 
 from __future__ import annotations
 
-import importlib
+import warnings
 from typing import Any
 
 from ._work import CHUNKS_PER_WORKER, MAX_CHUNK, BatchProgress, WorkerLostError, WorkerLostWarning
@@ -46,25 +47,28 @@ __all__ = [
     "CONNECT_TIMEOUT",
     "MAX_CHUNK",
     "MAX_DASK_CHUNK",
-    "MAX_ROWS",
-    "MAX_ROWS_BYTES",
     "POOL_IDLE_SECONDS",
     "BatchProgress",
     "WorkerLostError",
     "WorkerLostWarning",
-    "flat_record",
-    "read_rows",
     "shutdown_workers",
     "solve_many",
-    "write_parquet",
 ]
 
-#: Names of the batch files that moved up to the file layer, resolved on first use.
+#: Names of the batch files that moved up to the file layer: deprecated aliases here.
 _ROWS = ("MAX_ROWS", "MAX_ROWS_BYTES", "flat_record", "read_rows", "write_parquet")
 
 
 def __getattr__(name: str) -> Any:
-    """A name of :data:`_ROWS`, from :mod:`mobile_ik.files.rows` (PEP 562)."""
+    """A name of :data:`_ROWS`, from :mod:`mobile_ik.files.rows`, with a DeprecationWarning
+    (PEP 562)."""
     if name not in _ROWS:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module("mobile_ik.files.rows"), name)
+    from ..files import rows
+
+    warnings.warn(
+        f"mobile_ik.batch.{name} is deprecated; use mobile_ik.files.rows.{name}",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return getattr(rows, name)
