@@ -7,7 +7,7 @@ from __future__ import annotations
 import difflib
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -178,13 +178,34 @@ def read_json(path: Path) -> Any:
         return ResultFileError(f"{path}: {reason}")
 
     raw = read_bytes(path, FILE_LIMITS["result_bytes"], error)
+    return parse_text(
+        raw,
+        json.loads,
+        json.JSONDecodeError,
+        lambda exc: f"not a JSON result file ({exc})",
+        "a result file",
+        error,
+    )
+
+
+def parse_text(
+    raw: bytes,
+    parse: Callable[[str], Any],
+    syntax: type[ValueError],
+    syntax_reason: Callable[[ValueError], str],
+    what: str,
+    error: Callable[[str], Exception],
+) -> Any:
+    """``parse`` of the UTF-8 text ``raw``; every way it can fail is one ``error(reason)``: not
+    UTF-8, a ``syntax`` error (``syntax_reason`` of it), nested too deeply, or an integer of
+    more than ``sys.get_int_max_str_digits()`` digits (``what``: "a result file", …)."""
     try:
-        return json.loads(raw.decode("utf-8"))
+        return parse(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
         raise error(f"not UTF-8 text (byte {exc.start})") from None
-    except json.JSONDecodeError as exc:
-        raise error(f"not a JSON result file ({exc})") from None
+    except syntax as exc:
+        raise error(syntax_reason(exc)) from None
     except RecursionError:
-        raise error("not a result file: nested too deeply") from None
+        raise error(f"not {what}: nested too deeply") from None
     except ValueError:  # an integer of more than sys.get_int_max_str_digits() digits
-        raise error("not a result file: a number with thousands of digits") from None
+        raise error(f"not {what}: a number with thousands of digits") from None

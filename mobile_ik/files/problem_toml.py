@@ -23,7 +23,7 @@ from ..arm import Arm
 from ..errors import ProblemError
 from ..problem import Problem
 from ..settings import OPTIONS, SETTINGS_FIELDS, SolverSettings
-from ._common import FILE_LIMITS, unknown_key
+from ._common import FILE_LIMITS, parse_text, unknown_key
 
 __all__ = [
     "SCHEMA",
@@ -296,16 +296,15 @@ def read_toml(path: Path) -> dict[str, Any]:
         return ProblemError(reason, source=source)
 
     raw = read_bytes(path, FILE_LIMITS["problem_bytes"], error)
-    try:
-        return tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise error(f"not UTF-8 text (byte {exc.start})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise error(f"not valid TOML: {exc}") from None
-    except RecursionError:
-        raise error("not a problem file: nested too deeply") from None
-    except ValueError:  # an integer of more than sys.get_int_max_str_digits() digits
-        raise error("not a problem file: a number with thousands of digits") from None
+    tables: dict[str, Any] = parse_text(
+        raw,
+        tomllib.loads,
+        tomllib.TOMLDecodeError,
+        lambda exc: f"not valid TOML: {exc}",
+        "a problem file",
+        error,
+    )
+    return tables
 
 
 def problem_json(problem: Problem) -> dict[str, Any]:
