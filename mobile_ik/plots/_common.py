@@ -88,25 +88,33 @@ def _label_panels(axes: Sequence[Axes], gids: Sequence[str]) -> None:
         ax.set_axisbelow(True)
 
 
-def _start_pose(ax: Axes, problem: Any, panel: str) -> None:
-    """The platform at ``q0`` flattened to the plane, and the arm base."""
+def _platform_at(ax: Axes, platform: Any, q: Any, *, lw: float, alpha: float, gid: str, label: str) -> None:
+    """The platform's visual parts at state ``q`` flattened to the plane: a polygon each, its gid
+    ``gid`` + the part's name, the first one labelled ``label``."""
     from matplotlib.patches import Polygon
 
-    q0 = problem.q0
-    for n, (part, outline) in enumerate(footprints(problem.platform, q0)):
+    for n, (part, outline) in enumerate(footprints(platform, q)):
         ax.add_patch(
             Polygon(
                 outline,
                 closed=True,
                 fc=part.colour[:3],
                 ec=_PLATFORM_COLOR,
-                lw=0.9,
-                alpha=0.8,
+                lw=lw,
+                alpha=alpha,
                 zorder=3 + n / 100,
-                gid=f"start:{panel}:part:{part.name}",
-                label="start pose q0" if n == 0 else None,
+                gid=f"{gid}{part.name}",
+                label=label if n == 0 else None,
             )
         )
+
+
+def _start_pose(ax: Axes, problem: Any, panel: str) -> None:
+    """The platform at ``q0`` flattened to the plane, and the arm base."""
+    q0 = problem.q0
+    _platform_at(
+        ax, problem.platform, q0, lw=0.9, alpha=0.8, gid=f"start:{panel}:part:", label="start pose q0"
+    )
     base = problem.manipulator.base_transform(q0)[:2, 3]
     ax.plot(
         [base[0]], [base[1]], ls="none", marker="o", ms=4, color="black", zorder=5, gid=f"start:{panel}:base"

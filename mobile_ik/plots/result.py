@@ -11,7 +11,6 @@ from numpy.typing import NDArray
 from ..kinematics import simulate
 from ..maps import ProductInvariants
 from ..results import Result
-from ..visuals import footprints
 from ._common import (
     _PLATFORM_COLOR,
     _TARGET_COLOR,
@@ -19,6 +18,7 @@ from ._common import (
     _label_panels,
     _new_figure,
     _note_panel,
+    _platform_at,
     _sub,
     _sup,
     _vec,
@@ -104,8 +104,6 @@ def invariants(result: Result) -> tuple[list[str], FloatArray] | None:
 
 def _path_panel(ax: Axes, result: Result, q: FloatArray, y: FloatArray) -> None:
     """The mount path, the tool path, the target, and the platform at ``q0`` and ``q(T)``."""
-    from matplotlib.patches import Polygon
-
     problem = result.problem
     platform = problem.platform
     poses = np.array([platform.mount_pose(qi) for qi in q], dtype=float)
@@ -128,20 +126,8 @@ def _path_panel(ax: Axes, result: Result, q: FloatArray, y: FloatArray) -> None:
         zorder=6,
     )
     for which, qi, yi, alpha in (("start", q[0], y[0], 0.55), ("final", result.q_final, y[-1], 0.9)):
-        for n, (part, outline) in enumerate(footprints(platform, qi)):
-            ax.add_patch(
-                Polygon(
-                    outline,
-                    closed=True,
-                    fc=part.colour[:3],
-                    ec=_PLATFORM_COLOR,
-                    lw=0.8,
-                    alpha=alpha,
-                    zorder=3 + n / 100,
-                    gid=f"part:{which}:{part.name}",
-                    label=("start pose q0" if which == "start" else "final pose q(T)") if n == 0 else None,
-                )
-            )
+        label = "start pose q0" if which == "start" else "final pose q(T)"
+        _platform_at(ax, platform, qi, lw=0.8, alpha=alpha, gid=f"part:{which}:", label=label)
         base = problem.manipulator.base_transform(qi)[:2, 3]
         ax.plot(
             [base[0]], [base[1]], ls="none", marker="o", ms=3.5, color="black", zorder=5, gid=f"pose:{which}"
