@@ -42,6 +42,9 @@ _HOMES = {
     "Layout": "maps",
     "make_map": "maps",
     "register_map": "maps",
+    "Box": "obstacles",
+    "Clearance": "obstacles",
+    "Disc": "obstacles",
     "PathResult": "paths",
     "PathSpec": "paths",
     "follow": "paths",
@@ -73,6 +76,7 @@ if TYPE_CHECKING:
     from .kinematics import Evaluation, IntegrationError, Kinematics, MobileManipulator, simulate
     from .maps import MAPS, AugmentingMap, CouplingMap, Layout, make_map, register_map
     from .motion import Motion, NotVerifiedError
+    from .obstacles import Box, Clearance, Disc
     from .paths import PathResult, PathSpec, follow
     from .platforms import PLATFORMS, Platform, make_platform, register_platform
     from .problem import Problem
@@ -102,7 +106,10 @@ __all__ = [
     "PLATFORMS",
     "Arm",
     "AugmentingMap",
+    "Box",
+    "Clearance",
     "CouplingMap",
+    "Disc",
     "Evaluation",
     "FourierBasis",
     "IntegrationError",

@@ -122,11 +122,20 @@ def extreme_violations(
     return out
 
 
-def violations(arm: Arm, platform: Platform, x: FloatArray, extremes: FloatArray) -> tuple[Violation, ...]:
+def violations(
+    arm: Arm,
+    platform: Platform,
+    x: FloatArray,
+    extremes: FloatArray,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+) -> tuple[Violation, ...]:
     """What a result reports: the joints of ``x`` outside their limits, then the platform's
-    states whose extremes along ``q(t)`` leave their bounds."""
+    states whose extremes along ``q(t)`` leave their bounds (``bounds``: the problem's,
+    :meth:`mobile_ik.Problem.state_bounds`; default the platform's own)."""
     found = joint_violations(arm, x)
-    found += extreme_violations(platform.state, platform.state_bounds(), extremes)
+    found += extreme_violations(
+        platform.state, platform.state_bounds() if bounds is None else bounds, extremes
+    )
     return tuple(found)
 
 

@@ -25,6 +25,8 @@ from .errors import ProblemError, UnknownNameError
 from .kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Kinematics, MobileManipulator
 from .limits import MODES
 from .maps import AugmentingMap, Layout, check_shape, make_map, map_spec
+from .obstacles import Obstacle, default_radius, footprint_radius
+from .obstacles import obstacles as checked_obstacles
 from .platforms import Platform, make_platform
 from .tasks import Task, target_rotation
 from .validate import number, vector, whole_number
@@ -76,6 +78,12 @@ class Problem:
             or None for a position task.
         limits: how the joint limits are treated, one of :data:`mobile_ik.limits.MODES`, or
             None for the algorithm's default (:mod:`mobile_ik.limits`).
+        obstacles: discs and boxes on the floor the platform's footprint keeps out of
+            (:mod:`mobile_ik.obstacles`).
+        radius: the footprint's radius as given (``platform_options["radius"]``), metres; None:
+            the platform's own (:attr:`footprint`).
+        bounds: bounds on platform states given with the problem (``platform_options["bounds"]``),
+            ``(state, lower, upper)`` each, beside the platform's own (:meth:`state_bounds`).
     """
 
     platform: Platform
@@ -91,6 +99,9 @@ class Problem:
     mount_rpy: FloatArray = field(default_factory=lambda: np.zeros(3))
     orientation: FloatArray | None = None
     limits: str | None = None
+    obstacles: tuple[Obstacle, ...] = ()
+    radius: float | None = None
+    bounds: tuple[tuple[str, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         for array in (self.q0, self.x0, self.lambda0, self.target, self.mount, self.mount_rpy):
@@ -122,6 +133,7 @@ class Problem:
         lock: Mapping[str, float] | None = None,
         package_dirs: Sequence[str | Path] | None = None,
         limits: str | None = None,
+        obstacles: Sequence[Obstacle | Mapping[str, Any]] | None = None,
         source: str = "<python>",
     ) -> Problem:
         """Validate and assemble a problem.
@@ -130,11 +142,20 @@ class Problem:
         ``quaternion`` ``(x, y, z, w)``, ``rpy`` (roll, pitch, yaw) or ``rotation`` (3 × 3) —
         makes it a pose task (r = 6, :mod:`mobile_ik.tasks`).  ``limits`` is ``"enforce"``,
         ``"check"`` or ``"ignore"`` (None: the algorithm's default, :mod:`mobile_ik.limits`).
+        ``obstacles`` are :class:`~mobile_ik.Disc` and :class:`~mobile_ik.Box` objects (or their
+        tables); ``platform_options`` may also give the footprint's ``radius`` and ``bounds`` on
+        the platform's states, ``{"x": (lower, upper), …}`` (:mod:`mobile_ik.obstacles`).
 
         Raises:
             ProblemError: naming the offending argument (``key``) and value.
         """
-        plat = _platform(platform, platform_options)
+        options = dict(platform_options or {})
+        radius = options.pop("radius", None)
+        bounds = options.pop("bounds", None)
+        plat = _platform(platform, options if platform_options is not None else None)
+        radius_ = None if radius is None else footprint_radius(radius, "platform_options.radius")
+        bounds_ = _bounds(plat, bounds)
+        obstacles_ = checked_obstacles(obstacles)
         arm = _arm(urdf, tip, lock, package_dirs)
         basis = _basis(harmonics, horizon)
         if basis.m != plat.m:
@@ -162,10 +183,46 @@ class Problem:
             mount_rpy=rpy_,
             orientation=orientation,
             limits=limits,
+            obstacles=obstacles_,
+            radius=radius_,
+            bounds=bounds_,
             **checked,
         )
         problem._check_domain()
+        problem._check_start_clear()
         return problem
+
+    def _check_start_clear(self) -> None:
+        """Refuse a start whose footprint is inside an obstacle (naming it and ``q0``)."""
+        if not self.obstacles:
+            return
+        from .obstacles import signed_distances
+
+        x, y, _ = self.platform.mount_pose(self.q0)
+        distances = signed_distances(self.obstacles, np.array([[x, y]]))[0] - self.footprint
+        k = int(np.argmin(distances))
+        if distances[k] < 0.0:
+            raise ProblemError(
+                f"the start's footprint (radius {self.footprint:g}) is inside obstacle {k} "
+                f"({self.obstacles[k]}) by {-distances[k]:.3g} m",
+                key="q0",
+                value=self.q0.tolist(),
+            )
+
+    @cached_property
+    def footprint(self) -> float:
+        """The radius of the disc the platform occupies about its reference point (metres):
+        :attr:`radius` where given, else the platform's own (:func:`mobile_ik.obstacles.default_radius`)."""
+        return self.radius if self.radius is not None else default_radius(self.platform)
+
+    def state_bounds(self) -> dict[str, tuple[float, float]]:
+        """The bounds on the platform's states: its own (:meth:`Platform.state_bounds`) and those
+        given with the problem (:attr:`bounds`), the tighter of the two where both bound a state."""
+        out = dict(self.platform.state_bounds())
+        for name, low, high in self.bounds:
+            own = out.get(name)
+            out[name] = (low, high) if own is None else (max(own[0], low), min(own[1], high))
+        return out
 
     def _check_domain(self) -> None:
         """Refuse a start outside the map's domain (naming ``x0``)."""
@@ -214,7 +271,9 @@ class Problem:
         problem = dataclasses.replace(self, **_vectors(self.platform, self.arm, self.basis, **changes))
         if "x0" in changes or "lambda0" in changes:
             problem._check_domain()
-        for shared in ("manipulator", "layout"):  # built once (a batch replaces per target)
+        if "q0" in changes:
+            problem._check_start_clear()
+        for shared in ("manipulator", "layout", "footprint"):  # built once (a batch replaces per target)
             if shared in self.__dict__:
                 problem.__dict__[shared] = self.__dict__[shared]
         return problem
@@ -236,6 +295,9 @@ class Problem:
             None if self.orientation is None else self.orientation.tobytes(),
             self.limits,
             repr(self.map_spec) if self.map_spec is not None else id(self.map),
+            self.obstacles,
+            self.radius,
+            self.bounds,
         )
 
     def _identity(self) -> tuple[Any, ...]:
@@ -295,6 +357,29 @@ def _map(
         with _argument("map_options"):
             check_shape(hmap, layout)
     return hmap
+
+
+def _bounds(platform: Platform, given: Any) -> tuple[tuple[str, float, float], ...]:
+    """``platform_options["bounds"]``: ``{state: (lower, upper)}`` with lower < upper, each state the
+    platform's."""
+    if given is None:
+        return ()
+    key = "platform_options.bounds"
+    if not isinstance(given, Mapping):
+        raise ProblemError("must be a table of state = [lower, upper]", key=key, value=given)
+    out = []
+    for name, pair in given.items():
+        if name not in platform.state:
+            raise ProblemError(
+                f"must name a state of the platform ({', '.join(platform.state)})", key=f"{key}.{name}"
+            )
+        low, high = vector(pair, f"{key}.{name}", 2, " (lower, upper)", bound=MAX_MAGNITUDE)
+        if not low < high:
+            raise ProblemError(
+                "the lower bound must be below the upper one", key=f"{key}.{name}", value=list(pair)
+            )
+        out.append((str(name), float(low), float(high)))
+    return tuple(out)
 
 
 def _basis(harmonics: Sequence[int], horizon: float) -> FourierBasis:

@@ -23,6 +23,7 @@ from .errors import ResultFileError
 from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate
 from .limits import Violation, sampled_extremes, violations
 from .motion import Motion, motion
+from .obstacles import Clearance
 from .settings import REPEATABLE_DRIFT, SolverSettings, Status
 
 if TYPE_CHECKING:
@@ -92,6 +93,11 @@ class Result:
         limits_mode: how the solve treated the joint limits (:data:`mobile_ik.limits.MODES`).
         search: what the search of the start's invariant level did, where one ran (``auto``
             when Newton from ``z0`` stalled, and ``level-search``); None otherwise.
+        clearance: where the problem has obstacles, the footprint's least distance to them over
+            the motion, where and when (:class:`mobile_ik.obstacles.Clearance`, sampled densely
+            by the solver's integrator); None without obstacles.
+        verified_clearance: ``clearance`` re-checked by :func:`verify` (the independent
+            integration, densely sampled).
     """
 
     status: Status
@@ -118,6 +124,8 @@ class Result:
     limits: tuple[Violation, ...] = ()
     limits_mode: str = "check"
     search: Search | None = None
+    clearance: Clearance | None = None
+    verified_clearance: Clearance | None = None
 
     @property
     def converged(self) -> bool:
@@ -214,7 +222,9 @@ def verified_errors(
     error = float(np.linalg.norm(task.residual(rotations[0], positions[0])))
     found: tuple[Violation, ...] = ()
     if result.limits_mode != "ignore":
-        found = violations(problem.arm, problem.platform, result.x, sampled_extremes(times, qs))
+        found = violations(
+            problem.arm, problem.platform, result.x, sampled_extremes(times, qs), problem.state_bounds()
+        )
     return error, task.position_error(positions[0]), task.orientation_error(rotations[0]), found
 
 

@@ -81,6 +81,9 @@ class Status(StrEnum):
     #: the task was reached under ``limits = "enforce"``, but a platform state leaves its bound
     #: along the motion (the state bounds are checked, not enforced): not converged
     STATE_BOUND = "state_bound"
+    #: the target was not reached with the platform's footprint clear of the obstacles at
+    #: every instant of the motion (the message names the obstacle): not converged
+    BLOCKED = "blocked"
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "tasks",
             "limits",
             "visuals",
+            "obstacles",
             "linalg",
         ),
     ),

@@ -191,7 +191,7 @@ class Run:
         if self.box is None:
             return False
         platform = self.problem.platform
-        return bool(extreme_violations(platform.state, platform.state_bounds(), evaluation.extremes))
+        return bool(extreme_violations(platform.state, self.problem.state_bounds(), evaluation.extremes))
 
     def attempt(self, z: FloatArray) -> Evaluation | None:
         """:meth:`evaluate`, or None where ``z`` cannot be evaluated (outside the map's domain, or
@@ -302,7 +302,11 @@ class Run:
         problem = self.problem
         s = problem.basis.size
         x = reported_joints(problem, ev.z)
-        found = () if limits_mode == "ignore" else violations(problem.arm, problem.platform, x, ev.extremes)
+        found = (
+            ()
+            if limits_mode == "ignore"
+            else violations(problem.arm, problem.platform, x, ev.extremes, problem.state_bounds())
+        )
         status, message = outside_bounds(status, message, limits_mode, found)
         iterates, index = self.history()
         return Result(
