@@ -12,6 +12,7 @@ from ..errors import printable
 if TYPE_CHECKING:
     import numpy as np
 
+    from ..obstacles import Clearance
     from ..paths import PathResult
     from ..results import Result
 
@@ -35,6 +36,7 @@ def _summary(result: Result) -> str:
         f"{'repeatable' if result.repeatable else 'not repeatable'})",
         f"manifold drift: {result.manifold_drift:.6g}  (max |H(z) - H(z0)| over the iterates)",
         *_limit_lines(result),
+        *_clearance_lines(result),
         f"solve time:     {result.seconds:.4f} s",
     ]
     lines += [f"note:           {printable(event)}" for event in result.events[:5]]
@@ -65,6 +67,25 @@ def _limit_lines(result: Result) -> list[str]:
     if not result.limits:
         return [f"limits:         all within (limits = {mode})"]
     return [f"limits:         {printable(str(violation))}" for violation in result.limits]
+
+
+def _clearance_lines(result: Result) -> list[str]:
+    """Where the problem has obstacles: the footprint's clearance over the motion, and its
+    re-check by verification (nothing without obstacles)."""
+    shapes = result.problem.obstacles
+    if not shapes:
+        return []
+
+    def line(found: Clearance | None, missing: str) -> str:
+        if found is None:
+            return missing
+        return f"{printable(found.describe(shapes))}  ({found.samples} samples)"
+
+    return [
+        f"obstacles:      {len(shapes)} (footprint radius {result.problem.footprint:g} m)",
+        f"clearance:      {line(result.clearance, 'not computed')}",
+        f"verified:       {line(result.verified_clearance, 'not run')}",
+    ]
 
 
 class ProgressLine:

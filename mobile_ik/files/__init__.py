@@ -47,6 +47,7 @@ from .problem_toml import (
 from .result_json import (
     RESULT_FORMAT,
     RESULT_KEYS,
+    clearance_from_dict,
     load_result,
     result_from_dict,
     result_json,
@@ -63,6 +64,7 @@ __all__ = [
     "RESULT_KEYS",
     "SCHEMA",
     "Entry",
+    "clearance_from_dict",
     "file_key",
     "load_any_result",
     "load_path_problem",

@@ -46,8 +46,10 @@ class Entry:
 
     Attributes:
         table: the table (``"arm"``).
-        key: the key in it (``"x0"``).
-        argument: the :meth:`Problem.create` argument it feeds (``"x0"``).
+        key: the key in it (``"x0"``); empty for a table that is an array of tables
+            (``[[obstacles]]``), the whole array one value.
+        argument: the :meth:`Problem.create` argument it feeds (``"x0"``), or the key of one
+            of its tables (``"platform_options.radius"``).
         dump: the value written for a problem.
         required: whether a problem file must give it.
         kind: ``"string"`` for keys that must be strings (checked before building).
@@ -61,6 +63,12 @@ class Entry:
     kind: str = ""
 
 
+def _bounds(problem: Problem) -> dict[str, list[float]] | None:
+    """The state bounds given with a problem, ``{state: [lower, upper]}`` (the platform's own are
+    not written: they come with it)."""
+    return {name: [low, high] for name, low, high in problem.bounds} or None
+
+
 def _rotation(problem: Problem) -> list[list[float]] | None:
     """A pose task's orientation as written: its rotation matrix (any given form converts to it)."""
     return None if problem.orientation is None else problem.orientation.tolist()
@@ -70,6 +78,8 @@ def _rotation(problem: Problem) -> list[list[float]] | None:
 SCHEMA: tuple[Entry, ...] = (
     Entry("platform", "name", "platform", lambda p: p.platform.name, required=True, kind="string"),
     Entry("platform", "q0", "q0", lambda p: p.q0.tolist(), required=True),
+    Entry("platform", "radius", "platform_options.radius", lambda p: p.radius),
+    Entry("platform", "bounds", "platform_options.bounds", _bounds),
     Entry("arm", "urdf", "urdf", lambda p: str(p.arm.path.resolve()), required=True, kind="string"),
     Entry("arm", "tip", "tip", lambda p: p.arm.tip, kind="string"),
     Entry("arm", "x0", "x0", lambda p: p.x0.tolist(), required=True),
@@ -86,6 +96,7 @@ SCHEMA: tuple[Entry, ...] = (
     Entry("task", "rpy", "rpy", lambda p: None),
     Entry("task", "rotation", "rotation", _rotation),
     Entry("map", "name", "map", lambda p: (p.map_spec or {}).get("name")),
+    Entry("obstacles", "", "obstacles", lambda p: [shape.to_dict() for shape in p.obstacles] or None),
 )
 
 
@@ -93,13 +104,22 @@ SCHEMA: tuple[Entry, ...] = (
 _OPEN_TABLES = {"platform": "platform_options", "map": "map_options"}
 
 
-_TABLES = ("platform", "arm", "controls", "task", "map", "solver", "path")
+_TABLES = ("platform", "arm", "controls", "task", "map", "obstacles", "solver", "path")
+
+
+#: Tables that are arrays of tables (``[[obstacles]]``): one entry of the schema each.
+_ARRAYS = tuple(entry.table for entry in SCHEMA if not entry.key)
 
 
 _REQUIRED_TABLES = tuple(dict.fromkeys(entry.table for entry in SCHEMA if entry.required))
 
 
-_BY_ARGUMENT = {entry.argument: f"{entry.table}.{entry.key}" for entry in SCHEMA}
+def _where(entry: Entry) -> str:
+    """The file key of an entry: ``table.key``, or the table of an array of tables."""
+    return f"{entry.table}.{entry.key}" if entry.key else entry.table
+
+
+_BY_ARGUMENT = {entry.argument: _where(entry) for entry in SCHEMA}
 
 
 def file_key(key: str) -> str:
@@ -215,13 +235,18 @@ def _arguments(data: Mapping[str, Any], base: Path | None) -> dict[str, Any]:
             close = difflib.get_close_matches(str(table), _TABLES, n=1)
             hint = f" (did you mean [{close[0]}]?)" if close else ""
             raise ProblemError(f"unknown table{hint}; tables: {', '.join(_TABLES)}", key=str(table))
-        if not isinstance(content, Mapping):
+        if table in _ARRAYS:
+            if not isinstance(content, list) or not all(isinstance(item, Mapping) for item in content):
+                raise ProblemError(f"must be an array of tables ([[{table}]])", key=table, value=content)
+        elif not isinstance(content, Mapping):
             raise ProblemError(f"must be a table ([{table}]), not a single value", key=table, value=content)
     if not data:
         raise ProblemError(f"no tables; a problem file needs [{'], ['.join(_REQUIRED_TABLES)}]")
     known = {(e.table, e.key) for e in SCHEMA}
     arguments: dict[str, Any] = {}
     for table, content in data.items():  # unknown keys first: a typo is also a missing key
+        if table in _ARRAYS:  # its tables' keys are the shapes' (checked by Problem.create)
+            continue
         extra = {k: v for k, v in content.items() if (table, k) not in known}
         if table in _OPEN_TABLES:
             arguments[_OPEN_TABLES[table]] = extra
@@ -234,7 +259,11 @@ def _arguments(data: Mapping[str, Any], base: Path | None) -> dict[str, Any]:
             reason = f"unknown key{hint}; [{table}] takes {', '.join(takes)}"
             raise ProblemError(reason, key=f"{table}.{key}", value=value)
     for entry in SCHEMA:
-        where = f"{entry.table}.{entry.key}"
+        where = _where(entry)
+        if not entry.key:
+            if entry.table in data:
+                arguments[entry.argument] = data[entry.table]
+            continue
         found = data.get(entry.table)
         if found is None or entry.key not in found:
             if entry.required:
@@ -244,7 +273,11 @@ def _arguments(data: Mapping[str, Any], base: Path | None) -> dict[str, Any]:
         value = found[entry.key]
         if entry.kind == "string" and not isinstance(value, str):
             raise ProblemError("must be a string", key=where, value=value)
-        arguments[entry.argument] = value
+        argument, _, option = entry.argument.partition(".")
+        if option:  # a key of an open table's options: platform_options["radius"]
+            arguments.setdefault(argument, {})[option] = value
+        else:
+            arguments[argument] = value
     urdf = Path(arguments["urdf"])
     if base is not None and not urdf.is_absolute():
         urdf = base / urdf
@@ -266,11 +299,15 @@ def _arguments(data: Mapping[str, Any], base: Path | None) -> dict[str, Any]:
 def problem_tables(problem: Problem) -> dict[str, Any]:
     """The problem as the tables of a problem file (URDF path absolute); the inverse of
     :func:`problem_from_tables`.  A map without a spec gives no ``[map]`` table."""
-    tables: dict[str, dict[str, Any]] = {}
+    tables: dict[str, Any] = {}
     for entry in SCHEMA:
         value = entry.dump(problem)
-        if value is not None:
+        if value is None:
+            continue
+        if entry.key:
             tables.setdefault(entry.table, {})[entry.key] = value
+        else:
+            tables[entry.table] = value
     tables["platform"].update(problem.platform.values)
     spec = problem.map_spec
     if spec is not None:

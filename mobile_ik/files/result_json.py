@@ -14,6 +14,7 @@ from typing import Any
 
 from ..errors import ProblemError, ResultFileError
 from ..limits import MODES, Violation
+from ..obstacles import Clearance
 from ..problem import Problem
 from ..results import Result, Search
 from ..settings import MAX_STARTS, Status
@@ -23,6 +24,7 @@ from .problem_toml import problem_json, result_problem
 __all__ = [
     "RESULT_FORMAT",
     "RESULT_KEYS",
+    "clearance_from_dict",
     "load_result",
     "result_from_dict",
     "result_json",
@@ -53,6 +55,10 @@ def result_to_dict(result: Result) -> dict[str, Any]:
         "limits_mode": result.limits_mode,
         "limits": [violation.to_dict() for violation in result.limits],
         "search": None if result.search is None else dataclasses.asdict(result.search),
+        "clearance": None if result.clearance is None else result.clearance.to_dict(),
+        "verified_clearance": None
+        if result.verified_clearance is None
+        else result.verified_clearance.to_dict(),
         "seconds": result.seconds,
         "message": result.message,
         "events": list(result.events),
@@ -141,6 +147,11 @@ def result_from_dict(data: Any, *, source: str = "", folder: Path | None = None)
             limits_mode=reader.choice("limits_mode", list(MODES)) if "limits_mode" in data else "check",
             # results written before the level search: none ran
             search=_search(data.get("search")),
+            # results written before obstacles: none to clear
+            clearance=clearance_from_dict(data.get("clearance"), problem),
+            verified_clearance=clearance_from_dict(
+                data.get("verified_clearance"), problem, "verified_clearance"
+            ),
         )
         if (result.orientation_error is None) != (problem.orientation is None):
             what = "a pose task needs" if problem.orientation is not None else "a position task has no"
@@ -156,7 +167,8 @@ def result_from_dict(data: Any, *, source: str = "", folder: Path | None = None)
 RESULT_KEYS = (
     *("format", "status", "converged", "iterations", "error", "verified_error", "position_error"),
     *("orientation_error", "verified_position_error", "verified_orientation_error", "limits_mode"),
-    *("limits", "search", "seconds", "message", "events", "lambda", "x", "q_final", "manifold_drift"),
+    *("limits", "search", "clearance", "verified_clearance", "seconds", "message", "events", "lambda"),
+    *("x", "q_final", "manifold_drift"),
     *("final_drift", "repeatable", "error_history", "drift_history", "iterates", "iterate_index"),
     *("problem", "solver"),
 )
@@ -185,6 +197,44 @@ def _search(value: Any) -> Search | None:
     if distance is not None and not (math.isfinite(distance) and distance >= 0.0):
         raise ProblemError("must be null or a number ≥ 0", key="search.distance", value=distance)
     return Search(numbers[0], numbers[1], numbers[2], distance, value["reason"])
+
+
+#: The most instants a clearance may say it checked (the solver's and verify's samples are far fewer).
+MAX_CLEARANCE_SAMPLES = 10**7
+
+
+def clearance_from_dict(value: Any, problem: Problem, key: str = "clearance") -> Clearance | None:
+    """A result's ``clearance`` (or ``verified_clearance``) entry, checked: None, or the table of
+    :meth:`Clearance.to_dict <mobile_ik.Clearance.to_dict>` for an obstacle of ``problem`` at a
+    time within its horizon (a null distance reads as NaN, as it was written).
+
+    Raises:
+        ProblemError: naming ``key.field`` and its value.
+    """
+    if value is None:
+        return None
+    fields = [f.name for f in dataclasses.fields(Clearance)]
+    if not isinstance(value, dict) or set(value) != set(fields):
+        raise ProblemError(f"must be null or a table with the keys {', '.join(fields)}", key=key, value=value)
+    count = len(problem.obstacles)
+    if not count:
+        raise ProblemError("must be null: the problem has no obstacles", key=key, value=value)
+    reader = Reader(value)
+    try:
+        distance = reader.real("distance")
+        time = reader.real("time")
+        point = reader.finite("point", 2)
+    except ProblemError as exc:
+        raise exc.located("", key) from None
+    horizon = problem.basis.horizon
+    if not 0.0 <= time <= horizon:
+        raise ProblemError(f"must be a time in [0, {horizon:g}] s", key=f"{key}.time", value=value["time"])
+    for name, high in (("obstacle", count - 1), ("samples", MAX_CLEARANCE_SAMPLES)):
+        number = value[name]
+        low = 0 if name == "obstacle" else 1
+        if isinstance(number, bool) or not isinstance(number, int) or not low <= number <= high:
+            raise ProblemError(f"must be a whole number in {low}..{high}", key=f"{key}.{name}", value=number)
+    return Clearance(distance, value["obstacle"], time, (float(point[0]), float(point[1])), value["samples"])
 
 
 def _violations(value: Any, problem: Problem) -> tuple[Violation, ...]:

@@ -144,12 +144,24 @@ def _npy_rows(data: bytes, path: str, width: int) -> FloatArray:
         return np.array(arr, dtype=float)
 
 
+#: Objects of a result record whose column is one of their fields, the rest dotted beside it:
+#: ``clearance`` is the distance (null without obstacles, so that the column is there either
+#: way), ``clearance.obstacle``, ``clearance.time``, … the rest.
+_HEADLINES = {"clearance": "distance", "verified_clearance": "distance"}
+
+
 def flat_record(record: dict[str, Any]) -> dict[str, Any]:
     """A JSON record with its nested objects flattened to dotted keys (``problem.platform.q0``,
-    ``solver.algorithm``); lists (vectors, histories, iterates, events) are kept whole."""
+    ``solver.algorithm``); lists (vectors, histories, iterates, events) are kept whole.  A
+    clearance object is its distance under its own key (``clearance``), its other fields
+    dotted (``clearance.obstacle``)."""
     out: dict[str, Any] = {}
 
     def walk(prefix: str, value: Any) -> None:
+        headline = _HEADLINES.get(prefix)
+        if headline is not None and isinstance(value, dict) and headline in value:
+            out[prefix] = value[headline]
+            value = {k: v for k, v in value.items() if k != headline}
         if isinstance(value, dict):
             for key, item in value.items():
                 walk(f"{prefix}.{key}" if prefix else str(key), item)
@@ -170,9 +182,10 @@ def write_parquet(records: Sequence[dict[str, Any]], path: str | Path) -> None:
 
     One row per record, in order; one column per key of :func:`flat_record` (first seen
     first; a record without the key has null there): numbers, text and flags as such, ``null``
-    as null, vectors as list columns (``lambda``, ``x``, ``q_final``, ``error_history``, …,
-    ``iterates`` a list of lists).  A column whose values do not share one type is written as
-    their JSON text.  Needs the ``parquet`` extra (pyarrow).
+    as null, ``clearance`` and ``verified_clearance`` the distance, vectors as list columns
+    (``lambda``, ``x``, ``q_final``, ``error_history``, …, ``iterates`` a list of lists).  A
+    column whose values do not share one type is written as their JSON text.  Needs the
+    ``parquet`` extra (pyarrow).
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
