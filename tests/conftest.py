@@ -60,10 +60,13 @@ def car_problem(harmonics=(1, 1), lam=None, q0=(-9.0, 3.0, 0.0, 0.0), **kw) -> m
     )
 
 
-def toml_text(**tables: dict) -> str:
-    """A problem file from tables (values as TOML literals via repr of lists/numbers/strings)."""
+def toml_text(**tables: dict | list[dict]) -> str:
+    """A problem file from tables (values as TOML literals via repr of lists/numbers/strings;
+    a dict value an inline table, a list of tables an array of tables ``[[name]]``)."""
 
     def lit(v: object) -> str:
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {lit(x)}" for k, x in v.items()) + " }"
         if isinstance(v, str):
             return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
         if isinstance(v, bool):
@@ -78,9 +81,12 @@ def toml_text(**tables: dict) -> str:
 
     out = []
     for name, table in tables.items():
-        out.append(f"[{name}]")
-        out += [f"{k} = {lit(v)}" for k, v in table.items()]
-        out.append("")
+        for header, content in (
+            [(f"[[{name}]]", t) for t in table] if isinstance(table, list) else [(f"[{name}]", table)]
+        ):
+            out.append(header)
+            out += [f"{k} = {lit(v)}" for k, v in content.items()]
+            out.append("")
     return "\n".join(out)
 
 

@@ -355,6 +355,8 @@ def test_cli_batch_parquet_is_the_json_lines_as_a_table(
         table.column_names
     )
     assert "problem.task.target" in table.column_names and "problem.platform.q0" in table.column_names
+    assert table.column("clearance").to_pylist() == [None, None, None]  # no obstacles
+    assert not any(name.startswith("clearance.") for name in table.column_names)
     schema = table.schema
     assert schema.field("status").type == pa.string() and schema.field("iterations").type == pa.int64()
     assert schema.field("repeatable").type == pa.bool_() and schema.field("error").type == pa.float64()
