@@ -145,6 +145,13 @@ def _call_rhs(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
 
 @overload(_call_rhs, inline="always")
 def _call_rhs_overload(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
+    if isinstance(rhs, types.BaseTuple):  # (rhs, mount, platform parameters, shapes, bounds, frame, grad)
+
+        def penalised(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
+            _call_address(rhs[0], t, y, prm, dy, work)
+            _penalty(rhs[1], rhs[2], rhs[3], rhs[4], rhs[5], rhs[6], y, dy)
+
+        return penalised
     if isinstance(rhs, types.Integer):
 
         def by_address(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
@@ -158,9 +165,109 @@ def _call_rhs_overload(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def
     return first_class
 
 
+def _controlled(rhs, size):  # type: ignore[no-untyped-def]
+    """The leading states the step-size control's error norm counts (compiled only): all of
+    them, or of a penalised state ``(q, vec S, ξ, ∂ξ/∂λ)`` the ``(q, vec S)``.  The penalty ``ξ``'s
+    local error is bounded too, but not counted in the norm's size, and its sensitivity's is
+    not bounded: where the penalty is zero along the motion, the steps are those of the plain
+    integration to the bit, and where it is not, they are shortened where ``ξ`` needs it."""
+    raise NotImplementedError("only callable from compiled code")
+
+
+@overload(_controlled, inline="always")
+def _controlled_overload(rhs, size):  # type: ignore[no-untyped-def]
+    if isinstance(rhs, types.BaseTuple):
+
+        def penalised(rhs, size):  # type: ignore[no-untyped-def]
+            n = rhs[6].size
+            return size - 1 - (size - n - 1) // (n + 1)
+
+        return penalised
+    return lambda rhs, size: size
+
+
 #: Floating-point licences of the compiled code: fused multiply-add, reassociation of
 #: sums and the sign of zero.  No ``nnan``/``ninf``: the finiteness checks must hold.
 _FASTMATH = {"contract", "reassoc", "nsz"}
+
+
+# -- the penalty of obstacles and state bounds ---------------------------------------------
+
+
+@numba.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+def _penalty(mount, platform_prm, shapes, bounds, frame, grad, y, dy):  # type: ignore[no-untyped-def]
+    """The rates of the penalty integral and its sensitivity (docs/design.md §1.11), after the
+    platform's right-hand side has written ``(q̇, vec Ṡ)``: with the state
+    ``y = (q, vec S, ξ, ∂ξ/∂λ)``,
+
+        ξ̇ = Σ_k max(0, ρ_k − d_k(p))² + Σ_b (excess of q_b beyond its bound)²,
+        (∂ξ/∂λ)˙ = ∇_q ξ̇ · S,
+
+    with ``p = (x, y)`` of the mount pose (the compiled ``mount``, its Jacobian for ``∂p/∂q``),
+    ``d_k`` the signed distance to shape k (``shapes``: rows ``(kind, a, b, c, d, ρ)`` of
+    :func:`mobile_ik.obstacles.packed`) and ``bounds`` rows ``(state index, lower, upper)``.
+    ``frame`` (3 + 3n) and ``grad`` (n) are scratch space.
+    """
+    n = grad.size
+    s = (y.size - n - 1) // (n + 1)
+    base = n + n * s
+    _call_mount(mount, y, platform_prm, frame)
+    px, py = frame[0], frame[1]
+    rate = 0.0
+    gx = 0.0
+    gy = 0.0
+    for k in range(shapes.shape[0]):
+        reach = shapes[k, 5]
+        if shapes[k, 0] == 0.0:  # a disc: centre (a, b), radius c
+            dx, dy_ = px - shapes[k, 1], py - shapes[k, 2]
+            norm = math.sqrt(dx * dx + dy_ * dy_)
+            depth = reach - (norm - shapes[k, 3])
+            if depth > 0.0:
+                rate += depth * depth
+                if norm > 0.0:
+                    gx -= 2.0 * depth * dx / norm
+                    gy -= 2.0 * depth * dy_ / norm
+        else:  # a box [a, c] × [b, d]
+            cx, cy = 0.5 * (shapes[k, 1] + shapes[k, 3]), 0.5 * (shapes[k, 2] + shapes[k, 4])
+            sx = 1.0 if px >= cx else -1.0
+            sy = 1.0 if py >= cy else -1.0
+            qx = abs(px - cx) - 0.5 * (shapes[k, 3] - shapes[k, 1])
+            qy = abs(py - cy) - 0.5 * (shapes[k, 4] - shapes[k, 2])
+            if qx > 0.0 or qy > 0.0:  # outside: the distance to the nearest point of the box
+                ox, oy = max(qx, 0.0), max(qy, 0.0)
+                distance = math.sqrt(ox * ox + oy * oy)
+                ddx, ddy = sx * ox / distance, sy * oy / distance
+            elif qx > qy:  # inside, nearest to a side of constant x
+                distance, ddx, ddy = qx, sx, 0.0
+            else:
+                distance, ddx, ddy = qy, 0.0, sy
+            depth = reach - distance
+            if depth > 0.0:
+                rate += depth * depth
+                gx -= 2.0 * depth * ddx
+                gy -= 2.0 * depth * ddy
+    for i in range(n):
+        grad[i] = gx * frame[3 + i] + gy * frame[3 + n + i]
+    for b in range(bounds.shape[0]):
+        i = int(bounds[b, 0])
+        if y[i] > bounds[b, 2]:
+            excess = y[i] - bounds[b, 2]
+            rate += excess * excess
+            grad[i] += 2.0 * excess
+        elif y[i] < bounds[b, 1]:
+            excess = bounds[b, 1] - y[i]
+            rate += excess * excess
+            grad[i] -= 2.0 * excess
+    dy[base] = rate
+    if rate == 0.0:
+        for c in range(s):
+            dy[base + 1 + c] = 0.0
+        return
+    for c in range(s):
+        total = 0.0
+        for i in range(n):
+            total += grad[i] * y[n + i * s + c]
+        dy[base + 1 + c] = total
 
 
 # -- the integrator -----------------------------------------------------------------------
@@ -170,11 +277,13 @@ _FASTMATH = {"contract", "reassoc", "nsz"}
 def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
     """Integrate ``ẏ = rhs(t, y)`` from 0 to ``t_end`` with adaptive DOP853 (see
     :func:`integrate_tracked`, which also records the extremes of leading components)."""
-    return integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, np.empty((4, 0)))
+    return integrate_tracked(
+        rhs, y0, t_end, prm, work, rtol, atol, max_steps, np.empty((4, 0)), np.empty(0), np.empty((0, 0))
+    )
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
-def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes):
+def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes, stops, at_stops):
     """Integrate ``ẏ = rhs(t, y)`` from 0 to ``t_end`` with adaptive DOP853.
 
     Step-size control, initial step and error estimate are SciPy's ``DOP853``: it takes
@@ -198,17 +307,29 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
         extremes: 4 × k array, filled with the least value of each of the first k state
             components over the start and the accepted steps' ends, when it was taken, the
             greatest value and when (rows: min, t_min, max, t_max); k = 0 records nothing.
+        stops: increasing times in [0, t_end] the steps end at (none: the steps are the
+            step-size control's alone); a dense sampling of the motion.
+        at_stops: len(stops) × j array, filled with the first j state components at each stop.
 
     Returns:
         ``(y(t_end), status, steps)`` with status one of ``OK``, ``TOO_SMALL_STEP``,
         ``TOO_MANY_STEPS``, ``NOT_FINITE`` (a non-finite state or error estimate).
     """
     size = y0.size
+    # the states whose local error the step-size control bounds, and how many count in its norm
+    controlled = _controlled(rhs, size)
+    checked = size if controlled == size else controlled + 1
     y = y0.copy()
     tracked = extremes.shape[1]
     for i in range(tracked):
         extremes[0, i] = extremes[2, i] = y[i]
         extremes[1, i] = extremes[3, i] = 0.0
+    next_stop = 0
+    sampled = at_stops.shape[1]
+    while next_stop < stops.size and stops[next_stop] <= 0.0:
+        for i in range(sampled):
+            at_stops[next_stop, i] = y[i]
+        next_stop += 1
     y_new = np.empty(size)
     stage = np.empty(size)
     f = np.empty(size)  # the derivative at (t, y): the first stage
@@ -218,22 +339,22 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
     # initial step (Hairer, Nørsett, Wanner, Sec. II.4), as scipy does
     d0 = 0.0
     d1 = 0.0
-    for i in range(size):
+    for i in range(controlled):
         sc = atol + abs(y[i]) * rtol
         d0 += (y[i] / sc) ** 2
         d1 += (f[i] / sc) ** 2
-    d0 = math.sqrt(d0 / size)
-    d1 = math.sqrt(d1 / size)
+    d0 = math.sqrt(d0 / controlled)
+    d1 = math.sqrt(d1 / controlled)
     h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
     h0 = min(h0, t_end)
     for i in range(size):
         stage[i] = y[i] + h0 * f[i]
     _call_rhs(rhs, h0, stage, prm, K[1], work)
     d2 = 0.0
-    for i in range(size):
+    for i in range(controlled):
         sc = atol + abs(y[i]) * rtol
         d2 += ((K[1, i] - f[i]) / sc) ** 2
-    d2 = math.sqrt(d2 / size) / h0
+    d2 = math.sqrt(d2 / controlled) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
@@ -254,6 +375,8 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
             if h_abs < min_step:
                 return y, TOO_SMALL_STEP, steps
             t_new = min(t + h_abs, t_end)
+            if next_stop < stops.size and t_new > stops[next_stop]:
+                t_new = stops[next_stop]
             h = t_new - t
             # the stages, written out over the non-zero entries of the tableau (50 of the
             # 66 below the diagonal of A, 8 of the 12 weights and error weights)
@@ -336,7 +459,7 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
             # pairs) in one pass; neither uses f at the new point
             e5 = 0.0
             e3 = 0.0
-            for i in range(size):
+            for i in range(checked):
                 y_new[i] = y[i] + h * (
                     _B[0] * f[i]
                     + _B[5] * K[5, i]
@@ -370,10 +493,21 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
                 ) * inverse_scale
                 e5 += d5 * d5
                 e3 += d3 * d3
+            for i in range(checked, size):  # the penalty's sensitivity: integrated, not controlled
+                y_new[i] = y[i] + h * (
+                    _B[0] * f[i]
+                    + _B[5] * K[5, i]
+                    + _B[6] * K[6, i]
+                    + _B[7] * K[7, i]
+                    + _B[8] * K[8, i]
+                    + _B[9] * K[9, i]
+                    + _B[10] * K[10, i]
+                    + _B[11] * K[11, i]
+                )
             if e5 == 0.0 and e3 == 0.0:
                 err = 0.0
             else:
-                err = h * e5 / math.sqrt((e5 + 0.01 * e3) * size)
+                err = h * e5 / math.sqrt((e5 + 0.01 * e3) * controlled)
             if not math.isfinite(err):
                 return y, NOT_FINITE, steps
             if err == 0.0:
@@ -390,6 +524,10 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
         t = t_new
         y, y_new = y_new, y
         f, f_new = f_new, f
+        while next_stop < stops.size and stops[next_stop] <= t:
+            for i in range(sampled):
+                at_stops[next_stop, i] = y[i]
+            next_stop += 1
         for i in range(tracked):
             if y[i] < extremes[0, i]:
                 extremes[0, i] = y[i]

@@ -48,6 +48,10 @@ VERIFY_TOLERANCE = 1e-13
 SIMULATE_MAX_STEPS = 20_000
 
 
+#: No stops: the integrator's steps are its step-size control's alone.
+_NO_STOPS, _NO_SAMPLES = np.empty(0), np.empty((0, 0))
+
+
 class IntegrationError(MobileIKError):
     """The platform could not be integrated over the horizon (blow-up or step underflow)."""
 
@@ -173,6 +177,10 @@ class Evaluation(NamedTuple):
         rotation: the tool orientation at time T (world frame), 3 × 3.
         extremes: the least and greatest value of each platform state over the integrator's
             steps and when (rows: min, t_min, max, t_max), 4 × n.
+        penalty: the penalty integral ``ξ(T)`` of obstacles and enforced state bounds
+            (docs/design.md §1.11); 0 where there is none, or the motion keeps clear of them.
+        penalty_gradient: ``∂ξ(T)/∂z``, shape (s + p,) (zero for the joints); None where the
+            kinematics carry no penalty.
     """
 
     z: FloatArray
@@ -186,6 +194,8 @@ class Evaluation(NamedTuple):
     steps: int
     rotation: FloatArray
     extremes: FloatArray
+    penalty: float = 0.0
+    penalty_gradient: FloatArray | None = None
 
 
 class Kinematics:
@@ -202,6 +212,9 @@ class Kinematics:
         task: the target at time T (its error and Jacobian are evaluated).
         rtol: relative local-error tolerance of the integrator.
         atol: absolute local-error tolerance of the integrator.
+        penalty: ``(shapes, bounds)``: the obstacles (rows of :func:`mobile_ik.obstacles.packed`)
+            and the state bounds (rows ``(state index, lower, upper)``) whose penalty integral
+            is integrated with the platform (:attr:`Evaluation.penalty`); None: none.
     """
 
     def __init__(
@@ -213,6 +226,7 @@ class Kinematics:
         task: Task,
         rtol: float = DEFAULT_RTOL,
         atol: float = DEFAULT_ATOL,
+        penalty: tuple[FloatArray, FloatArray] | None = None,
     ) -> None:
         platform = manipulator.platform
         self.manipulator = manipulator
@@ -229,7 +243,8 @@ class Kinematics:
         #: end the solve instead of costing seconds per evaluation
         self.max_steps = MAX_STEPS
         n, s = platform.n, basis.size
-        self._y0 = np.zeros(n + n * s)
+        self.penalty = penalty
+        self._y0 = np.zeros(n + n * s + (0 if penalty is None else 1 + s))
         self._y0[:n] = self.q0
         head = [basis.omega, float(s), *map(float, basis.harmonics)]
         self._prm = np.concatenate([head, platform.parameter_vector, np.zeros(s)])
@@ -285,17 +300,30 @@ class Kinematics:
             IntegrationError: when the integration blows up or its step underflows.
         """
         state, steps, extremes = self._integrate(lam)
-        n = self._n
+        n, s = self._n, self._s
         # ``state`` is a fresh array: its two views are handed out without copying
-        return state[:n], state[n:].reshape(n, self._s), steps, extremes
+        return state[:n], state[n : n + n * s].reshape(n, s), steps, extremes
 
     def _integrate(self, lam: FloatArray) -> tuple[FloatArray, int, FloatArray]:
-        """``(q(T), vec S(T))`` in one array, the steps and the extremes (:meth:`integrate_tracked`)."""
+        """``(q(T), vec S(T))`` in one array (then ``ξ(T)`` and ``∂ξ/∂λ`` where there is a
+        penalty), the steps and the extremes (:meth:`integrate_tracked`)."""
         prm = self._prm.copy()
         prm[self._lam_at :] = lam
         extremes = np.empty((4, self._n))
+        rhs: Any = self._rhs
+        if self.penalty is not None:  # scratch space of its own: evaluations may run in threads
+            shapes, bounds = self.penalty
+            rhs = (
+                self._rhs,
+                self._mount,
+                self._platform_prm,
+                shapes,
+                bounds,
+                np.empty(3 + 3 * self._n),
+                np.empty(self._n),
+            )
         state, status, steps = _kernel.integrate_tracked(
-            self._rhs,
+            rhs,
             self._y0,
             self._horizon,
             prm,
@@ -304,10 +332,41 @@ class Kinematics:
             self.atol,
             self.max_steps,
             extremes,
+            _NO_STOPS,
+            _NO_SAMPLES,
         )
         if status != _kernel.OK:
             raise self._failure(status)
         return state, steps, extremes
+
+    def sample(self, lam: FloatArray, times: FloatArray) -> FloatArray:
+        """The platform's states ``q(t)`` at ``times`` (increasing, in ``[0, T]``) under
+        ``u = P(t) λ``, by the compiled integrator with its steps ending at each time: a dense
+        sampling of the motion (the clearance a result reports), shape (len(times), n).
+
+        Raises:
+            IntegrationError: when the integration blows up or its step underflows.
+        """
+        stops = np.ascontiguousarray(times, dtype=float)
+        prm = self._prm.copy()
+        prm[self._lam_at :] = lam
+        out = np.empty((stops.size, self._n))
+        _, status, _ = _kernel.integrate_tracked(
+            self._rhs,
+            self._y0[: self._n * (1 + self._s)],
+            self._horizon,
+            prm,
+            np.empty(self._work_size),
+            self.rtol,
+            self.atol,
+            self.max_steps,
+            np.empty((4, 0)),
+            stops,
+            out,
+        )
+        if status != _kernel.OK:
+            raise self._failure(status)
+        return out
 
     def _failure(self, status: int) -> IntegrationError:
         reason = {
@@ -342,6 +401,12 @@ class Kinematics:
         if change is not None:
             C, D, J = change @ C, change @ D, change @ J
         # read-only: the views made below share their bases' flag
+        penalty, gradient = 0.0, None
+        if self.penalty is not None:
+            penalty = float(state[n + n * s])
+            gradient = np.zeros(s + p)
+            gradient[:s] = state[n + n * s + 1 :]
+            gradient.setflags(write=False)
         for array in (z, state, R, y, e, C, D, J, extremes):
             array.setflags(write=False)
         if change is None:
@@ -352,12 +417,14 @@ class Kinematics:
             e=e,
             J=J,
             q_final=state[:n],
-            S=state[n:].reshape(n, s),
+            S=state[n : n + n * s].reshape(n, s),
             C=C,
             D=D,
             steps=steps,
             rotation=R,
             extremes=extremes,
+            penalty=penalty,
+            penalty_gradient=gradient,
         )
 
     def __call__(self, z: Sequence[float] | FloatArray) -> FloatArray:
@@ -430,10 +497,10 @@ def _integrate(
         message = solver.step()
         if solver.status == "failed" or not np.isfinite(solver.y).all():
             raise IntegrationError(f"platform integration failed: {message or 'non-finite state'}")
-        dense = solver.dense_output()
-        while k < t.size and t[k] <= solver.t:
-            qs[k] = dense(t[k])
-            k += 1
+        end = int(np.searchsorted(t, solver.t, side="right"))
+        if end > k:  # the samples within this step, in one call of its interpolant
+            qs[k:end] = solver.dense_output()(t[k:end]).T
+            k = end
     else:
         raise IntegrationError(f"platform integration needed more than {SIMULATE_MAX_STEPS} steps")
     return t, qs, problem.manipulator.tool_positions(qs, x)

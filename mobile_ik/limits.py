@@ -14,7 +14,7 @@ Joint limits come from the URDF (a continuous joint has none).  A platform may d
 bounds on its state (:meth:`mobile_ik.Platform.state_bounds`, e.g. the car's steering
 angle); they are checked along the trajectory ``q(t)`` at every step of the solver's
 compiled integration of the returned iterate (its extremes are recorded as it steps) and
-re-checked at 201 times of the independent integration by :func:`mobile_ik.verify`, in every
+re-checked at 1,001 times of the independent integration by :func:`mobile_ik.verify`, in every
 mode but ``"ignore"``, and reported the same way.
 """
 

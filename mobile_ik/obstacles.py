@@ -36,6 +36,7 @@ __all__ = [
     "Clearance",
     "Disc",
     "Obstacle",
+    "centres",
     "clearance",
     "default_radius",
     "footprint_radius",
@@ -244,6 +245,11 @@ def clearance(shapes: Sequence[Obstacle], radius: float, times: FloatArray, cent
         point=(float(centers[k, 0]), float(centers[k, 1])),
         samples=int(times.size),
     )
+
+
+def centres(platform: Any, qs: FloatArray) -> FloatArray:
+    """The footprint's centres, the ``(x, y)`` of the mount pose, at platform states ``qs`` (k × n)."""
+    return np.array([platform.mount_pose(q)[:2] for q in qs], dtype=float).reshape(-1, 2)
 
 
 def packed(shapes: Sequence[Obstacle], reach: float) -> FloatArray:

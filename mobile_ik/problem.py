@@ -9,6 +9,7 @@ argument at fault (``"q0"``, ``"harmonics[1]"``, ``"map_options.joints"``,
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -25,7 +26,7 @@ from .errors import ProblemError, UnknownNameError
 from .kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Kinematics, MobileManipulator
 from .limits import MODES
 from .maps import AugmentingMap, Layout, check_shape, make_map, map_spec
-from .obstacles import Obstacle, default_radius, footprint_radius
+from .obstacles import MARGIN, Obstacle, default_radius, footprint_radius, packed
 from .obstacles import obstacles as checked_obstacles
 from .platforms import Platform, make_platform
 from .tasks import Task, target_rotation
@@ -42,6 +43,9 @@ LIMITS: dict[str, int] = {"harmonics": 50, "coefficients": 400, "horizon": 10_00
 #: radians, control units): far beyond any robot's, and far enough below the largest float
 #: that no product of a solve overflows (a target of 1e308 printed overflow warnings).
 MAX_MAGNITUDE = 1e9
+#: A solve that keeps a state within its bounds keeps it this share of their width inside
+#: them (as :data:`mobile_ik.obstacles.MARGIN` keeps the footprint off the obstacles).
+BOUND_MARGIN = 1e-3
 
 
 @contextmanager
@@ -257,9 +261,36 @@ class Problem:
         """The ``[map]`` table that rebuilds the map (name and options), or None."""
         return None if self.map is None else map_spec(self.map)
 
-    def kinematics(self, *, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL) -> Kinematics:
-        """The kinematics of this problem at the given integrator accuracy."""
-        return Kinematics(self.manipulator, self.basis, self.q0, task=self.task, rtol=rtol, atol=atol)
+    def kinematics(
+        self,
+        *,
+        rtol: float = DEFAULT_RTOL,
+        atol: float = DEFAULT_ATOL,
+        avoid: bool = False,
+        bounded: bool = False,
+    ) -> Kinematics:
+        """The kinematics of this problem at the given integrator accuracy; ``avoid``: with the
+        penalty integral of the obstacles, and ``bounded`` of the state bounds too (what a solve
+        that keeps clear of them needs, docs/design.md §1.11)."""
+        penalty = self.penalty(bounded) if avoid else None
+        return Kinematics(
+            self.manipulator, self.basis, self.q0, task=self.task, rtol=rtol, atol=atol, penalty=penalty
+        )
+
+    def penalty(self, bounded: bool) -> tuple[FloatArray, FloatArray] | None:
+        """What the penalty integral keeps out of (:class:`~mobile_ik.Kinematics`): the obstacles
+        inflated by the footprint and :data:`~mobile_ik.obstacles.MARGIN`, and, where ``bounded``,
+        the state bounds narrowed by :data:`BOUND_MARGIN` of their width; None where neither is."""
+        rows = []
+        if bounded:
+            state = self.platform.state
+            for name, (low, high) in self.state_bounds().items():
+                margin = BOUND_MARGIN * (high - low) if math.isfinite(high - low) else 0.0
+                rows.append((float(state.index(name)), low + margin, high - margin))
+        if not self.obstacles and not rows:
+            return None
+        shapes = packed(self.obstacles, self.footprint + MARGIN) if self.obstacles else np.zeros((0, 6))
+        return shapes, np.array(rows, dtype=float).reshape(-1, 3)
 
     def replace(self, **changes: Any) -> Problem:
         """A problem with some arrays changed (``q0``, ``x0``, ``lambda0``, ``target``), each

@@ -23,7 +23,7 @@ from .errors import ResultFileError
 from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate
 from .limits import Violation, sampled_extremes, violations
 from .motion import Motion, motion
-from .obstacles import Clearance
+from .obstacles import Clearance, centres, clearance
 from .settings import REPEATABLE_DRIFT, SolverSettings, Status
 
 if TYPE_CHECKING:
@@ -206,7 +206,10 @@ def trajectory(
 
 
 #: Times at which :func:`verify` re-checks the platform's state bounds along ``q(t)``.
-VERIFY_STATE_SAMPLES = 201
+VERIFY_STATE_SAMPLES = 1001
+#: Times at which :func:`verify` re-checks the footprint's clearance of the obstacles (others
+#: than the solver's :data:`mobile_ik.algorithms.CLEARANCE_SAMPLES`, and by another integrator).
+VERIFY_CLEARANCE_SAMPLES = 2001
 
 
 def verified_errors(
@@ -229,19 +232,46 @@ def verified_errors(
 
 
 def outside_bounds(
-    status: Status, message: str, mode: str, found: tuple[Violation, ...] | list[Violation]
+    status: Status,
+    message: str,
+    mode: str,
+    found: tuple[Violation, ...] | list[Violation],
+    *,
+    avoided: bool = False,
 ) -> tuple[Status, str]:
     """The status and message of a solve that ended ``status`` with the violations ``found``:
-    under ``limits = "enforce"`` a converged solve whose platform leaves a state bound along
-    the motion is ``state_bound``, not converged (the joint limits are enforced; the platform's
-    state bounds are checked only)."""
+    under ``limits = "enforce"`` a solve whose platform leaves a state bound along the motion
+    is ``state_bound``, not converged, where it claimed convergence or — ``avoided``: it tried
+    to keep within the bounds (docs/design.md §1.11) — ended short of it."""
     states = [v for v in found if v.kind == "state"]
-    if mode != "enforce" or status is not Status.CONVERGED or not states:
+    tried = avoided and status in _SHORT
+    if mode != "enforce" or not states or (status is not Status.CONVERGED and not tried):
         return status, message
+    if status is not Status.CONVERGED:
+        return Status.STATE_BOUND, f"no motion within the state bounds was found: {states[0]} ({message})"
     return Status.STATE_BOUND, (
-        f"the target was reached, but {states[0]} along the motion: under limits = 'enforce' the "
-        "joint limits are kept and the platform's state bounds only checked"
+        f"the target was reached, but {states[0]} along the motion: under limits = 'enforce' this "
+        "algorithm keeps the joint limits and only checks the platform's state bounds"
     )
+
+
+#: The statuses of a solve that ended short of the target without a failure of its own: where
+#: it tried to keep clear of obstacles or within state bounds, they may have stopped it.
+_SHORT = (Status.STALLED, Status.MAX_ITERATIONS, Status.SINGULAR)
+
+
+def obstructed(
+    status: Status, message: str, found: Clearance | None, problem: Problem, *, avoided: bool
+) -> tuple[Status, str]:
+    """The status and message of a solve that ended ``status`` with the motion's clearance
+    ``found``: ``blocked`` where the footprint enters an obstacle and the solve claimed
+    convergence, or — ``avoided``: it tried to keep clear — ended short of it."""
+    if found is None or found.clear:
+        return status, message
+    if status is not Status.CONVERGED and not (avoided and status in _SHORT):
+        return status, message
+    how = "the target was reached, but" if status is Status.CONVERGED else "no motion clear of it was found:"
+    return Status.BLOCKED, f"{how} {found.describe(problem.obstacles)} ({message})"
 
 
 def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
@@ -270,6 +300,10 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
     except IntegrationError:
         error = position = nan
     status, message = outside_bounds(result.status, result.message, result.limits_mode, limits)
+    checked = None
+    if result.problem.obstacles and math.isfinite(error):
+        checked = verified_clearance(result, tolerance=tolerance)
+        status, message = obstructed(status, message, checked, result.problem, avoided=False)
     return replace(
         result,
         status=status,
@@ -278,7 +312,21 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
         verified_position_error=position,
         verified_orientation_error=orientation,
         limits=limits,
+        verified_clearance=checked,
     )
+
+
+def verified_clearance(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Clearance:
+    """The clearance of a result's motion from its problem's obstacles, re-integrated
+    independently (SciPy DOP853) and sampled at :data:`VERIFY_CLEARANCE_SAMPLES` instants.
+
+    Raises:
+        IntegrationError: the motion cannot be integrated.
+    """
+    problem = result.problem
+    times = np.linspace(0.0, problem.basis.horizon, VERIFY_CLEARANCE_SAMPLES)
+    _, qs, _ = simulate(problem, result.z, times, tolerance=tolerance)
+    return clearance(problem.obstacles, problem.footprint, times, centres(problem.platform, qs))
 
 
 def verification_agrees(result: Result) -> bool:

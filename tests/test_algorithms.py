@@ -272,6 +272,7 @@ def test_pseudoinverse_gives_up_when_it_creeps_towards_a_singular_configuration(
         harmonics=(0, 0),
         lambda0=[2.884331263318699, 0.7462625240831797],
         target=[-10.071247453252054, 3.616530419376678, 0.8170056012718077],
+        limits="check",  # the steering bound enforced would add its penalty to the stalled error
     )
     r = mi.solve(problem, algorithm="pseudoinverse")
     assert r.status is mi.Status.STALLED

@@ -239,7 +239,7 @@ def test_under_enforced_limits_no_search_solution_leaves_a_state_bound() -> None
 
     refused = mi.solve(bounded(0.1), algorithm="level-search")
     assert refused.status is mi.Status.STALLED and refused.search.solutions == 0
-    assert refused.search.reason.endswith("found outside a platform state bound)")
+    assert refused.search.reason.endswith("found whose motion enters an obstacle or leaves a state bound)")
     kept = mi.solve(bounded(0.3), algorithm="level-search")
     assert kept.converged and kept.repeatable and kept.limits == ()
     _, qs, _ = mi.simulate(kept.problem, kept.z, 1001)

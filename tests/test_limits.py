@@ -179,11 +179,11 @@ def test_car_steering_bound_is_checked_along_the_trajectory() -> None:
     assert violation.time is not None and 0.0 <= violation.time <= problem.basis.horizon
     _, qs, _ = mi.simulate(bounded, result.z, np.array([0.0, violation.time]))
     assert violation.value == pytest.approx(qs[-1, 3], abs=1e-9) and violation.value < -steering
-    # verify re-checks at 201 times: its worst value is as far out, to the sampling
+    # verify re-checks at 1,001 times: its worst value is as far out, to the sampling
     checked = mi.verify(result)
     (dense,) = [v for v in checked.limits if v.kind == "state"]
     assert dense.value == pytest.approx(violation.value, abs=1e-3)
-    assert mi.simulate(bounded, result.z, 201)[1][:, 3].min() == dense.value
+    assert mi.simulate(bounded, result.z, 1001)[1][:, 3].min() == dense.value
 
 
 def test_default_steering_bound_holds_on_the_paper_problems(
@@ -314,16 +314,18 @@ def steering_bounded(steering: float, limits: str) -> tuple[mi.Problem, mi.Solve
     return files.problem_from_tables(tables, base=None, source="t")
 
 
-def test_under_enforce_a_solve_outside_a_state_bound_is_not_converged(tmp_path: Path, capsys: Any) -> None:
+def test_under_enforce_a_solve_that_cannot_keep_a_state_bound_ends_state_bound(tmp_path: Path, capsys: Any) -> None:
     problem, settings = steering_bounded(0.01, "enforce")
     result = mi.solve(problem, settings)
     (violation,) = [v for v in result.limits if v.kind == "state"]
     assert result.status is mi.Status.STATE_BOUND and not result.converged
-    assert result.error < settings.tolerance  # the target was reached
-    assert str(violation) in result.message and "state bounds only checked" in result.message
+    # auto keeps the steering within its bound as well as it can, and cannot reach the target so
+    assert result.error > 1e3 * settings.tolerance
+    assert str(violation) in result.message and "no motion within the state bounds" in result.message
     assert abs(violation.value) > 0.01
     checked = mi.verify(result)  # the dense re-check agrees
-    assert checked.status is mi.Status.STATE_BOUND and checked.verified_error <= 1e-9
+    assert checked.status is mi.Status.STATE_BOUND
+    assert checked.verified_error == pytest.approx(result.error, rel=1e-6)
     # checked, not enforced, the same solve converges and reports the excursion
     relaxed = mi.solve(steering_bounded(0.01, "check")[0], settings)
     assert relaxed.converged and [v.name for v in relaxed.limits if v.kind == "state"] == ["phi"]

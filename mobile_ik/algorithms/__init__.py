@@ -102,6 +102,9 @@ class Algorithm:
         uses_map: it steps by the map (iterates must stay in the map's domain).
         bounded: it can keep its iterates within the joint limits (``[arm] limits =
             "enforce"``, its default); the others only check them.
+        avoids: it keeps the motion clear of the obstacles (and, under ``limits = "enforce"``,
+            within the platform's state bounds) by the penalty integral (docs/design.md §1.11);
+            the others only check the motion, and their solve ends ``blocked`` where it is not.
         prepare: ``prepare(state, start)``, called with the start's evaluation before the solve
             is timed: one discarded step of the compiled linear algebra the algorithm calls,
             so that numba's loading of it (tens of milliseconds, once per process and kind of
@@ -113,14 +116,17 @@ class Algorithm:
     flow: bool = False
     uses_map: bool = True
     bounded: bool = False
+    avoids: bool = False
     prepare: Callable[[Run, Evaluation], None] | None = Run.prepare_extended_solve
 
 
 _ALGORITHMS = {
-    "auto": Algorithm(auto, bounded=True, prepare=prepare_auto),
-    "level-search": Algorithm(level_search, bounded=True, prepare=prepare_level_search),
+    "auto": Algorithm(auto, bounded=True, avoids=True, prepare=prepare_auto),
+    "level-search": Algorithm(level_search, bounded=True, avoids=True, prepare=prepare_level_search),
     "newton": Algorithm(newton, bounded=True),
-    "pseudoinverse": Algorithm(pseudoinverse, uses_map=False, bounded=True, prepare=prepare_pseudoinverse),
+    "pseudoinverse": Algorithm(
+        pseudoinverse, uses_map=False, bounded=True, avoids=True, prepare=prepare_pseudoinverse
+    ),
     "discrete": Algorithm(discrete),
     "continuous": Algorithm(continuous, flow=True),
     "reduced": Algorithm(reduced, needs=(InvariantManifold,), flow=True, prepare=prepare_reduced),
@@ -242,7 +248,9 @@ def solve(
     hmap = problem.map
     assert hmap is not None  # settings_for refused a problem without one
     algorithm = _ALGORITHMS[settings.algorithm]
-    kin = problem.kinematics(rtol=settings.rtol, atol=settings.atol)
+    kin = problem.kinematics(
+        rtol=settings.rtol, atol=settings.atol, avoid=algorithm.avoids, bounded=mode == "enforce"
+    )
     c = np.asarray(hmap.value(problem.z0) if level is None else level, dtype=float)
     run = Run(problem, kin, hmap, c, progress, flow=algorithm.flow, guard_domain=algorithm.uses_map)
     if mode == "enforce":
@@ -284,7 +292,7 @@ def _prepare(algorithm: Algorithm, run: Run, start: Evaluation) -> None:
     """:attr:`Algorithm.prepare`, once per process for each kind of solve: the algorithm, the
     map's class, the task's size and whether joint limits bound the iterates (what decides the
     types, and so the compiled code, of the steps)."""
-    kind = (algorithm, type(run.hmap), run.problem.task.r, run.box is None)
+    kind = (algorithm, type(run.hmap), run.problem.task.r, run.box is None, run.kin.penalty is None)
     if algorithm.prepare is None or kind in _PREPARED:
         return
     algorithm.prepare(run, start)

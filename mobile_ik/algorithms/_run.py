@@ -14,8 +14,9 @@ from ..engine import ExtendedSolver, SingularError, solver_for
 from ..kinematics import Evaluation, IntegrationError, Kinematics
 from ..limits import extreme_violations, violations, wrapped
 from ..maps import AugmentingMap, Domain
+from ..obstacles import Clearance, centres, clearance
 from ..problem import Problem
-from ..results import Result, Search, outside_bounds
+from ..results import Result, Search, obstructed, outside_bounds
 from ..settings import SolverSettings, Status
 
 FloatArray = NDArray[np.float64]
@@ -31,6 +32,12 @@ KEPT_ITERATES = 2048
 #: run away (a long horizon, many harmonics, a tiny gain and a large iteration bound) and ends
 #: with the status ``work_bound``.
 WORK_BOUND = 2_000_000_000
+
+#: The power of the penalty integral that is the avoiding algorithms' extra task coordinate
+#: (:meth:`Run.task`).
+CONSTRAINT_POWER = 0.4
+#: Instants at which a result's motion is checked for its clearance of the obstacles.
+CLEARANCE_SAMPLES = 1001
 
 #: ``progress(iteration, error)`` called after every accepted iterate.
 Progress = Callable[[int, float], None]
@@ -113,7 +120,8 @@ class Run:
         #: :attr:`box` (or None) and its arrays (:meth:`limits`)
         self._limits: tuple[tuple[FloatArray, FloatArray] | None, tuple[FloatArray, FloatArray]] | None = None
         #: the states one integration carries: ``q`` and its sensitivity to each coefficient
-        self._states = self.problem.platform.n * (1 + self.problem.basis.size)
+        n, s = self.problem.platform.n, self.problem.basis.size
+        self._states = n * (1 + s) + (0 if self.kin.penalty is None else 1 + s)
 
     @property
     def iterations(self) -> int:
@@ -125,6 +133,29 @@ class Run:
         """The last accepted iterate."""
         assert self.evaluation is not None
         return self.evaluation.z
+
+    @property
+    def constrained(self) -> bool:
+        """Whether the kinematics carry the penalty of obstacles or state bounds (§1.11)."""
+        return self.kin.penalty is not None
+
+    def task(self, evaluation: Evaluation) -> tuple[FloatArray, FloatArray]:
+        """The error and Jacobian the avoiding algorithms drive to zero: ``(e, J)``, and where the
+        kinematics carry a penalty, ``(e, ξ^(2/5))`` and ``[J; ∂ξ^(2/5)/∂z]`` (a row of zeros where
+        ``ξ = 0``).  The power makes the coordinate about linear in the depth of a grazing
+        crossing (``ξ`` grows with the depth δ as δ^(5/2)), so that Gauss–Newton steps on it
+        converge quickly instead of halving the depth per step."""
+        if self.kin.penalty is None:
+            return evaluation.e, evaluation.J
+        xi = evaluation.penalty
+        gradient = evaluation.penalty_gradient
+        assert gradient is not None
+        value = xi**CONSTRAINT_POWER if xi > 0.0 else 0.0
+        row = CONSTRAINT_POWER * xi ** (CONSTRAINT_POWER - 1.0) * gradient if xi > 0.0 else 0.0 * gradient
+        e, J = np.append(evaluation.e, value), np.vstack([evaluation.J, row])
+        e.setflags(write=False)  # as the evaluation's: one type to the compiled steps
+        J.setflags(write=False)
+        return e, J
 
     def error_vector(self, evaluation: Evaluation | None = None) -> FloatArray:
         """The task error ``e`` at ``evaluation`` (default: the last accepted one): ``K(z) − y_d``
@@ -185,9 +216,12 @@ class Run:
         return evaluation
 
     def outside(self, evaluation: Evaluation) -> bool:
-        """Whether a platform state leaves its bound along the motion (at the integrator's steps)
-        where the limits are enforced (:attr:`box`): a solution the searching algorithms refuse
-        (the solve would end ``state_bound``)."""
+        """Whether the motion enters the margin of an obstacle or of an enforced state bound
+        (:attr:`Evaluation.penalty` > 0), or a platform state leaves its bound (at the
+        integrator's steps) where the limits are enforced (:attr:`box`): a solution the
+        searching algorithms refuse (the solve would end ``blocked`` or ``state_bound``)."""
+        if evaluation.penalty > 0.0:
+            return True
         if self.box is None:
             return False
         platform = self.problem.platform
@@ -307,7 +341,9 @@ class Run:
             if limits_mode == "ignore"
             else violations(problem.arm, problem.platform, x, ev.extremes, problem.state_bounds())
         )
-        status, message = outside_bounds(status, message, limits_mode, found)
+        status, message = outside_bounds(status, message, limits_mode, found, avoided=self.constrained)
+        gap = self.clearance(ev.z)
+        status, message = obstructed(status, message, gap, problem, avoided=self.constrained)
         iterates, index = self.history()
         return Result(
             status=status,
@@ -331,7 +367,22 @@ class Run:
             limits=found,
             limits_mode=limits_mode,
             search=self.search,
+            clearance=gap,
         )
+
+    def clearance(self, z: FloatArray) -> Clearance | None:
+        """The clearance of the motion at ``z`` from the problem's obstacles, at
+        :data:`CLEARANCE_SAMPLES` instants by the solver's integrator (None without obstacles, or
+        where the motion cannot be integrated)."""
+        problem = self.problem
+        if not problem.obstacles:
+            return None
+        times = np.linspace(0.0, problem.basis.horizon, CLEARANCE_SAMPLES)
+        try:
+            qs = self.kin.sample(z[: problem.basis.size], times)
+        except IntegrationError:
+            return None
+        return clearance(problem.obstacles, problem.footprint, times, centres(problem.platform, qs))
 
 
 def reported_joints(problem: Problem, z: FloatArray) -> FloatArray:

@@ -90,7 +90,7 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     run.accept(start)
     status, message = _phase(run, short, partial(newton, impatient=True))
     if status is Status.CONVERGED and run.evaluation is not None and run.outside(run.evaluation):
-        status, message = Status.STALLED, "its solution leaves a platform state bound"
+        status, message = Status.STALLED, "its motion enters an obstacle or leaves a state bound"
     elif status is Status.CONVERGED:
         _unsearched(run, settings, "newton from z0 reached the target on the start's level")
         return status, f"newton: {message}"
@@ -181,7 +181,7 @@ def prepare(run: Run, evaluation: Evaluation) -> None:
     them before the solve is timed (:attr:`mobile_ik.algorithms.Algorithm.prepare`)."""
     prepare_level_search(run, evaluation)
     prepare_pseudoinverse(run, evaluation)
-    _Linearisation(run, evaluation, run.h_residual(evaluation.z), evaluation.e).step(1.0)
+    _Linearisation(run, evaluation, run.h_residual(evaluation.z), run.task(evaluation)[0]).step(1.0)
 
 
 def _phase(run: Run, settings: SolverSettings, algorithm: Phase) -> tuple[Status, str]:
@@ -195,13 +195,21 @@ def _phase(run: Run, settings: SolverSettings, algorithm: Phase) -> tuple[Status
 
 class _Linearisation:
     """The least-drift step's system at one iterate, formed once: a rejected step only changes
-    μ (the compiled step, :func:`._steps.least_drift_step`, assembles and solves it)."""
+    μ (the compiled step, :func:`._steps.least_drift_step`, assembles and solves it).  The
+    constraints are the task's and, where the motion enters the margin of an obstacle or a
+    state bound, the penalty coordinate's (:meth:`Run.task`; a row of zeros would make the
+    system singular, so an inactive one is left out)."""
 
     def __init__(
         self, run: Run, ev: Evaluation, h: FloatArray, e: FloatArray, norms: tuple[float, float] | None = None
     ) -> None:
-        """``norms``: ``(‖h‖², ‖e‖)`` where the caller has them."""
-        self.ev, self.h, self.e = ev, h, e
+        """``e``: :meth:`Run.task`'s error at ``ev``; ``norms``: ``(‖h‖², ‖e‖)`` where the caller has them."""
+        J = ev.J
+        if run.constrained:
+            J = run.task(ev)[1]
+            if e[-1] == 0.0:
+                e, J = e[:-1], J[:-1]
+        self.ev, self.h, self.e, self.J = ev, h, e, J
         self.limits = run.limits()
         self.DH = np.asarray(run.hmap.jacobian(ev.z), dtype=float)
         self.normal = self.DH.T @ self.DH
@@ -217,7 +225,7 @@ class _Linearisation:
         singular; the entries of joints on an enforced limit that the step would push out are
         held at 0."""
         d, solved, largest_nu, model = least_drift_step(
-            LAPACK["dgesv"], self.normal, self.DH, self.ev.J, self.h, self.e, self.ev.z, *self.limits, mu
+            LAPACK["dgesv"], self.normal, self.DH, self.J, self.h, self.e, self.ev.z, *self.limits, mu
         )
         return (d, largest_nu, model) if solved else None
 
@@ -245,11 +253,11 @@ def _least_drift(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     """
     ev = run.evaluation
     assert ev is not None
-    lin = _Linearisation(run, ev, run.h_residual(ev.z), run.error_vector(ev))
+    lin = _Linearisation(run, ev, run.h_residual(ev.z), run.task(ev)[0])
     sigma, mu, grow = 1.0, _INITIAL_DAMPING * lin.scale, 2.0
     flat = settled = rejected = 0
     for _ in range(LEAST_DRIFT_ITERATIONS):
-        if run.drift[-1] <= REPEATABLE_DRIFT and run.errors[-1] < settings.tolerance:
+        if run.drift[-1] <= REPEATABLE_DRIFT and lin.e_norm < settings.tolerance:
             return Status.CONVERGED, "repeatable"
         found = lin.step(mu)
         if found is not None:
@@ -265,8 +273,8 @@ def _least_drift(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         grow, rejected = 2.0, 0
         flat = flat + 1 if step.merit_t > (1.0 - _FLAT) * step.merit else 0
         settled = settled + 1 if step.hh > (1.0 - _SETTLED) * lin.hh else 0
-        run.accept(step.trial, step.h, step.e_norm)
-        if flat >= _FLAT_STEPS or (settled >= _SETTLED_STEPS and run.errors[-1] < _POLISHABLE):
+        run.accept(step.trial, step.h, None if run.constrained else step.e_norm)
+        if flat >= _FLAT_STEPS or (settled >= _SETTLED_STEPS and step.e_norm < _POLISHABLE):
             break
         lin = _Linearisation(run, step.trial, step.h, step.e, (step.hh, step.e_norm))
     return Status.STALLED, "least drift"
@@ -281,7 +289,7 @@ def _attempt(run: Run, lin: _Linearisation, d: FloatArray, model: float, sigma: 
     trial = run.attempt(lin.ev.z + d) if predicted > 0.0 else None
     if trial is None:
         return None
-    h, e = run.h_residual(trial.z), run.error_vector(trial)
+    h, e = run.h_residual(trial.z), run.task(trial)[0]
     hh, e_norm = float(h @ h), math.sqrt(float(e @ e))
     merit_t = 0.5 * hh + sigma * e_norm
     if not merit_t < merit:
@@ -294,17 +302,18 @@ def _polish(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     it gives up at the first step that does not decrease the error (too far to polish)."""
     ev = run.evaluation
     assert ev is not None
+    e, J = run.task(ev)
+    ee = float(e @ e)
     for _ in range(_POLISH_STEPS):
-        if run.errors[-1] < settings.tolerance:
+        if math.sqrt(ee) < settings.tolerance:
             return Status.CONVERGED, "polished"
-        e = run.error_vector(ev)
-        trial = run.evaluate(ev.z - np.linalg.lstsq(ev.J, e, rcond=None)[0])
-        e_t = run.error_vector(trial)
+        trial = run.evaluate(ev.z - np.linalg.lstsq(J, e, rcond=None)[0])
+        e_t, J_t = run.task(trial)
         ee_t = float(e_t @ e_t)
-        if not ee_t < float(e @ e):
-            return Status.STALLED, f"a Gauss–Newton step does not decrease the error {run.errors[-1]:.3g}"
-        run.accept(trial, error=math.sqrt(ee_t))
-        ev = trial
-    if run.errors[-1] < settings.tolerance:
+        if not ee_t < ee:
+            return Status.STALLED, f"a Gauss–Newton step does not decrease the error {math.sqrt(ee):.3g}"
+        run.accept(trial, error=None if run.constrained else math.sqrt(ee_t))
+        ev, e, J, ee = trial, e_t, J_t, ee_t
+    if math.sqrt(ee) < settings.tolerance:
         return Status.CONVERGED, "polished"
-    return Status.MAX_ITERATIONS, f"the task error stays at {run.errors[-1]:.3g}"
+    return Status.MAX_ITERATIONS, f"the task error stays at {math.sqrt(ee):.3g}"

@@ -132,6 +132,8 @@ def prepare(run: Run, evaluation: Evaluation) -> None:
     """One reduced Newton step's solve at ``evaluation``, discarded: it loads the compiled LU
     before the solve is timed (:attr:`mobile_ik.algorithms.Algorithm.prepare`)."""
     run.prepare_extended_solve(evaluation)
+    if run.constrained:  # the search's kinematics carry no penalty: another kind of integration
+        run.problem.kinematics().evaluate(evaluation.z)
     if isinstance(run.hmap, InvariantManifold):
         _newton_step(run.hmap.reduced_matrix(evaluation), evaluation.e)
 
@@ -222,7 +224,7 @@ def search(run: Run, settings: SolverSettings, extra: Sequence[FloatArray] = ())
     #: (distance from z0, start number, the start and the path from it at full accuracy)
     solutions: list[tuple[float, int, list[Evaluation]]] = []
     tried, nearer, ended, refine = 0, 0, "every start was tried", False
-    outside = 0  # solutions refused: a platform state leaves an enforced bound
+    outside = 0  # solutions refused: the motion enters an obstacle's or an enforced bound's margin
     try:
         candidates = _candidates(level, SCREENED * budget)
         own = next(candidates, None)  # x0 on the level
@@ -281,7 +283,7 @@ def search(run: Run, settings: SolverSettings, extra: Sequence[FloatArray] = ())
     if not solutions:
         reason = f"no solution on the start's level found in {tried} starts"
         if outside:
-            reason += f" ({outside} found outside a platform state bound)"
+            reason += f" ({outside} found whose motion enters an obstacle or leaves a state bound)"
         run.search = Search(tried, 0, budget, None, reason)
         return ""
     near, index, path = solutions[0]

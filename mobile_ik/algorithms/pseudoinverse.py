@@ -37,7 +37,9 @@ _SLOW_SHARE, _SLOW_STEPS = 0.01, 10
 
 
 def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
-    """Damped least squares on ``e = K(z) − y_d`` from the last iterate (``z0`` at first).
+    """Damped least squares on ``e = K(z) − y_d`` from the last iterate (``z0`` at first), and
+    where the problem has obstacles or enforced state bounds, on the penalty coordinate too
+    (:meth:`Run.task`): the target is reached with the motion clear of them.
 
     Each step is also shortened to a trust radius (no entry of ``z`` changes by more than
     it, :data:`_INITIAL_RADIUS` at first, adapted by the gain ratio like μ): a far step of the
@@ -56,12 +58,12 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         run.accept(run.evaluate(run.problem.z0))
     ev = run.evaluation
     assert ev is not None
-    err = run.errors[-1]
     first = run.iterations
-    e = run.error_vector(ev)
+    e, J = run.task(ev)
     ee = float(e @ e)
+    err = math.sqrt(ee)
     lower, upper = run.limits()
-    normal = ev.J @ ev.J.T
+    normal = J @ J.T
     scale = _scale(normal)
     mu, nu = _INITIAL_DAMPING * scale, 2.0
     radius = _INITIAL_RADIUS
@@ -81,7 +83,7 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
                 f"{np.array2string(np.linalg.eigvalsh(normal), precision=3)})"
             )
         d, solved, length, clipped, predicted = damped_least_squares(
-            LAPACK["dposv"], normal, ev.J, e, ev.z, lower, upper, mu, radius
+            LAPACK["dposv"], normal, J, e, ev.z, lower, upper, mu, radius
         )
         if not solved:  # not positive definite (J Jᵀ + μ I is, in exact arithmetic)
             mu, nu = mu * nu, 2.0 * nu
@@ -90,10 +92,11 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         ee_t = math.inf if trial is None else float(trial[1] @ trial[1])
         actual = ee - ee_t
         if trial is not None and predicted > 0 and actual > 0:
-            (ev, e), ee = trial, ee_t
-            err = run.accept(ev, error=math.sqrt(ee_t))
+            (ev, e, J), ee = trial, ee_t
+            err = math.sqrt(ee_t)
+            run.accept(ev, error=None if run.constrained else err)
             history.append(err)
-            normal = ev.J @ ev.J.T
+            normal = J @ J.T
             scale = _scale(normal)
             rho = actual / predicted
             mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
@@ -122,6 +125,6 @@ def _scale(normal: FloatArray) -> float:
     return largest_magnitude(normal.diagonal())  # its entries are ≥ 0
 
 
-def _trial(run: Run, z: FloatArray) -> tuple[Evaluation, FloatArray] | None:
+def _trial(run: Run, z: FloatArray) -> tuple[Evaluation, FloatArray, FloatArray] | None:
     ev = run.attempt(z)
-    return None if ev is None else (ev, run.error_vector(ev))
+    return None if ev is None else (ev, *run.task(ev))
