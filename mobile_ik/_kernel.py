@@ -211,11 +211,13 @@ def _penalty(mount, platform_prm, shapes, bounds, frame, grad, y, dy):  # type: 
     n = grad.size
     s = (y.size - n - 1) // (n + 1)
     base = n + n * s
-    _call_mount(mount, y, platform_prm, frame)
-    px, py = frame[0], frame[1]
     rate = 0.0
     gx = 0.0
     gy = 0.0
+    px = py = 0.0
+    if shapes.shape[0]:  # the mount pose only where there are obstacles (bounds read q itself)
+        _call_mount(mount, y, platform_prm, frame)
+        px, py = frame[0], frame[1]
     for k in range(shapes.shape[0]):
         reach = shapes[k, 5]
         if shapes[k, 0] == 0.0:  # a disc: centre (a, b), radius c
@@ -247,7 +249,7 @@ def _penalty(mount, platform_prm, shapes, bounds, frame, grad, y, dy):  # type: 
                 gx -= 2.0 * depth * ddx
                 gy -= 2.0 * depth * ddy
     for i in range(n):
-        grad[i] = gx * frame[3 + i] + gy * frame[3 + n + i]
+        grad[i] = gx * frame[3 + i] + gy * frame[3 + n + i] if shapes.shape[0] else 0.0
     for b in range(bounds.shape[0]):
         i = int(bounds[b, 0])
         if y[i] > bounds[b, 2]:
@@ -539,6 +541,24 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
         if not math.isfinite(y[i]):
             return y, NOT_FINITE, steps
     return y, OK, steps
+
+
+@numba.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+def integrate_penalised(
+    rhs, mount, platform_prm, shapes, bounds, y0, t_end, prm, work, rtol, atol, max_steps, extremes
+):  # type: ignore[no-untyped-def]
+    """:func:`integrate_tracked` of the state ``(q, vec S, ξ, ∂ξ/∂λ)``: the platform's right-hand
+    side at the address ``rhs``, then the penalty of the obstacles ``shapes`` and the state
+    ``bounds`` (:func:`_penalty`, with the compiled ``mount`` pose for the footprint's centre).
+
+    The penalised right-hand side is put together here, in compiled code, not handed in: numba
+    types a tuple argument from Python on every call (about 13 µs).
+    """
+    n = extremes.shape[1]
+    penalised = (rhs, mount, platform_prm, shapes, bounds, np.empty(3 + 3 * n), np.empty(n))
+    return integrate_tracked(
+        penalised, y0, t_end, prm, work, rtol, atol, max_steps, extremes, np.empty(0), np.empty((0, 0))
+    )
 
 
 # -- the tool's placement -----------------------------------------------------------------

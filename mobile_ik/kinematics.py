@@ -310,31 +310,35 @@ class Kinematics:
         prm = self._prm.copy()
         prm[self._lam_at :] = lam
         extremes = np.empty((4, self._n))
-        rhs: Any = self._rhs
-        if self.penalty is not None:  # scratch space of its own: evaluations may run in threads
-            shapes, bounds = self.penalty
-            rhs = (
+        if self.penalty is None:
+            state, status, steps = _kernel.integrate_tracked(
+                self._rhs,
+                self._y0,
+                self._horizon,
+                prm,
+                np.empty(self._work_size),
+                self.rtol,
+                self.atol,
+                self.max_steps,
+                extremes,
+                _NO_STOPS,
+                _NO_SAMPLES,
+            )
+        else:
+            state, status, steps = _kernel.integrate_penalised(
                 self._rhs,
                 self._mount,
                 self._platform_prm,
-                shapes,
-                bounds,
-                np.empty(3 + 3 * self._n),
-                np.empty(self._n),
+                *self.penalty,
+                self._y0,
+                self._horizon,
+                prm,
+                np.empty(self._work_size),
+                self.rtol,
+                self.atol,
+                self.max_steps,
+                extremes,
             )
-        state, status, steps = _kernel.integrate_tracked(
-            rhs,
-            self._y0,
-            self._horizon,
-            prm,
-            np.empty(self._work_size),
-            self.rtol,
-            self.atol,
-            self.max_steps,
-            extremes,
-            _NO_STOPS,
-            _NO_SAMPLES,
-        )
         if status != _kernel.OK:
             raise self._failure(status)
         return state, steps, extremes
