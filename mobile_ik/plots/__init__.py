@@ -5,6 +5,8 @@ a path result.
 
 (a) the platform path in the plane with the platform at the start and at the end drawn by
     its plugin's visual parts flattened to the plane, the tool path ``y(t)`` (x-y projection) and the target;
+    with obstacles, they, the footprint at the start and at the end, and the point of least
+    clearance with its distance (:attr:`~mobile_ik.Result.clearance`);
 (b) the task-space error ``|K(z) − y_d|`` against iterations, on a log scale;
 (c) the controls ``u(t) = P(t) λ`` of the solution over ``[0, T]``;
 (d) the invariants ``x_{j_i} λ^i`` of a map that declares them products (the hyperbolic map,
@@ -16,7 +18,8 @@ a path result.
 drift ``‖H(z) − c‖∞`` at every sample and, for a closed path, the gap after each lap.
 
 :func:`reach_figure` draws, for a :class:`~mobile_ik.ReachabilityMap`, where the solves of a
-grid of targets converged, their iterations and their final drift, with the platform at its start.
+grid of targets converged, their iterations and their final drift, with the platform at its start
+(and the obstacles and the footprint at the start, where the problem has obstacles).
 
 :func:`save` writes any of these figures as PNG, SVG or PDF, whole or not at all.
 

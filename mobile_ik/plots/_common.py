@@ -1,5 +1,6 @@
 """What the figures share: the file formats, the colours, a figure not registered with pyplot,
-the platform at its start, labels and notes (matplotlib imported on use)."""
+the platform at its start, the obstacles and the footprint, labels and notes (matplotlib
+imported on use)."""
 
 from __future__ import annotations
 
@@ -25,6 +26,9 @@ _TOOL_COLOR = "#d2691e"
 
 
 _TARGET_COLOR = "#c0143c"
+
+
+_OBSTACLE_COLOR = "#a05050"
 
 
 class PlotFormatError(MobileIKError, ValueError):
@@ -109,9 +113,73 @@ def _platform_at(ax: Axes, platform: Any, q: Any, *, lw: float, alpha: float, gi
         )
 
 
+def _mark(ax: Axes, xy: Any, marker: str, size: float, color: Any, *, gid: str, label: str) -> None:
+    """One point drawn as ``marker`` with a white edge, above the paths."""
+    ax.plot(
+        [xy[0]],
+        [xy[1]],
+        ls="none",
+        marker=marker,
+        ms=size,
+        color=color,
+        mec="white",
+        mew=0.6,
+        zorder=6,
+        gid=gid,
+        label=label,
+    )
+
+
+def _obstacles(ax: Axes, problem: Any, gid: str) -> None:
+    """The problem's obstacles on the floor: a disc as a Circle, a box as a Rectangle over
+    ``[min, max]``, obstacle ``k``'s gid ``gid`` + ``k``, the first one labelled."""
+    from matplotlib.patches import Circle, Rectangle
+
+    for k, shape in enumerate(problem.obstacles):
+        style: dict[str, Any] = {
+            "fc": _OBSTACLE_COLOR,
+            "ec": "#6e2c2c",
+            "lw": 0.9,
+            "alpha": 0.45,
+            "zorder": 2,
+            "gid": f"{gid}{k}",
+            "label": "obstacles" if k == 0 else None,
+        }
+        if shape.kind == "disc":
+            ax.add_patch(Circle(shape.center, shape.radius, **style))
+        else:
+            (x0, y0), (x1, y1) = shape.min, shape.max
+            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, **style))
+
+
+def _footprint(ax: Axes, problem: Any, q: Any, *, gid: str, label: str | None, alpha: float = 0.9) -> None:
+    """The footprint (a circle of radius ``problem.footprint``) about the reference point at ``q``."""
+    from matplotlib.patches import Circle
+
+    x, y, _ = problem.platform.mount_pose(q)
+    ax.add_patch(
+        Circle(
+            (float(x), float(y)),
+            problem.footprint,
+            fill=False,
+            ec=_PLATFORM_COLOR,
+            lw=0.9,
+            ls="--",
+            alpha=alpha,
+            zorder=4,
+            gid=gid,
+            label=label,
+        )
+    )
+
+
 def _start_pose(ax: Axes, problem: Any, panel: str) -> None:
-    """The platform at ``q0`` flattened to the plane, and the arm base."""
+    """The platform at ``q0`` flattened to the plane, and the arm base; with obstacles, they and
+    the footprint at ``q0``."""
     q0 = problem.q0
+    if problem.obstacles:
+        _obstacles(ax, problem, f"obstacle:{panel}:")
+        _footprint(ax, problem, q0, gid=f"start:{panel}:footprint", label="footprint")
     _platform_at(
         ax, problem.platform, q0, lw=0.9, alpha=0.8, gid=f"start:{panel}:part:", label="start pose q0"
     )

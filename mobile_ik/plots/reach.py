@@ -31,6 +31,8 @@ REACH_GIDS = {
     "points, the others masked)",
     "start": "start:{panel}:part:{name} (the platform at q0 flattened to the plane, a Polygon), "
     "start:{panel}:base (the arm base, a Line2D)",
+    "obstacles": "obstacle:{panel}:{k} (obstacle k: a Circle or a Rectangle), start:{panel}:footprint "
+    "(the footprint at q0, a Circle), with obstacles only",
 }
 
 

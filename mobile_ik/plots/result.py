@@ -10,14 +10,18 @@ from numpy.typing import NDArray
 
 from ..kinematics import simulate
 from ..maps import ProductInvariants
+from ..obstacles import Clearance
 from ..results import Result
 from ._common import (
     _PLATFORM_COLOR,
     _TARGET_COLOR,
     _TOOL_COLOR,
+    _footprint,
     _label_panels,
+    _mark,
     _new_figure,
     _note_panel,
+    _obstacles,
     _platform_at,
     _sub,
     _sup,
@@ -37,6 +41,10 @@ GIDS = {
     "panels": "panel:path, panel:error, panel:controls, panel:invariants (the Axes)",
     "path": "platform-path, tool-path, target, pose:{which} (the arm base, a Line2D), "
     "part:{which}:{name} (each visual part of the platform flattened to the plane, a Polygon), arm:{which}",
+    "obstacles": "obstacle:{k} (obstacle k: a Circle or a Rectangle), footprint:{which} (the footprint "
+    "about the reference point, a Circle), clearance (the footprint's centre at the least clearance, a "
+    "Line2D), clearance-footprint (the footprint there, a Circle), clearance-label (its distance, a Text); "
+    "with obstacles only, the clearance where the result has one",
     "error": "error, tolerance",
     "controls": "control:{i}",
     "invariants": "invariant:{i}:{k} (hyperbolic), invariant:{r} (another map), invariants-note",
@@ -103,31 +111,26 @@ def invariants(result: Result) -> tuple[list[str], FloatArray] | None:
 
 
 def _path_panel(ax: Axes, result: Result, q: FloatArray, y: FloatArray) -> None:
-    """The mount path, the tool path, the target, and the platform at ``q0`` and ``q(T)``."""
+    """The mount path, the tool path, the target, the platform at ``q0`` and ``q(T)`` and, with
+    obstacles, they, the footprint at ``q0`` and ``q(T)`` and the point of least clearance."""
     problem = result.problem
     platform = problem.platform
+    if problem.obstacles:
+        _obstacles(ax, problem, "obstacle:")
+        _clearance(ax, problem, result.clearance)
     poses = np.array([platform.mount_pose(qi) for qi in q], dtype=float)
     ax.plot(
         poses[:, 0], poses[:, 1], color=_PLATFORM_COLOR, lw=1.8, label="platform path", gid="platform-path"
     )
     ax.plot(y[:, 0], y[:, 1], color=_TOOL_COLOR, lw=1.6, ls="--", label="tool path y(t)", gid="tool-path")
     target = problem.target
-    ax.plot(
-        [target[0]],
-        [target[1]],
-        ls="none",
-        marker="*",
-        ms=14,
-        color=_TARGET_COLOR,
-        mec="white",
-        mew=0.6,
-        label=f"target y_d = {_vec(target)}",
-        gid="target",
-        zorder=6,
-    )
+    _mark(ax, target[:2], "*", 14, _TARGET_COLOR, gid="target", label=f"target y_d = {_vec(target)}")
     for which, qi, yi, alpha in (("start", q[0], y[0], 0.55), ("final", result.q_final, y[-1], 0.9)):
         label = "start pose q0" if which == "start" else "final pose q(T)"
         _platform_at(ax, platform, qi, lw=0.8, alpha=alpha, gid=f"part:{which}:", label=label)
+        if problem.obstacles:
+            footprint = f"footprint (radius {problem.footprint:g})" if which == "start" else None
+            _footprint(ax, problem, qi, gid=f"footprint:{which}", label=footprint, alpha=alpha)
         base = problem.manipulator.base_transform(qi)[:2, 3]
         ax.plot(
             [base[0]], [base[1]], ls="none", marker="o", ms=3.5, color="black", zorder=5, gid=f"pose:{which}"
@@ -148,6 +151,31 @@ def _path_panel(ax: Axes, result: Result, q: FloatArray, y: FloatArray) -> None:
     ax.set_ylabel("y")
     ax.set_title("platform and tool paths")
     ax.legend(loc="best", fontsize=8.5, framealpha=0.9)
+
+
+def _clearance(ax: Axes, problem: Any, clearance: Clearance | None) -> None:
+    """The footprint where it comes nearest an obstacle, its centre marked and its distance written
+    (negative: how deep it enters)."""
+    if clearance is None:
+        return
+    from matplotlib.patches import Circle
+
+    colour = "#1a7f37" if clearance.clear else _TARGET_COLOR
+    x, y = clearance.point
+    ax.add_patch(
+        Circle((x, y), problem.footprint, fill=False, ec=colour, lw=1.0, zorder=5, gid="clearance-footprint")
+    )
+    _mark(ax, (x, y), "X", 8, colour, gid="clearance", label=f"least clearance, t = {clearance.time:.3g}")
+    ax.annotate(
+        f"{clearance.distance:.3g} m",
+        (x, y),
+        xytext=(6, 6),
+        textcoords="offset points",
+        fontsize=8.5,
+        color=colour,
+        zorder=7,
+        gid="clearance-label",
+    )
 
 
 def _error_panel(ax: Axes, result: Result) -> None:

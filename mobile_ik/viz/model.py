@@ -50,6 +50,8 @@ class _Model:
             self.target_pose = np.eye(4)
             self.target_pose[:3, :3] = problem.orientation
             self.target_pose[:3, 3] = self.target
+        #: the obstacles on the floor (none: nothing of the floor is drawn)
+        self.obstacles = tuple(problem.obstacles)
         self.horizon = float(problem.basis.horizon)
         self.s = int(problem.basis.size)  # z[:s] is λ, z[s:] is x
         self.package_dirs = tuple(Path(d) for d in package_dirs)
@@ -88,9 +90,18 @@ class _Model:
         """4 × 4 world transform of the arm base at platform state ``q``."""
         return self._manipulator.base_transform(q)
 
+    def mount_poses(self, qs: FloatArray) -> FloatArray:
+        """The platform's planar mount pose ``(x, y, heading)`` at each state of ``qs`` (k × 3)."""
+        return np.array([self.platform.mount_pose(q) for q in qs], dtype=float).reshape(-1, 3)
+
+    @property
+    def footprint(self) -> float:
+        """The radius of the platform's footprint (:attr:`mobile_ik.Problem.footprint`), metres."""
+        return float(self.problem.footprint)
+
     def ground_path(self, qs: FloatArray) -> FloatArray:
         """The platform's mount pose on the ground (just above it, so that the grid does not hide it)."""
-        poses = np.array([self.platform.mount_pose(q) for q in qs], dtype=float)
+        poses = self.mount_poses(qs)
         return np.column_stack([poses[:, 0], poses[:, 1], np.full(len(poses), 0.005)])
 
     def tip_placement(self, x: FloatArray) -> FloatArray:

@@ -7,7 +7,9 @@ Under ``/meshcat/mobile_ik`` (:data:`~.scene.ROOT`), :func:`path_scene` draws
 * ``path/platform_path``: the arm base's ground position at ``q(T)`` of each shown sample (it
   closes for a repeatable inverse and wanders lap after lap for the pseudo-inverse);
 * ``path/platform`` and ``path/mount/arm``: the platform at ``q(T)`` of each sample's solution
-  and the arm at its ``x``, one animation frame per shown sample (clip ``path``).
+  and the arm at its ``x``, one animation frame per shown sample (clip ``path``);
+* for a problem with obstacles, ``obstacles/<k>`` on the floor and ``path/footprint``, the
+  platform's footprint at each sample's ``q(T)`` (:mod:`.floor`).
 
 The scene machinery (platform look, arm shapes, camera framing) is :mod:`.scene`'s.
 """
@@ -26,6 +28,7 @@ from ..errors import ResultFileError
 from ..paths import PathResult
 from ._meshcat import quiet_meshcat
 from .errors import ViewerError
+from .floor import footprint_pose
 from .model import _Model
 from .scene import SceneSummary, _frame, _sample_iterates, _SceneWriter, _translation, _writer
 
@@ -118,6 +121,8 @@ def _draw(
     writer.line("path/targets", targets, _TARGETS_COLOUR)
     writer.line("path/platform_path", ground, _PLATFORM_PATH_COLOUR)
     writer.sphere("path/target", 0.03, _TARGETS_COLOUR, translation=targets[shown[0]])
+    mounts = model.mount_poses(q_ends)
+    floor = writer.floor("path", mounts[0])
     writer.platform("path/platform", writer.look.parts)
     writer.arm("path/mount/arm", writer.arm_shapes)
     oriented = model.target_pose is not None  # a pose task: the target's and the tip's axes move along
@@ -125,8 +130,8 @@ def _draw(
         writer.triad("path/target_frame", _target_pose(model.target_pose, targets[shown[0]]))
         writer.triad("path/mount/tip_frame", model.tip_placement(result.configurations[shown[0], model.s :]))
     step = duration / max(len(shown) - 1, 1)
-    framed = [targets, ground]
-    for j, (k, q) in enumerate(zip(shown, q_ends)):
+    framed = [targets, ground, floor]
+    for j, (k, q, mount) in enumerate(zip(shown, q_ends, mounts)):
         x = result.configurations[k, model.s :]
         arm_poses = writer.arm_poses(x)
         base = model.base_transform(q)
@@ -138,6 +143,8 @@ def _draw(
             for name, pose in arm_poses.items():
                 writer.animate(frame, f"path/mount/arm/{name}", pose)
             writer.animate(frame, "path/target", _translation(*targets[k]))
+            if model.obstacles:
+                writer.animate(frame, "path/footprint", footprint_pose(mount))
             if oriented:
                 writer.animate(frame, "path/target_frame", _target_pose(model.target_pose, targets[k]))
                 writer.animate(frame, "path/mount/tip_frame", model.tip_placement(x))

@@ -1,4 +1,4 @@
-"""What is drawn: the platform, the arm, the target, the paths and the two clips.
+"""What is drawn: the platform, the arm, the target, the paths, the obstacles and the two clips.
 
 The drawing lives under ``/meshcat/mobile_ik`` (:data:`ROOT`).  One meshcat animation,
 with meshcat's play / pause / scrub controls (the "Animations" folder), carries two clips
@@ -8,6 +8,10 @@ of the same length:
 * ``iterations``: the platform and the arm at ``T`` of each iterate, with its paths, from the
   first to the solution (at most ``max_iterates`` of them, evenly sampled).  This group is
   hidden unless ``show_iterations=True``; tick it in meshcat's "Scene" folder.
+
+A problem with obstacles also has them on the floor (``obstacles/<k>``), the platform's
+footprint moving with its reference point in the motion clip (``motion/footprint``) and the
+outline of the region it sweeps (``motion/footprint_outline``): see :mod:`.floor`.
 
 The camera is framed on the motion: see :func:`_frame`.
 """
@@ -30,6 +34,14 @@ from ..results import Result
 from ..visuals import PlatformLook, VisualPart, rotation_x
 from ._meshcat import quiet_meshcat
 from .errors import ViewerError, VizWarning
+from .floor import (
+    FOOTPRINT_COLOUR,
+    footprint_object,
+    footprint_pose,
+    obstacle_objects,
+    obstacle_points,
+    swept_outline,
+)
 from .meshes import MeshRoots
 from .model import _Model
 from .shapes import ArmLook, ArmShape, arm_look
@@ -193,19 +205,27 @@ class _SceneWriter:
         ground = model.ground_path(qs)
         self.line("motion/tool_path", ys, _TOOL_PATH_COLOUR)
         self.line("motion/platform_path", ground, _PLATFORM_PATH_COLOUR)
+        mounts = model.mount_poses(qs)
+        floor = self.floor("motion", mounts[0])
+        if model.obstacles:
+            outline = swept_outline(mounts, model.footprint)
+            self.line("motion/footprint_outline", outline, FOOTPRINT_COLOUR, opacity=0.6)
+            floor = np.vstack([floor, outline])
         x = model.result.x
         self.platform("motion/platform", self.look.parts)
         self.arm("motion/mount/arm", self.arm_shapes)
         arm_poses = self.arm_poses(x)
         self.pose_arm("motion/mount/arm", arm_poses)
-        for frame, q in zip(t / model.horizon * duration, qs):
+        for frame, q, mount in zip(t / model.horizon * duration, qs, mounts):
             with anim.at_frame(self.root, float(frame)) as f:
                 for name, pose in self.look.poses(q).items():
                     self.animate(f, f"motion/platform/{name}", pose)
                 self.animate(f, "motion/mount", model.base_transform(q))
+                if model.obstacles:
+                    self.animate(f, "motion/footprint", footprint_pose(mount))
         self.pose_platform("motion/platform", self.look.poses(qs[0]))
         self.transform("motion/mount", model.base_transform(qs[0]))
-        framed = [ys, ground, target[None, :]]
+        framed = [ys, ground, target[None, :], floor]
         for q in (qs[0], qs[-1]):  # the platform parts and the arm's shapes at the start and at the end
             framed.append(np.array([pose[:3, 3] for pose in self.look.poses(q).values()]))
             base = model.base_transform(q)
@@ -274,6 +294,18 @@ class _SceneWriter:
                 f"iterates {skipped} cannot be integrated and are left out of the iterations clip"
             )
         return frames
+
+    def floor(self, group: str, mount: FloatArray) -> FloatArray:
+        """The obstacles and ``<group>/footprint`` at the mount pose ``mount`` (:mod:`.floor`),
+        nothing without obstacles; returns the points the camera frames (k × 3, maybe none)."""
+        obstacles = self.model.obstacles
+        if not obstacles:
+            return np.zeros((0, 3))
+        for obj in (*obstacle_objects(obstacles), footprint_object(group, self.model.footprint)):
+            self._set(obj.path, obj.geometry, obj.material)
+            self.transform(obj.path, obj.transform)
+        self.transform(f"{group}/footprint", footprint_pose(mount))
+        return obstacle_points(obstacles)
 
     # -- meshcat commands
     def _set(self, path: str, obj: Any, material: Any = None) -> None:
