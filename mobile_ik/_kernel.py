@@ -18,6 +18,7 @@ a few microseconds).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba
 import numpy as np
@@ -138,6 +139,28 @@ def _call_mount(typingctx, address, q, prm, out):  # type: ignore[no-untyped-def
     return sig, codegen
 
 
+@intrinsic
+def _call_mount_within(typingctx, address, q, packed, prm_at, out_at):  # type: ignore[no-untyped-def]
+    """Call the C function at ``address`` with :data:`MOUNT_SIGNATURE` on ``q`` and two parts of
+    one array, the parameters from ``packed[prm_at]`` and the output from ``packed[out_at]``."""
+    if not (isinstance(address, types.Integer) and isinstance(prm_at, types.Integer)):
+        return None
+    _check_arrays(q, packed)
+    sig = types.void(address, q, packed, prm_at, out_at)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        double = ir.DoubleType()
+        fnty = ir.FunctionType(ir.VoidType(), [double.as_pointer()] * 3)
+        fn = builder.inttoptr(args[0], fnty.as_pointer())
+        q_ptr, base = _array_pointers(context, builder, signature.args[1:3], args[1:3])
+        prm_ptr = builder.gep(base, [args[3]])
+        out_ptr = builder.gep(base, [args[4]])
+        builder.call(fn, [q_ptr, prm_ptr, out_ptr])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
 def _call_rhs(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
     """``rhs(t, y, prm, dy, work)`` for an address or a first-class cfunc (compiled only)."""
     raise NotImplementedError("only callable from compiled code")
@@ -145,11 +168,11 @@ def _call_rhs(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
 
 @overload(_call_rhs, inline="always")
 def _call_rhs_overload(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
-    if isinstance(rhs, types.BaseTuple):  # (rhs, mount, platform parameters, shapes, bounds, frame, grad)
+    if isinstance(rhs, types.Array):  # a penalised right-hand side (:func:`penalised`)
 
         def penalised(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
-            _call_address(rhs[0], t, y, prm, dy, work)
-            _penalty(rhs[1], rhs[2], rhs[3], rhs[4], rhs[5], rhs[6], y, dy)
+            _call_address(np.int64(rhs[0]), t, y, prm, dy, work)
+            _penalty(rhs, y, dy)
 
         return penalised
     if isinstance(rhs, types.Integer):
@@ -176,10 +199,10 @@ def _controlled(rhs, size):  # type: ignore[no-untyped-def]
 
 @overload(_controlled, inline="always")
 def _controlled_overload(rhs, size):  # type: ignore[no-untyped-def]
-    if isinstance(rhs, types.BaseTuple):
+    if isinstance(rhs, types.Array):
 
         def penalised(rhs, size):  # type: ignore[no-untyped-def]
-            n = rhs[6].size
+            n = int(rhs[2])
             return size - 1 - (size - n - 1) // (n + 1)
 
         return penalised
@@ -194,8 +217,31 @@ _FASTMATH = {"contract", "reassoc", "nsz"}
 # -- the penalty of obstacles and state bounds ---------------------------------------------
 
 
+#: The head of a penalised right-hand side (:func:`penalised`): the platform's right-hand side and
+#: mount pose (addresses), the states n, the obstacles, the bounds, the platform's parameters.
+_HEAD = 6
+
+
+def penalised(rhs: int, mount: int, platform_prm: Any, shapes: Any, bounds: Any, n: int) -> Any:
+    """The right-hand side of ``(q, vec S, ξ, ∂ξ/∂λ)`` for :func:`integrate_tracked`: one float64
+    array (numba types an array argument in a fraction of a microsecond, a tuple in 13 µs),
+    ``(rhs, mount, n, k, b, len(prm), prm, shapes (k × 6), bounds (b × 3), scratch (3 + 4n))``,
+    the addresses exact as floats (below 2⁵³).  Each integration needs a copy of its own (the
+    scratch space)."""
+    head = [
+        float(rhs),
+        float(mount),
+        float(n),
+        float(len(shapes)),
+        float(len(bounds)),
+        float(len(platform_prm)),
+    ]
+    parts = [head, platform_prm, np.ravel(shapes), np.ravel(bounds), np.zeros(3 + 4 * n)]
+    return np.ascontiguousarray(np.concatenate([np.asarray(part, dtype=float) for part in parts]))
+
+
 @numba.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
-def _penalty(mount, platform_prm, shapes, bounds, frame, grad, y, dy):  # type: ignore[no-untyped-def]
+def _penalty(packed, y, dy):  # type: ignore[no-untyped-def]
     """The rates of the penalty integral and its sensitivity (docs/design.md §1.11), after the
     platform's right-hand side has written ``(q̇, vec Ṡ)``: with the state
     ``y = (q, vec S, ξ, ∂ξ/∂λ)``,
@@ -204,37 +250,42 @@ def _penalty(mount, platform_prm, shapes, bounds, frame, grad, y, dy):  # type: 
         (∂ξ/∂λ)˙ = ∇_q ξ̇ · S,
 
     with ``p = (x, y)`` of the mount pose (the compiled ``mount``, its Jacobian for ``∂p/∂q``),
-    ``d_k`` the signed distance to shape k (``shapes``: rows ``(kind, a, b, c, d, ρ)`` of
-    :func:`mobile_ik.obstacles.packed`) and ``bounds`` rows ``(state index, lower, upper)``.
-    ``frame`` (3 + 3n) and ``grad`` (n) are scratch space.
+    ``d_k`` the signed distance to shape k (rows ``(kind, a, b, c, d, ρ)`` of
+    :func:`mobile_ik.obstacles.packed`) and bounds rows ``(state index, lower, upper)``, all read
+    from ``packed`` (:func:`penalised`).
     """
-    n = grad.size
+    n, shapes, bounds, parameters = int(packed[2]), int(packed[3]), int(packed[4]), int(packed[5])
+    at_shapes = _HEAD + parameters
+    at_bounds = at_shapes + 6 * shapes
+    frame = at_bounds + 3 * bounds
+    grad = frame + 3 + 3 * n
     s = (y.size - n - 1) // (n + 1)
     base = n + n * s
     rate = 0.0
     gx = 0.0
     gy = 0.0
     px = py = 0.0
-    if shapes.shape[0]:  # the mount pose only where there are obstacles (bounds read q itself)
-        _call_mount(mount, y, platform_prm, frame)
-        px, py = frame[0], frame[1]
-    for k in range(shapes.shape[0]):
-        reach = shapes[k, 5]
-        if shapes[k, 0] == 0.0:  # a disc: centre (a, b), radius c
-            dx, dy_ = px - shapes[k, 1], py - shapes[k, 2]
+    if shapes:  # the mount pose only where there are obstacles (bounds read q itself)
+        _call_mount_within(np.int64(packed[1]), y, packed, _HEAD, frame)
+        px, py = packed[frame], packed[frame + 1]
+    for k in range(shapes):
+        row = at_shapes + 6 * k
+        reach = packed[row + 5]
+        if packed[row] == 0.0:  # a disc: centre (a, b), radius c
+            dx, dy_ = px - packed[row + 1], py - packed[row + 2]
             norm = math.sqrt(dx * dx + dy_ * dy_)
-            depth = reach - (norm - shapes[k, 3])
+            depth = reach - (norm - packed[row + 3])
             if depth > 0.0:
                 rate += depth * depth
                 if norm > 0.0:
                     gx -= 2.0 * depth * dx / norm
                     gy -= 2.0 * depth * dy_ / norm
         else:  # a box [a, c] × [b, d]
-            cx, cy = 0.5 * (shapes[k, 1] + shapes[k, 3]), 0.5 * (shapes[k, 2] + shapes[k, 4])
+            cx, cy = 0.5 * (packed[row + 1] + packed[row + 3]), 0.5 * (packed[row + 2] + packed[row + 4])
             sx = 1.0 if px >= cx else -1.0
             sy = 1.0 if py >= cy else -1.0
-            qx = abs(px - cx) - 0.5 * (shapes[k, 3] - shapes[k, 1])
-            qy = abs(py - cy) - 0.5 * (shapes[k, 4] - shapes[k, 2])
+            qx = abs(px - cx) - 0.5 * (packed[row + 3] - packed[row + 1])
+            qy = abs(py - cy) - 0.5 * (packed[row + 4] - packed[row + 2])
             if qx > 0.0 or qy > 0.0:  # outside: the distance to the nearest point of the box
                 ox, oy = max(qx, 0.0), max(qy, 0.0)
                 distance = math.sqrt(ox * ox + oy * oy)
@@ -249,17 +300,18 @@ def _penalty(mount, platform_prm, shapes, bounds, frame, grad, y, dy):  # type: 
                 gx -= 2.0 * depth * ddx
                 gy -= 2.0 * depth * ddy
     for i in range(n):
-        grad[i] = gx * frame[3 + i] + gy * frame[3 + n + i] if shapes.shape[0] else 0.0
-    for b in range(bounds.shape[0]):
-        i = int(bounds[b, 0])
-        if y[i] > bounds[b, 2]:
-            excess = y[i] - bounds[b, 2]
+        packed[grad + i] = gx * packed[frame + 3 + i] + gy * packed[frame + 3 + n + i] if shapes else 0.0
+    for b in range(bounds):
+        row = at_bounds + 3 * b
+        i = int(packed[row])
+        if y[i] > packed[row + 2]:
+            excess = y[i] - packed[row + 2]
             rate += excess * excess
-            grad[i] += 2.0 * excess
-        elif y[i] < bounds[b, 1]:
-            excess = bounds[b, 1] - y[i]
+            packed[grad + i] += 2.0 * excess
+        elif y[i] < packed[row + 1]:
+            excess = packed[row + 1] - y[i]
             rate += excess * excess
-            grad[i] -= 2.0 * excess
+            packed[grad + i] -= 2.0 * excess
     dy[base] = rate
     if rate == 0.0:
         for c in range(s):
@@ -268,7 +320,7 @@ def _penalty(mount, platform_prm, shapes, bounds, frame, grad, y, dy):  # type: 
     for c in range(s):
         total = 0.0
         for i in range(n):
-            total += grad[i] * y[n + i * s + c]
+            total += packed[grad + i] * y[n + i * s + c]
         dy[base + 1 + c] = total
 
 
@@ -541,24 +593,6 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
         if not math.isfinite(y[i]):
             return y, NOT_FINITE, steps
     return y, OK, steps
-
-
-@numba.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
-def integrate_penalised(
-    rhs, mount, platform_prm, shapes, bounds, y0, t_end, prm, work, rtol, atol, max_steps, extremes
-):  # type: ignore[no-untyped-def]
-    """:func:`integrate_tracked` of the state ``(q, vec S, ξ, ∂ξ/∂λ)``: the platform's right-hand
-    side at the address ``rhs``, then the penalty of the obstacles ``shapes`` and the state
-    ``bounds`` (:func:`_penalty`, with the compiled ``mount`` pose for the footprint's centre).
-
-    The penalised right-hand side is put together here, in compiled code, not handed in: numba
-    types a tuple argument from Python on every call (about 13 µs).
-    """
-    n = extremes.shape[1]
-    penalised = (rhs, mount, platform_prm, shapes, bounds, np.empty(3 + 3 * n), np.empty(n))
-    return integrate_tracked(
-        penalised, y0, t_end, prm, work, rtol, atol, max_steps, extremes, np.empty(0), np.empty((0, 0))
-    )
 
 
 # -- the tool's placement -----------------------------------------------------------------

@@ -259,6 +259,11 @@ class Kinematics:
         self._offset = np.array(self.mount, dtype=float)
         self._horizon = float(basis.horizon)
         self._n, self._s = n, s
+        self._penalised = (
+            None
+            if penalty is None
+            else _kernel.penalised(self._rhs, self._mount, self._platform_prm, *penalty, n)
+        )
 
     @property
     def s(self) -> int:
@@ -310,35 +315,22 @@ class Kinematics:
         prm = self._prm.copy()
         prm[self._lam_at :] = lam
         extremes = np.empty((4, self._n))
-        if self.penalty is None:
-            state, status, steps = _kernel.integrate_tracked(
-                self._rhs,
-                self._y0,
-                self._horizon,
-                prm,
-                np.empty(self._work_size),
-                self.rtol,
-                self.atol,
-                self.max_steps,
-                extremes,
-                _NO_STOPS,
-                _NO_SAMPLES,
-            )
-        else:
-            state, status, steps = _kernel.integrate_penalised(
-                self._rhs,
-                self._mount,
-                self._platform_prm,
-                *self.penalty,
-                self._y0,
-                self._horizon,
-                prm,
-                np.empty(self._work_size),
-                self.rtol,
-                self.atol,
-                self.max_steps,
-                extremes,
-            )
+        rhs: Any = self._rhs
+        if self._penalised is not None:  # scratch space of its own: evaluations may run in threads
+            rhs = self._penalised.copy()
+        state, status, steps = _kernel.integrate_tracked(
+            rhs,
+            self._y0,
+            self._horizon,
+            prm,
+            np.empty(self._work_size),
+            self.rtol,
+            self.atol,
+            self.max_steps,
+            extremes,
+            _NO_STOPS,
+            _NO_SAMPLES,
+        )
         if status != _kernel.OK:
             raise self._failure(status)
         return state, steps, extremes
