@@ -329,7 +329,7 @@ def verified_clearance(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -
     return clearance(problem.obstacles, problem.footprint, times, centres(problem.platform, qs))
 
 
-def verification_agrees(result: Result) -> bool:
+def verification_agrees(result: Result, claimed: Status | None = None) -> bool:
     """Whether an independent re-integration confirms a result (``mobile-ik verify``).
 
     With ``tol`` the solver tolerance the result was solved to, ``reported`` its error and
@@ -339,13 +339,18 @@ def verification_agrees(result: Result) -> bool:
     * any other result agrees when ``|verified − reported| ≤ max(1e-9, 1e-6 · reported)``
       (it reports its error truthfully, whatever its status).
 
-    A missing or non-finite ``verified`` never agrees.
+    ``claimed``: the status before :func:`verify`; where that was ``converged`` and the dense
+    re-check found the footprint inside an obstacle or a state beyond an enforced bound (the
+    verified status is ``blocked`` or ``state_bound``), the claim is refuted.  A missing or
+    non-finite ``verified`` never agrees.
 
     Raises:
         ResultFileError: the result's solver settings carry no usable ``tolerance``.
     """
     verified = result.verified_error
     if verified is None or not math.isfinite(verified):
+        return False
+    if claimed is Status.CONVERGED and not result.converged:
         return False
     if not result.converged:
         reported = float(result.error)

@@ -169,3 +169,16 @@ def test_an_enforced_steering_bound_is_kept_over_the_motion() -> None:
             assert steering > 0.19 and [v.name for v in result.limits] == ["phi"]
         else:
             assert 0.149 < steering <= 0.15 - 1e-3 * 0.3 and result.limits == ()
+
+
+def test_the_command_line_verify_refutes_a_file_claiming_a_clear_motion(tmp_path: Path) -> None:
+    from mobile_ik import cli
+
+    problem = unicycle([mi.Box((3.0, -30.0), (3.4, 30.0))], target=[5.0, 0.0, 0.6])
+    claimed = replace(mi.solve(problem, algorithm="newton"), status=mi.Status.CONVERGED)
+    claimed.save(tmp_path / "r.json")
+    assert cli.main(["verify", str(tmp_path / "r.json")]) == 1
+    honest = mi.solve(problem, algorithm="newton")
+    assert honest.status is mi.Status.BLOCKED
+    honest.save(tmp_path / "h.json")
+    assert cli.main(["verify", str(tmp_path / "h.json")]) == 0  # it reports its error truthfully

@@ -162,8 +162,9 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     from .. import Result, verify
     from ..results import verification_agrees
 
-    result = verify(Result.load(args.file))
-    ok = verification_agrees(result)
+    loaded = Result.load(args.file)
+    result = verify(loaded)
+    ok = verification_agrees(result, loaded.status)
     verified = "not run" if result.verified_error is None else f"{result.verified_error:.6g}"
     reported = f"reported error {result.error:.6g}, re-integrated {verified}"
     line = f"verification: {'OK' if ok else 'FAILED'} ({reported})"
