@@ -164,7 +164,11 @@ def _least_drift_along(run: Run, settings: SolverSettings) -> float:
     assert run.evaluation is not None
     leaves = run.outside(run.evaluation) and not run.outside(reached)
     if status is not Status.CONVERGED or not run.drift[-1] < reached_drift or leaves:
-        why = "its motion stays within the state bounds" if leaves else "no less drift was found"
+        why = (
+            "its motion stays clear of the obstacles and within the state bounds"
+            if leaves
+            else "no less drift was found"
+        )
         run.restart(f"back to the pseudo-inverse's solution ({why})")
         run.accept(reached)
     return run.drift[-1]
