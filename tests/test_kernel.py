@@ -117,7 +117,17 @@ def test_tracked_extremes_are_points_of_the_solution_at_its_step_ends() -> None:
     y0, prm, work = np.array([1.0, 0.0]), np.array([w]), np.zeros(1)
     extremes = np.empty((4, 1))
     y, status, steps = _kernel.integrate_tracked(
-        _oscillator.address, y0, 3.0, prm, work, 1e-12, 1e-12, 100_000, extremes, np.empty(0), np.empty((0, 0))
+        _oscillator.address,
+        y0,
+        3.0,
+        prm,
+        work,
+        1e-12,
+        1e-12,
+        100_000,
+        extremes,
+        np.empty(0),
+        np.empty((0, 0)),
     )
     assert status == _kernel.OK
     low, t_low, high, t_high = extremes[:, 0]

@@ -314,7 +314,9 @@ def steering_bounded(steering: float, limits: str) -> tuple[mi.Problem, mi.Solve
     return files.problem_from_tables(tables, base=None, source="t")
 
 
-def test_under_enforce_a_solve_that_cannot_keep_a_state_bound_ends_state_bound(tmp_path: Path, capsys: Any) -> None:
+def test_under_enforce_a_solve_that_cannot_keep_a_state_bound_ends_state_bound(
+    tmp_path: Path, capsys: Any
+) -> None:
     problem, settings = steering_bounded(0.01, "enforce")
     result = mi.solve(problem, settings)
     (violation,) = [v for v in result.limits if v.kind == "state"]
