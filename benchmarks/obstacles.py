@@ -2,7 +2,7 @@
 
 Run as ``python benchmarks/obstacles.py [--problems N] [--seed S] [--repeat K]
 [--reference-starts R] [--json OUT.json]`` (defaults: 20 problems per family, seed 2026, 3 runs
-of every solve, a reference of 30 starts).
+of every solve, a reference of 40 starts).
 
 The problems (:func:`random_problems`), two families of ``N`` each: one harmonic per control,
 and constant controls (harmonics 0).  A car (``length`` = 1) or a unicycle carrying the RTR arm
@@ -30,10 +30,11 @@ obstacle handling would have done.
 
 Where ``auto`` does not end clear, the reference (:func:`reference`) says whether a clear
 solution exists: a crude multi-start least squares (:func:`scipy.optimize.least_squares`) on the
-tool error at T and the footprint's penetration of the obstacles at 300 instants of its own
-integration (:func:`scipy.integrate.solve_ivp` of the platform's vector field), from ``z*``,
-``z0`` and seeded random starts; a start succeeds when the independent re-check
-(:func:`mobile_ik.simulate`, 1,001 instants) gives a tool error < 1e-6 and a clearance ≥ 0.
+tool error at T and the footprint's penetration of the obstacles (and, for the car, the steering
+angle's excess over its bound) at 300 instants of its own integration (cumulative Simpson
+quadrature of the platform's equations, :class:`_Residual`), from ``z*``, ``z0`` and seeded
+random starts; a start succeeds when the re-check by :func:`mobile_ik.simulate` (1,001 instants)
+gives a tool error < 1e-6, a clearance ≥ 0 and the car's steering within its bound.
 A reference that finds none proves nothing; it says "no clear solution found in R starts".
 Nothing is asserted on wall-clock times.
 """
@@ -47,6 +48,7 @@ import os
 import platform as host
 import re
 import statistics
+import subprocess
 import sys
 import time
 from collections import Counter
@@ -57,7 +59,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 from scipy.optimize import least_squares
 
 import mobile_ik as mi
@@ -76,7 +77,7 @@ DEFAULT_SEED = 2026
 #: Runs of every solve; its time is the least (the results must be identical, bit for bit).
 DEFAULT_REPEAT = 3
 #: Starts of the reference least squares (:func:`reference`), z* and z0 among them.
-REFERENCE_STARTS = 30
+REFERENCE_STARTS = 40
 #: A converged solve succeeds when its independently verified error is at most this.
 SUCCESS_ERROR = 1e-9
 #: A reference start succeeds when its re-checked tool error is below this (metres).
@@ -109,9 +110,9 @@ TARGET_GAP = ARM_REACH + FOOTPRINT  # m, least distance from the target's (x, y)
 REFERENCE_MARGIN = 0.01
 REFERENCE_WEIGHT = 100.0
 REFERENCE_SAMPLES = 300
-REFERENCE_TOLERANCE = 1e-9
-#: Evaluations of one least-squares run.
-REFERENCE_EVALUATIONS = 400
+REFERENCE_GRID = 1 + 7 * REFERENCE_SAMPLES
+#: Evaluations of the residual by one least-squares run (those of its finite-difference Jacobian not counted).
+REFERENCE_EVALUATIONS = 100
 #: Instants of the re-checks of the obstacle-free answers and of the reference's solutions.
 CHECK_SAMPLES = 1001
 
@@ -259,7 +260,9 @@ def random_problems(count: int, seed: int) -> list[Case]:
                 except (mi.ProblemError, mi.IntegrationError, RuntimeError):
                     continue
             else:
-                raise RuntimeError(f"{MAX_DRAWS} draws in a row were refused (seed {seed}, case {len(cases)})")
+                raise RuntimeError(
+                    f"{MAX_DRAWS} draws in a row were refused (seed {seed}, case {len(cases)})"
+                )
     return cases
 
 
@@ -284,6 +287,7 @@ class Outcome:
         message: the result's message, or the error's.
         free_status: the status of the verified obstacle-free solve.
         free_seconds: its least ``result.seconds``.
+        free_repeatable: its ``result.repeatable``.
         free_clearance: the obstacle-free answer's clearance of the obstacles (1,001 instants of
             :func:`mobile_ik.simulate`; NaN where it could not be integrated).
     """
@@ -299,6 +303,7 @@ class Outcome:
     message: str
     free_status: str
     free_seconds: float
+    free_repeatable: bool
     free_clearance: float
 
     @property
@@ -326,8 +331,9 @@ class Outcome:
 
     @property
     def crossing(self) -> bool:
-        """A clear-looking answer that enters an obstacle: converged, not blocked (never allowed)."""
-        return self.status == mi.Status.CONVERGED and not self.verified_clearance >= 0.0
+        """The solve said converged, and the independent check finds the footprint inside an
+        obstacle (``verify`` then says blocked; it must never happen)."""
+        return self.solved_status == mi.Status.CONVERGED and self.verified_clearance < 0.0
 
     @property
     def free_crossing(self) -> bool:
@@ -385,6 +391,7 @@ def solve_case(case: Case, repeat: int = 1) -> Outcome:
         message=message if result is None else result.message,
         free_status=free.status.value,
         free_seconds=free_seconds,
+        free_repeatable=bool(free.converged and free.repeatable),
         free_clearance=motion_clearance(case.problem, free.z),
     )
 
@@ -393,38 +400,72 @@ def solve_case(case: Case, repeat: int = 1) -> Outcome:
 
 
 class _Residual:
-    """The reference's residual at ``z``: the tool error at T (3) and ``√(w/N)`` times the
-    footprint's penetration ``max(0, ρ − d_k(p(t_i)))`` of every obstacle at ``N`` instants,
-    ``ρ = radius + REFERENCE_MARGIN``, by an integration of its own (SciPy's RK45 of the
-    platform's plain-Python vector field ``G(q) P(t) λ``)."""
+    """The reference's residual at ``z``: the tool error at T (3), and ``√(w/N)`` times the
+    footprint's penetration ``max(0, ρ − d_k(p(t_i)))`` of every obstacle and, for the car, the
+    steering angle's excess ``max(0, |φ| − φ_max + margin)``, at ``N`` instants.
+
+    ``ρ`` is the radius plus :data:`REFERENCE_MARGIN`.  The motion is its own: the platform's
+    equations (the car's ``φ̇ = u₂``, ``θ̇ = v sin φ / length``, ``ẋ = v cos θ cos φ``,
+    ``ẏ = v sin θ cos φ``; the unicycle's ``θ̇ = ω``, ``ẋ = v cos θ``, ``ẏ = v sin θ``) integrated
+    one after the other by cumulative Simpson quadrature on :data:`REFERENCE_GRID` instants, no
+    part of mobile_ik's integrators; the footprint's centre is the platform's (x, y) (the
+    problems' mount is at the reference point).
+    """
 
     def __init__(self, problem: mi.Problem) -> None:
         self.problem = problem
-        self.times = np.linspace(0.0, problem.basis.horizon, REFERENCE_SAMPLES)
+        basis = problem.basis
+        self.car = problem.platform.name == "car"
+        self.grid = np.linspace(0.0, basis.horizon, REFERENCE_GRID)
+        self.step = float(self.grid[1])
+        rows = np.array([basis.row(float(t)) for t in self.grid])
+        self.blocks = [(rows[:, basis.block(i)], basis.block(i)) for i in range(basis.m)]
+        stride = (REFERENCE_GRID - 1) // REFERENCE_SAMPLES
+        self.picks = np.arange(0, REFERENCE_GRID, stride)
         self.reach = problem.footprint + REFERENCE_MARGIN
-        self.scale = math.sqrt(REFERENCE_WEIGHT / REFERENCE_SAMPLES)
-        self.size = 3 + REFERENCE_SAMPLES * len(problem.obstacles)
+        self.steering = problem.state_bounds()["phi"][1] - REFERENCE_MARGIN if self.car else math.inf
+        self.scale = math.sqrt(REFERENCE_WEIGHT / self.picks.size)
+
+    def _integral(self, rate: FloatArray, start: float) -> FloatArray:
+        """``start + ∫₀ᵗ rate``: on each step the integral of the parabola through it and its
+        neighbour (Simpson's rule split in two, ``h/12 (5 f₀ + 8 f₁ − f₂)``; error O(h⁴) a step)."""
+        steps = np.empty(rate.size - 1)
+        steps[:-1] = 5.0 * rate[:-2] + 8.0 * rate[1:-1] - rate[2:]
+        steps[-1] = -rate[-3] + 8.0 * rate[-2] + 5.0 * rate[-1]
+        out = np.empty(rate.size)
+        out[0] = start
+        np.cumsum(steps * (self.step / 12.0), out=out[1:])
+        out[1:] += start
+        return out
+
+    def motion(self, lam: FloatArray) -> FloatArray:
+        """The platform states at :attr:`grid`, shape (len(grid), n)."""
+        v, u = (rows @ lam[block] for rows, block in self.blocks)
+        q0 = self.problem.q0
+        if self.car:
+            length = float(self.problem.platform.values["length"])
+            phi = self._integral(u, float(q0[3]))
+            theta = self._integral(v * np.sin(phi) / length, float(q0[2]))
+            speed = v * np.cos(phi)
+        else:
+            theta, speed = self._integral(u, float(q0[2])), v
+        x = self._integral(speed * np.cos(theta), float(q0[0]))
+        y = self._integral(speed * np.sin(theta), float(q0[1]))
+        return np.column_stack([x, y, theta] + ([phi] if self.car else []))
 
     def __call__(self, z: FloatArray) -> FloatArray:
         problem = self.problem
-        basis, platform = problem.basis, problem.platform
-        lam, x = z[: basis.size], z[basis.size :]
+        s = problem.basis.size
         with np.errstate(all="ignore"):
-            solution = solve_ivp(
-                lambda t, q: platform.G(q) @ basis.controls(lam, t),
-                (0.0, basis.horizon),
-                problem.q0,
-                method="RK45",
-                rtol=REFERENCE_TOLERANCE,
-                atol=REFERENCE_TOLERANCE,
-                t_eval=self.times,
-            )
-        if not solution.success or not np.isfinite(solution.y).all():
-            return np.full(self.size, 1e6)
-        qs = solution.y.T
-        tool = problem.manipulator.tool_positions(qs[-1:], x)[0]
-        depth = self.reach - signed_distances(problem.obstacles, centres(platform, qs))
-        return np.concatenate([tool - problem.target, self.scale * np.maximum(depth, 0.0).ravel()])
+            qs = self.motion(z[:s])
+            tool = problem.manipulator.tool_positions(qs[-1:], z[s:])[0]
+            sampled = qs[self.picks]
+            depth = self.reach - signed_distances(problem.obstacles, sampled[:, :2])
+            parts = [tool - problem.target, self.scale * np.maximum(depth, 0.0).ravel()]
+            if self.car:
+                parts.append(self.scale * np.maximum(np.abs(sampled[:, 3]) - self.steering, 0.0))
+            out = np.concatenate(parts)
+        return out if np.isfinite(out).all() else np.full(out.size, 1e6)
 
 
 @dataclass(frozen=True)
@@ -448,14 +489,30 @@ class Reference:
 
 
 def _starts(case: Case, rng: np.random.Generator, count: int) -> list[FloatArray]:
-    """``z*``, ``z0``, then random ``(λ, x)``: v's constant term in ±12 m/s, its harmonics in ±2,
-    every other coefficient in ±1, joints in ±2."""
+    """``z*``, ``z0``, then random ``(λ, x)``: v's constant term in ±12 m/s, every other
+    coefficient in ±3, joints in ±2."""
     basis = case.problem.basis
     out = [case.z_star, case.problem.z0]
     while len(out) < count:
-        lam = _coefficients(rng, basis, float(rng.uniform(-12.0, 12.0)), TARGET_V_HARMONIC)
+        lam = rng.uniform(-3.0, 3.0, size=basis.size)
+        lam[0] = rng.uniform(-12.0, 12.0)
         out.append(np.concatenate([lam, rng.uniform(-2.0, 2.0, size=case.problem.arm.p)]))
     return out[:count]
+
+
+def recheck(problem: mi.Problem, z: FloatArray) -> tuple[float, float]:
+    """The tool error at T and the clearance of the motion at ``z`` by :func:`mobile_ik.simulate`
+    at :data:`CHECK_SAMPLES` instants; the clearance is −∞ where a platform state leaves its
+    bound (the car's steering) and NaN where the motion cannot be integrated."""
+    try:
+        t, qs, ys = mi.simulate(problem, z, CHECK_SAMPLES)
+    except mi.IntegrationError:
+        return math.nan, math.nan
+    error = float(np.linalg.norm(ys[-1] - problem.target))
+    gap = clearance(problem.obstacles, problem.footprint, t, centres(problem.platform, qs)).distance
+    if problem.platform.name == "car" and np.abs(qs[:, 3]).max() > problem.state_bounds()["phi"][1]:
+        gap = -math.inf
+    return error, gap
 
 
 def reference(case: Case, starts: int, seed: int) -> Reference:
@@ -467,18 +524,8 @@ def reference(case: Case, starts: int, seed: int) -> Reference:
     tried = 0
     for z in _starts(case, rng, starts):
         tried += 1
-        try:
-            fit = least_squares(residual, z, max_nfev=REFERENCE_EVALUATIONS, xtol=1e-15, ftol=1e-15, gtol=1e-15)
-        except (ValueError, np.linalg.LinAlgError):
-            continue
-        try:
-            _, qs, ys = mi.simulate(case.problem, fit.x, CHECK_SAMPLES)
-        except mi.IntegrationError:
-            continue
-        error = float(np.linalg.norm(ys[-1] - case.problem.target))
-        gap = clearance(
-            case.problem.obstacles, case.problem.footprint, np.zeros(len(qs)), centres(case.problem.platform, qs)
-        ).distance
+        fit = least_squares(residual, z, max_nfev=REFERENCE_EVALUATIONS, xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        error, gap = recheck(case.problem, fit.x)
         if error < REFERENCE_ERROR and gap >= 0.0:
             return Reference(True, tried, error, gap, time.perf_counter() - began)
         if fit.cost < best[0]:
@@ -524,6 +571,7 @@ def row(family: str, outcomes: Sequence[Outcome], references: dict[int, Referenc
         "p90_ms": _p90(ms),
         "max_ms": max((m for m in ms if math.isfinite(m)), default=math.nan),
         "free_converged": sum(o.free_status == mi.Status.CONVERGED for o in outcomes),
+        "free_repeatable": sum(o.free_status == mi.Status.CONVERGED and o.free_repeatable for o in outcomes),
         "free_median_ms": free_median,
         "ratio": median / free_median if free_median > 0 else math.nan,
         "free_crossings": sum(o.free_crossing for o in outcomes),
@@ -536,9 +584,10 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
     """The Markdown table, one row per family."""
     lines = [
         "| controls | problems | solved clear | blocked (obstacle named) | other statuses | repeatable "
-        "| refuted | median ms | p90 ms | max ms | median ms without obstacles | ratio "
-        "| answers without obstacles that cross one | reference: clear solution found where auto is not clear |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| refuted | median ms | p90 ms | max ms | without obstacles: converged (repeatable) "
+        "| median ms without obstacles | ratio | answers without obstacles that cross one "
+        "| reference: clear solution found where auto is not clear |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:
         n = r["problems"]
@@ -547,13 +596,14 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
             f"| {r['family']} | {n} | {r['clear']}/{n} ({100 * r['clear'] / n:.0f} %) "
             f"| {r['blocked']} ({r['blocked_named']}) | {others} | {r['repeatable']} | {r['refuted']} "
             f"| {_number(r['median_ms'])} | {_number(r['p90_ms'])} | {_number(r['max_ms'])} "
+            f"| {r['free_converged']} ({r['free_repeatable']}) "
             f"| {_number(r['free_median_ms'])} | {_number(r['ratio'], 2)}× "
             f"| {r['free_crossings']}/{r['free_converged']} | {r['reference_found']}/{r['not_clear']} |"
         )
     return "\n".join(lines)
 
 
-def details(outcomes: Sequence[Outcome], references: dict[int, Reference], starts: int) -> str:
+def details(outcomes: Sequence[Outcome], references: dict[int, Reference]) -> str:
     """One line per problem ``auto`` did not solve clear: status, message, the reference's verdict."""
     lines = []
     for i, o in enumerate(outcomes):
@@ -563,13 +613,44 @@ def details(outcomes: Sequence[Outcome], references: dict[int, Reference], start
         if ref is None:
             verdict = "reference not run"
         elif ref.found:
-            verdict = f"reference: clear solution found at start {ref.starts} (clearance {ref.clearance:.3g} m)"
+            verdict = (
+                f"reference: clear solution found at start {ref.starts} (clearance {ref.clearance:.3g} m)"
+            )
         else:
             verdict = (
                 f"reference: no clear solution found in {ref.starts} starts of an independent least squares "
                 f"(best: error {_number(ref.error)} m, clearance {_number(ref.clearance)} m)"
             )
         lines.append(f"- problem {i} ({o.label}): {o.status} — {o.message} — {verdict}")
+    return "\n".join(lines)
+
+
+def summary(rows: Sequence[dict[str, Any]], starts: int) -> str:
+    """The figures against the issue's targets, one line each."""
+    harmonic, constant = rows
+    others = ", ".join(f"{v} {k}" for k, v in constant["others"].items()) or "none other"
+    lines = [
+        f"- With one harmonic per control: {harmonic['clear']}/{harmonic['problems']} solved clear "
+        f"({100 * harmonic['clear'] / harmonic['problems']:.0f} %; target ≥ 95 %).",
+        f"- With constant controls: {constant['clear']} clear, {constant['blocked']} blocked "
+        f"({constant['blocked_named']} naming the obstacle), {others}; "
+        f"{constant['crossings']} converged answers crossing an obstacle (target 0).",
+        f"- Refuted (converged, but the dense independent check disagrees): "
+        f"{sum(r['refuted'] for r in rows)} (target 0).",
+    ]
+    for r in rows:
+        lines.append(
+            f"- {r['family']}: median {_number(r['median_ms'])} ms with obstacles, "
+            f"{_number(r['free_median_ms'])} ms without ({_number(r['ratio'], 2)}×; target ≤ 10×); "
+            f"{r['free_crossings']} of the {r['free_converged']} obstacle-free answers cross an obstacle."
+        )
+        if starts:
+            lines.append(
+                f"- {r['family']}: the reference found a clear solution on {r['reference_found']} of the "
+                f"{r['not_clear']} problems auto did not solve clear (auto's misses); on the other "
+                f"{r['not_clear'] - r['reference_found']}, no clear solution found in {starts} starts of "
+                "an independent least squares."
+            )
     return "\n".join(lines)
 
 
@@ -580,8 +661,23 @@ def description(count: int, seed: int, wall: float, repeat: int, starts: int) ->
         f"1–3 obstacles across the route, footprint {FOOTPRINT} m; auto at its defaults, each solve timed "
         f"as the least of {repeat} identical runs; reference {starts} starts); {host.machine()} "
         f"{host.processor() or host.system()}, {os.cpu_count()} CPUs, Python {host.python_version()}, "
-        f"NumPy {np.__version__}, mobile_ik {mi.__version__}; wall {wall:.1f} s"
+        f"NumPy {np.__version__}, mobile_ik {mi.__version__} ({revision()}); wall {wall:.1f} s"
     )
+
+
+def revision() -> str:
+    """``git describe --always --dirty`` of the source tree (``unknown`` outside a checkout)."""
+    try:
+        done = subprocess.run(
+            ["git", "-C", str(ROOT), "describe", "--always", "--dirty"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return done.stdout.strip() or "unknown"
 
 
 def _json_safe(value: Any) -> Any:
@@ -638,36 +734,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = []
     for family in FAMILIES:
         picks = [i for i, o in enumerate(outcomes) if o.family == family]
-        rows.append(row(family, [outcomes[i] for i in picks], {k: references[i] for k, i in enumerate(picks) if i in references}))
+        rows.append(
+            row(
+                family,
+                [outcomes[i] for i in picks],
+                {k: references[i] for k, i in enumerate(picks) if i in references},
+            )
+        )
     print(table(rows))
     print()
-    harmonic, constant = rows
-    print(
-        f"- With one harmonic per control: {harmonic['clear']}/{harmonic['problems']} solved clear "
-        f"({100 * harmonic['clear'] / harmonic['problems']:.0f} %; target ≥ 95 %)."
-    )
-    print(
-        f"- With constant controls: {constant['clear']} clear, {constant['blocked']} blocked "
-        f"({constant['blocked_named']} naming the obstacle), {constant['crossings']} converged answers "
-        "crossing an obstacle (target 0)."
-    )
-    print(f"- Refuted (converged, but the dense independent check disagrees): {sum(r['refuted'] for r in rows)}.")
-    for r in rows:
-        print(
-            f"- {r['family']}: median {_number(r['median_ms'])} ms with obstacles, "
-            f"{_number(r['free_median_ms'])} ms without ({_number(r['ratio'], 2)}×; target ≤ 10×); "
-            f"{r['free_crossings']} of the {r['free_converged']} obstacle-free answers cross an obstacle."
-        )
-        if args.reference_starts:
-            print(
-                f"- {r['family']}: the reference found a clear solution on {r['reference_found']} of the "
-                f"{r['not_clear']} problems auto did not solve clear (auto's misses); on the other "
-                f"{r['not_clear'] - r['reference_found']}, no clear solution found in "
-                f"{args.reference_starts} starts of an independent least squares."
-            )
+    print(summary(rows, args.reference_starts))
     print()
     print(description(args.problems, args.seed, wall, args.repeat, args.reference_starts))
-    failed = details(outcomes, references, args.reference_starts)
+    failed = details(outcomes, references)
     if failed:
         print()
         print("Problems not solved clear:")
