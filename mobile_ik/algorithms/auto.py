@@ -52,7 +52,7 @@ from ..results import Search
 from ..settings import DEFAULT_STARTS, REPEATABLE_DRIFT, Status
 from ._run import Run, StopError, largest_magnitude
 from ._steps import least_drift_step
-from .level_search import distance, search
+from .level_search import distance, halton, search
 from .level_search import prepare as prepare_level_search
 from .newton import newton
 from .pseudoinverse import prepare as prepare_pseudoinverse
@@ -63,6 +63,8 @@ if TYPE_CHECKING:
 
 #: Iterations of each Newton phase (it converges in a handful where it converges).
 NEWTON_ITERATIONS = 30
+#: Starts of other controls the pseudo-inverse may try where obstacles or state bounds stopped it.
+RESTARTS = 8
 #: Iterations of the least-drift search.
 LEAST_DRIFT_ITERATIONS = 60
 #: The least-drift search ends when the merit decreases by less than this share in a step
@@ -108,6 +110,8 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         closest = [] if run.closest is None else [run.attempt(run.closest)]
         run.restart(f"{run.search.reason}; pseudo-inverse from the search's closest point")
         status, message = _reach(run, settings, [ev for ev in closest if ev is not None])
+        if status is not Status.CONVERGED and run.constrained:
+            status, message = _reach_otherwise(run, settings, status, message)
         if status is not Status.CONVERGED:
             return status, f"the target was not reached: pseudo-inverse {status.value} ({message})"
         drift = _least_drift_along(run, settings)
@@ -143,6 +147,29 @@ def _reach(run: Run, settings: SolverSettings, starts: list[Evaluation]) -> tupl
             run.restart(f"pseudo-inverse {status.value} ({message}); pseudo-inverse from z0")
         if ev is not run.evaluation:
             run.accept(ev)
+        status, message = _phase(run, settings, pseudoinverse)
+        if status is Status.CONVERGED:
+            break
+    return status, message
+
+
+def _reach_otherwise(run: Run, settings: SolverSettings, status: Status, message: str) -> tuple[Status, str]:
+    """Where obstacles or state bounds stopped every pseudo-inverse so far: the pseudo-inverse from
+    :data:`RESTARTS` other controls, ``λ0 + σ (2 h_k − 1)`` with ``h_k`` the Halton points in
+    ``[0, 1)^s`` and ``σ = max(1, ‖λ0‖/√s)``, the joints ``x0`` (another way round an obstacle
+    is another platform motion; on the obstacle benchmark the stalls are near a singular arm
+    configuration, with the footprint still inside), until one reaches the target."""
+    problem = run.problem
+    s = problem.basis.size
+    sigma = max(1.0, float(np.linalg.norm(problem.lambda0)) / math.sqrt(s))
+    for k, h in enumerate(halton(1, RESTARTS, s)):
+        start = run.attempt(np.concatenate([problem.lambda0 + sigma * (2.0 * h - 1.0), problem.x0]))
+        if start is None:
+            continue
+        run.restart(
+            f"pseudo-inverse {status.value} ({message}); pseudo-inverse from other controls ({k + 1})"
+        )
+        run.accept(start)
         status, message = _phase(run, settings, pseudoinverse)
         if status is Status.CONVERGED:
             break
