@@ -23,7 +23,7 @@ from .errors import ResultFileError
 from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate
 from .limits import Violation, sampled_extremes, violations
 from .motion import Motion, motion
-from .obstacles import Clearance, centres, clearance
+from .obstacles import MARGIN, Clearance, centres, clearance
 from .settings import REPEATABLE_DRIFT, SolverSettings, Status
 
 if TYPE_CHECKING:
@@ -265,10 +265,17 @@ def obstructed(
 ) -> tuple[Status, str]:
     """The status and message of a solve that ended ``status`` with the motion's clearance
     ``found``: ``blocked`` where the footprint enters an obstacle and the solve claimed
-    convergence, or — ``avoided``: it tried to keep clear — ended short of it."""
-    if found is None or found.clear:
+    convergence, or — ``avoided``: it tried to keep clear — ended short of it, with the footprint
+    inside an obstacle or held at its margin (within twice :data:`~mobile_ik.obstacles.MARGIN`)."""
+    if found is None:
         return status, message
-    if status is not Status.CONVERGED and not (avoided and status in _SHORT):
+    stopped = avoided and status in _SHORT
+    if stopped and 0.0 <= found.distance < 2.0 * MARGIN:  # clear, but held at the margin of an obstacle
+        return Status.BLOCKED, (
+            "no motion clear of the obstacles reaches the target: it ends at the margin, "
+            f"{found.describe(problem.obstacles)} ({message})"
+        )
+    if found.clear or (status is not Status.CONVERGED and not stopped):
         return status, message
     how = "the target was reached, but" if status is Status.CONVERGED else "no motion clear of it was found:"
     return Status.BLOCKED, f"{how} {found.describe(problem.obstacles)} ({message})"

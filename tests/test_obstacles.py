@@ -182,3 +182,35 @@ def test_the_command_line_verify_refutes_a_file_claiming_a_clear_motion(tmp_path
     assert honest.status is mi.Status.BLOCKED
     honest.save(tmp_path / "h.json")
     assert cli.main(["verify", str(tmp_path / "h.json")]) == 0  # it reports its error truthfully
+
+
+def test_where_every_pseudo_inverse_stalls_inside_auto_tries_other_controls() -> None:
+    """Problem 16 of benchmarks/obstacles.py (seed 2026): from z0, from where Newton stopped and
+    from the search's closest point the pseudo-inverse stalls with the car steering beyond its
+    bound; from the first other controls of the Halton design it reaches the target clear."""
+    problem = mi.Problem.create(
+        platform="car",
+        q0=[8.01150482355186, 3.1773446408172106, 0.870891836988636, 0.0],
+        urdf=RTR,
+        x0=[-1.249609248229363, -1.886538113717335, 1.4104166733987684],
+        harmonics=[1, 1],
+        lambda0=[
+            -2.398365397483575,
+            -0.13197205892932296,
+            -0.8658087564311221,
+            0.8477380429558004,
+            -0.26603835050702873,
+            0.6754145926081303,
+        ],
+        target=[4.017107328858479, -4.207583204957869, -0.12754988498077657],
+        obstacles=[
+            mi.Disc((6.36010618120713, -0.3585808221156037), 0.8976875141508315),
+            mi.Disc((6.8871725732855555, 1.5315991426935909), 0.975164107225433),
+        ],
+        platform_options={"radius": 0.4},
+    )
+    result = mi.verify(mi.solve(problem))
+    assert result.status is mi.Status.CONVERGED and result.verified_error < 1e-9
+    assert result.verified_clearance is not None and result.verified_clearance.distance >= 0.0
+    assert result.limits == ()  # the steering within its bound, checked at 1,001 instants
+    assert any("pseudo-inverse from other controls (1)" in event for event in result.events)

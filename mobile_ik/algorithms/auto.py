@@ -65,6 +65,8 @@ if TYPE_CHECKING:
 NEWTON_ITERATIONS = 30
 #: Starts of other controls the pseudo-inverse may try where obstacles or state bounds stopped it.
 RESTARTS = 8
+#: Iterations of each of those pseudo-inverses (where one converges it does in tens).
+RESTART_ITERATIONS = 60
 #: Iterations of the least-drift search.
 LEAST_DRIFT_ITERATIONS = 60
 #: The least-drift search ends when the merit decreases by less than this share in a step
@@ -162,6 +164,8 @@ def _reach_otherwise(run: Run, settings: SolverSettings, status: Status, message
     problem = run.problem
     s = problem.basis.size
     sigma = max(1.0, float(np.linalg.norm(problem.lambda0)) / math.sqrt(s))
+    short = replace(settings, max_iterations=min(settings.max_iterations, RESTART_ITERATIONS))
+    best = _ended(run, status, message)
     for k, h in enumerate(halton(1, RESTARTS, s)):
         start = run.attempt(np.concatenate([problem.lambda0 + sigma * (2.0 * h - 1.0), problem.x0]))
         if start is None:
@@ -170,10 +174,30 @@ def _reach_otherwise(run: Run, settings: SolverSettings, status: Status, message
             f"pseudo-inverse {status.value} ({message}); pseudo-inverse from other controls ({k + 1})"
         )
         run.accept(start)
-        status, message = _phase(run, settings, pseudoinverse)
+        status, message = _phase(run, short, pseudoinverse)
         if status is Status.CONVERGED:
-            break
-    return status, message
+            return status, message
+        best = min(best, _ended(run, status, message), key=lambda ended: ended.error)
+    if best.evaluation is not run.evaluation:
+        run.restart("back to the attempt of least error, task and penalty together")
+        run.accept(best.evaluation)
+    return best.status, best.message
+
+
+class _Ended(NamedTuple):
+    """Where a pseudo-inverse ended, and its error (task and penalty together, squared)."""
+
+    error: float
+    status: Status
+    message: str
+    evaluation: Evaluation
+
+
+def _ended(run: Run, status: Status, message: str) -> _Ended:
+    ev = run.evaluation
+    assert ev is not None
+    e = run.task(ev)[0]
+    return _Ended(float(e @ e), status, message, ev)
 
 
 def _least_drift_along(run: Run, settings: SolverSettings) -> float:
