@@ -214,3 +214,12 @@ def test_where_every_pseudo_inverse_stalls_inside_auto_tries_other_controls() ->
     assert result.verified_clearance is not None and result.verified_clearance.distance >= 0.0
     assert result.limits == ()  # the steering within its bound, checked at 1,001 instants
     assert any("pseudo-inverse from other controls (1)" in event for event in result.events)
+
+
+def test_a_reach_map_sees_the_obstacles() -> None:
+    """Targets behind a wall are blocked, those before it reached clear (a map of 2 × 2 targets)."""
+    problem = unicycle([mi.Box((3.0, -30.0), (3.4, 30.0))], target=[1.5, 0.0, 0.6])
+    reach = mi.reachability(problem, "1.5:5.5:2, -0.5:0.5:2, 0.6", workers=1)
+    before, behind = reach.status[:, 0], reach.status[:, 1]  # x = 1.5 and x = 5.5
+    assert reach.status.shape == (2, 2) and list(before) == ["converged"] * 2, reach.status
+    assert list(behind) == ["blocked"] * 2
