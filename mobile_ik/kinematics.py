@@ -33,6 +33,7 @@ __all__ = [
     "Kinematics",
     "MobileManipulator",
     "simulate",
+    "simulate_states",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -435,7 +436,27 @@ def simulate(
     *,
     tolerance: float = VERIFY_TOLERANCE,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Platform and tool trajectories at ``z = (λ, x)``, integrated independently of the solver.
+    """Platform and tool trajectories at ``z = (λ, x)``, integrated independently of the solver
+    (:func:`simulate_states`, the tool placed at every sample).
+
+    Returns:
+        ``(t, q(t), y(t))`` with shapes (k,), (k, n), (k, 3).
+
+    Raises:
+        IntegrationError: as :func:`simulate_states`.
+    """
+    t, qs = simulate_states(problem, z, times, tolerance=tolerance)
+    return t, qs, problem.manipulator.tool_positions(qs, np.asarray(z, dtype=float)[problem.basis.size :])
+
+
+def simulate_states(
+    problem: Problem,
+    z: Sequence[float] | FloatArray,
+    times: FloatArray | int = 101,
+    *,
+    tolerance: float = VERIFY_TOLERANCE,
+) -> tuple[FloatArray, FloatArray]:
+    """The platform's trajectory at ``z = (λ, x)``, integrated independently of the solver.
 
     ``q̇ = G(q) P(t) λ`` is integrated by SciPy's DOP853 from the plain-Python vector
     fields (no part of the compiled kernel), the tool placed by :class:`MobileManipulator`.
@@ -448,7 +469,7 @@ def simulate(
         tolerance: rtol = atol of the integration.
 
     Returns:
-        ``(t, q(t), y(t))`` with shapes (k,), (k, n), (k, 3).
+        ``(t, q(t))`` with shapes (k,), (k, n).
 
     Raises:
         IntegrationError: non-finite ``z`` or times, or an integration that fails or
@@ -464,7 +485,7 @@ def simulate(
         raise IntegrationError("cannot simulate a non-finite configuration or time")
     if t.size and (t.min() < 0.0 or t.max() > horizon or np.any(np.diff(t) < 0)):
         raise IntegrationError(f"sample times must increase within [0, T = {horizon:g}]")
-    lam, x = z[: basis.size], z[basis.size :]
+    lam = z[: basis.size]
 
     def rhs(time: float, q: FloatArray) -> FloatArray:
         try:
@@ -473,15 +494,13 @@ def simulate(
             return np.full(platform.n, np.nan)
 
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # a blow-up: an error below
-        return _integrate(
-            problem, DOP853(rhs, 0.0, problem.q0, horizon, rtol=tolerance, atol=tolerance), t, x
+        return t, _integrate(
+            problem, DOP853(rhs, 0.0, problem.q0, horizon, rtol=tolerance, atol=tolerance), t
         )
 
 
-def _integrate(
-    problem: Problem, solver: Any, t: FloatArray, x: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """:func:`simulate`'s steps of ``solver`` through the sample times ``t``."""
+def _integrate(problem: Problem, solver: Any, t: FloatArray) -> FloatArray:
+    """:func:`simulate_states`' steps of ``solver`` through the sample times ``t``: ``q`` there."""
     qs = np.empty((t.size, problem.platform.n))
     k = 0
     while k < t.size and t[k] <= 0.0:
@@ -499,4 +518,4 @@ def _integrate(
             k = end
     else:
         raise IntegrationError(f"platform integration needed more than {SIMULATE_MAX_STEPS} steps")
-    return t, qs, problem.manipulator.tool_positions(qs, x)
+    return qs

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import ResultFileError
-from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate
+from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate, simulate_states
 from .limits import Violation, sampled_extremes, violations
 from .motion import Motion, motion
 from .obstacles import MARGIN, Clearance, centres, clearance
@@ -219,7 +219,7 @@ def verified_errors(
     re-integrated independently (SciPy DOP853) and the tool placed by Pinocchio."""
     problem = result.problem
     times = np.linspace(0.0, problem.basis.horizon, VERIFY_STATE_SAMPLES)
-    _, qs, _ = simulate(problem, result.z, times, tolerance=tolerance)
+    _, qs = simulate_states(problem, result.z, times, tolerance=tolerance)
     rotations, positions = problem.manipulator.tool_poses(qs[-1:], result.x)
     task = problem.task
     error = float(np.linalg.norm(task.residual(rotations[0], positions[0])))
@@ -332,7 +332,7 @@ def verified_clearance(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -
     """
     problem = result.problem
     times = np.linspace(0.0, problem.basis.horizon, VERIFY_CLEARANCE_SAMPLES)
-    _, qs, _ = simulate(problem, result.z, times, tolerance=tolerance)
+    _, qs = simulate_states(problem, result.z, times, tolerance=tolerance)
     return clearance(problem.obstacles, problem.footprint, times, centres(problem.platform, qs))
 
 
