@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import ProblemError
-from .validate import number, whole_number
+from .validate import harmonics as valid_harmonics
+from .validate import number
 
 __all__ = ["FourierBasis"]
 
@@ -37,13 +37,9 @@ class FourierBasis:
     _owner: NDArray[np.intp] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        harmonics = tuple(self.harmonics)
-        for i, h in enumerate(harmonics):
-            whole_number(h, f"harmonics[{i}]", minimum=0)
-        if not harmonics:
-            raise ProblemError("at least one control is needed", key="harmonics", value=[])
+        harmonics = valid_harmonics(self.harmonics)
         horizon = number(self.horizon, "horizon", positive=True)
-        object.__setattr__(self, "harmonics", tuple(int(h) for h in harmonics))
+        object.__setattr__(self, "harmonics", harmonics)
         object.__setattr__(self, "horizon", horizon)
         sizes = [1 + 2 * h for h in self.harmonics]
         object.__setattr__(self, "_offsets", tuple(int(o) for o in np.cumsum([0, *sizes])))

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import unicodedata
+import warnings
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 __all__ = [
@@ -14,6 +17,7 @@ __all__ = [
     "UnknownNameError",
     "printable",
     "quoted",
+    "rekeying",
 ]
 
 #: Values quoted in messages are shortened to about this many characters.
@@ -86,22 +90,53 @@ class ProblemError(MobileIKError, ValueError):
         text = f"{where}: {self.reason}" if where else self.reason
         return printable(text)
 
-    def located(self, source: str, prefix: str = "") -> ProblemError:
-        """A copy of the same class that names ``source`` and prefixes the key with ``prefix``.
+    def rekeyed(
+        self, key: str | Callable[[str], str] | None = None, *, under: str = "", source: str = ""
+    ) -> ProblemError:
+        """A copy of the same class that points elsewhere: the one way an error's key or source changes.
 
-        Core classes raise keys relative to themselves (``"tip"``, ``"harmonics[1]"``); the
-        layer that assembled them adds where they sit (``"arm.tip"``).
+        Core classes raise keys relative to themselves (``"length"``, ``"harmonics[1]"``); each
+        layer that assembled them says where they sit, and re-raises the copy ``from None``.
+        The steps apply in this order:
+
+        Args:
+            key: the new key, or a function of the old one (the file layer's ``file_key``, applied
+                to a non-empty key only); None keeps the key.
+            under: a prefix: ``"length"`` under ``"platform_options"`` becomes
+                ``"platform_options.length"``, and an empty key becomes ``under`` itself.
+            source: the file the definition came from; empty keeps the current one.
+
+        :func:`rekeying` does the same for every ProblemError raised in a block.
         """
-        key = f"{prefix}.{self.key}" if prefix and self.key else (self.key or prefix)
+        new = self.key if key is None else key if isinstance(key, str) else key(self.key) if self.key else ""
+        if under:
+            new = f"{under}.{new}" if new else under
         copy = type(self).__new__(type(self))
-        ProblemError.__init__(copy, self.reason, key=key, value=self.value, source=source or self.source)
+        ProblemError.__init__(copy, self.reason, key=new, value=self.value, source=source or self.source)
         return copy
+
+    def located(self, source: str, prefix: str = "") -> ProblemError:
+        """Deprecated: ``rekeyed(under=prefix, source=source)``."""
+        warnings.warn("ProblemError.located is deprecated; use rekeyed", DeprecationWarning, stacklevel=2)
+        return self.rekeyed(under=prefix, source=source)
 
     def with_key(self, key: str) -> ProblemError:
-        """A copy of the same class under another key."""
-        copy = type(self).__new__(type(self))
-        ProblemError.__init__(copy, self.reason, key=key, value=self.value, source=self.source)
-        return copy
+        """Deprecated: ``rekeyed(key)``."""
+        warnings.warn("ProblemError.with_key is deprecated; use rekeyed", DeprecationWarning, stacklevel=2)
+        return self.rekeyed(key)
+
+
+@contextmanager
+def rekeying(
+    key: str | Callable[[str], str] | None = None, *, under: str = "", source: str = ""
+) -> Iterator[None]:
+    """Re-raise every :class:`ProblemError` of the block as :meth:`ProblemError.rekeyed` with
+    these arguments (``from None``: the message says it all), e.g.
+    ``with rekeying(under="platform_options"): make_platform(name, **options)``."""
+    try:
+        yield
+    except ProblemError as exc:
+        raise exc.rekeyed(key, under=under, source=source) from None
 
 
 class URDFError(ProblemError):

@@ -31,9 +31,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._io import atomic_writer
-from .errors import MobileIKError, ProblemError, ResultFileError, printable
+from .errors import MobileIKError, ResultFileError, printable
 from .kinematics import VERIFY_TOLERANCE
 from .motion import CHECK_TOLERANCE, MAX_SAMPLES, TOOL_COLUMNS, Motion, NotVerifiedError, motion, path_motions
+from .validate import whole_number
 
 __all__ = [
     "MOTIONS_FORMAT",
@@ -189,10 +190,7 @@ def export_file(file: str | Path, out: str | Path, *, samples: int = 101, check:
     from .results import Result
 
     out = _motion_path(out)
-    if isinstance(samples, bool) or not isinstance(samples, int) or not 2 <= samples <= MAX_SAMPLES:
-        raise ProblemError(
-            f"must be a whole number from 2 to {MAX_SAMPLES:,}", key="--samples", value=samples
-        )
+    whole_number(samples, "--samples", minimum=2, at_most=MAX_SAMPLES)
     if not out.resolve().parent.is_dir():
         raise MobileIKError(f"{printable(out)}: cannot write the motion: its folder does not exist")
     result = load_any_result(file)

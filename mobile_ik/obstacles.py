@@ -159,7 +159,7 @@ def _obstacle(value: Any, key: str) -> Obstacle:
     try:
         return shape(*(value[name] for name in fields))  # type: ignore[arg-type]
     except ProblemError as exc:
-        raise exc.located("", key) from None
+        raise exc.rekeyed(under=key) from None
 
 
 def footprint_radius(value: Any, key: str = "radius") -> float:

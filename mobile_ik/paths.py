@@ -33,7 +33,7 @@ from .motion import Motion, path_motions
 from .problem import Problem
 from .results import Result
 from .settings import SolverSettings, Status
-from .validate import MAX_VECTOR_LENGTH, number, vector, whole_number
+from .validate import MAX_VECTOR_LENGTH, flag, number, vector, whole_number
 
 __all__ = ["MAX_PATH_SAMPLES", "PATH_KINDS", "PathProgress", "PathResult", "PathSpec", "follow"]
 
@@ -149,8 +149,7 @@ class PathSpec:
         if len(raw) < 2:
             raise ProblemError("needs at least 2 points", key="points", value=list(raw))
         points = np.array([vector(p, f"points[{i}]", 3) for i, p in enumerate(raw)], dtype=float)
-        if not isinstance(self.closed, bool):
-            raise ProblemError("must be true or false", key="closed", value=self.closed)
+        flag(self.closed, "closed")
         if self.samples is not None and self.samples != len(points):
             raise ProblemError(
                 f"must be the number of points, {len(points)}", key="samples", value=self.samples

@@ -24,7 +24,6 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import inspect
-import math
 import os
 import sys
 import threading
@@ -41,6 +40,8 @@ from ._codegen import generate_source
 from ._io import atomic_writer
 from .errors import ProblemError
 from .registry import Registry
+from .validate import harmonics as valid_harmonics
+from .validate import is_number, number
 
 __all__ = ["PLATFORMS", "Platform", "cache_dir", "make_platform", "register_platform"]
 
@@ -121,18 +122,11 @@ class Platform:
                     key=key,
                     value=value,
                 )
-            # a bool is an int to Python and "1" converts with float(): neither is a number here
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            if not is_number(value):  # a bool is an int to Python, and "1" converts with float()
                 raise ProblemError(
                     f"a parameter of platform '{label}' must be a number", key=key, value=value
                 )
-            try:
-                number = float(value)
-            except OverflowError:  # an int beyond the float range
-                number = math.inf
-            if not math.isfinite(number):
-                raise ProblemError("must be finite", key=key, value=value)
-            values[key] = number
+            values[key] = number(value, key)
         self.values: dict[str, float] = values
         self._prm = np.array([values[k] for k in self.parameters], dtype=float)
         self.check()
@@ -204,10 +198,7 @@ class Platform:
         return self.kernels_for(harmonics)[0]
 
     def _harmonics_key(self, harmonics: Sequence[int]) -> tuple[int, ...]:
-        key = tuple(int(h) for h in harmonics)
-        if len(key) != self.m or min(key) < 0:
-            raise ValueError(f"harmonics {harmonics!r}: one count >= 0 per control ({self.m}) expected")
-        return key
+        return valid_harmonics(harmonics, controls=self.m)  # a ProblemError is a ValueError
 
     @property
     def parameter_vector(self) -> FloatArray:

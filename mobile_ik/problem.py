@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -22,7 +21,7 @@ from numpy.typing import NDArray
 
 from .arm import Arm
 from .controls import FourierBasis
-from .errors import ProblemError, UnknownNameError
+from .errors import ProblemError, UnknownNameError, rekeying
 from .kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Kinematics, MobileManipulator
 from .limits import MODES
 from .maps import AugmentingMap, Layout, check_shape, make_map, map_spec
@@ -30,7 +29,8 @@ from .obstacles import MARGIN, Obstacle, default_radius, footprint_radius, packe
 from .obstacles import obstacles as checked_obstacles
 from .platforms import Platform, make_platform
 from .tasks import Task, target_rotation
-from .validate import number, vector, whole_number
+from .validate import harmonics as valid_harmonics
+from .validate import number, vector
 
 __all__ = ["LIMITS", "MAX_MAGNITUDE", "Problem"]
 
@@ -46,15 +46,6 @@ MAX_MAGNITUDE = 1e9
 #: A solve that keeps a state within its bounds keeps it this share of their width inside
 #: them (as :data:`mobile_ik.obstacles.MARGIN` keeps the footprint off the obstacles).
 BOUND_MARGIN = 1e-3
-
-
-@contextmanager
-def _argument(prefix: str) -> Iterator[None]:
-    """Re-raise a component's ProblemError with its key under ``prefix``."""
-    try:
-        yield
-    except ProblemError as exc:
-        raise exc.located("", prefix) from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -348,10 +339,10 @@ def _platform(platform: Platform | str, options: Mapping[str, Any] | None) -> Pl
     if not isinstance(platform, str):
         return platform
     try:
-        with _argument("platform_options"):
+        with rekeying(under="platform_options"):
             return make_platform(platform, **dict(options or {}))
     except UnknownNameError as exc:
-        raise exc.with_key("platform") from None
+        raise exc.rekeyed("platform") from None
 
 
 def _arm(
@@ -383,9 +374,9 @@ def _map(
         try:
             return make_map(hmap, layout, **dict(options or {}))
         except ProblemError as exc:  # the map's name is the argument ``map``
-            raise (exc.with_key("map") if exc.key == "name" else exc.located("", "map_options")) from None
+            raise (exc.rekeyed("map") if exc.key == "name" else exc.rekeyed(under="map_options")) from None
     if hmap is not None:
-        with _argument("map_options"):
+        with rekeying(under="map_options"):
             check_shape(hmap, layout)
     return hmap
 
@@ -415,21 +406,15 @@ def _bounds(platform: Platform, given: Any) -> tuple[tuple[str, float, float], .
 
 def _basis(harmonics: Sequence[int], horizon: float) -> FourierBasis:
     """The control basis, within :data:`LIMITS`."""
-    if isinstance(harmonics, (str, bytes)) or not isinstance(harmonics, Sequence):
-        raise ProblemError("must be a list of whole numbers", key="harmonics", value=harmonics)
-    if len(harmonics) > LIMITS["coefficients"]:
-        raise ProblemError(f"{len(harmonics)} controls are too many", key="harmonics")
-    for i, h in enumerate(harmonics):
-        whole_number(h, f"harmonics[{i}]", minimum=0, at_most=LIMITS["harmonics"])
-    size = sum(1 + 2 * int(h) for h in harmonics)
+    counts = valid_harmonics(harmonics, at_most=LIMITS["harmonics"], max_controls=LIMITS["coefficients"])
+    size = sum(1 + 2 * h for h in counts)
     if size > LIMITS["coefficients"]:
         raise ProblemError(
             f"{size} control coefficients; at most {LIMITS['coefficients']} are accepted",
             key="harmonics",
-            value=list(harmonics),
+            value=list(counts),
         )
-    number(horizon, "horizon", positive=True, at_most=LIMITS["horizon"])
-    return FourierBasis(tuple(int(h) for h in harmonics), float(horizon))
+    return FourierBasis(counts, number(horizon, "horizon", positive=True, at_most=LIMITS["horizon"]))
 
 
 def _vectors(platform: Platform, arm: Arm, basis: FourierBasis, **given: Any) -> dict[str, Any]:

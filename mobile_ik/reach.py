@@ -16,7 +16,6 @@ without bound.  The map's JSON (``mobile_ik.reach/1``) is the file layer's
 
 from __future__ import annotations
 
-import math
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -28,7 +27,7 @@ from numpy.typing import NDArray
 from .errors import ProblemError
 from .problem import Problem
 from .settings import SolverSettings
-from .validate import is_number
+from .validate import is_finite_number, is_whole_number
 
 if TYPE_CHECKING:
     from .batch import BatchProgress
@@ -69,12 +68,12 @@ class ReachGrid:
         shown = self.text
         for name in ("x0", "x1", "y0", "y1", "z"):
             value = getattr(self, name)
-            if not is_number(value) or not math.isfinite(float(value)):
+            if not is_finite_number(value):
                 raise ProblemError(f"{name} must be a finite number", key="grid", value=shown)
             object.__setattr__(self, name, float(value))
         for name in ("nx", "ny"):
             count = getattr(self, name)
-            if isinstance(count, (bool, np.bool_)) or not isinstance(count, (int, np.integer)) or count < 1:
+            if not is_whole_number(count) or count < 1:
                 raise ProblemError(f"{name} must be a whole number ≥ 1", key="grid", value=shown)
             object.__setattr__(self, name, int(count))
         for axis in ("x", "y"):

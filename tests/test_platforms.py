@@ -86,9 +86,9 @@ def test_an_unrolled_rhs_refuses_other_harmonics_and_long_bases_stay_generic() -
         assert np.isnan(dy[: car.n]).all() and not dy[car.n :].any()  # q' only: S may be shorter
     long = (platforms.MAX_UNROLLED // 2, 0)  # s = MAX_UNROLLED + 2
     assert car.rhs_for(long) is car.rhs
-    with pytest.raises(ValueError, match="one count >= 0 per control"):
+    with pytest.raises(ValueError, match=r"needs 2 entries \(one per control\), got 1"):
         car.rhs_for((1,))
-    with pytest.raises(ValueError, match="one count >= 0 per control"):
+    with pytest.raises(ValueError, match="whole number ≥ 0"):
         car.rhs_for((1, -1))
 
 

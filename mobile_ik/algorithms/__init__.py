@@ -161,7 +161,7 @@ def _checked(
         _check_capabilities(problem, settings)
         return settings, limits_mode(problem, settings)
     except ProblemError as exc:
-        raise exc.located(problem.source) from None
+        raise exc.rekeyed(source=problem.source) from None
 
 
 def limits_mode(problem: Problem, settings: SolverSettings) -> str:

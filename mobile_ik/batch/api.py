@@ -16,6 +16,7 @@ from ..errors import ProblemError
 from ..problem import Problem
 from ..results import Result, verify
 from ..settings import SolverSettings
+from ..validate import whole_number
 from ._work import BatchProgress, WorkerLostError, _items, _structure
 from .cluster import _run_dask
 from .local import _run_local
@@ -62,9 +63,7 @@ def solve_many(
     settings = settings or SolverSettings()
     for base in {_structure(p): p for p in problems}.values():
         settings_for(base, settings)  # refused here, not in every worker
-    count = workers if workers is not None else (os.cpu_count() or 1)
-    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-        raise ProblemError("must be a whole number ≥ 1", key="workers", value=workers)
+    count = whole_number(workers if workers is not None else (os.cpu_count() or 1), "workers")
     if scheduler is None and (count == 1 or len(problems) <= 1):
         return _serial(problems, settings, check, progress)
     bases, items = _items(problems)
@@ -117,7 +116,7 @@ def _inputs(problem: Problem | Sequence[Problem], targets: Any, starts: Any) -> 
             name = "targets" if head == "target" else "starts" if head == "q0" else ""
             if not name:
                 raise
-            raise exc.with_key(f"{name}[{i if sizes[name] > 1 else 0}]{bracket}{entry}") from None
+            raise exc.rekeyed(f"{name}[{i if sizes[name] > 1 else 0}]{bracket}{entry}") from None
     return out
 
 

@@ -30,7 +30,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
 def _solve(args: argparse.Namespace, stopping: list[int] | None) -> int:
     from .. import load_problem, solve, verify  # the public API, wherever it is defined
-    from ..files import located
+    from ..files import file_key
 
     problem, settings = load_problem(args.file)
     for path, what in ((args.out, "result"), (args.html, "page")):
@@ -47,7 +47,7 @@ def _solve(args: argparse.Namespace, stopping: list[int] | None) -> int:
     try:
         result = verify(solve(problem, settings, progress=progress))
     except ProblemError as exc:  # the solve names arguments; the file has keys
-        raise located(exc) from None
+        raise exc.rekeyed(file_key) from None
     finally:
         if line is not None:
             line.close()
@@ -68,7 +68,7 @@ def _save(result: Result | PathResult, path: str, what: str) -> None:
 
 def _cmd_follow(args: argparse.Namespace) -> int:
     from .. import follow
-    from ..files import load_path_problem, located
+    from ..files import file_key, load_path_problem
 
     problem, settings, spec = load_path_problem(args.file)
     for path, what in ((args.out, "path result"), (args.html, "page")):
@@ -78,7 +78,7 @@ def _cmd_follow(args: argparse.Namespace) -> int:
     try:
         result = follow(problem, spec, settings, progress=None if line is None else line.samples)
     except ProblemError as exc:  # the solves name arguments; the file has keys
-        raise located(exc) from None
+        raise exc.rekeyed(file_key) from None
     finally:
         if line is not None:
             line.close()
@@ -195,7 +195,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     object) or, for ``--out *.parquet``, one Parquet table (:func:`mobile_ik.files.rows.write_parquet`)."""
     from .. import load_problem, solve_many
     from .._io import atomic_writer
-    from ..files import located
+    from ..files import file_key
     from ..files.rows import jsonl_text, read_rows, write_parquet
 
     _check_workers(args.workers)
@@ -228,8 +228,8 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         except ProblemError as exc:  # the solve names arguments; the files have keys
             for name, given in (("targets", args.targets), ("starts", args.starts)):
                 if exc.key.startswith(f"{name}["):  # a row of that file: named by its file
-                    raise exc.located(given) from None
-            raise located(exc) from None
+                    raise exc.rekeyed(source=given) from None
+            raise exc.rekeyed(file_key) from None
     wall = time.perf_counter() - began
     records = [r.to_dict() for r in results]
     try:
@@ -274,7 +274,7 @@ def _cmd_reach(args: argparse.Namespace) -> int:
 
     from .. import load_problem, reachability
     from .._io import atomic_writer
-    from ..files import located
+    from ..files import file_key
     from ..files.reach_json import reach_json
     from ..plots import FORMATS
     from ..reach import ReachGrid
@@ -301,7 +301,7 @@ def _cmd_reach(args: argparse.Namespace) -> int:
                 problem, grid, settings, workers=args.workers, scheduler=args.scheduler, progress=progress
             )
         except ProblemError as exc:  # the solve names arguments; the file has keys
-            raise located(exc) from None
+            raise exc.rekeyed(file_key) from None
     text = reach_json(found)
     if args.out:
         try:

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from .._io import atomic_writer, read_bytes
 from ..errors import ProblemError, ResultFileError
 from ..settings import MAX_ITERATIONS
-from ..validate import MAX_VECTOR_LENGTH
+from ..validate import MAX_VECTOR_LENGTH, is_number, is_whole_number, number, whole_number
 
 FloatArray = NDArray[np.float64]
 
@@ -61,21 +61,11 @@ class Reader:
 
     def count(self, key: str) -> int:
 
-        value = self.get(key)
-        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_ITERATIONS:
-            raise ProblemError(f"must be a whole number in 0..{MAX_ITERATIONS}", key=key, value=value)
-        return value
+        return whole_number(self.get(key), key, minimum=0, at_most=MAX_ITERATIONS)
 
     def real(self, key: str) -> float:
         value = self.get(key)
-        if value is None:
-            return math.nan
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ProblemError("must be a number", key=key, value=value)
-        try:
-            return float(value)
-        except OverflowError:
-            raise ProblemError("must be a finite number", key=key, value=value) from None
+        return math.nan if value is None else number(value, key, finite=False)
 
     def optional_real(self, key: str) -> float | None:
         """A number, or None where the key is absent or null."""
@@ -88,13 +78,10 @@ class Reader:
         for i, v in enumerate(value):
             if v is None and allow_null:
                 out[i] = math.nan
-            elif isinstance(v, bool) or not isinstance(v, (int, float)):
+            elif not is_number(v):
                 raise ProblemError("must be a list of numbers", key=f"{key}[{i}]", value=v)
             else:
-                try:
-                    out[i] = float(v)
-                except OverflowError:
-                    raise ProblemError("must be a finite number", key=f"{key}[{i}]", value=v) from None
+                out[i] = number(v, f"{key}[{i}]", finite=False)
         if not allow_null and not np.isfinite(out).all():
             raise ProblemError("must be finite numbers", key=key)
         return out
@@ -123,7 +110,7 @@ class Reader:
         value = self.get(key)
         if not isinstance(value, list) or len(value) != rows:
             raise ProblemError(f"needs one entry per iterate ({rows})", key=key)
-        if not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+        if not all(map(is_whole_number, value)):
             raise ProblemError("must be whole numbers", key=key)
         index = np.asarray(value, dtype=np.int64)
         if index[0] != 0 or index[-1] != iterations or np.any(np.diff(index) <= 0):

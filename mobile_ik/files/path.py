@@ -19,6 +19,7 @@ from ..paths import MAX_PATH_SAMPLES, PATH_KINDS, PathResult, PathSpec
 from ..problem import Problem
 from ..results import Result
 from ..settings import SolverSettings, Status
+from ..validate import flag, whole_number
 from ._common import Reader, finite_or_none, json_text, known_keys, read_json, write_whole
 from .problem_toml import problem_from_tables, problem_json, read_toml, result_problem
 from .result_json import result_from_dict
@@ -91,7 +92,7 @@ def path_from_table(table: Any, problem: Problem, *, source: str = "") -> PathSp
     try:
         return PathSpec(kind, **arguments)
     except ProblemError as exc:
-        raise exc.with_key(f"path.{exc.key}").located(source) from None
+        raise exc.rekeyed(under="path", source=source) from None
 
 
 def load_path_problem(path: str | Path) -> tuple[Problem, SolverSettings, PathSpec]:
@@ -202,9 +203,7 @@ def path_result_from_dict(data: Any, *, source: str = "", folder: Path | None = 
         samples, laps = (_path_count(reader, key, MAX_PATH_SAMPLES) for key in ("samples", "laps"))
         if samples * laps > MAX_PATH_SAMPLES:
             raise ProblemError(f"samples · laps must be at most {MAX_PATH_SAMPLES}", key="laps", value=laps)
-        closed = reader.get("closed")
-        if not isinstance(closed, bool):
-            raise ProblemError("must be true or false", key="closed", value=closed)
+        closed = flag(reader.get("closed"), "closed")
         if reader.get("algorithm") != settings.algorithm:
             raise ProblemError(f"must be the solver's, '{settings.algorithm}'", key="algorithm")
         try:
@@ -234,10 +233,7 @@ def path_result_from_dict(data: Any, *, source: str = "", folder: Path | None = 
 
 
 def _path_count(reader: Reader, key: str, limit: int) -> int:
-    value = reader.get(key)
-    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= limit:
-        raise ProblemError(f"must be a whole number in 1..{limit}", key=key, value=value)
-    return value
+    return whole_number(reader.get(key), key, minimum=1, at_most=limit)
 
 
 def _check_gaps(reader: Reader, result: PathResult) -> None:

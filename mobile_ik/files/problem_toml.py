@@ -136,12 +136,6 @@ def file_key(key: str) -> str:
     return key
 
 
-def _located(exc: ProblemError, source: str, prefix: str = "") -> ProblemError:
-    key = file_key(exc.key) if exc.key else ""
-    key = f"{prefix}.{key}" if prefix and key else (key or prefix)
-    return exc.with_key(key).located(source)
-
-
 def problem_from_tables(
     data: Mapping[str, Any], *, base: Path | None, source: str, urdf_text: str | None = None
 ) -> tuple[Problem, SolverSettings]:
@@ -164,17 +158,17 @@ def problem_from_tables(
     try:  # its keys are the file's already
         arguments = _arguments(data, base)
     except ProblemError as exc:
-        raise exc.located(source) from None
+        raise exc.rekeyed(source=source) from None
     try:
         if urdf_text is not None:
             arguments["urdf"] = _arm(arguments, urdf_text)
         problem = Problem.create(**arguments, source=source)
     except ProblemError as exc:
-        raise _located(exc, source) from None
+        raise exc.rekeyed(file_key, source=source) from None
     try:
         settings = settings_from_table(data.get("solver", {}))
     except ProblemError as exc:
-        raise exc.with_key(f"solver.{exc.key}").located(source) from None
+        raise exc.rekeyed(under="solver", source=source) from None
     return problem, settings
 
 
@@ -208,8 +202,9 @@ def _below(folder: Path | None, dirs: list[Path]) -> list[Path]:
 
 
 def located(exc: ProblemError, source: str = "") -> ProblemError:
-    """A core error (keys relative to :meth:`Problem.create`'s arguments) in file terms."""
-    return _located(exc, source or exc.source)
+    """A core error (keys relative to :meth:`Problem.create`'s arguments) in file terms; kept for
+    callers, the same as ``exc.rekeyed(file_key, source=source)``."""
+    return exc.rekeyed(file_key, source=source)
 
 
 def settings_from_table(table: Mapping[str, Any]) -> SolverSettings:
@@ -376,7 +371,7 @@ def result_problem(
     try:  # its keys are the file's already
         arguments = _arguments(tables, None)
     except ProblemError as exc:
-        raise exc.located("", "problem") from None
+        raise exc.rekeyed(under="problem") from None
     try:
         if no_map:
             arguments["map"] = None
@@ -384,7 +379,7 @@ def result_problem(
         arguments["urdf"] = _arm(arguments, text, mesh_dirs)
         problem = Problem.create(**arguments, source=where)
     except ProblemError as exc:
-        raise _located(exc, "", "problem") from None
+        raise exc.rekeyed(file_key, under="problem") from None
 
     missing = [key for key in SETTINGS_FIELDS if key not in solver and key not in OPTIONS]
     if missing:  # a result says how it was solved, whole
@@ -392,5 +387,5 @@ def result_problem(
     try:
         settings = settings_from_table(solver)
     except ProblemError as exc:
-        raise exc.with_key(f"solver.{exc.key}") from None
+        raise exc.rekeyed(under="solver") from None
     return problem, settings

@@ -18,6 +18,7 @@ from ..obstacles import Clearance
 from ..problem import Problem
 from ..results import Result, Search
 from ..settings import MAX_STARTS, Status
+from ..validate import whole_number
 from ._common import Reader, finite_or_none, json_text, known_keys, read_json, write_whole
 from .problem_toml import problem_json, result_problem
 
@@ -183,14 +184,10 @@ def _search(value: Any) -> Search | None:
         keys = ", ".join(f.name for f in dataclasses.fields(Search))
         raise ProblemError(f"must be null or a table with the keys {keys}", key="search")
     reader = Reader(value)
-    numbers = []
-    for key in ("starts", "solutions", "budget"):
-        number = value[key]
-        if isinstance(number, bool) or not isinstance(number, int) or not 0 <= number <= MAX_STARTS:
-            raise ProblemError(
-                f"must be a whole number in 0..{MAX_STARTS}", key=f"search.{key}", value=number
-            )
-        numbers.append(number)
+    numbers = [
+        whole_number(value[key], f"search.{key}", minimum=0, at_most=MAX_STARTS)
+        for key in ("starts", "solutions", "budget")
+    ]
     if not isinstance(value["reason"], str) or len(value["reason"]) > 1000:
         raise ProblemError("must be a line of text", key="search.reason")
     distance = reader.optional_real("distance")
@@ -225,16 +222,13 @@ def clearance_from_dict(value: Any, problem: Problem, key: str = "clearance") ->
         time = reader.real("time")
         point = reader.finite("point", 2)
     except ProblemError as exc:
-        raise exc.located("", key) from None
+        raise exc.rekeyed(under=key) from None
     horizon = problem.basis.horizon
     if not 0.0 <= time <= horizon:
         raise ProblemError(f"must be a time in [0, {horizon:g}] s", key=f"{key}.time", value=value["time"])
-    for name, high in (("obstacle", count - 1), ("samples", MAX_CLEARANCE_SAMPLES)):
-        number = value[name]
-        low = 0 if name == "obstacle" else 1
-        if isinstance(number, bool) or not isinstance(number, int) or not low <= number <= high:
-            raise ProblemError(f"must be a whole number in {low}..{high}", key=f"{key}.{name}", value=number)
-    return Clearance(distance, value["obstacle"], time, (float(point[0]), float(point[1])), value["samples"])
+    obstacle = whole_number(value["obstacle"], f"{key}.obstacle", minimum=0, at_most=count - 1)
+    samples = whole_number(value["samples"], f"{key}.samples", minimum=1, at_most=MAX_CLEARANCE_SAMPLES)
+    return Clearance(distance, obstacle, time, (float(point[0]), float(point[1])), samples)
 
 
 def _violations(value: Any, problem: Problem) -> tuple[Violation, ...]:

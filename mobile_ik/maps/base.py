@@ -204,7 +204,7 @@ def make_map(name: str, layout: Layout, /, **options: Any) -> AugmentingMap:
     try:
         factory = MAPS.get(name)
     except UnknownNameError as exc:
-        raise exc.located("", "name") from None
+        raise exc.rekeyed(under="name") from None
     try:
         signature = inspect.signature(factory)
     except (TypeError, ValueError):  # a builtin or C factory: let the call itself decide

@@ -151,7 +151,9 @@ def _path_panel(ax: Axes, result: Result, q: FloatArray, y: FloatArray) -> None:
     ax.set_ylabel("y")
     ax.set_title("platform and tool paths")
     many = len(ax.get_legend_handles_labels()[1]) > 8  # obstacles add three entries: two columns
-    ax.legend(loc="best", fontsize=7.5 if many else 8.5, framealpha=0.75 if many else 0.9, ncols=2 if many else 1)
+    ax.legend(
+        loc="best", fontsize=7.5 if many else 8.5, framealpha=0.75 if many else 0.9, ncols=2 if many else 1
+    )
 
 
 def _clearance(ax: Axes, problem: Any, clearance: Clearance | None) -> None:
