@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from .errors import URDFError, printable, quoted
 from .urdf_checks import Mimic, check_tree, read_urdf, validate_once
+from .validate import number
 
 __all__ = ["Arm"]
 
@@ -116,10 +117,46 @@ def _build_model(text: str, path: Path) -> Any:
     return model
 
 
+def _load(text: str, path: Path) -> tuple[Any, Mapping[str, Mimic]]:
+    """Pinocchio's model of the URDF ``text`` and its mimic joints, every check done first:
+    one bounded tree (:func:`~mobile_ik.urdf_checks.check_tree`, what would crash Pinocchio's
+    parser), yourdfpy's validation, and after the build one degree of freedom per joint."""
+    tree = check_tree(text, path)
+    with _LOAD_LOCK:
+        validate_once(text, path)
+        if tree is None:  # yourdfpy read what Python's XML parser cannot: neither is trusted
+            raise URDFError("not a valid URDF: not well-formed XML", key="urdf", value=str(path))
+        model = _build_model(text, path)
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        if joint.nv != 1 or joint.nq not in (1, 2):  # a backstop: the URDF types were checked above
+            raise URDFError(
+                f"joint {quoted(model.names[j])} ({joint.shortname()}) has {joint.nq} configuration "
+                "variables; only revolute, continuous and prismatic joints are supported",
+                key="urdf",
+                value=str(path),
+            )
+    return model, tree.mimics
+
+
+def _tip_frame(model: Any, tip: str, path: Path) -> int:
+    """The id of the frame ``tip`` in ``model``; a URDFError listing the frames if there is none."""
+    if not model.existFrame(tip):
+        raise URDFError(
+            f"no frame {quoted(tip)} in {printable(path.name)}; frames: "
+            + ", ".join(map(printable, _frame_names(model))),
+            key="tip",
+            value=tip,
+        )
+    return int(model.getFrameId(tip))
+
+
+def _frame_names(model: Any) -> list[str]:
+    return [f.name for f in model.frames if f.name != "universe"]
+
+
 def _locked(model: Any, lock: Mapping[str, float]) -> dict[str, float]:
     """``lock`` checked against the model: known joints, finite numbers within their limits."""
-    from .validate import number
-
     if not isinstance(lock, Mapping):
         raise URDFError("must be a table of joint = value", key="lock", value=lock)
     names = list(model.names[1:])
@@ -233,39 +270,21 @@ class Arm:
         self.package_dirs = tuple(Path(folder) for folder in package_dirs)
         #: the package folders meshes may be read from (:mod:`mobile_ik.viz.meshes`)
         self.mesh_dirs = self.package_dirs if mesh_dirs is None else tuple(Path(d) for d in mesh_dirs)
-        if text is None:
-            text = _decode(read_urdf(self.path), self.path)
-        self.text = text
-        tree = check_tree(text, self.path)  # what would crash Pinocchio's parser, before it
-        with _LOAD_LOCK:
-            validate_once(text, self.path)
-            if tree is None:  # yourdfpy read what Python's XML parser cannot: neither is trusted
-                raise URDFError("not a valid URDF: not well-formed XML", key="urdf", value=str(self.path))
-            self.model = _build_model(text, self.path)
+        self.text = _decode(read_urdf(self.path), self.path) if text is None else text
+        self.model, mimics = _load(self.text, self.path)
         self._local = threading.local()
-        for j in range(1, self.model.njoints):
-            joint = self.model.joints[j]
-            if joint.nv != 1 or joint.nq not in (1, 2):  # a backstop: the URDF types were checked above
-                raise URDFError(
-                    f"joint {quoted(self.model.names[j])} ({joint.shortname()}) has {joint.nq} configuration "
-                    "variables; only revolute, continuous and prismatic joints are supported",
-                    key="urdf",
-                    value=str(self.path),
-                )
         #: joints frozen at a value (``[arm] lock``): removed from ``x`` by Pinocchio's reduced model
         self.lock: dict[str, float] = _locked(self.model, lock or {})
-        frozen = _frozen(self.model, self.lock, tree.mimics, self.path)
+        frozen = _frozen(self.model, self.lock, mimics, self.path)
         if frozen:
             self.model = _reduced_model(self.model, frozen)
-        if not self.model.existFrame(tip):
-            raise URDFError(
-                f"no frame {quoted(tip)} in {printable(self.path.name)}; frames: "
-                + ", ".join(map(printable, self.frame_names)),
-                key="tip",
-                value=tip,
-            )
         self.tip = tip
-        self.frame_id = self.model.getFrameId(tip)
+        self.frame_id = _tip_frame(self.model, tip, self.path)
+        self._index_joints()
+
+    def _index_joints(self) -> None:
+        """Where each joint of ``x`` sits in Pinocchio's vectors, its limits, and which joints are
+        continuous."""
         # x has one entry per joint (Pinocchio's velocity order); a continuous joint's angle
         # becomes (cos, sin) in Pinocchio's configuration
         joints = [self.model.joints[j] for j in range(1, self.model.njoints)]
@@ -314,7 +333,7 @@ class Arm:
     @cached_property
     def frame_names(self) -> list[str]:
         """Frames of the model other than ``universe``."""
-        return [f.name for f in self.model.frames if f.name != "universe"]
+        return _frame_names(self.model)
 
     @property
     def joint_names(self) -> list[str]:
