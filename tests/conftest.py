@@ -1,12 +1,17 @@
-"""Shared fixtures: the RTR arm, the paper's problems, helpers to write problem files."""
+"""Shared fixtures: the RTR arm, the paper's problems and the examples' results, a headless browser,
+helpers to write problem files."""
 
 from __future__ import annotations
 
 import importlib.util
 import math
+import shutil
 import sys
+import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 import pytest
@@ -42,6 +47,40 @@ def fig2_result(fig2: tuple[mi.Problem, mi.SolverSettings]) -> mi.Result:
 @pytest.fixture(scope="session")
 def fig3_result(fig3: tuple[mi.Problem, mi.SolverSettings]) -> mi.Result:
     return mi.verify(mi.solve(*fig3))
+
+
+@pytest.fixture(scope="session")
+def unicycle_result() -> mi.Result:
+    return mi.solve(*mi.load_problem(EXAMPLES / "unicycle_rtr.toml"))
+
+
+@pytest.fixture(scope="session")
+def rrr_result() -> mi.Result:
+    return mi.solve(*mi.load_problem(EXAMPLES / "rrr_car.toml"))
+
+
+@pytest.fixture(scope="session")
+def browser() -> Iterator[Any]:
+    """Headless Chromium driven by selenium (the viz tests that play a page)."""
+    from .viz_helpers import CHROMEDRIVER, CHROMIUM, CHROMIUM_FLAGS, HAVE_BROWSER
+
+    if not HAVE_BROWSER:
+        pytest.fail("chromium and chromium-driver are required in CI")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    profile = tempfile.mkdtemp(prefix="mobile_ik-chromium-")
+    options = webdriver.ChromeOptions()
+    options.binary_location = CHROMIUM
+    for flag in [*CHROMIUM_FLAGS, f"--user-data-dir={profile}"]:
+        options.add_argument(flag)
+    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+    driver.set_script_timeout(20)
+    try:
+        yield driver
+    finally:
+        driver.quit()
+        shutil.rmtree(profile, ignore_errors=True)
 
 
 def car_problem(harmonics=(1, 1), lam=None, q0=(-9.0, 3.0, 0.0, 0.0), **kw) -> mi.Problem:
