@@ -25,6 +25,7 @@ from .limits import Violation, sampled_extremes, violations
 from .motion import Motion, motion
 from .obstacles import Clearance, centres, clearance
 from .settings import REPEATABLE_DRIFT, SolverSettings, Status
+from .validate import is_finite_number
 
 if TYPE_CHECKING:
     from .problem import Problem
@@ -356,6 +357,6 @@ def verification_agrees(result: Result, claimed: Status | None = None) -> bool:
         reported = float(result.error)
         return math.isfinite(reported) and abs(verified - reported) <= max(1e-9, 1e-6 * abs(reported))
     tolerance = getattr(result.settings, "tolerance", None)
-    if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float)) or not tolerance > 0:
+    if not is_finite_number(tolerance) or not tolerance > 0:
         raise ResultFileError(f"the result's solver settings have no valid tolerance ({tolerance!r})")
     return verified <= 10 * float(tolerance)

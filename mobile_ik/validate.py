@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,8 +50,9 @@ def is_whole_number(value: Any) -> bool:
     return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
-def is_finite_number(value: Any) -> bool:
-    """Whether ``value`` is a number (:func:`is_number`) whose float is finite."""
+def is_finite_number(value: Any) -> TypeGuard[float]:
+    """Whether ``value`` is a number (:func:`is_number`) whose float is finite (for a type
+    checker: a float, as an int or a NumPy number acts)."""
     if not is_number(value):
         return False
     try:
