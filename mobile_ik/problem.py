@@ -32,13 +32,16 @@ from .tasks import Task, target_rotation
 from .validate import harmonics as valid_harmonics
 from .validate import number, vector
 
-__all__ = ["LIMITS", "MAX_MAGNITUDE", "Problem"]
+__all__ = ["LIMITS", "MAX_MAGNITUDE", "SIZE_CAPS", "Problem"]
 
 FloatArray = NDArray[np.float64]
 
-#: Sizes a problem may have, so that no input makes a solve allocate or run without bound:
-#: harmonics per control, control coefficients ``s`` in all, the horizon ``T`` in seconds.
-LIMITS: dict[str, int] = {"harmonics": 50, "coefficients": 400, "horizon": 10_000}
+#: The largest sizes a problem may have, so that no input makes a solve allocate or run without
+#: bound: harmonics per control, control coefficients ``s`` in all, the horizon ``T`` in seconds.
+SIZE_CAPS: dict[str, int] = {"harmonics": 50, "coefficients": 400, "horizon": 10_000}
+#: The former name of :data:`SIZE_CAPS` (the same dict), kept for callers: ``limits`` names the
+#: ``[arm] limits`` mode and the violations of a result.
+LIMITS = SIZE_CAPS
 #: The largest magnitude of an entry of ``q0``, ``x0``, ``lambda0`` and ``target`` (metres,
 #: radians, control units): far beyond any robot's, and far enough below the largest float
 #: that no product of a solve overflows (a target of 1e308 printed overflow warnings).
@@ -405,16 +408,17 @@ def _bounds(platform: Platform, given: Any) -> tuple[tuple[str, float, float], .
 
 
 def _basis(harmonics: Sequence[int], horizon: float) -> FourierBasis:
-    """The control basis, within :data:`LIMITS`."""
-    counts = valid_harmonics(harmonics, at_most=LIMITS["harmonics"], max_controls=LIMITS["coefficients"])
+    """The control basis, within :data:`SIZE_CAPS`."""
+    caps = SIZE_CAPS
+    counts = valid_harmonics(harmonics, at_most=caps["harmonics"], max_controls=caps["coefficients"])
     size = sum(1 + 2 * h for h in counts)
-    if size > LIMITS["coefficients"]:
+    if size > SIZE_CAPS["coefficients"]:
         raise ProblemError(
-            f"{size} control coefficients; at most {LIMITS['coefficients']} are accepted",
+            f"{size} control coefficients; at most {SIZE_CAPS['coefficients']} are accepted",
             key="harmonics",
             value=list(counts),
         )
-    return FourierBasis(counts, number(horizon, "horizon", positive=True, at_most=LIMITS["horizon"]))
+    return FourierBasis(counts, number(horizon, "horizon", positive=True, at_most=SIZE_CAPS["horizon"]))
 
 
 def _vectors(platform: Platform, arm: Arm, basis: FourierBasis, **given: Any) -> dict[str, Any]:

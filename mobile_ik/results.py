@@ -294,13 +294,13 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
         return replace(
             result, verified_error=nan, verified_position_error=nan, verified_orientation_error=orientation
         )
-    limits = result.limits
+    found = result.limits
     try:  # a blow-up is a NaN error, not floating-point warnings (a result file's λ of 1e308)
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            error, position, orientation, limits = verified_errors(result, tolerance=tolerance)
+            error, position, orientation, found = verified_errors(result, tolerance=tolerance)
     except IntegrationError:
         error = position = nan
-    status, message = outside_bounds(result.status, result.message, result.limits_mode, limits)
+    status, message = outside_bounds(result.status, result.message, result.limits_mode, found)
     checked = None
     if result.problem.obstacles and math.isfinite(error):
         checked = verified_clearance(result, tolerance=tolerance)
@@ -312,7 +312,7 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
         verified_error=error,
         verified_position_error=position,
         verified_orientation_error=orientation,
-        limits=limits,
+        limits=found,
         verified_clearance=checked,
     )
 

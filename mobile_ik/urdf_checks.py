@@ -23,10 +23,12 @@ from typing import Any
 
 from .errors import URDFError, quoted
 
-__all__ = ["URDF_LIMITS", "Mimic", "Tree", "check_tree", "read_urdf", "validate_once"]
+__all__ = ["URDF_CAPS", "URDF_LIMITS", "Mimic", "Tree", "check_tree", "read_urdf", "validate_once"]
 
 #: A URDF of more bytes, or of more joints, is refused before it is parsed or built.
-URDF_LIMITS = {"bytes": 20 << 20, "joints": 1000}
+URDF_CAPS = {"bytes": 20 << 20, "joints": 1000}
+#: The former name of :data:`URDF_CAPS` (the same dict), kept for callers.
+URDF_LIMITS = URDF_CAPS
 
 
 @dataclass(frozen=True)
@@ -51,7 +53,7 @@ def _refuse(reason: str, path: Path) -> URDFError:
 
 
 def read_urdf(path: Path) -> bytes:
-    """The bytes of the URDF file at ``path``, within :data:`URDF_LIMITS` (a regular file only).
+    """The bytes of the URDF file at ``path``, within :data:`URDF_CAPS` (a regular file only).
 
     Raises:
         URDFError: the file is missing, not a regular file, unreadable or too large.
@@ -66,7 +68,7 @@ def read_urdf(path: Path) -> bytes:
         raise _refuse("is a folder, not a URDF file", path)
     if not stat.S_ISREG(info.st_mode):  # a FIFO or a device would block or never end
         raise _refuse("not a regular file", path)
-    limit = URDF_LIMITS["bytes"]
+    limit = URDF_CAPS["bytes"]
     try:
         with path.open("rb") as fh:
             data = fh.read(limit + 1)
@@ -80,7 +82,7 @@ def read_urdf(path: Path) -> bytes:
 def check_tree(text: str, path: Path) -> Tree | None:
     """The joints of the URDF ``text`` once it is known to be one bounded tree of links.
 
-    One ``<robot>`` holding at most ``URDF_LIMITS["joints"]`` joints; every link and joint
+    One ``<robot>`` holding at most ``URDF_CAPS["joints"]`` joints; every link and joint
     named once; every joint from a ``<parent link>`` to another ``<child link>``, both
     declared; one parent per link; one root link, from which every link is reached.
 
@@ -90,7 +92,7 @@ def check_tree(text: str, path: Path) -> Tree | None:
     Raises:
         URDFError: naming the file and the links and joints at fault.
     """
-    limit = URDF_LIMITS["bytes"]
+    limit = URDF_CAPS["bytes"]
     if len(text) > limit or len(text.encode("utf-8", "surrogatepass")) > limit:
         raise _refuse(f"larger than {limit >> 20} MiB; not read", path)
     try:
@@ -105,11 +107,11 @@ def check_tree(text: str, path: Path) -> Tree | None:
     if robot.tag != "robot":
         raise _refuse(f"not a valid URDF: the root element is {quoted(robot.tag)}, not 'robot'", path)
     joints = robot.findall("joint")
-    if len(joints) > URDF_LIMITS["joints"]:
-        raise _refuse(f"has {len(joints)} joints; at most {URDF_LIMITS['joints']} are read", path)
+    if len(joints) > URDF_CAPS["joints"]:
+        raise _refuse(f"has {len(joints)} joints; at most {URDF_CAPS['joints']} are read", path)
     links = [link.get("name", "") for link in robot.findall("link")]
-    if len(links) > URDF_LIMITS["joints"] + 1:
-        raise _refuse(f"has {len(links)} links; at most {URDF_LIMITS['joints'] + 1} are read", path)
+    if len(links) > URDF_CAPS["joints"] + 1:
+        raise _refuse(f"has {len(links)} links; at most {URDF_CAPS['joints'] + 1} are read", path)
     _once(links, "links", path)
     names = [joint.get("name", "") for joint in joints]
     _once(names, "joints", path)

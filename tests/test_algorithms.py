@@ -375,8 +375,8 @@ def test_enforced_limits_project_like_clip() -> None:
     for z in (inside, outside):
         np.testing.assert_array_equal(run.evaluate(z).z, np.clip(z, lower, upper))
     push = np.ones(inside.size)
-    assert _steps.pushed_out(inside, push, *run.limits()).any()  # x1 at its upper bound, pushed out
-    assert not _steps.pushed_out(problem.z0, push, *run.limits()).any()
+    assert _steps.pushed_out(inside, push, *run.box_arrays()).any()  # x1 at its upper bound, pushed out
+    assert not _steps.pushed_out(problem.z0, push, *run.box_arrays()).any()
     with pytest.raises(StopError, match="non-finite"):
         run.evaluate(np.r_[np.nan, problem.z0[1:]])
 

@@ -148,9 +148,9 @@ def _sparse(path: Path, size: int) -> Path:
 @pytest.mark.parametrize(
     ("name", "limit", "args"),
     [
-        ("p.toml", files.FILE_LIMITS["problem_bytes"], ["solve"]),
-        ("r.json", files.FILE_LIMITS["result_bytes"], ["verify"]),
-        ("r.json", files.FILE_LIMITS["result_bytes"], ["view", "--html", "page.html"]),
+        ("p.toml", files.FILE_CAPS["problem_bytes"], ["solve"]),
+        ("r.json", files.FILE_CAPS["result_bytes"], ["verify"]),
+        ("r.json", files.FILE_CAPS["result_bytes"], ["view", "--html", "page.html"]),
         ("t.csv", (128 << 20), ["batch", str(FIG2), "--targets"]),
         ("t.npy", (128 << 20), ["batch", str(FIG2), "--targets"]),
     ],
@@ -174,13 +174,13 @@ def test_the_result_limit_bounds_a_padded_result(tmp_path: Path, capsys: Any, sa
     typo["iteration"] = typo.pop("iterations")
     line = refused(capsys, "verify", str(write(tmp_path, json.dumps(typo), "r.json")))
     assert "key 'iteration'" in line and "did you mean 'iterations'" in line
-    assert files.FILE_LIMITS["result_bytes"] <= 64 << 20
+    assert files.FILE_CAPS["result_bytes"] <= 64 << 20
 
 
 def test_a_result_larger_than_a_result_file_may_be_is_not_written(
     tmp_path: Path, saved: dict, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setitem(files.FILE_LIMITS, "result_bytes", 1000)
+    monkeypatch.setitem(files.FILE_CAPS, "result_bytes", 1000)
     out = tmp_path / "r.json"
     with pytest.raises(mi.ResultFileError, match="larger than a result file may be"):
         mi.Result.from_dict(saved).save(out)

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 import mobile_ik as mi
+from mobile_ik import files, problem, urdf_checks
 from mobile_ik.obstacles import MARGIN
-from mobile_ik.problem import BOUND_MARGIN, LIMITS, MAX_MAGNITUDE
+from mobile_ik.problem import BOUND_MARGIN, MAX_MAGNITUDE, SIZE_CAPS
 
 from .conftest import RTR, car_problem
 
@@ -110,11 +111,11 @@ def test_replace_validates_and_shares_what_is_built_once() -> None:
             "platform_options.wheels",
             "unknown parameter of platform 'car'",
         ),
-        ({"harmonics": (1, 51)}, "harmonics[1]", f"must be a whole number in 0..{LIMITS['harmonics']}"),
+        ({"harmonics": (1, 51)}, "harmonics[1]", f"must be a whole number in 0..{SIZE_CAPS['harmonics']}"),
         ({"harmonics": (1, 1, 1)}, "harmonics", "platform 'car' has 2 controls"),
         ({"harmonics": (50, 50, 50, 50)}, "harmonics", "404 control coefficients; at most 400"),
         ({"q0": (2e9, 0.0, 0.0, 0.0)}, "q0[0]", f"must be within ±{MAX_MAGNITUDE:g}"),
-        ({"horizon": LIMITS["horizon"] + 1.0}, "horizon", f"must be ≤ {LIMITS['horizon']:g}"),
+        ({"horizon": SIZE_CAPS["horizon"] + 1.0}, "horizon", f"must be ≤ {SIZE_CAPS['horizon']:g}"),
         ({"map": "no-such-map"}, "map", "unknown map"),
         ({"map_options": {"joints": [0, 7]}}, "map_options.joints", "a joint index must be in 0..2"),
         ({"limits": "sometimes"}, "limits", "must be one of"),
@@ -124,3 +125,8 @@ def test_errors_name_the_argument(changes: dict, key: str, reason: str) -> None:
     error = refusal(**changes)
     assert error.key == key and error.reason.startswith(reason), (error.key, error.reason)
     assert error.source == ""
+
+
+def test_the_caps_keep_their_former_names() -> None:
+    assert problem.LIMITS is SIZE_CAPS and files.FILE_LIMITS is files.FILE_CAPS
+    assert urdf_checks.URDF_LIMITS is urdf_checks.URDF_CAPS

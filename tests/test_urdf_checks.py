@@ -14,7 +14,7 @@ import pytest
 import mobile_ik as mi
 from mobile_ik.errors import printable
 from mobile_ik.limits import Violation
-from mobile_ik.urdf_checks import URDF_LIMITS
+from mobile_ik.urdf_checks import URDF_CAPS
 
 from .conftest import RTR, car_problem, paper_tables, toml_text
 
@@ -120,7 +120,7 @@ def _chain(joints: int) -> str:
 
 
 def test_a_chain_of_too_many_joints_is_refused_up_front(tmp_path: Path) -> None:
-    limit = URDF_LIMITS["joints"]
+    limit = URDF_CAPS["joints"]
     with pytest.raises(mi.URDFError, match=rf"has 2000 joints; at most {limit} are read") as info:
         mi.Arm(tmp_path / "chain.urdf", "l2000", text=_chain(2000))
     assert info.value.key == "urdf"
@@ -128,7 +128,7 @@ def test_a_chain_of_too_many_joints_is_refused_up_front(tmp_path: Path) -> None:
 
 
 def test_a_urdf_beyond_the_size_bound_is_refused_unread(tmp_path: Path) -> None:
-    limit = URDF_LIMITS["bytes"]
+    limit = URDF_CAPS["bytes"]
     path = tmp_path / "huge.urdf"
     comment = "<!--" + " " * (limit + 16) + "-->"
     path.write_text(RTR_TEXT.replace("</robot>", f"{comment}</robot>"))

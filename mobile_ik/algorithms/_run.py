@@ -20,6 +20,8 @@ from ..results import Result, Search, obstructed, outside_bounds
 from ..settings import SolverSettings, Status
 
 FloatArray = NDArray[np.float64]
+#: Lower and upper bounds of ``z``.
+Box = tuple[FloatArray, FloatArray]
 
 #: Iterates whose error exceeds this many times the initial error count as diverged.
 DIVERGENCE_FACTOR = 1e6
@@ -117,8 +119,8 @@ class Run:
         self.solve_extended: ExtendedSolver = solver_for(self.hmap)
         #: :attr:`box` as lists of floats, for a check in plain Python (a handful of entries)
         self._bounds: tuple[tuple[FloatArray, FloatArray], list[float], list[float]] | None = None
-        #: :attr:`box` (or None) and its arrays (:meth:`limits`)
-        self._limits: tuple[tuple[FloatArray, FloatArray] | None, tuple[FloatArray, FloatArray]] | None = None
+        #: :attr:`box` (or None) and its arrays (:meth:`box_arrays`)
+        self._box_arrays: tuple[Box | None, Box] | None = None
         #: the states one integration carries: ``q`` and its sensitivity to each coefficient
         n, s = self.problem.platform.n, self.problem.basis.size
         self._states = n * (1 + s) + (0 if self.kin.penalty is None else 1 + s)
@@ -164,14 +166,14 @@ class Run:
         assert ev is not None
         return ev.e
 
-    def limits(self) -> tuple[FloatArray, FloatArray]:
+    def box_arrays(self) -> tuple[FloatArray, FloatArray]:
         """:attr:`box` as arrays, ±∞ everywhere where there is none: the compiled steps
         (:mod:`._steps`) hold the entries of ``z`` on a bound that a step pushes outward."""
-        if self._limits is None or self._limits[0] is not self.box:
+        if self._box_arrays is None or self._box_arrays[0] is not self.box:
             dim = self.problem.layout.dim
             bounds = self.box or (np.full(dim, -np.inf), np.full(dim, np.inf))
-            self._limits = (self.box, bounds)
-        return self._limits[1]
+            self._box_arrays = (self.box, bounds)
+        return self._box_arrays[1]
 
     def prepare_extended_solve(self, evaluation: Evaluation) -> None:
         """Solve ``J̄ d = (0, e)`` once at ``evaluation``, the result discarded: it loads the

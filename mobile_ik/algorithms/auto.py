@@ -241,7 +241,7 @@ class _Linearisation:
             if e[-1] == 0.0:
                 e, J = e[:-1], J[:-1]
         self.ev, self.h, self.e, self.J = ev, h, e, J
-        self.limits = run.limits()
+        self.box = run.box_arrays()
         self.DH = np.asarray(run.hmap.jacobian(ev.z), dtype=float)
         self.normal = self.DH.T @ self.DH
         self.hh, self.e_norm = (float(h @ h), math.sqrt(float(e @ e))) if norms is None else norms
@@ -256,7 +256,7 @@ class _Linearisation:
         singular; the entries of joints on an enforced limit that the step would push out are
         held at 0."""
         d, solved, largest_nu, model = least_drift_step(
-            LAPACK["dgesv"], self.normal, self.DH, self.J, self.h, self.e, self.ev.z, *self.limits, mu
+            LAPACK["dgesv"], self.normal, self.DH, self.J, self.h, self.e, self.ev.z, *self.box, mu
         )
         return (d, largest_nu, model) if solved else None
 

@@ -62,7 +62,7 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     e, J = run.task(ev)
     ee = float(e @ e)
     err = math.sqrt(ee)
-    lower, upper = run.limits()
+    lower, upper = run.box_arrays()
     normal = J @ J.T
     scale = _scale(normal)
     mu, nu = _INITIAL_DAMPING * scale, 2.0
@@ -117,7 +117,7 @@ def prepare(run: Run, evaluation: Evaluation) -> None:
     """One damped least-squares step at ``evaluation``, discarded: it loads the compiled step
     before the solve is timed (:attr:`mobile_ik.algorithms.Algorithm.prepare`)."""
     J = evaluation.J
-    damped_least_squares(LAPACK["dposv"], J @ J.T, J, evaluation.e, evaluation.z, *run.limits(), 1.0, 1.0)
+    damped_least_squares(LAPACK["dposv"], J @ J.T, J, evaluation.e, evaluation.z, *run.box_arrays(), 1.0, 1.0)
 
 
 def _scale(normal: FloatArray) -> float:

@@ -15,12 +15,12 @@ module                 format
 
 Nothing below this layer imports it; the persistence methods of :class:`~mobile_ik.Result`
 and :class:`~mobile_ik.PathResult` are thin wrappers that import it when called.  Limits
-(:data:`FILE_LIMITS`, :data:`mobile_ik.problem.LIMITS`, :data:`mobile_ik.settings.MAX_ITERATIONS`)
+(:data:`FILE_CAPS`, :data:`mobile_ik.problem.SIZE_CAPS`, :data:`mobile_ik.settings.MAX_ITERATIONS`)
 are checked on every load, so that no file makes a command allocate or run without bound.
 This module only re-exports.
 """
 
-from ._common import FILE_LIMITS, unknown_key
+from ._common import FILE_CAPS, FILE_LIMITS, unknown_key
 from .path import (
     PATH_FORMAT,
     PATH_KEYS,
@@ -56,6 +56,7 @@ from .result_json import (
 )
 
 __all__ = [
+    "FILE_CAPS",
     "FILE_LIMITS",
     "PATH_FORMAT",
     "PATH_KEYS",

@@ -25,7 +25,9 @@ FloatArray = NDArray[np.float64]
 #: one carries at most 100,001-entry histories, 2,048 iterates or 10,000 samples and its URDF
 #: text, a few MiB for the shipped arms; JSON costs up to about 25 times its size in memory
 #: once parsed).  A result larger than the read limit is not written.
-FILE_LIMITS = {"problem_bytes": 1 << 20, "result_bytes": 64 << 20}
+FILE_CAPS = {"problem_bytes": 1 << 20, "result_bytes": 64 << 20}
+#: The former name of :data:`FILE_CAPS` (the same dict), kept for callers.
+FILE_LIMITS = FILE_CAPS
 
 
 def unknown_key(key: str, known: Sequence[str], where: str = "") -> ProblemError:
@@ -146,9 +148,9 @@ def json_text(data: dict[str, Any]) -> str:
 
 def write_whole(text: str, path: str | Path) -> None:
     """Write a result's JSON text whole or not at all; one larger than a result file may be
-    when read back (:data:`FILE_LIMITS`) is not written."""
+    when read back (:data:`FILE_CAPS`) is not written."""
     data = text.encode()
-    limit = FILE_LIMITS["result_bytes"]
+    limit = FILE_CAPS["result_bytes"]
     if len(data) > limit:
         raise ResultFileError(
             f"{path}: the result is {len(data) >> 20} MiB of JSON, larger than a result file may be "
@@ -159,12 +161,12 @@ def write_whole(text: str, path: str | Path) -> None:
 
 
 def read_json(path: Path) -> Any:
-    """A JSON file read within :data:`FILE_LIMITS`; one-line :class:`ResultFileError` otherwise."""
+    """A JSON file read within :data:`FILE_CAPS`; one-line :class:`ResultFileError` otherwise."""
 
     def error(reason: str) -> ResultFileError:
         return ResultFileError(f"{path}: {reason}")
 
-    raw = read_bytes(path, FILE_LIMITS["result_bytes"], error)
+    raw = read_bytes(path, FILE_CAPS["result_bytes"], error)
     return parse_text(
         raw,
         json.loads,

@@ -23,7 +23,7 @@ from ..arm import Arm
 from ..errors import ProblemError
 from ..problem import Problem
 from ..settings import OPTIONS, SETTINGS_FIELDS, SolverSettings
-from ._common import FILE_LIMITS, parse_text, unknown_key
+from ._common import FILE_CAPS, parse_text, unknown_key
 
 __all__ = [
     "SCHEMA",
@@ -321,13 +321,13 @@ def load_problem(path: str | Path) -> tuple[Problem, SolverSettings]:
 
 
 def read_toml(path: Path) -> dict[str, Any]:
-    """The tables of a TOML problem file, read within :data:`FILE_LIMITS`."""
+    """The tables of a TOML problem file, read within :data:`FILE_CAPS`."""
     source = str(path)
 
     def error(reason: str) -> ProblemError:
         return ProblemError(reason, source=source)
 
-    raw = read_bytes(path, FILE_LIMITS["problem_bytes"], error)
+    raw = read_bytes(path, FILE_CAPS["problem_bytes"], error)
     tables: dict[str, Any] = parse_text(
         raw,
         tomllib.loads,
