@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -22,7 +21,7 @@ from numpy.typing import NDArray
 
 from .arm import Arm
 from .controls import FourierBasis
-from .errors import ProblemError, UnknownNameError
+from .errors import ProblemError, UnknownNameError, rekeying
 from .kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Kinematics, MobileManipulator
 from .limits import MODES
 from .maps import AugmentingMap, Layout, check_shape, make_map, map_spec
@@ -30,15 +29,19 @@ from .obstacles import MARGIN, Obstacle, default_radius, footprint_radius, packe
 from .obstacles import obstacles as checked_obstacles
 from .platforms import Platform, make_platform
 from .tasks import Task, target_rotation
-from .validate import number, vector, whole_number
+from .validate import harmonics as valid_harmonics
+from .validate import number, vector
 
-__all__ = ["LIMITS", "MAX_MAGNITUDE", "Problem"]
+__all__ = ["LIMITS", "MAX_MAGNITUDE", "SIZE_CAPS", "Problem"]
 
 FloatArray = NDArray[np.float64]
 
-#: Sizes a problem may have, so that no input makes a solve allocate or run without bound:
-#: harmonics per control, control coefficients ``s`` in all, the horizon ``T`` in seconds.
-LIMITS: dict[str, int] = {"harmonics": 50, "coefficients": 400, "horizon": 10_000}
+#: The largest sizes a problem may have, so that no input makes a solve allocate or run without
+#: bound: harmonics per control, control coefficients ``s`` in all, the horizon ``T`` in seconds.
+SIZE_CAPS: dict[str, int] = {"harmonics": 50, "coefficients": 400, "horizon": 10_000}
+#: The former name of :data:`SIZE_CAPS` (the same dict), kept for callers: ``limits`` names the
+#: ``[arm] limits`` mode and the violations of a result.
+LIMITS = SIZE_CAPS
 #: The largest magnitude of an entry of ``q0``, ``x0``, ``lambda0`` and ``target`` (metres,
 #: radians, control units): far beyond any robot's, and far enough below the largest float
 #: that no product of a solve overflows (a target of 1e308 printed overflow warnings).
@@ -46,15 +49,6 @@ MAX_MAGNITUDE = 1e9
 #: A solve that keeps a state within its bounds keeps it this share of their width inside
 #: them (as :data:`mobile_ik.obstacles.MARGIN` keeps the footprint off the obstacles).
 BOUND_MARGIN = 1e-3
-
-
-@contextmanager
-def _argument(prefix: str) -> Iterator[None]:
-    """Re-raise a component's ProblemError with its key under ``prefix``."""
-    try:
-        yield
-    except ProblemError as exc:
-        raise exc.located("", prefix) from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -348,10 +342,10 @@ def _platform(platform: Platform | str, options: Mapping[str, Any] | None) -> Pl
     if not isinstance(platform, str):
         return platform
     try:
-        with _argument("platform_options"):
+        with rekeying(under="platform_options"):
             return make_platform(platform, **dict(options or {}))
     except UnknownNameError as exc:
-        raise exc.with_key("platform") from None
+        raise exc.rekeyed("platform") from None
 
 
 def _arm(
@@ -383,9 +377,9 @@ def _map(
         try:
             return make_map(hmap, layout, **dict(options or {}))
         except ProblemError as exc:  # the map's name is the argument ``map``
-            raise (exc.with_key("map") if exc.key == "name" else exc.located("", "map_options")) from None
+            raise (exc.rekeyed("map") if exc.key == "name" else exc.rekeyed(under="map_options")) from None
     if hmap is not None:
-        with _argument("map_options"):
+        with rekeying(under="map_options"):
             check_shape(hmap, layout)
     return hmap
 
@@ -414,22 +408,17 @@ def _bounds(platform: Platform, given: Any) -> tuple[tuple[str, float, float], .
 
 
 def _basis(harmonics: Sequence[int], horizon: float) -> FourierBasis:
-    """The control basis, within :data:`LIMITS`."""
-    if isinstance(harmonics, (str, bytes)) or not isinstance(harmonics, Sequence):
-        raise ProblemError("must be a list of whole numbers", key="harmonics", value=harmonics)
-    if len(harmonics) > LIMITS["coefficients"]:
-        raise ProblemError(f"{len(harmonics)} controls are too many", key="harmonics")
-    for i, h in enumerate(harmonics):
-        whole_number(h, f"harmonics[{i}]", minimum=0, at_most=LIMITS["harmonics"])
-    size = sum(1 + 2 * int(h) for h in harmonics)
-    if size > LIMITS["coefficients"]:
+    """The control basis, within :data:`SIZE_CAPS`."""
+    caps = SIZE_CAPS
+    counts = valid_harmonics(harmonics, at_most=caps["harmonics"], max_controls=caps["coefficients"])
+    size = sum(1 + 2 * h for h in counts)
+    if size > SIZE_CAPS["coefficients"]:
         raise ProblemError(
-            f"{size} control coefficients; at most {LIMITS['coefficients']} are accepted",
+            f"{size} control coefficients; at most {SIZE_CAPS['coefficients']} are accepted",
             key="harmonics",
-            value=list(harmonics),
+            value=list(counts),
         )
-    number(horizon, "horizon", positive=True, at_most=LIMITS["horizon"])
-    return FourierBasis(tuple(int(h) for h in harmonics), float(horizon))
+    return FourierBasis(counts, number(horizon, "horizon", positive=True, at_most=SIZE_CAPS["horizon"]))
 
 
 def _vectors(platform: Platform, arm: Arm, basis: FourierBasis, **given: Any) -> dict[str, Any]:

@@ -25,6 +25,7 @@ from .limits import Violation, sampled_extremes, violations
 from .motion import Motion, motion
 from .obstacles import MARGIN, Clearance, centres, clearance
 from .settings import REPEATABLE_DRIFT, SolverSettings, Status
+from .validate import is_finite_number
 
 if TYPE_CHECKING:
     from .problem import Problem
@@ -300,13 +301,13 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
         return replace(
             result, verified_error=nan, verified_position_error=nan, verified_orientation_error=orientation
         )
-    limits = result.limits
+    found = result.limits
     try:  # a blow-up is a NaN error, not floating-point warnings (a result file's λ of 1e308)
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            error, position, orientation, limits = verified_errors(result, tolerance=tolerance)
+            error, position, orientation, found = verified_errors(result, tolerance=tolerance)
     except IntegrationError:
         error = position = nan
-    status, message = outside_bounds(result.status, result.message, result.limits_mode, limits)
+    status, message = outside_bounds(result.status, result.message, result.limits_mode, found)
     checked = None
     if result.problem.obstacles and math.isfinite(error):
         checked = verified_clearance(result, tolerance=tolerance)
@@ -318,7 +319,7 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
         verified_error=error,
         verified_position_error=position,
         verified_orientation_error=orientation,
-        limits=limits,
+        limits=found,
         verified_clearance=checked,
     )
 
@@ -363,6 +364,6 @@ def verification_agrees(result: Result, claimed: Status | None = None) -> bool:
         reported = float(result.error)
         return math.isfinite(reported) and abs(verified - reported) <= max(1e-9, 1e-6 * abs(reported))
     tolerance = getattr(result.settings, "tolerance", None)
-    if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float)) or not tolerance > 0:
+    if not is_finite_number(tolerance) or not tolerance > 0:
         raise ResultFileError(f"the result's solver settings have no valid tolerance ({tolerance!r})")
     return verified <= 10 * float(tolerance)

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from .._io import atomic_writer, read_bytes
 from ..errors import ProblemError, ResultFileError
 from ..settings import MAX_ITERATIONS
-from ..validate import MAX_VECTOR_LENGTH
+from ..validate import MAX_VECTOR_LENGTH, is_number, is_whole_number, number, whole_number
 
 FloatArray = NDArray[np.float64]
 
@@ -25,7 +25,9 @@ FloatArray = NDArray[np.float64]
 #: one carries at most 100,001-entry histories, 2,048 iterates or 10,000 samples and its URDF
 #: text, a few MiB for the shipped arms; JSON costs up to about 25 times its size in memory
 #: once parsed).  A result larger than the read limit is not written.
-FILE_LIMITS = {"problem_bytes": 1 << 20, "result_bytes": 64 << 20}
+FILE_CAPS = {"problem_bytes": 1 << 20, "result_bytes": 64 << 20}
+#: The former name of :data:`FILE_CAPS` (the same dict), kept for callers.
+FILE_LIMITS = FILE_CAPS
 
 
 def unknown_key(key: str, known: Sequence[str], where: str = "") -> ProblemError:
@@ -61,21 +63,11 @@ class Reader:
 
     def count(self, key: str) -> int:
 
-        value = self.get(key)
-        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= MAX_ITERATIONS:
-            raise ProblemError(f"must be a whole number in 0..{MAX_ITERATIONS}", key=key, value=value)
-        return value
+        return whole_number(self.get(key), key, minimum=0, at_most=MAX_ITERATIONS)
 
     def real(self, key: str) -> float:
         value = self.get(key)
-        if value is None:
-            return math.nan
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ProblemError("must be a number", key=key, value=value)
-        try:
-            return float(value)
-        except OverflowError:
-            raise ProblemError("must be a finite number", key=key, value=value) from None
+        return math.nan if value is None else number(value, key, finite=False)
 
     def optional_real(self, key: str) -> float | None:
         """A number, or None where the key is absent or null."""
@@ -88,13 +80,10 @@ class Reader:
         for i, v in enumerate(value):
             if v is None and allow_null:
                 out[i] = math.nan
-            elif isinstance(v, bool) or not isinstance(v, (int, float)):
+            elif not is_number(v):
                 raise ProblemError("must be a list of numbers", key=f"{key}[{i}]", value=v)
             else:
-                try:
-                    out[i] = float(v)
-                except OverflowError:
-                    raise ProblemError("must be a finite number", key=f"{key}[{i}]", value=v) from None
+                out[i] = number(v, f"{key}[{i}]", finite=False)
         if not allow_null and not np.isfinite(out).all():
             raise ProblemError("must be finite numbers", key=key)
         return out
@@ -123,7 +112,7 @@ class Reader:
         value = self.get(key)
         if not isinstance(value, list) or len(value) != rows:
             raise ProblemError(f"needs one entry per iterate ({rows})", key=key)
-        if not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+        if not all(map(is_whole_number, value)):
             raise ProblemError("must be whole numbers", key=key)
         index = np.asarray(value, dtype=np.int64)
         if index[0] != 0 or index[-1] != iterations or np.any(np.diff(index) <= 0):
@@ -159,9 +148,9 @@ def json_text(data: dict[str, Any]) -> str:
 
 def write_whole(text: str, path: str | Path) -> None:
     """Write a result's JSON text whole or not at all; one larger than a result file may be
-    when read back (:data:`FILE_LIMITS`) is not written."""
+    when read back (:data:`FILE_CAPS`) is not written."""
     data = text.encode()
-    limit = FILE_LIMITS["result_bytes"]
+    limit = FILE_CAPS["result_bytes"]
     if len(data) > limit:
         raise ResultFileError(
             f"{path}: the result is {len(data) >> 20} MiB of JSON, larger than a result file may be "
@@ -172,12 +161,12 @@ def write_whole(text: str, path: str | Path) -> None:
 
 
 def read_json(path: Path) -> Any:
-    """A JSON file read within :data:`FILE_LIMITS`; one-line :class:`ResultFileError` otherwise."""
+    """A JSON file read within :data:`FILE_CAPS`; one-line :class:`ResultFileError` otherwise."""
 
     def error(reason: str) -> ResultFileError:
         return ResultFileError(f"{path}: {reason}")
 
-    raw = read_bytes(path, FILE_LIMITS["result_bytes"], error)
+    raw = read_bytes(path, FILE_CAPS["result_bytes"], error)
     return parse_text(
         raw,
         json.loads,
