@@ -2,8 +2,9 @@
 the mount pose and its Jacobian exactly from the plugin's ``fields`` and ``pose``
 (:func:`derive`); they are printed, with common-subexpression elimination, as plain-Python
 functions (:func:`python_functions`) and as one numba ``cfunc`` right-hand side of ``(q, S)``
-with only the non-zero entries of ``G`` and ``A``, generic over the harmonics or unrolled for
-one basis (:func:`compiled_rhs`, :func:`unrolled_source`).  :mod:`mobile_ik.platforms` caches the
+with only the non-zero entries of ``G`` and ``A``, and one of ``q`` alone (``rhs_states``, for
+the task error without the Jacobian), generic over the harmonics or unrolled for one basis
+(:func:`compiled_rhs`, :func:`unrolled_source`).  :mod:`mobile_ik.platforms` caches the
 text on disk and loads it; SymPy is imported only here, only to generate.
 """
 
@@ -64,17 +65,43 @@ def rhs(t, y, prm_all, dy, work):
     prm_all = (omega, s, harmonics[M], parameters[NP], lambda[s]); work[0:s] gets P(t).
     Only the non-zero entries of G and A are generated.
     \"\"\"
+{clock}
+{rhs_body}
+    for c in range(s):
+{sensitivity_body}
+{input_body}
+
+
+@numba.cfunc(RHS_SIGNATURE, cache=True, error_model="numpy")
+def rhs_states(t, y, prm_all, dy, work):
+    \"\"\"q' = G(q) u alone at time t (y = q): rhs without the sensitivity, for an evaluation of
+    the task error alone; the same parameters, work[0:s] gets P(t).\"\"\"
+{clock}
+{states_body}
+"""
+
+
+#: The generic right-hand sides' first statements: the basis's first harmonic at time t, the
+#: controls (work[0:s] gets P(t)), the states and the parameters.
+_CLOCK = """\
     s = int(prm_all[1])
     omega_t = prm_all[0] * t
     sin_1 = math.sin(omega_t)
     cos_1 = math.cos(omega_t)
 {controls_body}
-{q_body}
-{rhs_body}
-    for c in range(s):
-{sensitivity_body}
-{input_body}
-"""
+{q_body}"""
+
+
+#: The unrolled right-hand sides' first statements: the guard against other harmonics, then the
+#: basis's first harmonic at time t.
+_UNROLLED_CLOCK = """\
+    if {guard}:  # the caller's state may be shorter: only q' is certainly there
+        for i in range({n}):
+            dy[i] = math.nan
+        return
+    omega_t = prm_all[0] * t
+    sin_1 = math.sin(omega_t)
+    cos_1 = math.cos(omega_t)"""
 
 
 _UNROLLED_TEMPLATE = """\
@@ -101,14 +128,16 @@ def rhs(t, y, prm_all, dy, work):
     The same operations in the same order, so the same values (up to the sign of a zero);
     work is not used.  Parameters of other harmonics give q' = NaN.
     \"\"\"
-    if {guard}:  # the caller's state may be shorter: only q' is certainly there
-        for i in range({n}):
-            dy[i] = math.nan
-        return
-    omega_t = prm_all[0] * t
-    sin_1 = math.sin(omega_t)
-    cos_1 = math.cos(omega_t)
+{clock}
 {body}
+
+
+@numba.cfunc(RHS_SIGNATURE, cache=True, error_model="numpy")
+def rhs_states(t, y, prm_all, dy, work):
+    \"\"\"q' = G(q) u alone (y = q): rhs without the sensitivity, for harmonics {harmonics};
+    work is not used.  Parameters of other harmonics give q' = NaN.\"\"\"
+{clock}
+{states_body}
 """
 
 
@@ -235,6 +264,8 @@ class CompiledRhs:
     code: str
     g_nonzero: list[tuple[int, int]]
     a_nonzero: list[tuple[int, int]]
+    #: ``q' = G u`` alone (the states-only right-hand side), its own common subexpressions
+    states_code: str = ""
 
 
 def compiled_rhs(d: Derivation) -> CompiledRhs:
@@ -280,7 +311,8 @@ def compiled_rhs(d: Derivation) -> CompiledRhs:
     assign += [f"g_{i}_{j}" for i, j in g_nonzero]
     assign += [f"a_{i}_{j}" for i, j in a_nonzero]
     code = _body(d, exprs, assign, q_name="q_{}", u_name="u_{}")
-    return CompiledRhs(lam_at, ctl, offsets, q_lines, code, g_nonzero, a_nonzero)
+    states = _body(d, exprs[:n], assign[:n], q_name="q_{}", u_name="u_{}")
+    return CompiledRhs(lam_at, ctl, offsets, q_lines, code, g_nonzero, a_nonzero, states)
 
 
 def _generic_loops(d: Derivation, rhs: CompiledRhs) -> tuple[str, str]:
@@ -310,46 +342,30 @@ def generate_source(cls: type[Platform], harmonics: tuple[int, ...] | None = Non
     rhs = compiled_rhs(d)
     qualname = f"{cls.__module__}.{cls.__qualname__}"
     if harmonics is not None:
-        return unrolled_source(
-            qualname,
-            harmonics,
-            d.n,
-            rhs.lam_at,
-            rhs.q_lines,
-            rhs.code,
-            rhs.g_nonzero,
-            rhs.a_nonzero,
-            functions["mount_body"],
-        )
+        return unrolled_source(qualname, harmonics, d.n, rhs, functions["mount_body"])
     sensitivity, inputs = _generic_loops(d, rhs)
     return _TEMPLATE.format(
         qualname=qualname,
         n=d.n,
         m=d.m,
         np_=len(d.psyms),
-        controls_body="\n".join(rhs.controls),
-        q_body="\n".join(rhs.q_lines),
+        clock=_CLOCK.format(controls_body="\n".join(rhs.controls), q_body="\n".join(rhs.q_lines)),
         rhs_body=rhs.code,
         sensitivity_body=sensitivity,
         input_body=inputs,
+        states_body=rhs.states_code,
         **functions,
     )
 
 
 def unrolled_source(
-    qualname: str,
-    harmonics: tuple[int, ...],
-    n: int,
-    lam_at: int,
-    q_lines: list[str],
-    rhs_code: str,
-    g_nonzero: list[tuple[int, int]],
-    a_nonzero: list[tuple[int, int]],
-    mount_code: str,
+    qualname: str, harmonics: tuple[int, ...], n: int, rhs: CompiledRhs, mount_code: str
 ) -> str:
     """The generic rhs of ``_TEMPLATE`` written out for ``harmonics``: the basis values, the
     controls, then every entry of ``S' = A S + G P``, in the generic loops' order of operations;
-    and the generic module's ``mount`` (so that an evaluation needs this module alone)."""
+    the states-only ``rhs_states`` (the basis, the controls and ``q' = G u``); and the generic
+    module's ``mount`` (so that an evaluation needs this module alone)."""
+    lam_at, q_lines, g_nonzero, a_nonzero = rhs.lam_at, rhs.q_lines, rhs.g_nonzero, rhs.a_nonzero
     s = sum(1 + 2 * h for h in harmonics)
     basis: list[str] = []  # sin kωt, cos kωt by the generic kernel's recurrence
     for k in range(1, max(harmonics)):
@@ -381,8 +397,8 @@ def unrolled_source(
         qualname=qualname,
         harmonics=harmonics,
         s=s,
-        n=n,
-        guard=guard,
-        body="\n".join([*basis, *controls, *q_lines, rhs_code, *sensitivity]),
+        clock=_UNROLLED_CLOCK.format(guard=guard, n=n),
+        body="\n".join([*basis, *controls, *q_lines, rhs.code, *sensitivity]),
+        states_body="\n".join([*basis, *controls, *q_lines, rhs.states_code]),
         mount_body=mount_code,
     )

@@ -32,6 +32,7 @@ __all__ = [
     "IntegrationError",
     "Kinematics",
     "MobileManipulator",
+    "Residual",
     "simulate",
     "simulate_states",
 ]
@@ -51,6 +52,8 @@ SIMULATE_MAX_STEPS = 20_000
 
 #: No stops: the integrator's steps are its step-size control's alone.
 _NO_STOPS, _NO_SAMPLES = np.empty(0), np.empty((0, 0))
+#: No extremes tracked; no joint columns (:meth:`Kinematics.residual`'s placement alone).
+_NO_EXTREMES, _NO_JOINTS = np.empty((4, 0)), np.empty((6, 0))
 
 
 class IntegrationError(MobileIKError):
@@ -144,6 +147,15 @@ class MobileManipulator:
             jac = (self.mount_rotation @ jac.reshape(2, 3, -1)).reshape(6, -1)
         return rotation, local, jac
 
+    def arm_placement(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The tip's orientation and position at joints ``x`` in the platform's mount axes
+        (:meth:`arm_frame` without the Jacobian)."""
+        rotation, local = self.arm.placement(x)
+        if self.mount_rotation is not None:
+            rotation = self.mount_rotation @ rotation
+            local = self.mount_rotation @ local
+        return rotation, local
+
     def tool_poses(self, qs: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Tool orientations (k × 3 × 3) and positions (k × 3) for platform states ``qs`` and
         fixed joints ``x``."""
@@ -197,6 +209,25 @@ class Evaluation(NamedTuple):
     extremes: FloatArray
     penalty: float = 0.0
     penalty_gradient: FloatArray | None = None
+
+
+class Residual(NamedTuple):
+    """The task error alone at ``z = (λ, x)`` (:meth:`Kinematics.residual`): what a screening of
+    many points needs, from an integration of ``q`` without its sensitivity.
+
+    Attributes:
+        z: the endogenous configuration ``(λ, x)``.
+        y: ``K(z)``, the tool position at time T (world frame).
+        e: the task error at time T, shape (r,) (as :attr:`Evaluation.e`).
+        q_final: platform state ``q(T)``.
+        steps: integrator steps taken.
+    """
+
+    z: FloatArray
+    y: FloatArray
+    e: FloatArray
+    q_final: FloatArray
+    steps: int
 
 
 class Kinematics:
@@ -254,6 +285,7 @@ class Kinematics:
         # the compiled right-hand side, unrolled for this basis, and the mount pose: by address
         rhs, mount = platform.kernels_for(basis.harmonics)
         self._rhs, self._mount = int(rhs.address), int(mount.address)
+        self._rhs_states = int(platform.rhs_states_for(basis.harmonics).address)
         # private, writable copies: a read-only array is another type to numba, and another
         # compilation of the kernel could round differently (a solve must repeat bit for bit)
         self._platform_prm = np.array(platform.parameter_vector, dtype=float)
@@ -313,15 +345,33 @@ class Kinematics:
     def _integrate(self, lam: FloatArray) -> tuple[FloatArray, int, FloatArray]:
         """``(q(T), vec S(T))`` in one array (then ``ξ(T)`` and ``∂ξ/∂λ`` where there is a
         penalty), the steps and the extremes (:meth:`integrate_tracked`)."""
-        prm = self._prm.copy()
-        prm[self._lam_at :] = lam
         extremes = np.empty((4, self._n))
         rhs: Any = self._rhs
         if self._penalised is not None:  # scratch space of its own: evaluations may run in threads
             rhs = self._penalised.copy()
+        state, steps = self._run(rhs, self._y0, lam, extremes)
+        return state, steps, extremes
+
+    def _run(
+        self,
+        rhs: Any,
+        y0: FloatArray,
+        lam: FloatArray,
+        extremes: FloatArray,
+        stops: FloatArray = _NO_STOPS,
+        at_stops: FloatArray = _NO_SAMPLES,
+    ) -> tuple[FloatArray, int]:
+        """The compiled integration of ``rhs`` from ``y0`` under ``u = P(t) λ`` over the horizon
+        (:func:`mobile_ik._kernel.integrate_tracked`): the final state and the steps.
+
+        Raises:
+            IntegrationError: when the integration blows up or its step underflows.
+        """
+        prm = self._prm.copy()
+        prm[self._lam_at :] = lam
         state, status, steps = _kernel.integrate_tracked(
             rhs,
-            self._y0,
+            y0,
             self._horizon,
             prm,
             np.empty(self._work_size),
@@ -329,12 +379,12 @@ class Kinematics:
             self.atol,
             self.max_steps,
             extremes,
-            _NO_STOPS,
-            _NO_SAMPLES,
+            stops,
+            at_stops,
         )
         if status != _kernel.OK:
             raise self._failure(status)
-        return state, steps, extremes
+        return state, steps
 
     def sample(self, lam: FloatArray, times: FloatArray) -> FloatArray:
         """The platform's states ``q(t)`` at ``times`` (increasing, in ``[0, T]``) under
@@ -345,24 +395,8 @@ class Kinematics:
             IntegrationError: when the integration blows up or its step underflows.
         """
         stops = np.ascontiguousarray(times, dtype=float)
-        prm = self._prm.copy()
-        prm[self._lam_at :] = lam
         out = np.empty((stops.size, self._n))
-        _, status, _ = _kernel.integrate_tracked(
-            self._rhs,
-            self._y0[: self._n * (1 + self._s)],
-            self._horizon,
-            prm,
-            np.empty(self._work_size),
-            self.rtol,
-            self.atol,
-            self.max_steps,
-            np.empty((4, 0)),
-            stops,
-            out,
-        )
-        if status != _kernel.OK:
-            raise self._failure(status)
+        self._run(self._rhs, self._y0[: self._n * (1 + self._s)], lam, _NO_EXTREMES, stops, out)
         return out
 
     def _failure(self, status: int) -> IntegrationError:
@@ -423,6 +457,42 @@ class Kinematics:
             penalty=penalty,
             penalty_gradient=gradient,
         )
+
+    def residual(self, z: Sequence[float] | FloatArray) -> Residual:
+        """The task error at ``z = (λ, x)`` without its Jacobian: ``q`` alone is integrated
+        (``n`` states instead of ``n (1 + s)``, the platform's states-only right-hand side,
+        :meth:`mobile_ik.Platform.rhs_states_for`), the arm placed without its Jacobian.
+
+        Its integrator's steps are controlled on ``q`` alone, so ``q(T)`` agrees with
+        :meth:`evaluate`'s to the tolerances, not bit for bit.  The penalty of obstacles and
+        state bounds is not integrated, nor are the extremes of ``q(t)`` tracked: a screening
+        of candidates, whose chosen ones are evaluated in full.
+
+        Raises:
+            IntegrationError: when the integration blows up or its step underflows.
+        """
+        z = np.array(z, dtype=float)
+        s, n = self._s, self._n
+        state, steps = self._run(self._rhs_states, self._y0[:n], z[:s], _NO_EXTREMES)
+        rotation, local = self.manipulator.arm_placement(z[s:])
+        R, y = np.empty((3, 3)), np.empty(3)
+        # the compiled finish with no coefficients and no joints: the tool's placement alone
+        _kernel.finish(
+            self._mount,
+            state,
+            self._platform_prm,
+            self._offset,
+            rotation,
+            local,
+            _NO_JOINTS,
+            R,
+            y,
+            np.empty((6, n)),
+            _NO_JOINTS,
+            np.empty((self.task.r, 0)),
+        )
+        e = self.task.residual(R, y)
+        return Residual(z=z, y=y, e=e, q_final=state, steps=steps)
 
     def __call__(self, z: Sequence[float] | FloatArray) -> FloatArray:
         """``K(z)``, the tool position at time T."""

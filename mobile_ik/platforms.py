@@ -29,13 +29,14 @@ import sys
 import threading
 import types
 from collections.abc import Callable, Mapping, Sequence
-from functools import cached_property
+from functools import cache, cached_property
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _codegen
 from ._codegen import generate_source
 from ._io import atomic_writer
 from .errors import ProblemError
@@ -60,7 +61,7 @@ def _adopt(name: str, cls: type[Platform]) -> type[Platform]:
 #: Registry of platform classes (entry-point group ``mobile_ik.platforms``).
 PLATFORMS: Registry[type[Platform]] = Registry("platform", "mobile_ik.platforms", adopt=_adopt)
 
-_GENERATOR_VERSION = "5"
+_GENERATOR_VERSION = "6"
 
 #: Coefficients ``s`` up to which :meth:`Platform.rhs_for` unrolls the right-hand side (its
 #: code grows as ``n s``; beyond this the generic kernel's loops are as fast).
@@ -184,6 +185,21 @@ class Platform:
         module = _unrolled_module(type(self), key)
         return module.rhs, module.mount
 
+    def rhs_states_for(self, harmonics: Sequence[int]) -> Any:
+        """The compiled right-hand side of the platform alone, ``q' = G(q) P(t) λ`` (no
+        sensitivity; the same parameters ``prm_all`` as :attr:`rhs`), from the module of
+        :meth:`kernels_for`: an integration of ``n`` states instead of ``n (1 + s)``, for the
+        task error without its Jacobian (:meth:`mobile_ik.Kinematics.residual`).  Parameters of
+        other harmonics give NaN; beyond :data:`MAX_UNROLLED` coefficients, the generic module's.
+
+        Raises:
+            ValueError: ``harmonics`` does not have one entry per control.
+        """
+        key = self._harmonics_key(harmonics)
+        if sum(1 + 2 * h for h in key) > MAX_UNROLLED:
+            return self._generated.rhs_states
+        return _unrolled_module(type(self), key).rhs_states
+
     def rhs_for(self, harmonics: Sequence[int]) -> Any:
         """:attr:`rhs` for a control basis of ``harmonics`` per control, its loops unrolled.
 
@@ -253,13 +269,13 @@ def _module_source(module_name: str) -> str | None:
 def _class_fingerprint(cls: type[Platform]) -> str | None:
     """Cache key of a plugin's kernel, or None when its source cannot be read.
 
-    It covers the generator version, the class's source and the full source of every
-    module in the class's MRO whose class defines ``fields`` or ``pose`` (the plugin's own
-    module, so a module-level helper those methods call is covered too). Computing it reads
-    files only: SymPy is imported when a kernel is generated, never on a cache hit.
+    It covers the generator (:func:`_generator_key`), the class's source and the full source
+    of every module in the class's MRO whose class defines ``fields`` or ``pose`` (the plugin's
+    own module, so a module-level helper those methods call is covered too). Computing it
+    reads files only: SymPy is imported when a kernel is generated, never on a cache hit.
     """
     try:
-        parts = [_GENERATOR_VERSION, cls.__module__, cls.__qualname__, inspect.getsource(cls)]
+        parts = [_generator_key(), cls.__module__, cls.__qualname__, inspect.getsource(cls)]
     except (OSError, TypeError):
         return None
     modules = dict.fromkeys(
@@ -271,6 +287,20 @@ def _class_fingerprint(cls: type[Platform]) -> str | None:
             return None
         parts += [name, source]
     return _digest("\n".join(parts))
+
+
+@cache
+def _generator_key() -> str:
+    """What of the generator the cache key covers: :data:`_GENERATOR_VERSION` and the source of
+    :mod:`mobile_ik._codegen` (the templates), so that a changed generator never loads a module
+    an older one wrote (:func:`_is_intact` checks only that a file is whole); the version alone
+    where that source cannot be read.  The signatures the templates compile to are imported
+    from :mod:`mobile_ik._kernel` when a module loads, so they need no key."""
+    try:
+        source = Path(_codegen.__file__).read_text(encoding="utf-8")
+    except (OSError, TypeError, UnicodeDecodeError):  # no file (a frozen install): the version
+        source = ""
+    return _digest(f"{_GENERATOR_VERSION}\n{source}")
 
 
 def _digest(text: str) -> str:

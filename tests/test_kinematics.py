@@ -95,6 +95,34 @@ def test_one_compiled_evaluation_equals_its_steps(orientation: list[float] | Non
         np.testing.assert_allclose(ev.J, J, rtol=0, atol=1e-13 * np.abs(J).max())
 
 
+@pytest.mark.parametrize("orientation", [None, [0.2, -0.4, 1.1]])
+@pytest.mark.parametrize("harmonics", [(0, 0), (2, 1)])
+def test_the_residual_is_the_evaluations_task_error(orientation: list[float] | None, harmonics) -> None:
+    """``Kinematics.residual``: ``q`` integrated alone gives the task error, the tool and ``q(T)``
+    of a full evaluation to the integrator's tolerance, the same bit for bit every time."""
+    arm = (
+        {"urdf": RTR}
+        if orientation is None
+        else {"urdf": RTR.with_name("ur5.urdf"), "x0": [0.3, -1.2, 1.0, -0.8, 1.1, 0.4]}
+    )
+    problem = car_problem(
+        harmonics=harmonics, mount=[0.1, -0.05, 0.2], mount_rpy=[0.3, -0.2, 0.9], rpy=orientation, **arm
+    )
+    kin = problem.kinematics(rtol=1e-12, atol=1e-12)
+    rng = np.random.default_rng(4)
+    for _ in range(4):
+        z = np.concatenate([rng.normal(size=kin.s), problem.x0 + rng.normal(scale=0.2, size=kin.p)])
+        ev, res = kin.evaluate(z), kin.residual(z)
+        assert res.e.shape == (kin.r,)
+        np.testing.assert_allclose(res.q_final, ev.q_final, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(res.y, ev.y, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(res.e, ev.e, rtol=0, atol=1e-9)
+        again = kin.residual(z)
+        assert again.e.tobytes() == res.e.tobytes() and again.steps == res.steps
+    with pytest.raises(mi.IntegrationError):
+        kin.residual(np.concatenate([np.full(kin.s, 1e300), problem.x0]))
+
+
 def test_evaluation_is_read_only() -> None:
     ev = car_problem().kinematics().evaluate(car_problem().z0)
     with pytest.raises(ValueError):

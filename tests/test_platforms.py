@@ -7,6 +7,7 @@ import importlib.util
 import os
 import subprocess
 import sys
+import types
 from pathlib import Path
 
 import numba
@@ -73,6 +74,56 @@ def test_the_compiled_rhs_is_eq4_in_numpy(name: str, harmonics: tuple[int, int])
         _call(unrolled, t, y, prm, dy_unrolled, work)
         np.testing.assert_allclose(dy, expected, rtol=1e-13, atol=1e-13)
         np.testing.assert_array_equal(dy_unrolled, dy)
+
+
+@pytest.mark.parametrize("name", ["car", "unicycle"])
+@pytest.mark.parametrize("harmonics", [(0, 0), (1, 1), (0, 3), (platforms.MAX_UNROLLED // 2, 0)])
+def test_the_states_only_rhs_is_the_rhs_without_the_sensitivity(
+    name: str, harmonics: tuple[int, int]
+) -> None:
+    """``rhs_states_for``: ``q' = G(q) P(t) λ`` of a state ``q`` alone, as the full right-hand side's
+    first ``n`` entries (unrolled, or the generic module's beyond ``MAX_UNROLLED``); NaN for
+    parameters of other harmonics."""
+    plat, basis = mi.make_platform(name), mi.FourierBasis(harmonics)
+    n, s = plat.n, basis.size
+    rng = np.random.default_rng(5)
+    lam = rng.normal(size=s)
+    prm = _rhs_parameters(plat, basis, lam)
+    work = np.empty(s + plat.m + n * plat.m + n * n)
+    states, full = plat.rhs_states_for(harmonics), plat.kernels_for(harmonics)[0]
+    long = s > platforms.MAX_UNROLLED
+    assert (states is plat._generated.rhs_states) == long
+    for _ in range(10):
+        t, y = rng.uniform(0, 1), rng.normal(size=n + n * s)
+        dy, dq = np.empty_like(y), np.full(n + 1, 7.0)
+        _call(full.address, t, y, prm, dy, work)
+        _call(states.address, t, y[:n].copy(), prm, dq, work)
+        np.testing.assert_allclose(dq[:n], dy[:n], rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(dq[:n], plat.G(y[:n]) @ basis.matrix(t) @ lam, rtol=1e-13, atol=1e-13)
+        assert dq[n] == 7.0  # nothing written past q'
+    if not long:
+        other = (harmonics[0] + 1, harmonics[1])
+        dq = np.zeros(n)
+        _call(plat.rhs_states_for(other).address, 0.2, np.ones(n), prm, dq, work)
+        assert np.isnan(dq).all()
+
+
+def test_the_kernel_cache_key_covers_the_generator(tmp_path: Path, monkeypatch) -> None:
+    """A changed generator (``mobile_ik._codegen``'s text) gives another cache key, so a module
+    written by an older generator (intact, but without what the new one prints) is never loaded."""
+    car = type(mi.make_platform("car"))
+    key = platforms._class_fingerprint(car)
+    assert key is not None and platforms._class_fingerprint(car) == key
+    edited = tmp_path / "_codegen.py"
+    edited.write_text(Path(platforms._codegen.__file__).read_text() + "\n# one more line\n")
+    monkeypatch.setattr(platforms, "_codegen", types.SimpleNamespace(__file__=str(edited)))
+    platforms._generator_key.cache_clear()
+    try:
+        assert platforms._class_fingerprint(car) not in (None, key)
+    finally:
+        monkeypatch.undo()
+        platforms._generator_key.cache_clear()
+    assert platforms._class_fingerprint(car) == key
 
 
 def test_an_unrolled_rhs_refuses_other_harmonics_and_long_bases_stay_generic() -> None:
