@@ -243,13 +243,14 @@ class Run:
                 raise
             return None
 
-    def charge(self, steps: int) -> None:
-        """Count an integration of ``steps`` steps against :data:`WORK_BOUND`.
+    def charge(self, steps: int, states: int | None = None) -> None:
+        """Count an integration of ``steps`` steps (of ``states`` states, by default an
+        evaluation's) against :data:`WORK_BOUND`.
 
         Raises:
             StopError: ``work_bound``, the bound is spent.
         """
-        self.work += steps * self._states
+        self.work += steps * (self._states if states is None else states)
         if self.work > WORK_BOUND:
             raise StopError(
                 Status.WORK_BOUND,

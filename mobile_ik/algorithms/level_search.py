@@ -15,8 +15,10 @@ The search tries a deterministic, well-spread set of starts on the level (docs/d
    (:func:`design_ranges`).  A map's held joints keep their values.  Each start is put on the
    level (``λ = on_manifold(c, x)``); starts outside the map's domain or with a control
    coefficient above :data:`LARGEST_CONTROL` (a coupled joint near its pole) are skipped.
-   After the first starts, the candidates come in blocks of ``SCREENED × BLOCK``: each is
-   evaluated once and the ``BLOCK`` of least task error are descended from, in that order.
+   After the first starts, the candidates come in blocks of ``SCREENED × BLOCK``: the task
+   error of each is evaluated once, without its Jacobian (:meth:`Kinematics.residual`: ``q``
+   integrated alone, at :data:`SCREEN_TOLERANCE`), and the ``BLOCK`` of least task error are
+   descended from, in that order.
 2. **Newton on the level.**  For a map with the
    :class:`~mobile_ik.maps.InvariantManifold` capability the level is parametrised by the
    free joints, so the search solves the ``r`` equations ``e(λ(x), x) = 0`` in the ``r`` free
@@ -57,7 +59,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import lstsq
 
-from ..kinematics import Evaluation, IntegrationError, Kinematics
+from ..kinematics import Evaluation, IntegrationError, Kinematics, Residual
 from ..linalg import SingularError, solve_checked
 from ..maps import Domain, InvariantManifold, Projection
 from ..problem import Problem
@@ -89,15 +91,19 @@ _INITIAL_RADIUS = 1.0
 SAME_ROOT = 1e-6
 #: Evaluations of ``K`` the search may spend, per allowed iteration.
 EVALUATIONS_PER_ITERATION = 4
-#: Candidates screened (evaluated once) per start tried, and the starts taken from each block
-#: of screened candidates (the best of ``SCREENED × BLOCK`` by their task error).
-SCREENED, BLOCK = 4, 8
+#: Candidates screened (their task error evaluated once, without ``J``) per start tried, and the
+#: starts taken from each block of screened candidates (the best of ``SCREENED × BLOCK`` by
+#: their task error; docs/design.md §1.10 has what was measured).
+SCREENED, BLOCK = 8, 4
 #: After a solution is found, at most this many of the starts nearer to ``z0`` are tried.
 NEARER_STARTS = 4
 #: The integrator's tolerance (rtol = atol) while searching, and the task error (metres or
 #: the pose error) to which Newton descends at it; the solution is then polished at the
 #: solve's own accuracy.
 SEARCH_TOLERANCE, SEARCH_ERROR = 1e-8, 1e-7
+#: The integrator's tolerance (rtol = atol) of the screening of candidates: their task error
+#: only ranks them, and a chosen one is evaluated again at :data:`SEARCH_TOLERANCE`.
+SCREEN_TOLERANCE = 1e-6
 #: Newton steps at the solve's accuracy from the search's root.
 POLISH_ITERATIONS = 6
 
@@ -156,6 +162,12 @@ class _Level:
         tolerance = max(SEARCH_TOLERANCE, run.kin.rtol), max(SEARCH_TOLERANCE, run.kin.atol)
         self.kin = problem.kinematics(rtol=tolerance[0], atol=tolerance[1])
         self.kin.max_steps = run.kin.max_steps
+        #: the screening's kinematics, at :data:`SCREEN_TOLERANCE` unless the search's is tighter
+        screening = max(SCREEN_TOLERANCE, tolerance[0]), max(SCREEN_TOLERANCE, tolerance[1])
+        self.screening = self.kin
+        if screening != tolerance:
+            self.screening = problem.kinematics(rtol=screening[0], atol=screening[1])
+            self.screening.max_steps = run.kin.max_steps
         self.evaluations = 0
         self.budget = 0
         self.run = run
@@ -190,9 +202,7 @@ class _Level:
         Raises:
             StopError: the search's evaluations are spent.
         """
-        self.evaluations += 1
-        if self.evaluations > self.budget:
-            raise StopError(Status.MAX_ITERATIONS, f"the search spent its {self.budget} evaluations")
+        self._count()
         kin = kin or self.kin
         try:
             evaluation = kin.evaluate(z)
@@ -200,10 +210,36 @@ class _Level:
             self.run.charge(kin.max_steps)
             return None
         self.run.charge(evaluation.steps)
-        error = float(evaluation.e @ evaluation.e)
-        if self.closest is None or error < self.closest[1]:
-            self.closest = (evaluation.z, error)
+        self._closer(evaluation.z, evaluation.e)
         return evaluation
+
+    def screen(self, z: FloatArray) -> Residual | None:
+        """The task error alone at ``z`` (:meth:`Kinematics.residual`: ``q`` integrated without
+        its sensitivity), counted as an evaluation; None where the platform cannot be integrated.
+
+        Raises:
+            StopError: the search's evaluations are spent.
+        """
+        self._count()
+        states = self.problem.platform.n
+        try:
+            residual = self.screening.residual(z)
+        except IntegrationError:
+            self.run.charge(self.screening.max_steps, states)
+            return None
+        self.run.charge(residual.steps, states)
+        self._closer(residual.z, residual.e)
+        return residual
+
+    def _count(self) -> None:
+        self.evaluations += 1
+        if self.evaluations > self.budget:
+            raise StopError(Status.MAX_ITERATIONS, f"the search spent its {self.budget} evaluations")
+
+    def _closer(self, z: FloatArray, e: FloatArray) -> None:
+        error = float(e @ e)
+        if self.closest is None or error < self.closest[1]:
+            self.closest = (z, error)
 
 
 def search(run: Run, settings: SolverSettings, extra: Sequence[FloatArray] = ()) -> str:
@@ -248,19 +284,22 @@ def search(run: Run, settings: SolverSettings, extra: Sequence[FloatArray] = ())
         while (refine or not solutions) and tried < budget:
             block = min(BLOCK, budget - tried)
             drawn = itertools.islice(candidates, SCREENED * block)
-            screened = [ev for ev in map(level.evaluate, drawn) if ev is not None]
+            screened = [res for res in map(level.screen, drawn) if res is not None]
             if not screened:
                 break
-            screened.sort(key=lambda ev: float(ev.e @ ev.e))
-            for start in screened[:block]:
+            screened.sort(key=lambda res: float(res.e @ res.e))
+            for candidate in screened[:block]:
                 if solutions:
-                    if distance(problem, start.z, z0) >= solutions[0][0]:
+                    if distance(problem, candidate.z, z0) >= solutions[0][0]:
                         continue  # it would hardly give a nearer solution (module docstring)
                     if nearer >= NEARER_STARTS:
                         ended = f"{NEARER_STARTS} starts nearer to z0 than the nearest solution were tried"
                         break
                     nearer += 1
                 tried += 1
+                start = level.evaluate(candidate.z)  # with J, for Newton's first step
+                if start is None:
+                    continue
                 path = _descend(run, settings, level, start)
                 if path is None or any(_same_root(problem, path[-1].z, o[2][-1].z) for o in solutions):
                     continue
