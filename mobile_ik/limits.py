@@ -15,7 +15,9 @@ bounds on its state (:meth:`mobile_ik.Platform.state_bounds`, e.g. the car's ste
 angle); they are checked along the trajectory ``q(t)`` at every step of the solver's
 compiled integration of the returned iterate (its extremes are recorded as it steps) and
 re-checked at 1,001 times of the independent integration by :func:`mobile_ik.verify`, in every
-mode but ``"ignore"``, and reported the same way.
+mode but ``"ignore"``, and reported the same way.  Under ``"enforce"`` the avoiding algorithms
+(``auto``, ``pseudoinverse``, ``level-search``) also keep them over the whole motion, by the
+penalty integral of docs/design.md §1.11.
 """
 
 from __future__ import annotations

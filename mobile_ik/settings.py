@@ -78,8 +78,9 @@ class Status(StrEnum):
     STALLED = "stalled"
     #: the solve spent its bound on the integrator's work (:data:`mobile_ik.algorithms.WORK_BOUND`)
     WORK_BOUND = "work_bound"
-    #: the task was reached under ``limits = "enforce"``, but a platform state leaves its bound
-    #: along the motion (the state bounds are checked, not enforced): not converged
+    #: under ``limits = "enforce"`` a platform state leaves its bound along the motion: the task
+    #: was reached by an algorithm that only checks the bounds, or an avoiding one (``auto``,
+    #: ``pseudoinverse``, ``level-search``) could not keep the motion within them: not converged
     STATE_BOUND = "state_bound"
     #: the target was not reached with the platform's footprint clear of the obstacles at
     #: every instant of the motion (the message names the obstacle): not converged
