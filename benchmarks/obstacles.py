@@ -64,6 +64,9 @@ from scipy.optimize import least_squares
 import mobile_ik as mi
 from mobile_ik.obstacles import centres, clearance, signed_distances
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import robustness as rb  # the joints and coefficients are drawn as there
+
 ROOT = Path(__file__).resolve().parent.parent
 RTR = ROOT / "urdf" / "rtr.urdf"
 PLATFORMS = ("car", "unicycle")
@@ -87,11 +90,9 @@ MAX_DRAWS = 200
 
 #: The start and hidden-configuration distributions (see the module docstring).
 POSITION_RANGE = 10.0  # m, start x and y
-JOINT_RANGE = (0.3, 2.0)  # rad or m, |x_j| of x0 and x*
 START_SPEED = (1.0, 3.0)  # m/s, |constant term of v| in λ0
 TARGET_SPEED = (4.0, 12.0)  # m/s, |constant term of v| in λ*
 TARGET_V_HARMONIC = 2.0  # m/s, bound on v's harmonic terms in λ*
-COEFFICIENT_RANGE = 1.0  # every other coefficient of λ0 and λ*
 DISTANCE = (6.0, 9.0)  # m, from the start's (x, y) to the target's
 
 #: The obstacles (see the module docstring).
@@ -139,22 +140,6 @@ class Case:
 
 
 # -- the problems -------------------------------------------------------------------------
-
-
-def _joints(rng: np.random.Generator, p: int) -> FloatArray:
-    """``p`` joint values with |x_j| in :data:`JOINT_RANGE` and a random sign."""
-    return rng.choice([-1.0, 1.0], size=p) * rng.uniform(*JOINT_RANGE, size=p)
-
-
-def _coefficients(
-    rng: np.random.Generator, basis: mi.FourierBasis, speed: float, harmonic: float
-) -> FloatArray:
-    """λ uniform in ±:data:`COEFFICIENT_RANGE`; v's constant term ``speed``, its harmonics ±``harmonic``."""
-    lam = rng.uniform(-COEFFICIENT_RANGE, COEFFICIENT_RANGE, size=basis.size)
-    v_size = 1 + 2 * basis.harmonics[0]  # control 0 is v on both platforms
-    lam[1:v_size] = rng.uniform(-harmonic, harmonic, size=v_size - 1)
-    lam[0] = speed
-    return lam
 
 
 def _signed(rng: np.random.Generator, bounds: tuple[float, float]) -> float:
@@ -209,16 +194,16 @@ def _draw(rng: np.random.Generator, arm: mi.Arm, harmonics: int) -> tuple[dict[s
         "platform_options": options,
         "q0": q0,
         "urdf": arm,
-        "x0": _joints(rng, arm.p),
+        "x0": rb._joints(rng, arm.p),
         "harmonics": basis.harmonics,
-        "lambda0": _coefficients(rng, basis, _signed(rng, START_SPEED), COEFFICIENT_RANGE),
+        "lambda0": rb._coefficients(rng, basis, _signed(rng, START_SPEED), rb.COEFFICIENT_RANGE),
     }
     draft = mi.Problem.create(**arguments, target=np.zeros(3))
     kin = draft.kinematics()
     kin.evaluate(draft.z0)  # a start the solver could not integrate is redrawn
     for _ in range(MAX_DRAWS):
-        lam = _coefficients(rng, basis, _signed(rng, TARGET_SPEED), TARGET_V_HARMONIC)
-        z_star = np.concatenate([lam, _joints(rng, arm.p)])
+        lam = rb._coefficients(rng, basis, _signed(rng, TARGET_SPEED), TARGET_V_HARMONIC)
+        z_star = np.concatenate([lam, rb._joints(rng, arm.p)])
         target = kin.evaluate(z_star).y
         if DISTANCE[0] <= np.hypot(*(target[:2] - q0[:2])) <= DISTANCE[1]:
             return {**arguments, "target": target}, z_star
