@@ -47,7 +47,6 @@ import math
 import os
 import platform as host
 import re
-import statistics
 import subprocess
 import sys
 import time
@@ -521,27 +520,13 @@ def reference(case: Case, starts: int, seed: int) -> Reference:
 # -- the report ---------------------------------------------------------------------------
 
 
-def _median(values: Sequence[float]) -> float:
-    finite = [v for v in values if math.isfinite(v)]
-    return statistics.median(finite) if finite else math.nan
-
-
-def _p90(values: Sequence[float]) -> float:
-    finite = [v for v in values if math.isfinite(v)]
-    return float(np.percentile(finite, 90)) if finite else math.nan
-
-
-def _number(value: float, digits: int = 3) -> str:
-    return "–" if not math.isfinite(value) else f"{value:.{digits}g}"
-
-
 def row(family: str, outcomes: Sequence[Outcome], references: dict[int, Reference]) -> dict[str, Any]:
     """The figures of one family (times in ms); ``references``: by the outcome's index in
     ``outcomes``, the reference of each problem ``auto`` did not solve clear."""
     ms = [o.seconds * 1e3 for o in outcomes]
     free_ms = [o.free_seconds * 1e3 for o in outcomes]
     others = Counter(o.status for o in outcomes if not (o.clear or o.blocked))
-    median, free_median = _median(ms), _median(free_ms)
+    median, free_median = rb._median(ms), rb._median(free_ms)
     return {
         "family": family,
         "problems": len(outcomes),
@@ -553,7 +538,7 @@ def row(family: str, outcomes: Sequence[Outcome], references: dict[int, Referenc
         "refuted": sum(o.refuted for o in outcomes),
         "crossings": sum(o.crossing for o in outcomes),
         "median_ms": median,
-        "p90_ms": _p90(ms),
+        "p90_ms": rb._p90(ms),
         "max_ms": max((m for m in ms if math.isfinite(m)), default=math.nan),
         "free_converged": sum(o.free_status == mi.Status.CONVERGED for o in outcomes),
         "free_repeatable": sum(o.free_status == mi.Status.CONVERGED and o.free_repeatable for o in outcomes),
@@ -580,9 +565,9 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
         lines.append(
             f"| {r['family']} | {n} | {r['clear']}/{n} ({100 * r['clear'] / n:.0f} %) "
             f"| {r['blocked']} ({r['blocked_named']}) | {others} | {r['repeatable']} | {r['refuted']} "
-            f"| {_number(r['median_ms'])} | {_number(r['p90_ms'])} | {_number(r['max_ms'])} "
+            f"| {rb._number(r['median_ms'])} | {rb._number(r['p90_ms'])} | {rb._number(r['max_ms'])} "
             f"| {r['free_converged']} ({r['free_repeatable']}) "
-            f"| {_number(r['free_median_ms'])} | {_number(r['ratio'], 2)}× "
+            f"| {rb._number(r['free_median_ms'])} | {rb._number(r['ratio'], 2)}× "
             f"| {r['free_crossings']}/{r['free_converged']} | {r['reference_found']}/{r['not_clear']} |"
         )
     return "\n".join(lines)
@@ -604,7 +589,7 @@ def details(outcomes: Sequence[Outcome], references: dict[int, Reference]) -> st
         else:
             verdict = (
                 f"reference: no clear solution found in {ref.starts} starts of an independent least squares "
-                f"(best: error {_number(ref.error)} m, clearance {_number(ref.clearance)} m)"
+                f"(best: error {rb._number(ref.error)} m, clearance {rb._number(ref.clearance)} m)"
             )
         lines.append(f"- problem {i} ({o.label}): {o.status} — {o.message} — {verdict}")
     return "\n".join(lines)
@@ -625,8 +610,8 @@ def summary(rows: Sequence[dict[str, Any]], starts: int) -> str:
     ]
     for r in rows:
         lines.append(
-            f"- {r['family']}: median {_number(r['median_ms'])} ms with obstacles, "
-            f"{_number(r['free_median_ms'])} ms without ({_number(r['ratio'], 2)}×; target ≤ 10×); "
+            f"- {r['family']}: median {rb._number(r['median_ms'])} ms with obstacles, "
+            f"{rb._number(r['free_median_ms'])} ms without ({rb._number(r['ratio'], 2)}×; target ≤ 10×); "
             f"{r['free_crossings']} of the {r['free_converged']} obstacle-free answers cross an obstacle."
         )
         if starts:
@@ -663,17 +648,6 @@ def revision() -> str:
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return done.stdout.strip() or "unknown"
-
-
-def _json_safe(value: Any) -> Any:
-    """NaN and infinities as null (strict JSON)."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_json_safe(v) for v in value]
-    return value
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -748,7 +722,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 for i, o in enumerate(outcomes)
             ],
         }
-        args.json.write_text(json.dumps(_json_safe(data), indent=1) + "\n")
+        args.json.write_text(json.dumps(rb._json_safe(data), indent=1) + "\n")
     return 0
 
 

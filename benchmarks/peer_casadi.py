@@ -58,7 +58,6 @@ import importlib.util
 import json
 import math
 import platform as host
-import statistics
 import sys
 import time
 from collections import Counter
@@ -387,16 +386,6 @@ def _finite(values: Sequence[float]) -> list[float]:
     return [v for v in values if math.isfinite(v)]
 
 
-def _median(values: Sequence[float]) -> float:
-    finite = _finite(values)
-    return statistics.median(finite) if finite else math.nan
-
-
-def _p90(values: Sequence[float]) -> float:
-    finite = _finite(values)
-    return float(np.percentile(finite, 90)) if finite else math.nan
-
-
 def row(method: str, outcomes: Sequence[Outcome]) -> dict[str, Any]:
     """The figures of one method (times in ms, over all solves)."""
     ms = [o.seconds * 1e3 for o in outcomes]
@@ -407,17 +396,13 @@ def row(method: str, outcomes: Sequence[Outcome]) -> dict[str, Any]:
         "problems": len(outcomes),
         "successes": successes,
         "success_rate": successes / len(outcomes) if outcomes else math.nan,
-        "median_ms": _median(ms),
-        "p90_ms": _p90(ms),
+        "median_ms": rb._median(ms),
+        "p90_ms": rb._p90(ms),
         "max_ms": max(_finite(ms), default=math.nan),
-        "median_iterations": _median([float(o.iterations) for o in outcomes]),
-        "median_build_ms": _median([o.build_seconds * 1e3 for o in outcomes]),
+        "median_iterations": rb._median([float(o.iterations) for o in outcomes]),
+        "median_build_ms": rb._median([o.build_seconds * 1e3 for o in outcomes]),
         "failures": dict(failures.most_common()),
     }
-
-
-def _number(value: float, digits: int = 3) -> str:
-    return "–" if not math.isfinite(value) else f"{value:.{digits}g}"
 
 
 def table(rows: Sequence[dict[str, Any]]) -> str:
@@ -432,20 +417,10 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
         failures = ", ".join(f"{k} {v}" for k, v in r["failures"].items()) or "–"
         lines.append(
             f"| {r['method']} | {r['successes']}/{r['problems']} ({100 * r['success_rate']:.0f} %) "
-            f"| {_number(r['median_ms'])} | {_number(r['p90_ms'])} | {_number(r['max_ms'])} "
-            f"| {_number(r['median_ms'] / base)}× | {_number(r['median_iterations'])} | {failures} |"
+            f"| {rb._number(r['median_ms'])} | {rb._number(r['p90_ms'])} | {rb._number(r['max_ms'])} "
+            f"| {rb._number(r['median_ms'] / base)}× | {rb._number(r['median_iterations'])} | {failures} |"
         )
     return "\n".join(lines)
-
-
-def _json_safe(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_json_safe(v) for v in value]
-    return value
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -499,7 +474,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{len(cases)} problems of benchmarks/robustness.py (seed {args.seed}), solved side by side in one "
         f"process; success: the solver's and a verified error ≤ {SUCCESS_ERROR:g} (DOP853 re-check); "
         f"times: result.seconds and the IPOPT call; IPOPT graph + solver build: median "
-        f"{_number(rows[1]['median_build_ms'])} ms (not in its times); "
+        f"{rb._number(rows[1]['median_build_ms'])} ms (not in its times); "
         f"least of {args.repeat} runs; Python {host.python_version()}, CasADi {ca.__version__}, "
         f"mobile_ik {mi.__version__}; wall {wall:.0f} s"
     )
@@ -522,7 +497,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 for method, outcomes in results.items()
             },
         }
-        args.json.write_text(json.dumps(_json_safe(document), indent=1) + "\n")
+        args.json.write_text(json.dumps(rb._json_safe(document), indent=1) + "\n")
     return 0
 
 
