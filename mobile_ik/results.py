@@ -218,9 +218,22 @@ def verified_errors(
 ) -> tuple[float, float, float | None, tuple[Violation, ...]]:
     """The task error, position error, orientation error and the limit violations,
     re-integrated independently (SciPy DOP853) and the tool placed by Pinocchio."""
+    return _recheck(result, tolerance=tolerance)[:4]
+
+
+def _recheck(
+    result: Result, *, tolerance: float
+) -> tuple[float, float, float | None, tuple[Violation, ...], Clearance | None]:
+    """:func:`verified_errors` and, where the problem has obstacles, the clearance of the motion
+    at :data:`VERIFY_CLEARANCE_SAMPLES` instants, from one independent integration sampled at
+    both grids' times (the integrator's steps do not depend on the samples)."""
     problem = result.problem
-    times = np.linspace(0.0, problem.basis.horizon, VERIFY_STATE_SAMPLES)
-    _, qs = simulate_states(problem, result.z, times, tolerance=tolerance)
+    horizon = problem.basis.horizon
+    times = np.linspace(0.0, horizon, VERIFY_STATE_SAMPLES)
+    dense = np.linspace(0.0, horizon, VERIFY_CLEARANCE_SAMPLES) if problem.obstacles else times
+    grid = np.union1d(times, dense)
+    _, states = simulate_states(problem, result.z, grid, tolerance=tolerance)
+    qs = states[np.searchsorted(grid, times)]
     rotations, positions = problem.manipulator.tool_poses(qs[-1:], result.x)
     task = problem.task
     error = float(np.linalg.norm(task.residual(rotations[0], positions[0])))
@@ -229,7 +242,11 @@ def verified_errors(
         found = violations(
             problem.arm, problem.platform, result.x, sampled_extremes(times, qs), problem.state_bounds()
         )
-    return error, task.position_error(positions[0]), task.orientation_error(rotations[0]), found
+    gap = None
+    if problem.obstacles:
+        centred = centres(problem.platform, states[np.searchsorted(grid, dense)])
+        gap = clearance(problem.obstacles, problem.footprint, dense, centred)
+    return error, task.position_error(positions[0]), task.orientation_error(rotations[0]), found, gap
 
 
 def outside_bounds(
@@ -301,17 +318,14 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
         return replace(
             result, verified_error=nan, verified_position_error=nan, verified_orientation_error=orientation
         )
-    found = result.limits
+    found, checked = result.limits, None
     try:  # a blow-up is a NaN error, not floating-point warnings (a result file's λ of 1e308)
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            error, position, orientation, found = verified_errors(result, tolerance=tolerance)
+            error, position, orientation, found, checked = _recheck(result, tolerance=tolerance)
     except IntegrationError:
         error = position = nan
     status, message = outside_bounds(result.status, result.message, result.limits_mode, found)
-    checked = None
-    if result.problem.obstacles and math.isfinite(error):
-        checked = verified_clearance(result, tolerance=tolerance)
-        status, message = obstructed(status, message, checked, result.problem, avoided=False)
+    status, message = obstructed(status, message, checked, result.problem, avoided=False)
     return replace(
         result,
         status=status,
@@ -322,19 +336,6 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
         limits=found,
         verified_clearance=checked,
     )
-
-
-def verified_clearance(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Clearance:
-    """The clearance of a result's motion from its problem's obstacles, re-integrated
-    independently (SciPy DOP853) and sampled at :data:`VERIFY_CLEARANCE_SAMPLES` instants.
-
-    Raises:
-        IntegrationError: the motion cannot be integrated.
-    """
-    problem = result.problem
-    times = np.linspace(0.0, problem.basis.horizon, VERIFY_CLEARANCE_SAMPLES)
-    _, qs = simulate_states(problem, result.z, times, tolerance=tolerance)
-    return clearance(problem.obstacles, problem.footprint, times, centres(problem.platform, qs))
 
 
 def verification_agrees(result: Result, claimed: Status | None = None) -> bool:
