@@ -25,7 +25,7 @@ from .errors import ProblemError, UnknownNameError, rekeying
 from .kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Kinematics, MobileManipulator
 from .limits import MODES
 from .maps import AugmentingMap, Layout, check_shape, make_map, map_spec
-from .obstacles import MARGIN, Obstacle, default_radius, footprint_radius, packed
+from .obstacles import MARGIN, Obstacle, centres, clearance, default_radius, footprint_radius, packed
 from .obstacles import obstacles as checked_obstacles
 from .platforms import Platform, make_platform
 from .tasks import Task, target_rotation
@@ -194,15 +194,12 @@ class Problem:
         """Refuse a start whose footprint is inside an obstacle (naming it and ``q0``)."""
         if not self.obstacles:
             return
-        from .obstacles import signed_distances
-
-        x, y, _ = self.platform.mount_pose(self.q0)
-        distances = signed_distances(self.obstacles, np.array([[x, y]]))[0] - self.footprint
-        k = int(np.argmin(distances))
-        if distances[k] < 0.0:
+        start = clearance(self.obstacles, self.footprint, np.zeros(1), centres(self.platform, self.q0[None]))
+        if not start.clear:
+            k = start.obstacle
             raise ProblemError(
                 f"the start's footprint (radius {self.footprint:g}) is inside obstacle {k} "
-                f"({self.obstacles[k]}) by {-distances[k]:.3g} m",
+                f"({self.obstacles[k]}) by {-start.distance:.3g} m",
                 key="q0",
                 value=self.q0.tolist(),
             )
