@@ -66,7 +66,6 @@ def test_every_solution_the_search_returns_lies_on_the_level_and_verifies(cases)
 def test_auto_returns_the_search_solution_where_newton_from_z0_stalls(cases) -> None:
     searched = unsearched = 0
     for case in cases:
-        newton = mi.solve(case.problem, algorithm="newton")
         result = mi.solve(case.problem)
         if result.status is mi.Status.STATE_BOUND:  # reached, but the car steers beyond its bound
             assert [v.name for v in result.limits if v.kind == "state"] == ["phi"]
@@ -78,7 +77,10 @@ def test_auto_returns_the_search_solution_where_newton_from_z0_stalls(cases) -> 
             assert result.search.distance == pytest.approx(metric(case.problem, result.z), rel=1e-12)
             unsearched += 1
             continue
-        assert not newton.converged or newton.limits  # Newton from z0 stalls, or leaves a bound
+        # the search ran where auto's Newton from z0 gave up (it is impatient: a patient Newton may
+        # still creep to a root) and the least-drift search, to its pause, was not repeatable
+        assert any(event.endswith("; pseudo-inverse from there") for event in result.events)
+        assert any("a search of the start's level, first from the least-drift" in e for e in result.events)
         if result.search.solutions:
             searched += 1
             assert result.repeatable and drift(case.problem, result.z) <= 1e-9
@@ -87,7 +89,7 @@ def test_auto_returns_the_search_solution_where_newton_from_z0_stalls(cases) -> 
         else:
             assert not result.repeatable or result.final_drift <= 1e-9
             assert "no solution on the start's level found" in result.message
-    assert searched >= 1 and unsearched >= 3
+    assert searched >= 3 and unsearched >= 1  # both kinds of answer occur
 
 
 def test_the_nearest_of_the_solutions_found_is_returned(monkeypatch) -> None:

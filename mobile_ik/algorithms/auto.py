@@ -24,7 +24,11 @@
 3. Where that is not repeatable, the search of the start's level (:mod:`.level_search`),
    first from the least-drift point put on the level: the nearest solution it finds is the
    answer; where it finds none, the least-drift point is, and the message says so ("no
-   solution on the start's level found in N starts").  Where the pseudo-inverse reached no
+   solution on the start's level found in N starts").  The least-drift search pauses for the
+   level search after :data:`LEAST_DRIFT_LEAD` iterations where it has not ended by then (the
+   level search starts from its iterate there), and resumes where it paused only where the
+   level search finds no solution: the answer is then the same, bit for bit, as without the
+   pause, and a solution on the level costs no more least-drift iterations.  Where the pseudo-inverse reached no
    target at all, the search runs from ``z0``'s level alone, and failing it the pseudo-inverse
    once more from the search's closest point.
 
@@ -70,6 +74,10 @@ RESTARTS = 8
 RESTART_ITERATIONS = 60
 #: Iterations of the least-drift search.
 LEAST_DRIFT_ITERATIONS = 60
+#: Iterations of the least-drift search before the search of the start's level, where it has
+#: not ended by then: the level search starts from its iterate there, and where it finds no
+#: solution the least-drift search resumes where it paused (docs/design.md §1.7).
+LEAST_DRIFT_LEAD = 6
 #: The least-drift search ends when the merit decreases by less than this share in a step
 #: this many times in a row, or when ``½‖h‖²`` does by less than ``_SETTLED`` this many
 #: times in a row while the task error is below ``_POLISHABLE`` (metres; the polish's
@@ -117,21 +125,28 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
             status, message = _reach_otherwise(run, settings, status, message)
         if status is not Status.CONVERGED:
             return status, f"the target was not reached: pseudo-inverse {status.value} ({message})"
-        drift = _least_drift_along(run, settings)
-        return Status.CONVERGED, _least_drift_message(drift, run.search.reason)
-    drift = _least_drift_along(run, settings)
-    if drift <= REPEATABLE_DRIFT:
+        along = _LeastDrift(run)
+        along.advance(run, settings, LEAST_DRIFT_ITERATIONS)
+        return Status.CONVERGED, _least_drift_message(along.finish(run, settings), run.search.reason)
+    along = _LeastDrift(run)
+    paused = not along.advance(run, settings, LEAST_DRIFT_LEAD)
+    drift = None if paused else along.finish(run, settings)
+    if drift is not None and drift <= REPEATABLE_DRIFT:
         _unsearched(run, settings, "the least-drift search along the target ended on the start's level")
         return Status.CONVERGED, _least_drift_message(drift, "")
     answer = run.evaluation
     assert answer is not None
-    run.restart("not repeatable; a search of the start's level, first from the least-drift point")
+    point = f"the least-drift search's iterate {LEAST_DRIFT_LEAD}" if paused else "the least-drift point"
+    run.restart(f"not repeatable; a search of the start's level, first from {point}")
     found = search(run, settings, extra=[answer.z[run.problem.basis.size :]])
     if found:
         return Status.CONVERGED, f"converged {found} (repeatable)"
     assert run.search is not None
-    run.restart(f"{run.search.reason}; back to the least-drift point")
+    run.restart(f"{run.search.reason}; back to {point}")
     run.accept(answer)
+    if drift is None:
+        along.advance(run, settings, LEAST_DRIFT_ITERATIONS)
+        drift = along.finish(run, settings)
     return Status.CONVERGED, _least_drift_message(drift, run.search.reason)
 
 
@@ -199,31 +214,6 @@ def _ended(run: Run, status: Status, message: str) -> _Ended:
     assert ev is not None
     e = run.task(ev)[0]
     return _Ended(float(e @ e), status, message, ev)
-
-
-def _least_drift_along(run: Run, settings: SolverSettings) -> float:
-    """From the pseudo-inverse's solution (the run's iterate), the least-drift search along the
-    target and the polish; back to that solution where they found no less drift, or left a
-    state bound it keeps.  Returns the final drift."""
-    reached, reached_drift = run.evaluation, run.drift[-1]
-    assert reached is not None
-    run.restart("towards the least drift along the target")
-    _phase(run, settings, _least_drift)
-    status = Status.STALLED
-    # polishing cannot lower the drift: where the search found no less, it is not tried
-    if run.drift[-1] < reached_drift:
-        status, _ = _phase(run, settings, _polish)
-    assert run.evaluation is not None
-    leaves = run.outside(run.evaluation) and not run.outside(reached)
-    if status is not Status.CONVERGED or not run.drift[-1] < reached_drift or leaves:
-        why = (
-            "its motion stays clear of the obstacles and within the state bounds"
-            if leaves
-            else "no less drift was found"
-        )
-        run.restart(f"back to the pseudo-inverse's solution ({why})")
-        run.accept(reached)
-    return run.drift[-1]
 
 
 def _least_drift_message(drift: float, searched: str) -> str:
@@ -300,40 +290,82 @@ class _Accepted(NamedTuple):
     gain: float
 
 
-def _least_drift(run: Run, settings: SolverSettings) -> tuple[Status, str]:
-    """Constrained Gauss–Newton on ``min ½‖h‖² s.t. e = 0`` from the last iterate (docstring above).
+class _LeastDrift:
+    """The least-drift search along the target from the pseudo-inverse's solution (the run's
+    iterate when it is made): constrained Gauss–Newton on ``min ½‖h‖² s.t. e = 0`` (module
+    docstring), which may pause and resume (:meth:`advance`), then the polish (:meth:`finish`).
 
     μ starts at :data:`_INITIAL_DAMPING` times the largest diagonal entry of ``DHᵀDH``; it
     follows the gain ratio after an accepted step and grows by Nielsen's rule (×2, ×4, ×8, …
     in a row) after a rejected one.
     """
-    ev = run.evaluation
-    assert ev is not None
-    lin = _Linearisation(run, ev, run.h_residual(ev.z), run.task(ev)[0])
-    sigma, mu, grow = 1.0, _INITIAL_DAMPING * lin.scale, 2.0
-    flat = settled = rejected = 0
-    for _ in range(LEAST_DRIFT_ITERATIONS):
-        if run.drift[-1] <= REPEATABLE_DRIFT and lin.e_norm < settings.tolerance:
-            return Status.CONVERGED, "repeatable"
-        found = lin.step(mu)
-        if found is not None:
-            sigma = max(sigma, 2.0 * found[1])
-        step = None if found is None else _attempt(run, lin, found[0], found[2], sigma)
-        if step is None:
-            rejected += 1
-            mu, grow = mu * grow, 2.0 * grow
-            if rejected >= _REJECTIONS or mu > 1e12 * max(lin.scale, 1.0):
+
+    def __init__(self, run: Run) -> None:
+        ev = run.evaluation
+        assert ev is not None
+        self.reached, self.reached_drift = ev, run.drift[-1]
+        run.restart("towards the least drift along the target")
+        self.lin = _Linearisation(run, ev, run.h_residual(ev.z), run.task(ev)[0])
+        self.sigma, self.mu, self.grow = 1.0, _INITIAL_DAMPING * self.lin.scale, 2.0
+        self.flat = self.settled = self.rejected = 0
+        #: the iterations done (accepted and rejected steps), and whether the search has ended
+        self.done, self.ended = 0, False
+
+    def advance(self, run: Run, settings: SolverSettings, iterations: int) -> bool:
+        """Iterate up to ``iterations`` in all (at most :data:`LEAST_DRIFT_ITERATIONS`) from the
+        run's iterate, which must be where it paused; whether the search has ended."""
+        if not self.ended:
+            _phase(run, settings, partial(self._iterate, until=min(iterations, LEAST_DRIFT_ITERATIONS)))
+        return self.ended
+
+    def _iterate(self, run: Run, settings: SolverSettings, until: int) -> tuple[Status, str]:
+        self.ended = True  # unless it pauses (a budget that runs out ends it too)
+        lin = self.lin
+        while self.done < until:
+            self.done += 1
+            if run.drift[-1] <= REPEATABLE_DRIFT and lin.e_norm < settings.tolerance:
+                return Status.CONVERGED, "repeatable"
+            found = lin.step(self.mu)
+            if found is not None:
+                self.sigma = max(self.sigma, 2.0 * found[1])
+            step = None if found is None else _attempt(run, lin, found[0], found[2], self.sigma)
+            if step is None:
+                self.rejected += 1
+                self.mu, self.grow = self.mu * self.grow, 2.0 * self.grow
+                if self.rejected >= _REJECTIONS or self.mu > 1e12 * max(lin.scale, 1.0):
+                    break
+                continue
+            self.mu *= max(1.0 / 3.0, 1.0 - (2.0 * step.gain - 1.0) ** 3)
+            self.grow, self.rejected = 2.0, 0
+            self.flat = self.flat + 1 if step.merit_t > (1.0 - _FLAT) * step.merit else 0
+            self.settled = self.settled + 1 if step.hh > (1.0 - _SETTLED) * lin.hh else 0
+            run.accept(step.trial, step.h, None if run.constrained else step.e_norm)
+            if self.flat >= _FLAT_STEPS or (self.settled >= _SETTLED_STEPS and step.e_norm < _POLISHABLE):
                 break
-            continue
-        mu *= max(1.0 / 3.0, 1.0 - (2.0 * step.gain - 1.0) ** 3)
-        grow, rejected = 2.0, 0
-        flat = flat + 1 if step.merit_t > (1.0 - _FLAT) * step.merit else 0
-        settled = settled + 1 if step.hh > (1.0 - _SETTLED) * lin.hh else 0
-        run.accept(step.trial, step.h, None if run.constrained else step.e_norm)
-        if flat >= _FLAT_STEPS or (settled >= _SETTLED_STEPS and step.e_norm < _POLISHABLE):
-            break
-        lin = _Linearisation(run, step.trial, step.h, step.e, (step.hh, step.e_norm))
-    return Status.STALLED, "least drift"
+            lin = self.lin = _Linearisation(run, step.trial, step.h, step.e, (step.hh, step.e_norm))
+        else:
+            self.ended = self.done >= LEAST_DRIFT_ITERATIONS
+        return Status.STALLED, "least drift"
+
+    def finish(self, run: Run, settings: SolverSettings) -> float:
+        """The polish, once the search has ended; back to the pseudo-inverse's solution where they
+        found no less drift, or left a state bound it keeps.  Returns the final drift."""
+        assert self.ended
+        status = Status.STALLED
+        # polishing cannot lower the drift: where the search found no less, it is not tried
+        if run.drift[-1] < self.reached_drift:
+            status, _ = _phase(run, settings, _polish)
+        assert run.evaluation is not None
+        leaves = run.outside(run.evaluation) and not run.outside(self.reached)
+        if status is not Status.CONVERGED or not run.drift[-1] < self.reached_drift or leaves:
+            why = (
+                "its motion stays clear of the obstacles and within the state bounds"
+                if leaves
+                else "no less drift was found"
+            )
+            run.restart(f"back to the pseudo-inverse's solution ({why})")
+            run.accept(self.reached)
+        return run.drift[-1]
 
 
 def _attempt(run: Run, lin: _Linearisation, d: FloatArray, model: float, sigma: float) -> _Accepted | None:
