@@ -16,7 +16,7 @@ from ..maps import Domain, InvariantManifold, Projection, StructuredSolve
 from ..settings import Status
 from ._run import Run, StopError
 
-__all__ = ["LARGEST_CONTROL", "SCREEN_TOLERANCE", "SEARCH_TOLERANCE", "Level", "newton_step"]
+__all__ = ["LARGEST_CONTROL", "SCREEN_TOLERANCE", "SEARCH_TOLERANCE", "Level", "newton_step", "quiet"]
 
 FloatArray = NDArray[np.float64]
 
@@ -45,6 +45,7 @@ class Level:
         self._on_level = np.zeros(len(run.level))  # H's change in a step along the level
         joints = self.manifold.free_joints if self.manifold is not None else range(problem.arm.p)
         self.free = np.asarray(joints, dtype=np.intp)
+        self._free_at = self.s + self.free  # the free joints' entries of z
         self.box = None if run.box is None else (run.box[0][self.s :], run.box[1][self.s :])
         #: the search's kinematics: the solve's, at :data:`SEARCH_TOLERANCE` unless it is tighter
         tolerance = max(SEARCH_TOLERANCE, run.kin.rtol), max(SEARCH_TOLERANCE, run.kin.atol)
@@ -64,21 +65,21 @@ class Level:
 
     def point(self, x: FloatArray) -> FloatArray:
         """``z`` on the level at joints ``x``: ``λ = on_manifold(c, x)``; for a map without it, the
-        map's projection of ``(λ0, x)`` onto the level where it has one, else ``(λ0, x)``."""
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            return self._point(x)
+        map's projection of ``(λ0, x)`` onto the level where it has one, else ``(λ0, x)``.
 
-    def usable_points(self, joints: Sequence[FloatArray]) -> list[FloatArray]:
-        """:meth:`point` at each of ``joints``, the :meth:`usable` ones."""
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            points = [self._point(x) for x in joints]
-        return [z for z in points if self.usable(z)]
-
-    def _point(self, x: FloatArray) -> FloatArray:
+        Call it within :func:`quiet`: a coupled joint at its pole gives an infinite coefficient,
+        which :meth:`usable` refuses (one context per descent, not per point).
+        """
         if self.manifold is not None:
             return np.concatenate([self.manifold.on_manifold(self.level, x), x])
         z = np.concatenate([self.problem.lambda0, x])
         return z if self.projection is None else self.projection.project(z, self.level, z)
+
+    def usable_points(self, joints: Sequence[FloatArray]) -> list[FloatArray]:
+        """:meth:`point` at each of ``joints``, the :meth:`usable` ones."""
+        with quiet():
+            points = [self.point(x) for x in joints]
+        return [z for z in points if self.usable(z)]
 
     def newton_step(self, ev: Evaluation) -> FloatArray:
         """The reduced Newton step ``−E⁻¹ e`` over the free joints (eq. 16) at ``ev`` on the level:
@@ -87,7 +88,7 @@ class Level:
         the least-squares step where ``E`` is singular."""
         if self.structured is not None:
             try:
-                return self.structured.structured_solve(ev, self._on_level, -ev.e)[self.s + self.free]
+                return self.structured.structured_solve(ev, self._on_level, -ev.e)[self._free_at]
             except SingularError:
                 pass
         assert self.manifold is not None
@@ -163,3 +164,9 @@ def newton_step(E: FloatArray, e: FloatArray) -> FloatArray:
         return -solve_checked(E, e, "the matrix E of eq. (16)")
     except SingularError:
         return -lstsq(E, e, check_finite=False)[0]
+
+
+def quiet() -> np.errstate:
+    """The floating-point warnings a point put on the level may raise, silenced: a coupled joint
+    at its pole (``w = 0``) gives an infinite or undefined coefficient (:meth:`Level.point`)."""
+    return np.errstate(divide="ignore", invalid="ignore", over="ignore")

@@ -28,9 +28,9 @@
    level search after :data:`LEAST_DRIFT_LEAD` iterations where it has not ended by then (the
    level search starts from its iterate there), and resumes where it paused only where the
    level search finds no solution: the answer is then the same, bit for bit, as without the
-   pause, and a solution on the level costs no more least-drift iterations.  Where the pseudo-inverse reached no
-   target at all, the search runs from ``z0``'s level alone, and failing it the pseudo-inverse
-   once more from the search's closest point.
+   pause, and a solution on the level costs no more least-drift iterations.  Where the
+   pseudo-inverse reached no target at all, the search runs from ``z0``'s level alone, and
+   failing it the pseudo-inverse once more from the search's closest point.
 
 The result says how repeatable it is (``final_drift``, ``repeatable``: ≤ 1e-9) and how hard
 it looked (``search``: a :class:`~mobile_ik.results.Search` with no starts where Newton or the

@@ -73,7 +73,7 @@ from ._design import coupled_design, design, design_ranges
 from ._level import LARGEST_CONTROL as LARGEST_CONTROL  # the level's constants, documented above
 from ._level import SCREEN_TOLERANCE as SCREEN_TOLERANCE
 from ._level import SEARCH_TOLERANCE as SEARCH_TOLERANCE
-from ._level import Level, newton_step
+from ._level import Level, newton_step, quiet
 from ._run import Run, StopError, largest_magnitude
 from .newton import newton
 
@@ -193,7 +193,7 @@ def search(run: Run, settings: SolverSettings, extra: Sequence[FloatArray] = ())
         candidates = _candidates(level, SCREENED * budget)
         own = next(candidates, None)  # x0 on the level
         priors = [] if own is None else [own]
-        priors += [z for z in (level.point(np.array(x, dtype=float)) for x in extra) if level.usable(z)]
+        priors += level.usable_points([np.array(x, dtype=float) for x in extra])
         _from_priors(run, settings, level, tally, priors)
         _from_design(run, settings, level, tally, candidates, budget)
     except StopError as exc:
@@ -376,39 +376,40 @@ def _reduced_descent(
     radius, hesitant = _INITIAL_RADIUS, 0
     step: FloatArray | None = None
     goal *= goal
-    for _ in range(iterations):
-        if phi < goal:
-            return ev
-        if step is None:
-            step = level.newton_step(ev)
-        full = largest_magnitude(step)
-        d = step * (radius / full) if full > radius else step
-        x = ev.z[s:].copy()
-        x[free] += d
-        if level.box is not None:
-            x = np.minimum(np.maximum(x, level.box[0]), level.box[1])  # np.clip's numbers, quicker
-        z = level.point(x)
-        trial = level.evaluate(z, kin) if level.usable(z, ev.z) else None
-        phi_t = math.inf if trial is None else float(trial.e @ trial.e)
-        if trial is None or not phi_t < phi:
-            radius = 0.25 * min(full, radius)
-            if radius < 1e-9:
+    with quiet():  # a point at a pole: refused by usable
+        for _ in range(iterations):
+            if phi < goal:
+                return ev
+            if step is None:
+                step = level.newton_step(ev)
+            full = largest_magnitude(step)
+            d = step * (radius / full) if full > radius else step
+            x = ev.z[s:].copy()
+            x[free] += d
+            if level.box is not None:
+                x = np.minimum(np.maximum(x, level.box[0]), level.box[1])  # np.clip's numbers, quicker
+            z = level.point(x)
+            trial = level.evaluate(z, kin) if level.usable(z, ev.z) else None
+            phi_t = math.inf if trial is None else float(trial.e @ trial.e)
+            if trial is None or not phi_t < phi:
+                radius = 0.25 * min(full, radius)
+                if radius < 1e-9:
+                    return None
+                continue
+            # the gain ratio against the linear model, whose prediction for the full step is 0
+            shortened = min(1.0, radius / full) if full else 1.0
+            predicted = phi * (1.0 - (1.0 - shortened) ** 2)
+            gain = (phi - phi_t) / predicted if predicted > 0.0 else 0.0
+            if gain > 0.75 and full > radius:
+                radius *= 2.0
+            elif gain < 0.25:
+                radius = 0.25 * min(full, radius)
+            hesitant = hesitant + 1 if phi_t > (1.0 - HESITANT_SHARE) * phi else 0
+            ev, e, phi, step = trial, trial.e, phi_t, None
+            if path is not None:
+                path.append(ev)
+            if hesitant >= HESITANT_STEPS and not phi < goal:
                 return None
-            continue
-        # the gain ratio against the linear model, whose prediction for the full step is 0
-        shortened = min(1.0, radius / full) if full else 1.0
-        predicted = phi * (1.0 - (1.0 - shortened) ** 2)
-        gain = (phi - phi_t) / predicted if predicted > 0.0 else 0.0
-        if gain > 0.75 and full > radius:
-            radius *= 2.0
-        elif gain < 0.25:
-            radius = 0.25 * min(full, radius)
-        hesitant = hesitant + 1 if phi_t > (1.0 - HESITANT_SHARE) * phi else 0
-        ev, e, phi, step = trial, trial.e, phi_t, None
-        if path is not None:
-            path.append(ev)
-        if hesitant >= HESITANT_STEPS and not phi < goal:
-            return None
     return ev if phi < goal else None
 
 
