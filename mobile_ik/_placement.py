@@ -4,6 +4,7 @@ placement, the tool and ``[C S, D]`` at ``q(T)`` in one call, and many tools at 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba
 import numpy as np
@@ -46,24 +47,30 @@ def place(pose, pose_jacobian, offset, rotation, local, jac, R, y, C, D):  # typ
 
 
 @numba.njit(cache=True, error_model="numpy")
-def finish(mount, state, platform_prm, offset, rotation, local, jac, R, y, C, D, J):  # type: ignore[no-untyped-def]
+def finish(mount, state, platform_prm, offset, rotation, local, jac, n, s, out):  # type: ignore[no-untyped-def]
     """The rest of an evaluation of ``K`` and ``J`` after :func:`integrate_tracked` (docs/design.md §4.1).
 
-    At the integrated ``state = (q(T), vec S(T))``: the platform's compiled ``mount`` (address,
-    :data:`MOUNT_SIGNATURE`) gives the mount pose and its Jacobian, :func:`place` the tool's
-    ``R``, ``y``, ``C`` (6 × n) and ``D`` (6 × p), and ``J`` gets ``[C S, D]`` in as many rows as
-    it has (3: the position; 6: the full motion).  All written into the given arrays.
+    At the integrated ``state = (q(T), vec S(T))`` (n states, s coefficients): the platform's
+    compiled ``mount`` (address, :data:`MOUNT_SIGNATURE`) gives the mount pose and its Jacobian,
+    :func:`place` the tool's ``R``, ``y``, ``C`` (6 × n) and ``D`` (6 × p), and ``J`` gets
+    ``[C S, D]`` in as many rows as ``out`` has room for (3: the position; 6: the full motion;
+    0: none).  All written into ``out``, one array, row by row: ``(R, y, C, D, J)``
+    (:func:`parts` cuts it).
 
     It is a call of its own, not fused with the integration: the integrator is compiled with
     reassociation allowed, and compiled into another function it could round differently.
     """
-    n = C.shape[1]
-    p = D.shape[1]
-    s = J.shape[1] - p
+    p = jac.shape[1]
+    at_D = 12 + 6 * n
+    at_J = at_D + 6 * p
+    rows = (out.size - at_J) // (s + p) if s + p else 0
+    R, y = out[:9].reshape((3, 3)), out[9:12]
+    C, D = out[12:at_D].reshape((6, n)), out[at_D:at_J].reshape((6, p))
+    J = out[at_J : at_J + rows * (s + p)].reshape((rows, s + p))
     frame = np.empty(3 + 3 * n)
     _call_mount(mount, state, platform_prm, frame)
     place(frame[:3], frame[3:].reshape((3, n)), offset, rotation, local, jac, R, y, C, D)
-    for i in range(J.shape[0]):
+    for i in range(rows):
         for c in range(s):
             total = 0.0
             for k in range(n):
@@ -71,6 +78,26 @@ def finish(mount, state, platform_prm, offset, rotation, local, jac, R, y, C, D,
             J[i, c] = total
         for k in range(p):
             J[i, s + k] = D[i, k]
+
+
+def room(n: int, s: int, p: int, rows: int) -> int:
+    """The length of :func:`finish`'s ``out`` for n states, s coefficients, p joints and ``rows``
+    rows of ``J``."""
+    return 12 + 6 * (n + p) + rows * (s + p)
+
+
+def parts(out: Any, n: int, s: int, p: int, rows: int) -> tuple[Any, Any, Any, Any, Any]:
+    """:func:`finish`'s ``out`` (n states, s coefficients, p joints, J of ``rows`` rows) cut into
+    views: ``R`` (3 × 3), ``y`` (3,), the first ``rows`` rows of ``C`` and ``D``, and ``J``."""
+    at_D = 12 + 6 * n
+    at_J = at_D + 6 * p
+    return (
+        out[:9].reshape(3, 3),
+        out[9:12],
+        out[12 : 12 + rows * n].reshape(rows, n),
+        out[at_D : at_D + rows * p].reshape(rows, p),
+        out[at_J:].reshape(rows, s + p),
+    )
 
 
 @numba.njit(cache=True, error_model="numpy")

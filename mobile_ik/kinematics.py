@@ -179,7 +179,7 @@ class Kinematics:
         self._platform_prm = np.array(platform.parameter_vector, dtype=float)
         self._offset = np.array(self.mount, dtype=float)
         self._horizon = float(basis.horizon)
-        self._n, self._s = n, s
+        self._n, self._s, self._r = n, s, task.r
         self._penalised = (
             None
             if penalty is None
@@ -306,44 +306,46 @@ class Kinematics:
             IntegrationError: when the integration blows up or its step underflows.
         """
         z = np.array(z, dtype=float)  # the evaluation owns its z
-        s, n = self._s, self._n
+        s, n, r = self._s, self._n, self._r
         state, steps, extremes = self._integrate(z[:s])
         rotation, local, jac = self.manipulator.arm_frame(z[s:])
         p = jac.shape[1]
-        R, y = np.empty((3, 3)), np.empty(3)
-        C, D = np.empty((6, n)), np.empty((6, p))
-        J = np.empty((self.task.r, s + p))
+        # R, y, C, D and J in one array, made read-only once written: the views cut from it
+        # share its flag (one allocation and one flag for the five)
+        tool = np.empty(_placement.room(n, s, p, r))
         _placement.finish(
-            self._mount, state, self._platform_prm, self._offset, rotation, local, jac, R, y, C, D, J
+            self._mount, state, self._platform_prm, self._offset, rotation, local, jac, n, s, tool
         )
+        for array in (z, state, extremes, tool):
+            array.setflags(write=False)
+        R, y, C, D, J = _placement.parts(tool, n, s, p, r)
         e, change = self.task.linearised(R, y)
-        if change is not None:
-            C, D, J = change @ C, change @ D, change @ J
-        # read-only: the views made below share their bases' flag
+        e.setflags(write=False)
+        if change is not None:  # ndarray.dot: the same BLAS product as @, in about half the time
+            C, D, J = change.dot(C), change.dot(D), change.dot(J)
+            for array in (C, D, J):
+                array.setflags(write=False)
         penalty, gradient = 0.0, None
         if self.penalty is not None:
             penalty = float(state[n + n * s])
             gradient = np.zeros(s + p)
             gradient[:s] = state[n + n * s + 1 :]
             gradient.setflags(write=False)
-        for array in (z, state, R, y, e, C, D, J, extremes):
-            array.setflags(write=False)
-        if change is None:
-            C, D = C[:3], D[:3]
+        # positional: by keyword, a named tuple is built in about 1 µs more
         return Evaluation(
-            z=z,
-            y=y,
-            e=e,
-            J=J,
-            q_final=state[:n],
-            S=state[n : n + n * s].reshape(n, s),
-            C=C,
-            D=D,
-            steps=steps,
-            rotation=R,
-            extremes=extremes,
-            penalty=penalty,
-            penalty_gradient=gradient,
+            z,
+            y,
+            e,
+            J,
+            state[:n],
+            state[n : n + n * s].reshape(n, s),
+            C,
+            D,
+            steps,
+            R,
+            extremes,
+            penalty,
+            gradient,
         )
 
     def residual(self, z: Sequence[float] | FloatArray) -> Residual:
@@ -363,24 +365,14 @@ class Kinematics:
         s, n = self._s, self._n
         state, steps = self._run(self._rhs_states, self._y0[:n], z[:s], _NO_EXTREMES)
         rotation, local = self.manipulator.arm_placement(z[s:])
-        R, y = np.empty((3, 3)), np.empty(3)
         # the compiled finish with no coefficients and no joints: the tool's placement alone
+        tool = np.empty(_placement.room(n, 0, 0, 0))
         _placement.finish(
-            self._mount,
-            state,
-            self._platform_prm,
-            self._offset,
-            rotation,
-            local,
-            _NO_JOINTS,
-            R,
-            y,
-            np.empty((6, n)),
-            _NO_JOINTS,
-            np.empty((self.task.r, 0)),
+            self._mount, state, self._platform_prm, self._offset, rotation, local, _NO_JOINTS, n, 0, tool
         )
+        R, y = tool[:9].reshape(3, 3), tool[9:12]  # its head (:func:`mobile_ik._placement.parts`)
         e = self.task.residual(R, y)
-        return Residual(z=z, y=y, e=e, q_final=state, steps=steps)
+        return Residual(z, y, e, state, steps)  # positional, as Evaluation
 
     def residuals(self, zs: FloatArray) -> list[Residual | None]:
         """:meth:`residual` at each row of ``zs`` (k × (s + p)): the platform integrated for them
@@ -409,18 +401,17 @@ class Kinematics:
             self.max_steps,
         )
         rotations, locals_ = np.empty((k, 3, 3)), np.empty((k, 3))
-        for row in range(k):
-            rotations[row], locals_[row] = self.manipulator.arm_placement(zs[row, s:])
+        for row, x in enumerate(zs[:, s:]):
+            rotations[row], locals_[row] = self.manipulator.arm_placement(x)
         R, y = np.empty((k, 3, 3)), np.empty((k, 3))
         _placement.finish_many(
             self._mount, states, self._platform_prm, self._offset, rotations, locals_, R, y
         )
-        error = self.task.residual
+        error, ok = self.task.residual, _kernel.OK
+        # row by row (the views indexing gives), the counts read once as Python ints
         return [
-            Residual(zs[row], y[row], error(R[row], y[row]), states[row], int(steps[row]))
-            if status[row] == _kernel.OK
-            else None
-            for row in range(k)
+            Residual(z, y_k, error(R_k, y_k), q, count) if code == ok else None
+            for z, y_k, R_k, q, count, code in zip(zs, y, R, states, steps.tolist(), status.tolist())
         ]
 
     def __call__(self, z: Sequence[float] | FloatArray) -> FloatArray:
