@@ -27,6 +27,9 @@ class HyperbolicMap(CouplingMap):
     def weight(self, x: FloatArray) -> FloatArray:
         return x[self._joints]
 
+    def weights(self, xs: FloatArray) -> FloatArray:
+        return xs[:, self._joints]
+
     def weight_derivative(self, x: FloatArray) -> FloatArray:
         return self._unit_slopes
 
@@ -109,6 +112,10 @@ class HyperbolicEpsMap(CouplingMap):
 
     def weight(self, x: FloatArray) -> FloatArray:
         xj = x[self._joints]
+        return xj * xj + self.eps
+
+    def weights(self, xs: FloatArray) -> FloatArray:
+        xj = xs[:, self._joints]
         return xj * xj + self.eps
 
     def weight_derivative(self, x: FloatArray) -> FloatArray:

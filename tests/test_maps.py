@@ -235,3 +235,33 @@ def test_domain_and_crossing_checks_name_the_joint_and_agree_with_numpy() -> Non
     slopes = hmap.weight_derivative(z[s:])
     np.testing.assert_array_equal(slopes, np.ones(2))
     assert not slopes.flags.writeable
+
+
+class _RowByRow(mi.maps.CouplingMap):
+    """A user's coupling map that gives only ``weight`` (its ``weights`` the base's loop)."""
+
+    def weight(self, x):
+        return np.tanh(x[self._joints])
+
+    def weight_derivative(self, x):
+        return 1.0 - np.tanh(x[self._joints]) ** 2
+
+
+@pytest.mark.parametrize(("name", "options"), [*SHIPPED, ("user", {})])
+def test_many_points_put_on_a_level_at_once_are_those_put_row_by_row(name: str, options: dict) -> None:
+    """``on_manifold_rows`` gives ``on_manifold``'s coefficients bit for bit, and its domain test is
+    ``domain_error``'s, on rows at and beside the poles (the level search's design of starts)."""
+    rng = np.random.default_rng(5)
+    problem = car_problem(harmonics=(1, 0), lam=[0.7, 0.1, -0.1, -0.2])
+    layout = problem.map.layout
+    hmap = _RowByRow(layout) if name == "user" else mi.make_map(name, layout, **options)
+    s = problem.basis.size
+    level = hmap.value(problem.z0)
+    xs = rng.uniform(-4.0, 4.0, (40, 3))
+    xs[:6, hmap.joints[0]] = [0.0, -0.0, np.inf, np.nan, 1e-300, -1e-200]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        lam, inside = hmap.on_manifold_rows(level, xs)
+        one_by_one = np.array([hmap.on_manifold(level, x) for x in xs])
+    assert lam.shape == (40, s) and lam.tobytes() == one_by_one.tobytes()
+    expected = [hmap.domain_error(np.concatenate([np.zeros(s), x])) is None for x in xs]
+    assert inside.tolist() == expected and not all(expected[:4]) and all(expected[6:])

@@ -12,7 +12,7 @@ from scipy.linalg import lstsq
 
 from ..kinematics import Evaluation, IntegrationError, Kinematics, Residual
 from ..linalg import SingularError, solve_checked
-from ..maps import Domain, InvariantManifold, Projection, StructuredSolve
+from ..maps import CouplingMap, Domain, InvariantManifold, Projection, StructuredSolve
 from ..settings import Status
 from ._run import Run, StopError
 
@@ -42,6 +42,9 @@ class Level:
         self.manifold = self.hmap if isinstance(self.hmap, InvariantManifold) else None
         self.projection = self.hmap if isinstance(self.hmap, Projection) else None
         self.structured = self.hmap if isinstance(self.hmap, StructuredSolve) else None
+        #: a coupling map whose level and domain are the base class's: many points are put on the
+        #: level and checked at once (:meth:`CouplingMap.on_manifold_rows`)
+        self.rows = self.hmap if isinstance(self.hmap, CouplingMap) and _plain(self.hmap) else None
         self._on_level = np.zeros(len(run.level))  # H's change in a step along the level
         joints = self.manifold.free_joints if self.manifold is not None else range(problem.arm.p)
         self.free = np.asarray(joints, dtype=np.intp)
@@ -76,7 +79,16 @@ class Level:
         return z if self.projection is None else self.projection.project(z, self.level, z)
 
     def usable_points(self, joints: Sequence[FloatArray]) -> list[FloatArray]:
-        """:meth:`point` at each of ``joints``, the :meth:`usable` ones."""
+        """:meth:`point` at each of ``joints``, the :meth:`usable` ones (the same numbers and the
+        same choice, all at once where the map is a plain coupling map)."""
+        if self.rows is not None and len(joints):
+            xs = np.array(joints, dtype=float, ndmin=2)
+            with quiet():
+                lam, inside = self.rows.on_manifold_rows(self.level, xs)
+            zs = np.concatenate([lam, xs], axis=1)
+            usable = inside & np.isfinite(zs).all(axis=1)
+            usable[usable] = np.abs(lam[usable]).max(axis=1) <= LARGEST_CONTROL
+            return list(zs[usable])
         with quiet():
             points = [self.point(x) for x in joints]
         return [z for z in points if self.usable(z)]
@@ -164,6 +176,13 @@ def newton_step(E: FloatArray, e: FloatArray) -> FloatArray:
         return -solve_checked(E, e, "the matrix E of eq. (16)")
     except SingularError:
         return -lstsq(E, e, check_finite=False)[0]
+
+
+def _plain(hmap: CouplingMap) -> bool:
+    """Whether ``hmap`` puts points on a level and bounds its domain as :class:`CouplingMap` does
+    (a subclass may override either)."""
+    names = ("on_manifold", "domain_error")
+    return all(getattr(type(hmap), name) is getattr(CouplingMap, name) for name in names)
 
 
 def quiet() -> np.errstate:

@@ -153,6 +153,12 @@ class CouplingMap:
         """``w'(x_j)`` for the coupled joints."""
         raise NotImplementedError
 
+    def weights(self, xs: FloatArray) -> FloatArray:
+        """:meth:`weight` at each row of ``xs`` (k × p): k × m.  Row by row here; a subclass whose
+        weight is one NumPy expression on the coupled joints gives them all at once (the same
+        numbers), for the designs of many starts (:meth:`on_manifold_rows`)."""
+        return np.array([self.weight(x) for x in xs], dtype=float).reshape(len(xs), len(self.joints))
+
     # -- the map --------------------------------------------------------------------------
     def value(self, z: FloatArray) -> FloatArray:
         """``H(z)``: block i is ``w(x_{j_i}) λ^i``; then the held joints ``x_k``."""
@@ -248,6 +254,15 @@ class CouplingMap:
     def on_manifold(self, level: FloatArray, x: FloatArray) -> FloatArray:
         """``λ`` on the level set ``H = level`` at joints ``x``: ``λ^i = c_i / w(x_{j_i})``."""
         return level[: self._s] / self.weight(x)[self._control_of]
+
+    def on_manifold_rows(self, level: FloatArray, xs: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """:meth:`on_manifold` at each row of ``xs`` (k × p), k × s, the same numbers row by row;
+        and whether each row is inside the domain (:meth:`domain_error` finds nothing there):
+        many points put on a level at once.  Call it where division by zero is silenced (a
+        coupled joint at its pole gives an infinite coefficient)."""
+        w = self.weights(xs)
+        inside = np.isfinite(w).all(axis=1) & (w != 0.0).all(axis=1)
+        return level[: self._s] / w[:, self._control_of], inside
 
 
 @numba.njit(cache=True, error_model="numpy")
