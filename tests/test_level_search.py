@@ -310,3 +310,60 @@ def test_the_search_serves_pose_tasks_on_real_arms() -> None:
         assert drift(problem, result.z) <= 1e-9
         assert result.verified_position_error <= 1e-9 and result.verified_orientation_error <= 1e-9
         assert np.all(problem.arm.lower <= result.x) and np.all(result.x <= problem.arm.upper)
+
+
+class _Tanh(mi.maps.CouplingMap):
+    """A user's coupling map with a crossing test of its own (so not a plain one)."""
+
+    def weight(self, x):
+        return np.tanh(x[self._joints])
+
+    def weight_derivative(self, x):
+        return 1.0 - np.tanh(x[self._joints]) ** 2
+
+    def crossing(self, previous, z):
+        return super().crossing(previous, z)
+
+
+@pytest.mark.parametrize("name", ["hyperbolic", "hyperbolic-eps", "user"])
+def test_a_trial_point_is_the_point_put_on_the_level_and_checked(name: str) -> None:
+    """``Level.trial`` of a plain coupling map gives ``Level.point`` of the moved joints bit for
+    bit, and refuses exactly the points ``Level.usable`` refuses (across a pole, at a pole, a
+    control above the bound, not finite), for a map of the base class's checks and a user's."""
+    level_module = importlib.import_module("mobile_ik.algorithms._level")
+    run_module = importlib.import_module("mobile_ik.algorithms._run")
+    problem = mi.Problem.create(
+        platform="car",
+        q0=(-9.0, 3.0, 0.0, 0.0),
+        urdf=ROOT / "urdf" / "rtr.urdf",
+        x0=[0.8, -0.5, 1.1],
+        harmonics=(1, 0),
+        lambda0=[0.7, 0.1, -0.1, -0.2],
+        target=[0.0, 0.0, 1.0],
+        map="hyperbolic" if name == "user" else name,
+    )
+    hmap = _Tanh(problem.map.layout) if name == "user" else problem.map
+    kin = problem.kinematics()
+    run = run_module.Run(problem, kin, hmap, hmap.value(problem.z0), None)
+    level = level_module.Level(run)
+    assert (level.rows is None) == (name == "user")
+    z = problem.z0
+    rng = np.random.default_rng(3)
+    steps = [rng.normal(scale=scale, size=3) for scale in (0.1, 1.0, 3.0) for _ in range(20)]
+    steps += [np.array([-0.8, 0.0, 0.0]), np.array([-0.8 + 1e-3, 0, 0]), np.array([np.nan, 0, 0])]
+    steps += [np.array([-0.79, 0.0, 0.0]), np.array([-0.795, 0.0, 0.0]), np.array([np.inf, 0, 0])]
+    with level_module.quiet():
+        weights = level.weights(z)
+        refused = 0
+        for d in steps:
+            moved = level.trial(z, weights, d)
+            x = z[problem.basis.size :] + d
+            point = level.point(x)
+            if moved is None:
+                refused += 1
+                assert not level.usable(point, z)
+                continue
+            assert level.usable(point, z) and moved[0].tobytes() == point.tobytes()
+            if level.rows is not None:
+                assert moved[1].tobytes() == hmap.weight(x).tobytes()
+    assert 2 <= refused < len(steps)

@@ -265,3 +265,36 @@ def test_many_points_put_on_a_level_at_once_are_those_put_row_by_row(name: str, 
     assert lam.shape == (40, s) and lam.tobytes() == one_by_one.tobytes()
     expected = [hmap.domain_error(np.concatenate([np.zeros(s), x])) is None for x in xs]
     assert inside.tolist() == expected and not all(expected[:4]) and all(expected[6:])
+
+
+@pytest.mark.parametrize(("name", "options"), [*SHIPPED, ("user", {})])
+def test_the_free_step_is_the_structured_solves_free_entries(name: str, options: dict) -> None:
+    """``free_step`` gives the free joints' entries of ``structured_solve(ev, 0, −e)`` bit for bit
+    (the level search's Newton step), on an arm with every joint free and on one holding joints."""
+    for hmap, ev in _evaluations("hyperbolic" if name == "user" else name, options):
+        if name == "user":
+            hmap = _RowByRow(hmap.layout)
+        free = hmap.layout.s + np.array(hmap.free_joints)
+        expected = hmap.structured_solve(ev, np.zeros(hmap.layout.s), -ev.e)[free]
+        assert hmap.free_step(ev).tobytes() == expected.tobytes()
+    problem = _ur5_problem()
+    hmap, s = problem.map, problem.basis.size
+    ev = problem.kinematics().evaluate(problem.z0 + np.random.default_rng(4).normal(scale=0.2, size=s + 6))
+    expected = hmap.structured_solve(ev, np.zeros(s + 3), -ev.e)[s + np.array(hmap.free_joints)]
+    assert hmap.free_step(ev).shape == (3,) and hmap.free_step(ev).tobytes() == expected.tobytes()
+
+
+@pytest.mark.parametrize(("name", "options"), SHIPPED)
+def test_the_weights_tests_are_the_domain_and_crossing_checks(name: str, options: dict) -> None:
+    """``inside`` and ``crossed`` on the weights agree with ``domain_error`` and ``crossing``."""
+    problem = car_problem(harmonics=(1, 0), lam=[0.7, 0.1, -0.1, -0.2], map=name, map_options=options)
+    hmap, s = problem.map, problem.basis.size
+    j = hmap.joints[0]
+    z = problem.z0.copy()
+    for value in [1.5, -1.5, 0.0, -0.0, np.inf, np.nan, 1e-300, -1e-300]:
+        other = z.copy()
+        other[s + j] = value
+        with np.errstate(invalid="ignore", over="ignore"):
+            w, w_other = hmap.weight(z[s:]), hmap.weight(other[s:])
+            assert hmap.inside(w_other) == (hmap.domain_error(other) is None)
+            assert (hmap.crossed(w, w_other) is None) == (hmap.crossing(z, other) is None)

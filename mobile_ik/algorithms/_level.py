@@ -42,13 +42,16 @@ class Level:
         self.manifold = self.hmap if isinstance(self.hmap, InvariantManifold) else None
         self.projection = self.hmap if isinstance(self.hmap, Projection) else None
         self.structured = self.hmap if isinstance(self.hmap, StructuredSolve) else None
-        #: a coupling map whose level and domain are the base class's: many points are put on the
-        #: level and checked at once (:meth:`CouplingMap.on_manifold_rows`)
+        #: a coupling map whose level, domain, poles and solve are the base class's: many points
+        #: are put on the level and checked at once (:meth:`CouplingMap.on_manifold_rows`), and a
+        #: descent's steps and trial points are formed from its weights (:meth:`newton_step`,
+        #: :meth:`trial`)
         self.rows = self.hmap if isinstance(self.hmap, CouplingMap) and _plain(self.hmap) else None
         self._on_level = np.zeros(len(run.level))  # H's change in a step along the level
         joints = self.manifold.free_joints if self.manifold is not None else range(problem.arm.p)
         self.free = np.asarray(joints, dtype=np.intp)
         self._free_at = self.s + self.free  # the free joints' entries of z
+        self._every_free = bool(np.array_equal(self.free, np.arange(problem.arm.p)))  # no held joint
         self.box = None if run.box is None else (run.box[0][self.s :], run.box[1][self.s :])
         #: the search's kinematics: the solve's, at :data:`SEARCH_TOLERANCE` unless it is tighter
         tolerance = max(SEARCH_TOLERANCE, run.kin.rtol), max(SEARCH_TOLERANCE, run.kin.atol)
@@ -97,8 +100,14 @@ class Level:
         """The reduced Newton step ``−E⁻¹ e`` over the free joints (eq. 16) at ``ev`` on the level:
         by the map's structured solve of ``[DH; J] d = (0, −e)`` where it has one (its free
         joints' entries are that step, formed and solved in one compiled call), else by ``E``;
-        the least-squares step where ``E`` is singular."""
-        if self.structured is not None:
+        the least-squares step where ``E`` is singular.  A plain coupling map forms it by
+        :meth:`CouplingMap.free_step` (the same numbers, fewer operations)."""
+        if self.rows is not None:
+            try:
+                return self.rows.free_step(ev)
+            except SingularError:
+                pass
+        elif self.structured is not None:
             try:
                 return self.structured.structured_solve(ev, self._on_level, -ev.e)[self._free_at]
             except SingularError:
@@ -106,17 +115,58 @@ class Level:
         assert self.manifold is not None
         return newton_step(self.manifold.reduced_matrix(ev), ev.e)
 
+    def weights(self, z: FloatArray) -> FloatArray | None:
+        """The coupled weights at ``z`` (:meth:`CouplingMap.weight`) where the map is a plain
+        coupling map, else None: what :meth:`trial` needs of the iterate it moves from."""
+        return None if self.rows is None else self.rows.weight(z[self.s :])
+
+    def trial(
+        self, z: FloatArray, weights: FloatArray | None, d: FloatArray
+    ) -> tuple[FloatArray, FloatArray | None] | None:
+        """The point on the level at ``z``'s joints with the free ones moved by ``d`` (cut to
+        :attr:`box`) and its weights (as :meth:`weights`), where it is :meth:`usable` from ``z``;
+        else None.  ``weights``: ``z``'s, from :meth:`weights` or from the trial that gave ``z``.
+        A plain coupling map's point is put on the level and checked with one call of its
+        weight: the same numbers and the same choice as :meth:`point` and :meth:`usable`.
+
+        Call it within :func:`quiet` (:meth:`point`).
+        """
+        if self._every_free:
+            x = z[self.s :] + d
+        else:
+            x = z[self.s :].copy()
+            x[self.free] += d
+        if self.box is not None:
+            x = np.minimum(np.maximum(x, self.box[0]), self.box[1])  # np.clip's numbers, quicker
+        if self.rows is None:
+            point = self.point(x)
+            return (point, None) if self.usable(point, z) else None
+        assert weights is not None
+        w = self.rows.weight(x)
+        lam = self.rows.coefficients(self.level, w)
+        if not (self._controlled(lam.tolist()) and all(map(math.isfinite, x.tolist()))):
+            return None
+        if self.rows.crossed(weights, w) is not None or not self.rows.inside(w):
+            return None
+        return np.concatenate([lam, x]), w
+
     def usable(self, z: FloatArray, previous: FloatArray | None = None) -> bool:
         """Finite, controls at most :data:`LARGEST_CONTROL`, inside the map's domain (and not
         across a pole from ``previous``)."""
         values = z.tolist()
-        if not all(map(math.isfinite, values)) or max(map(abs, values[: self.s])) > LARGEST_CONTROL:
+        if not (self._controlled(values[: self.s]) and all(map(math.isfinite, values[self.s :]))):
             return False
         if self.domain is None:
             return True
         if previous is not None and self.domain.crossing(previous, z):
             return False
         return not self.domain.domain_error(z)
+
+    @staticmethod
+    def _controlled(lam: list[float]) -> bool:
+        """Whether the control coefficients ``lam`` are finite and at most :data:`LARGEST_CONTROL`
+        in magnitude."""
+        return all(map(math.isfinite, lam)) and max(map(abs, lam)) <= LARGEST_CONTROL
 
     def evaluate(self, z: FloatArray, kin: Kinematics | None = None) -> Evaluation | None:
         """The evaluation at ``z`` (by the search's kinematics unless ``kin``), or None where the
@@ -179,9 +229,9 @@ def newton_step(E: FloatArray, e: FloatArray) -> FloatArray:
 
 
 def _plain(hmap: CouplingMap) -> bool:
-    """Whether ``hmap`` puts points on a level and bounds its domain as :class:`CouplingMap` does
-    (a subclass may override either)."""
-    names = ("on_manifold", "domain_error")
+    """Whether ``hmap`` puts points on a level, bounds its domain, tells a pole crossing and solves
+    as :class:`CouplingMap` does (a subclass may override any)."""
+    names = ("on_manifold", "domain_error", "crossing", "structured_solve")
     return all(getattr(type(hmap), name) is getattr(CouplingMap, name) for name in names)
 
 

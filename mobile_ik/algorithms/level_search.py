@@ -64,7 +64,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..kinematics import Evaluation, Kinematics
-from ..maps import InvariantManifold, StructuredSolve
+from ..maps import CouplingMap, InvariantManifold, StructuredSolve
 from ..problem import Problem
 from ..results import Search
 from ..settings import DEFAULT_STARTS, REPEATABLE_DRIFT, Status
@@ -145,6 +145,8 @@ def prepare(run: Run, evaluation: Evaluation) -> None:
         newton_step(run.hmap.reduced_matrix(evaluation), evaluation.e)
     if isinstance(run.hmap, StructuredSolve):
         run.hmap.structured_solve(evaluation, np.zeros(len(run.level)), -evaluation.e)
+    if isinstance(run.hmap, CouplingMap):
+        run.hmap.free_step(evaluation)
 
 
 @dataclass
@@ -370,26 +372,22 @@ def _reduced_descent(
     level (module docstring), until ``‖e‖ < goal``: the root's evaluation, or None.  ``kin``:
     the kinematics to evaluate by (default the search's); ``path`` gets every accepted one."""
     assert level.manifold is not None
-    s, free = level.s, level.free
     e = ev.e
     phi = float(e @ e)
     radius, hesitant = _INITIAL_RADIUS, 0
-    step: FloatArray | None = None
+    step: FloatArray | None = None  # the Newton step and its largest entry (full), kept until one is accepted
     goal *= goal
-    with quiet():  # a point at a pole: refused by usable
+    with quiet():  # a point at a pole: refused by Level.trial
+        weights = level.weights(ev.z)  # carried from iterate to iterate (Level.trial)
         for _ in range(iterations):
             if phi < goal:
                 return ev
             if step is None:
                 step = level.newton_step(ev)
-            full = largest_magnitude(step)
+                full = largest_magnitude(step)
             d = step * (radius / full) if full > radius else step
-            x = ev.z[s:].copy()
-            x[free] += d
-            if level.box is not None:
-                x = np.minimum(np.maximum(x, level.box[0]), level.box[1])  # np.clip's numbers, quicker
-            z = level.point(x)
-            trial = level.evaluate(z, kin) if level.usable(z, ev.z) else None
+            moved = level.trial(ev.z, weights, d)
+            trial = None if moved is None else level.evaluate(moved[0], kin)
             phi_t = math.inf if trial is None else float(trial.e @ trial.e)
             if trial is None or not phi_t < phi:
                 radius = 0.25 * min(full, radius)
@@ -405,7 +403,8 @@ def _reduced_descent(
             elif gain < 0.25:
                 radius = 0.25 * min(full, radius)
             hesitant = hesitant + 1 if phi_t > (1.0 - HESITANT_SHARE) * phi else 0
-            ev, e, phi, step = trial, trial.e, phi_t, None
+            assert moved is not None
+            ev, e, phi, step, weights = trial, trial.e, phi_t, None, moved[1]
             if path is not None:
                 path.append(ev)
             if hesitant >= HESITANT_STEPS and not phi < goal:

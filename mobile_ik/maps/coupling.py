@@ -181,8 +181,7 @@ class CouplingMap:
     def domain_error(self, z: FloatArray) -> str | None:
         """Why ``z`` is outside the domain (a coupled weight ``w(x_j)`` at zero), or None."""
         w = self.weight(z[self._s :])
-        weights = w.tolist()  # a handful: plain Python is quicker than NumPy's reductions
-        if 0.0 not in weights and all(map(math.isfinite, weights)):
+        if self.inside(w):
             return None
         bad = (w == 0.0) | ~np.isfinite(w)
         i = int(np.argmax(bad))
@@ -196,14 +195,27 @@ class CouplingMap:
         """
         s = self._s
         w, w_prev = self.weight(z[s:]), self.weight(previous[s:])
-        if all(map((0.0).__lt__, map(operator.mul, w.tolist(), w_prev.tolist()))):
+        i = self.crossed(w_prev, w)
+        if i is None:
             return None
-        changed = np.sign(w) != np.sign(w_prev)
-        if not changed.any():  # a product that underflowed
-            return None
-        i = int(np.argmax(changed))
         name = self.layout.joint_names[self.joints[i]]
         return f"coupled joint {quoted(name)} crossed w(x) = 0 (from {w_prev[i]:.6g} to {w[i]:.6g})"
+
+    def inside(self, w: FloatArray) -> bool:
+        """Whether the coupled weights ``w`` (:meth:`weight`) are inside the domain: finite and
+        none at zero (:meth:`domain_error`'s test)."""
+        weights = w.tolist()  # a handful: plain Python is quicker than NumPy's reductions
+        return 0.0 not in weights and all(map(math.isfinite, weights))
+
+    def crossed(self, previous: FloatArray, w: FloatArray) -> int | None:
+        """The first coupled joint (its index in :attr:`joints`) whose weight changed sign from
+        the weights ``previous`` to ``w`` (:meth:`weight`), or None (:meth:`crossing`'s test)."""
+        if all(map((0.0).__lt__, map(operator.mul, w.tolist(), previous.tolist()))):
+            return None
+        changed = np.sign(w) != np.sign(previous)
+        if not changed.any():  # a product that underflowed
+            return None
+        return int(np.argmax(changed))
 
     # -- StructuredSolve and InvariantManifold ----------------------------------------------
     def _ratios(self, z: FloatArray) -> FloatArray:
@@ -251,9 +263,41 @@ class CouplingMap:
         check_condition(rcond, "the matrix E of eq. (16)")
         return out  # type: ignore[no-any-return]
 
+    def free_step(self, evaluation: Evaluation) -> FloatArray:
+        """The reduced Newton step ``−E⁻¹ e`` over the free joints (eq. 16) at ``evaluation`` on
+        a level: the free joints' entries of :meth:`structured_solve` ``(evaluation, 0, −e)``,
+        the same numbers, with the weights' gathering, the ratios and the right-hand side formed
+        in the same compiled call.
+
+        Raises:
+            SingularError: ``E`` is singular (:func:`~mobile_ik.linalg.check_condition`).
+        """
+        x = evaluation.z[self._s :]
+        step, rcond = _free_step(
+            *CHECKED_LU,
+            evaluation.J,
+            evaluation.D,
+            evaluation.e,
+            evaluation.z,
+            self.weight(x),
+            self.weight_derivative(x),
+            self._control_of,
+            self._to_joints,
+            self._held,
+            self._free,
+            self._coupled_at,
+        )
+        check_condition(rcond, "the matrix E of eq. (16)")
+        return step  # type: ignore[no-any-return]
+
     def on_manifold(self, level: FloatArray, x: FloatArray) -> FloatArray:
         """``λ`` on the level set ``H = level`` at joints ``x``: ``λ^i = c_i / w(x_{j_i})``."""
-        return level[: self._s] / self.weight(x)[self._control_of]
+        return self.coefficients(level, self.weight(x))
+
+    def coefficients(self, level: FloatArray, w: FloatArray) -> FloatArray:
+        """``λ`` on the level set ``H = level`` where the coupled weights are ``w``
+        (:meth:`weight`): ``λ^i = c_i / w_i`` (:meth:`on_manifold` once the weights are known)."""
+        return level[: self._s] / w[self._control_of]
 
     def on_manifold_rows(self, level: FloatArray, xs: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
         """:meth:`on_manifold` at each row of ``xs`` (k × p), k × s, the same numbers row by row;
@@ -293,3 +337,21 @@ def _coupled_solve(  # type: ignore[no-untyped-def]
     for c in range(s):
         out[c] = base[c] - ratios[c] * out[coupled_at[c]]
     return out, rcond
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _free_step(  # type: ignore[no-untyped-def]
+    dgetrf, dgecon, dgetrs, J, D, e, z, weights, slopes, control_of, to_joints, held, free, coupled_at
+):
+    """:meth:`CouplingMap.free_step` in one compiled call: the weights ``w`` and ratios ``ρ`` per
+    coefficient as :meth:`CouplingMap.structured_solve` forms them (``λ w' / w``, the same
+    operations), then :func:`_coupled_solve` of ``(0, −e)``; its free joints' entries and the
+    reciprocal condition estimate of ``E``."""
+    s = control_of.size
+    w = weights[control_of]
+    ratios = z[:s] * slopes[control_of] / w
+    rhs_h = np.zeros(s + held.size)
+    out, rcond = _coupled_solve(
+        dgetrf, dgecon, dgetrs, J, D, w, ratios, to_joints, held, free, coupled_at, rhs_h, -e
+    )
+    return out[s + free], rcond
