@@ -16,7 +16,15 @@ from ..maps import CouplingMap, Domain, InvariantManifold, Projection, Structure
 from ..settings import Status
 from ._run import Run, StopError
 
-__all__ = ["LARGEST_CONTROL", "SCREEN_TOLERANCE", "SEARCH_TOLERANCE", "Level", "newton_step", "quiet"]
+__all__ = [
+    "LARGEST_CONTROL",
+    "SCREEN_TOLERANCE",
+    "SEARCH_TOLERANCE",
+    "Level",
+    "newton_step",
+    "plain_coupling",
+    "quiet",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -46,7 +54,7 @@ class Level:
         #: are put on the level and checked at once (:meth:`CouplingMap.on_manifold_rows`), and a
         #: descent's steps and trial points are formed from its weights (:meth:`newton_step`,
         #: :meth:`trial`)
-        self.rows = self.hmap if isinstance(self.hmap, CouplingMap) and _plain(self.hmap) else None
+        self.rows = plain_coupling(self.hmap)
         self._on_level = np.zeros(len(run.level))  # H's change in a step along the level
         joints = self.manifold.free_joints if self.manifold is not None else range(problem.arm.p)
         self.free = np.asarray(joints, dtype=np.intp)
@@ -228,11 +236,14 @@ def newton_step(E: FloatArray, e: FloatArray) -> FloatArray:
         return -lstsq(E, e, check_finite=False)[0]
 
 
-def _plain(hmap: CouplingMap) -> bool:
-    """Whether ``hmap`` puts points on a level, bounds its domain, tells a pole crossing and solves
-    as :class:`CouplingMap` does (a subclass may override any)."""
+def plain_coupling(hmap: object) -> CouplingMap | None:
+    """``hmap`` where it is a coupling map that puts points on a level, bounds its domain, tells a
+    pole crossing and solves as :class:`CouplingMap` does (a subclass may override any), else
+    None: the maps :class:`Level` forms steps and points for from their weights."""
+    if not isinstance(hmap, CouplingMap):
+        return None
     names = ("on_manifold", "domain_error", "crossing", "structured_solve")
-    return all(getattr(type(hmap), name) is getattr(CouplingMap, name) for name in names)
+    return hmap if all(getattr(type(hmap), name) is getattr(CouplingMap, name) for name in names) else None
 
 
 def quiet() -> np.errstate:

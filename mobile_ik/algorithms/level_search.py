@@ -64,7 +64,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..kinematics import Evaluation, Kinematics
-from ..maps import CouplingMap, InvariantManifold, StructuredSolve
+from ..maps import InvariantManifold, StructuredSolve
 from ..problem import Problem
 from ..results import Search
 from ..settings import DEFAULT_STARTS, REPEATABLE_DRIFT, Status
@@ -73,7 +73,7 @@ from ._design import coupled_design, design, design_ranges
 from ._level import LARGEST_CONTROL as LARGEST_CONTROL  # the level's constants, documented above
 from ._level import SCREEN_TOLERANCE as SCREEN_TOLERANCE
 from ._level import SEARCH_TOLERANCE as SEARCH_TOLERANCE
-from ._level import Level, newton_step, quiet
+from ._level import Level, newton_step, plain_coupling, quiet
 from ._run import Run, StopError, largest_magnitude
 from .newton import newton
 
@@ -145,8 +145,9 @@ def prepare(run: Run, evaluation: Evaluation) -> None:
         newton_step(run.hmap.reduced_matrix(evaluation), evaluation.e)
     if isinstance(run.hmap, StructuredSolve):
         run.hmap.structured_solve(evaluation, np.zeros(len(run.level)), -evaluation.e)
-    if isinstance(run.hmap, CouplingMap):
-        run.hmap.free_step(evaluation)
+    coupling = plain_coupling(run.hmap)
+    if coupling is not None:  # the search's Newton step on it (Level.newton_step)
+        coupling.free_step(evaluation)
 
 
 @dataclass

@@ -240,17 +240,15 @@ class CouplingMap:
         joints' steps; then ``E d_free = rhs_task − J_λ (rhs_h / w) − D_held d_held``, one r × r
         solve.
         """
-        s = self._s
-        z = evaluation.z
-        x = z[s:]
-        w = self.weight(x)[self._control_of]
-        ratios = z[:s] * self.weight_derivative(x)[self._control_of] / w
-        out, rcond = _coupled_solve(
+        x = evaluation.z[self._s :]
+        out, rcond = _weighted_solve(
             *CHECKED_LU,
             evaluation.J,
             evaluation.D,
-            w,
-            ratios,
+            evaluation.z,
+            self.weight(x),
+            self.weight_derivative(x),
+            self._control_of,
             self._to_joints,
             self._held,
             self._free,
@@ -266,8 +264,8 @@ class CouplingMap:
     def free_step(self, evaluation: Evaluation) -> FloatArray:
         """The reduced Newton step ``−E⁻¹ e`` over the free joints (eq. 16) at ``evaluation`` on
         a level: the free joints' entries of :meth:`structured_solve` ``(evaluation, 0, −e)``,
-        the same numbers, with the weights' gathering, the ratios and the right-hand side formed
-        in the same compiled call.
+        the same numbers, with the right-hand side formed and the entries taken in the same
+        compiled call.
 
         Raises:
             SingularError: ``E`` is singular (:func:`~mobile_ik.linalg.check_condition`).
@@ -295,9 +293,10 @@ class CouplingMap:
         return self.coefficients(level, self.weight(x))
 
     def coefficients(self, level: FloatArray, w: FloatArray) -> FloatArray:
-        """``λ`` on the level set ``H = level`` where the coupled weights are ``w``
-        (:meth:`weight`): ``λ^i = c_i / w_i`` (:meth:`on_manifold` once the weights are known)."""
-        return level[: self._s] / w[self._control_of]
+        """``λ`` on the level set ``H = level`` where the coupled weights are ``w`` (:meth:`weight`;
+        or a row of weights per point, :meth:`weights`): ``λ^i = c_i / w_i`` (:meth:`on_manifold`
+        once the weights are known)."""
+        return level[: self._s] / w[..., self._control_of]
 
     def on_manifold_rows(self, level: FloatArray, xs: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
         """:meth:`on_manifold` at each row of ``xs`` (k × p), k × s, the same numbers row by row;
@@ -305,8 +304,8 @@ class CouplingMap:
         many points put on a level at once.  Call it where division by zero is silenced (a
         coupled joint at its pole gives an infinite coefficient)."""
         w = self.weights(xs)
-        inside = np.isfinite(w).all(axis=1) & (w != 0.0).all(axis=1)
-        return level[: self._s] / w[:, self._control_of], inside
+        inside = np.isfinite(w).all(axis=1) & (w != 0.0).all(axis=1)  # inside(w), row by row
+        return self.coefficients(level, w), inside
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -340,18 +339,57 @@ def _coupled_solve(  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _free_step(  # type: ignore[no-untyped-def]
-    dgetrf, dgecon, dgetrs, J, D, e, z, weights, slopes, control_of, to_joints, held, free, coupled_at
+def _weighted_solve(  # type: ignore[no-untyped-def]
+    dgetrf,
+    dgecon,
+    dgetrs,
+    J,
+    D,
+    z,
+    weights,
+    slopes,
+    control_of,
+    to_joints,
+    held,
+    free,
+    coupled_at,
+    rhs_h,
+    rhs_task,
 ):
-    """:meth:`CouplingMap.free_step` in one compiled call: the weights ``w`` and ratios ``ρ`` per
-    coefficient as :meth:`CouplingMap.structured_solve` forms them (``λ w' / w``, the same
-    operations), then :func:`_coupled_solve` of ``(0, −e)``; its free joints' entries and the
-    reciprocal condition estimate of ``E``."""
+    """:meth:`CouplingMap.structured_solve` in one compiled call: the coupled ``weights`` and their
+    ``slopes`` gathered per coefficient, ``w`` and the ratios ``ρ = λ w' / w``, then
+    :func:`_coupled_solve`; the step and the reciprocal condition estimate of ``E``."""
     s = control_of.size
     w = weights[control_of]
     ratios = z[:s] * slopes[control_of] / w
+    return _coupled_solve(
+        dgetrf, dgecon, dgetrs, J, D, w, ratios, to_joints, held, free, coupled_at, rhs_h, rhs_task
+    )
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _free_step(  # type: ignore[no-untyped-def]
+    dgetrf, dgecon, dgetrs, J, D, e, z, weights, slopes, control_of, to_joints, held, free, coupled_at
+):
+    """:meth:`CouplingMap.free_step` in one compiled call: :func:`_weighted_solve` of ``(0, −e)``,
+    its free joints' entries and the reciprocal condition estimate of ``E``."""
+    s = control_of.size
     rhs_h = np.zeros(s + held.size)
-    out, rcond = _coupled_solve(
-        dgetrf, dgecon, dgetrs, J, D, w, ratios, to_joints, held, free, coupled_at, rhs_h, -e
+    out, rcond = _weighted_solve(
+        dgetrf,
+        dgecon,
+        dgetrs,
+        J,
+        D,
+        z,
+        weights,
+        slopes,
+        control_of,
+        to_joints,
+        held,
+        free,
+        coupled_at,
+        rhs_h,
+        -e,
     )
     return out[s + free], rcond
