@@ -76,7 +76,7 @@ RESTART_ITERATIONS = 60
 LEAST_DRIFT_ITERATIONS = 60
 #: Iterations of the least-drift search before the search of the start's level, where it has
 #: not ended by then: the level search starts from its iterate there, and where it finds no
-#: solution the least-drift search resumes where it paused (docs/design.md §1.7).
+#: solution the least-drift search resumes where it paused (docs/design.md §1.10).
 LEAST_DRIFT_LEAD = 6
 #: The least-drift search ends when the merit decreases by less than this share in a step
 #: this many times in a row, or when ``½‖h‖²`` does by less than ``_SETTLED`` this many
@@ -129,14 +129,18 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         along.advance(run, settings, LEAST_DRIFT_ITERATIONS)
         return Status.CONVERGED, _least_drift_message(along.finish(run, settings), run.search.reason)
     along = _LeastDrift(run)
-    paused = not along.advance(run, settings, LEAST_DRIFT_LEAD)
-    drift = None if paused else along.finish(run, settings)
+    # None: it paused (it has not ended), for the search of the level
+    drift = along.finish(run, settings) if along.advance(run, settings, LEAST_DRIFT_LEAD) else None
     if drift is not None and drift <= REPEATABLE_DRIFT:
         _unsearched(run, settings, "the least-drift search along the target ended on the start's level")
         return Status.CONVERGED, _least_drift_message(drift, "")
     answer = run.evaluation
     assert answer is not None
-    point = f"the least-drift search's iterate {LEAST_DRIFT_LEAD}" if paused else "the least-drift point"
+    point = (
+        "the least-drift point"
+        if drift is not None
+        else f"the least-drift search's iterate {LEAST_DRIFT_LEAD}"
+    )
     run.restart(f"not repeatable; a search of the start's level, first from {point}")
     found = search(run, settings, extra=[answer.z[run.problem.basis.size :]])
     if found:
