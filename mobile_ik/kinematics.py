@@ -27,6 +27,7 @@ __all__ = [
     "SIMULATE_MAX_STEPS",
     "VERIFY_TOLERANCE",
     "Evaluation",
+    "Integration",
     "IntegrationError",
     "Kinematics",
     "MobileManipulator",
@@ -118,6 +119,26 @@ class Residual(NamedTuple):
     steps: int
 
 
+class Integration(NamedTuple):
+    """The compiled integration's inputs of one :class:`Kinematics` (:meth:`Kinematics.integration`):
+    the right-hand side's and the mount's addresses, the initial state ``(q0, vec S = 0)``, the
+    horizon, the parameter vector (λ from ``lam_at`` on), the scratch size, the tolerances and
+    step bound, the platform's parameters and the mount offset."""
+
+    rhs: int
+    y0: FloatArray
+    horizon: float
+    prm: FloatArray
+    lam_at: int
+    work_size: int
+    rtol: float
+    atol: float
+    max_steps: int
+    mount: int
+    platform_prm: FloatArray
+    offset: FloatArray
+
+
 class Kinematics:
     """Kinematics of a mobile manipulator over the horizon of a control basis.
 
@@ -184,6 +205,26 @@ class Kinematics:
             None
             if penalty is None
             else _penalty.penalised(self._rhs, self._mount, self._platform_prm, *penalty, n)
+        )
+
+    def integration(self) -> Integration:
+        """What the compiled integration of an evaluation takes (:meth:`_run`, then
+        :func:`mobile_ik._placement.finish`), for a compiled caller that evaluates ``K`` and ``J``
+        itself (the level search's descent, :mod:`mobile_ik.algorithms._descent`); the arrays are
+        copies.  None of the penalty: a caller needs kinematics without one."""
+        return Integration(
+            self._rhs,
+            self._y0[: self._n * (1 + self._s)].copy(),
+            self._horizon,
+            self._prm.copy(),
+            self._lam_at,
+            self._work_size,
+            self.rtol,
+            self.atol,
+            self.max_steps,
+            self._mount,
+            self._platform_prm.copy(),
+            self._offset.copy(),
         )
 
     @property

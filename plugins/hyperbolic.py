@@ -33,6 +33,9 @@ class HyperbolicMap(CouplingMap):
     def weight_derivative(self, x: FloatArray) -> FloatArray:
         return self._unit_slopes
 
+    def weight_polynomial(self) -> tuple[float, float, float]:
+        return 0.0, 1.0, 0.0
+
     @functools.cached_property
     def _unit_slopes(self) -> FloatArray:
         """``w' = 1`` per coupled joint, read-only (made once: it is the same at every ``x``)."""
@@ -120,3 +123,6 @@ class HyperbolicEpsMap(CouplingMap):
 
     def weight_derivative(self, x: FloatArray) -> FloatArray:
         return 2.0 * x[self._joints]
+
+    def weight_polynomial(self) -> tuple[float, float, float]:
+        return 1.0, 0.0, self.eps

@@ -100,10 +100,10 @@ def test_the_nearest_of_the_solutions_found_is_returned(monkeypatch) -> None:
     original = level_search._descend
 
     def recording(run, settings, level, start):
-        path = original(run, settings, level, start)
+        usable, path = original(run, settings, level, start)
         if path is not None and not run.outside(path[-1]):
             paths.append(path)
-        return path
+        return usable, path
 
     monkeypatch.setattr(level_search, "_descend", recording)
     for case in robustness.random_problems(18, 2026):  # the first with two: the 18th
@@ -367,3 +367,75 @@ def test_a_trial_point_is_the_point_put_on_the_level_and_checked(name: str) -> N
             if level.rows is not None:
                 assert moved[1].tobytes() == hmap.weight(x).tobytes()
     assert 2 <= refused < len(steps)
+
+
+# -- the compiled descent (mobile_ik.algorithms._descent, _chain) ----------------------------
+
+chain = importlib.import_module("mobile_ik.algorithms._chain")
+descent = importlib.import_module("mobile_ik.algorithms._descent")
+
+ARMS = [
+    ("rtr.urdf", {}, (0.0, 0.0, 0.0)),
+    ("rrr.urdf", {}, (0.1, -0.2, 0.3)),
+    ("ur5.urdf", {}, (0.0, 0.0, 0.0)),
+    ("panda.urdf", {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}, (0.0, 0.4, 0.0)),
+    ("gen3.urdf", {}, (0.0, 0.0, 0.0)),
+]
+
+
+@pytest.mark.parametrize(("urdf", "lock", "rpy"), ARMS)
+def test_the_compiled_chain_places_the_arm_as_pinocchio(urdf, lock, rpy) -> None:
+    """The compiled chain's tip orientation, position and 6 × p Jacobian equal
+    MobileManipulator.arm_frame's (Pinocchio's) to 1e-14 at random joints, mount turned or not,
+    continuous joints (Gen3) beyond ±π included."""
+    arm = mi.Arm(ROOT / "urdf" / urdf, "tool", lock=lock)
+    manipulator = mi.MobileManipulator(mi.make_platform("unicycle"), arm, (0.1, 0.0, 0.4), rpy)
+    parts = chain.chain_of(manipulator)
+    assert parts is not None
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        x = rng.uniform(-4.0, 4.0, arm.p)
+        R0, p0, J0 = manipulator.arm_frame(x)
+        R, p, J = np.empty((3, 3)), np.empty(3), np.empty((6, arm.p))
+        chain.chain_frame(x, *parts, R, p, J)
+        np.testing.assert_allclose(R, R0, atol=1e-14, rtol=0)
+        np.testing.assert_allclose(p, p0, atol=1e-14, rtol=0)
+        np.testing.assert_allclose(J, J0, atol=1e-14, rtol=0)
+
+
+def test_the_compiled_descent_gives_the_python_descents_answers(cases, monkeypatch) -> None:
+    """On benchmark problems, level-search with the compiled descent and with the Python one
+    (descent_of giving None) return the same answer: the same status, repeatable on the same
+    problems, the same solution to 1e-9, the same starts tried; and each solution lies on the level
+    to 1e-9 and verifies."""
+    compiled = [mi.solve(case.problem, algorithm="level-search", search_starts=8) for case in cases[:8]]
+    monkeypatch.setattr(level_search, "descent_of", lambda *args: None)
+    python = [mi.solve(case.problem, algorithm="level-search", search_starts=8) for case in cases[:8]]
+    found = 0
+    for case, a, b in zip(cases, compiled, python):
+        assert a.status == b.status and a.repeatable == b.repeatable
+        assert a.search.starts == b.search.starts and a.search.solutions == b.search.solutions
+        np.testing.assert_allclose(a.z, b.z, atol=1e-9, rtol=0)
+        if a.converged:
+            found += 1
+            assert drift(case.problem, a.z) <= 1e-9
+            assert mi.verify(a).verified_error <= 1e-9
+    assert found >= 2
+
+
+def test_the_compiled_descent_serves_position_tasks_on_hyperbolic_maps(cases) -> None:
+    """descent_of serves the benchmark's problems (a position task, the hyperbolic map, a chain
+    of revolute and prismatic joints) and no map whose weight is not the polynomial it gives."""
+    problem = cases[0].problem
+    hmap = problem.map
+    assert hmap.weight_polynomial() == (0.0, 1.0, 0.0)
+
+    class Shifted(type(hmap)):  # the weight changed, the polynomial not: refused
+        def weight(self, x):
+            return super().weight(x) + 1.0
+
+    shifted = Shifted.__new__(Shifted)
+    shifted.__dict__.update(hmap.__dict__)
+    assert descent._polynomial(shifted, problem.arm.p) is None
+    assert descent._polynomial(hmap, problem.arm.p) is not None
+    assert chain.chain_of(problem.manipulator) is not None

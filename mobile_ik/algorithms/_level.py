@@ -14,7 +14,8 @@ from ..kinematics import Evaluation, IntegrationError, Kinematics, Residual
 from ..linalg import SingularError, solve_checked
 from ..maps import CouplingMap, Domain, InvariantManifold, Projection, StructuredSolve
 from ..settings import Status
-from ._run import Run, StopError
+from . import _descent
+from ._run import WORK_BOUND, Run, StopError
 
 __all__ = [
     "LARGEST_CONTROL",
@@ -76,6 +77,9 @@ class Level:
         self.run = run
         #: the point of least task error evaluated, and that error squared
         self.closest: tuple[FloatArray, float] | None = None
+        #: the compiled descent's inputs where the problem is one it serves (set by the search:
+        #: :func:`._descent.descent_of`), else None: the descent runs in Python
+        self.descent: _descent.Descent | None = None
 
     def point(self, x: FloatArray) -> FloatArray:
         """``z`` on the level at joints ``x``: ``λ = on_manifold(c, x)``; for a map without it, the
@@ -216,6 +220,36 @@ class Level:
         if len(zs) > left:
             self._count()
         return screened
+
+    def descend(self, z: FloatArray, iterations: int, goal: float) -> tuple[bool, FloatArray | None]:
+        """The compiled descent (:attr:`descent`, :func:`._descent.descend`) from ``z`` on the
+        level at the search's kinematics: whether the platform could be integrated at ``z``, and
+        the rough root's ``z`` (None where it found none); its evaluations counted, its
+        integration charged and its closest point kept, as :meth:`evaluate` does for each.
+
+        Raises:
+            StopError: the search's evaluations are spent, or the solve's work bound.
+        """
+        assert self.descent is not None
+        run = self.run
+        found = _descent.descend(
+            self.descent,
+            z,
+            iterations,
+            goal,
+            self.budget - self.evaluations,
+            (WORK_BOUND - run.work) // run._states,  # the integrator steps the bound has left
+        )
+        self.evaluations += found.evaluations
+        run.charge(found.steps)
+        if self.closest is None or found.closest_error < self.closest[1]:
+            if math.isfinite(found.closest_error):
+                self.closest = (found.closest, found.closest_error)
+        if found.status == _descent.SPENT:
+            raise StopError(Status.MAX_ITERATIONS, f"the search spent its {self.budget} evaluations")
+        if found.status == _descent.UNUSABLE:
+            return False, None
+        return True, found.z if found.status == _descent.ROOT else None
 
     def _count(self) -> None:
         self.evaluations += 1

@@ -69,6 +69,7 @@ from ..problem import Problem
 from ..results import Search
 from ..settings import DEFAULT_STARTS, REPEATABLE_DRIFT, Status
 from ..settings import MAX_STARTS as MAX_STARTS  # its home before mobile_ik.settings
+from ._descent import descent_of
 from ._design import coupled_design, design, design_ranges
 from ._level import LARGEST_CONTROL as LARGEST_CONTROL  # the level's constants, documented above
 from ._level import SCREEN_TOLERANCE as SCREEN_TOLERANCE
@@ -189,6 +190,8 @@ def search(run: Run, settings: SolverSettings, extra: Sequence[FloatArray] = ())
         How it was found (``""`` where none was); :attr:`Run.search` reports the search.
     """
     level = Level(run)
+    rules = (LARGEST_CONTROL, HESITANT_SHARE, HESITANT_STEPS, _INITIAL_RADIUS)
+    level.descent = descent_of(level, level.kin, rules)  # None: the descents run in Python
     budget = settings.search_starts or DEFAULT_STARTS
     level.budget = EVALUATIONS_PER_ITERATION * settings.max_iterations
     tally = _Tally()
@@ -214,11 +217,10 @@ def _from_priors(
 ) -> None:
     """Descend from ``x0`` on the level and the given starts, in turn, up to the first solution."""
     for index, z in enumerate(priors):
-        start = level.evaluate(z)
-        if start is None:
+        usable, path = _descend(run, settings, level, z)
+        if not usable:
             continue
         tally.tried += 1
-        path = _descend(run, settings, level, start)
         if path is not None and tally.keep(run, path):
             tally.ended = "the start's own joints led to it"
             tally.refine = index > 0  # one block of nearer starts (module docstring)
@@ -254,10 +256,7 @@ def _from_design(
                     break
                 tally.nearer += 1
             tally.tried += 1
-            start = level.evaluate(candidate.z)  # with J, for Newton's first step
-            if start is None:
-                continue
-            path = _descend(run, settings, level, start)
+            path = _descend(run, settings, level, candidate.z)[1]
             if path is None or any(_same_root(problem, path[-1].z, o[2][-1].z) for o in solutions):
                 continue
             first = not solutions
@@ -286,18 +285,35 @@ def _report(run: Run, tally: _Tally, budget: int) -> str:
     return f"on the start's level, the nearest of {len(solutions)} solution(s) found in {tried} starts"
 
 
-def _descend(run: Run, settings: SolverSettings, level: Level, start: Evaluation) -> list[Evaluation] | None:
-    """One start's descent to a solution on the level: the start and the path to the solution,
-    evaluated at the solve's accuracy (the first evaluations are at the search's, cheaper one);
-    or None."""
-    if level.manifold is None:
-        return _full_descent(run, settings, level, start.z)
-    goal = max(settings.tolerance, SEARCH_ERROR)
-    rough = _reduced_descent(level, start, START_ITERATIONS, goal)
-    if rough is None:
-        return None
-    first = level.evaluate(start.z, run.kin)
-    root = level.evaluate(rough.z, run.kin)
+def _descend(
+    run: Run, settings: SolverSettings, level: Level, z: FloatArray
+) -> tuple[bool, list[Evaluation] | None]:
+    """One start's descent to a solution on the level from ``z``: whether the platform could be
+    integrated at ``z``, and the start and the path to the solution, evaluated at the solve's
+    accuracy (the first evaluations are at the search's, cheaper one, by the compiled descent
+    where :attr:`Level.descent` serves the problem), or None."""
+    if level.descent is not None:
+        usable, rough_z = level.descend(z, START_ITERATIONS, max(settings.tolerance, SEARCH_ERROR))
+        if not usable:
+            return False, None
+    else:
+        start = level.evaluate(z)  # with J, for Newton's first step
+        if start is None:
+            return False, None
+        if level.manifold is None:
+            return True, _full_descent(run, settings, level, start.z)
+        rough = _reduced_descent(level, start, START_ITERATIONS, max(settings.tolerance, SEARCH_ERROR))
+        rough_z = None if rough is None else rough.z
+    return True, None if rough_z is None else _polished(run, settings, level, z, rough_z)
+
+
+def _polished(
+    run: Run, settings: SolverSettings, level: Level, z: FloatArray, rough: FloatArray
+) -> list[Evaluation] | None:
+    """The start ``z`` and the rough root ``rough`` at the solve's accuracy, then the root
+    polished there (:data:`POLISH_ITERATIONS` steps): the path, or None."""
+    first = level.evaluate(z, run.kin)
+    root = level.evaluate(rough, run.kin)
     if first is None or root is None:
         return None
     if largest_magnitude(run.h_residual(root.z)) > REPEATABLE_DRIFT:

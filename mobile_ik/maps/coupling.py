@@ -153,6 +153,12 @@ class CouplingMap:
         """``w'(x_j)`` for the coupled joints."""
         raise NotImplementedError
 
+    def weight_polynomial(self) -> tuple[float, float, float] | None:
+        """``(a, b, c)`` where the weight is ``w(x) = a x² + b x + c`` (its derivative ``2 a x + b``),
+        else None (the default): a compiled caller evaluates it so (the level search's compiled
+        descent, which checks it against :meth:`weight`)."""
+        return None
+
     def weights(self, xs: FloatArray) -> FloatArray:
         """:meth:`weight` at each row of ``xs`` (k × p): k × m.  Row by row here; a subclass whose
         weight is one NumPy expression on the coupled joints gives them all at once (the same
