@@ -56,8 +56,9 @@ STATES = {"car": 4, "unicycle": 3}
 DEFAULT_COUNT = 45
 DEFAULT_SEED = 2026
 DEFAULT_ALGORITHMS = ("auto", "pseudoinverse")
-#: Starts of the reference search of each start's level.
-REFERENCE_STARTS = 256
+#: Starts of the reference search of each start's level (then Newton on the full system from
+#: as many on-level starts where it finds none: ``robustness.reference``).
+REFERENCE_STARTS = 2048
 POSITION_RANGE = 3.0  # m, start x and y
 POLE_MARGIN = 0.3  # rad, least |x_j| of a coupled joint
 TARGET_SPEED = 3.0  # m/s, bound on the constant term of v in λ*
@@ -128,46 +129,59 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--count", type=int, default=DEFAULT_COUNT, help=f"problems (default {DEFAULT_COUNT})"
     )
     parser.add_argument("--seed", type=int, default=DEFAULT_SEED, help=f"seed (default {DEFAULT_SEED})")
-    parser.add_argument("--algorithms", help=f"comma-separated (default {','.join(DEFAULT_ALGORITHMS)})")
     parser.add_argument(
-        "--reference-starts",
-        type=int,
-        default=REFERENCE_STARTS,
-        help=f"starts of the reference search (default {REFERENCE_STARTS}; 0: none)",
+        "--seeds", type=rb.seeds_argument, help="comma-separated seeds, one problem set each (e.g. 2026,7,11)"
     )
+    parser.add_argument("--algorithms", help=f"comma-separated (default {','.join(DEFAULT_ALGORITHMS)})")
+    rb.reference_arguments(parser, REFERENCE_STARTS)
     parser.add_argument("--json", type=Path, help="also write the figures and every solve to this JSON file")
     args = parser.parse_args(argv)
-    if args.count < 1 or args.reference_starts < 0:
-        parser.error("--count must be at least 1 and --reference-starts at least 0")
+    if args.count < 1 or args.reference_starts < 0 or args.full_starts < 0:
+        parser.error("--count must be at least 1, --reference-starts and --full-starts at least 0")
     names = (
         DEFAULT_ALGORITHMS
         if args.algorithms is None
         else tuple(a.strip() for a in args.algorithms.split(","))
     )
+    unknown = [a for a in names if a not in mi.ALGORITHMS]
+    if unknown:
+        parser.error(f"--algorithms: unknown {', '.join(unknown)}; available: {', '.join(mi.ALGORITHMS)}")
+    everything = [_one_seed(args, names, seed) for seed in args.seeds or [args.seed]]
+    if args.json is not None:
+        data = everything[0] if len(everything) == 1 else {"seeds": everything}
+        args.json.write_text(json.dumps(rb._json_safe(data), indent=1) + "\n")
+    return 0
+
+
+def _one_seed(args: argparse.Namespace, names: Sequence[str], seed: int) -> dict[str, object]:
+    """The benchmark on one seed's problems: the table printed; what ``rb.to_json`` gives."""
     start = time.perf_counter()
-    cases = random_problems(args.count, args.seed)
+    cases = random_problems(args.count, seed)
     summaries: dict[str, rb.Summary] = {}
     for name in names:
         began = time.perf_counter()
-        try:
-            summaries.update(rb.run(cases, [name], repeat=1))
-        except ValueError as exc:
-            parser.error(str(exc))
+        summaries.update(rb.run(cases, [name], repeat=1))
         print(f"{name}: {len(cases)} solves in {time.perf_counter() - began:.1f} s", file=sys.stderr)
-    found = rb.reference(cases, args.reference_starts) if args.reference_starts else []
+    found = []
+    if args.reference_starts:
+        cache = rb.reference_cache("real_arms", seed, len(cases), args.reference_starts, args.full_starts)
+        if args.refresh_reference and cache.is_file():
+            cache.unlink()
+        found = rb.reference(cases, args.reference_starts, args.full_starts, cache)
     known = rb.known_repeatable(summaries, found)
+    print(f"## seed {seed}")
+    print()
     print(rb.table(summaries, known))
     print()
     print(
-        f"{len(cases)} random reachable pose problems, seed {args.seed} (UR5 + car, Panda + unicycle, "
+        f"{len(cases)} random reachable pose problems, seed {seed} (UR5 + car, Panda + unicycle, "
         f"Gen3 + car; harmonics 0–1, limits enforced); a repeatable solution is known to exist on "
-        f"{sum(known)} (the reference search of {args.reference_starts} starts found one on {sum(found)}); "
+        f"{sum(known)} (the reference — {args.reference_starts} starts of the search, then "
+        f"{args.full_starts} of Newton on the full system — found one on {sum(found)}); "
         f"wall {time.perf_counter() - start:.1f} s"
     )
-    if args.json is not None:
-        data = rb.to_json(cases, summaries, args.seed, found)
-        args.json.write_text(json.dumps(rb._json_safe(data), indent=1) + "\n")
-    return 0
+    print()
+    return rb.to_json(cases, summaries, seed, found)
 
 
 if __name__ == "__main__":

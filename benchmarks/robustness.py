@@ -31,6 +31,7 @@ Nothing is asserted on wall-clock times.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import multiprocessing
@@ -49,6 +50,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 import mobile_ik as mi
+from mobile_ik.algorithms._design import design_ranges
+from mobile_ik.algorithms.level_search import LARGEST_CONTROL
 
 ROOT = Path(__file__).resolve().parent.parent
 ARMS = {"RTR": ROOT / "urdf" / "rtr.urdf", "RRR": ROOT / "urdf" / "rrr.urdf"}
@@ -66,7 +69,16 @@ SUCCESS_ERROR = 1e-9
 #: Draws of one case before the generator gives up (a refused start is redrawn).
 MAX_DRAWS = 100
 #: Starts of the reference search (:func:`reference`); the default search tries 32.
-REFERENCE_STARTS = 512
+REFERENCE_STARTS = 2048
+#: On-level starts of the reference's Newton on the full system, where the search finds none,
+#: its steps from each, and its generator's seed (:func:`full_newton`).
+FULL_STARTS, FULL_ITERATIONS, FULL_SEED = 2048, 12, 26
+#: The full-system Newton gives a start up where its controls exceed this (the default search's
+#: starts have at most ``LARGEST_CONTROL``) or an integration needs more steps than this: a
+#: runaway iterate, which would cost seconds.
+FULL_CONTROL, FULL_MAX_STEPS = 200.0, 2000
+#: Where the references are cached (:func:`reference`; ``--refresh-reference`` recomputes them).
+REFERENCE_DIR = Path(__file__).resolve().parent / "reference"
 
 #: The start and target distributions (see the module docstring).
 POSITION_RANGE = 10.0  # m, start x and y
@@ -353,17 +365,124 @@ def run(
     return {name: Summary(name, outcomes[k * n : (k + 1) * n]) for k, name in enumerate(names)}
 
 
-def reference(cases: Sequence[Case], starts: int = REFERENCE_STARTS) -> list[bool]:
-    """Whether a long search of the start's level (``level-search`` with ``starts`` starts and
-    no practical bound on evaluations) finds a verified solution there, per case: an estimate
-    from below of where a repeatable solution exists (a search that finds none proves nothing)."""
-    known = []
-    for case in cases:
+def reference(
+    cases: Sequence[Case],
+    starts: int = REFERENCE_STARTS,
+    full_starts: int = FULL_STARTS,
+    cache: Path | None = None,
+) -> list[bool]:
+    """Whether a long search of the start's level finds a verified solution there inside the
+    enforced bounds, per case: an estimate from below of where a repeatable solution exists (a
+    search that finds none proves nothing).  Both descents (docs/benchmarks.md): ``level-search``
+    with ``starts`` starts (the reduced trust-region Newton, no practical bound on evaluations),
+    and where it finds none, Newton on the full ``F(z) = (H(z) − c, K(z) − y_d)`` from
+    ``full_starts`` random joints put on the level (:func:`full_newton`).
+
+    ``cache``: a JSON file of an earlier reference of the same problems and starts (its problems'
+    fingerprint must match), read instead of searching; written where it is missing or stale.
+    """
+    stamp = {"fingerprint": fingerprint(cases), "starts": starts, "full_starts": full_starts}
+    if cache is not None and cache.is_file():
+        stored = json.loads(cache.read_text())
+        if {key: stored.get(key) for key in stamp} == stamp:
+            return [bool(k) for k in stored["known"]]
+    how: list[str | None] = []
+    for index, case in enumerate(cases):
         result = mi.solve(
             case.problem, algorithm="level-search", search_starts=starts, max_iterations=100_000
         )
-        known.append(bool(result.converged and mi.verify(result).verified_error <= SUCCESS_ERROR))
+        if result.converged and mi.verify(result).verified_error <= SUCCESS_ERROR:
+            how.append("reduced")
+        elif full_starts and full_newton(case, full_starts, index) is not None:
+            how.append("full")
+        else:
+            how.append(None)
+    known = [h is not None for h in how]
+    if cache is not None:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        data = {**stamp, "count": len(cases), "known": known, "found_by": how}
+        temporary = cache.with_suffix(".tmp")
+        temporary.write_text(json.dumps(data) + "\n")
+        temporary.replace(cache)  # whole or not at all
     return known
+
+
+def fingerprint(cases: Sequence[Case]) -> str:
+    """A digest of the problems (each start and target, to the bit): a cached reference is of
+    these problems only."""
+    digest = hashlib.sha256()
+    for case in cases:
+        problem = case.problem
+        digest.update(case.label.encode())
+        for array in (problem.z0, problem.q0, problem.task.position):
+            digest.update(np.ascontiguousarray(array, dtype=float).tobytes())
+        if problem.task.rotation is not None:
+            digest.update(np.ascontiguousarray(problem.task.rotation, dtype=float).tobytes())
+    return digest.hexdigest()[:16]
+
+
+def full_newton(case: Case, starts: int, index: int = 0) -> FloatArray | None:
+    """Newton on the full ``F(z) = (H(z) − c, K(z) − y_d)``, ``c = H(z0)``, from up to ``starts``
+    random joints put on the level (``λ = on_manifold(c, x)``; the coupled joints over
+    ``COUPLED_REACH`` times their range, beyond ``[−π, π]``, the held ones at ``x0``; the
+    generator seeded by the case's ``index``): the first root found that lies on the level to
+    1e-9, whose re-solve from it converges at once and verifies to :data:`SUCCESS_ERROR` inside
+    the enforced bounds (the solve's status says so), or None.  The basins of this descent differ
+    from the reduced one's (issue 26: it found solutions the search missed)."""
+    problem = case.problem
+    hmap = problem.map
+    assert hmap is not None
+    c = hmap.value(problem.z0)
+    coupled = [j for j in hmap.joints if j in hmap.free_joints]
+    lower, upper = design_ranges(problem, None, coupled)
+    rng = np.random.default_rng([FULL_SEED, index])
+    kin = problem.kinematics()
+    kin.max_steps = FULL_MAX_STEPS
+    s = problem.basis.size
+    for _ in range(starts):
+        x = rng.uniform(lower, upper)
+        x[list(hmap.held)] = problem.x0[list(hmap.held)]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam = hmap.on_manifold(c, x)
+        if not (np.isfinite(lam).all() and np.abs(lam).max() <= LARGEST_CONTROL):
+            continue
+        root = _newton_on_f(problem, kin, np.concatenate([lam, x]), c)
+        if root is None:
+            continue
+        again = mi.solve(problem.replace(lambda0=root[:s], x0=root[s:]), algorithm="newton", level=c)
+        if again.converged and np.abs(hmap.value(again.z) - c).max() <= 1e-9:
+            if mi.verify(again).verified_error <= SUCCESS_ERROR:
+                return np.asarray(again.z)
+    return None
+
+
+def _newton_on_f(problem: mi.Problem, kin: mi.Kinematics, z: FloatArray, c: FloatArray) -> FloatArray | None:
+    """Plain Newton steps ``J̄ d = −(H − c, e)`` (the map's structured solve), each cut to the
+    joint limits, from ``z``: the iterate where ``‖e‖ < 1e-10`` and ``‖H − c‖ < 1e-12``, or None
+    (:data:`FULL_ITERATIONS` steps, an integration that fails or needs more than
+    :data:`FULL_MAX_STEPS` steps, controls beyond :data:`FULL_CONTROL`, a pole reached, a
+    singular step)."""
+    hmap = problem.map
+    assert hmap is not None
+    s = problem.basis.size
+    lower = np.concatenate([np.full(s, -np.inf), problem.arm.lower])
+    upper = np.concatenate([np.full(s, np.inf), problem.arm.upper])
+    for _ in range(FULL_ITERATIONS):
+        if not np.isfinite(z).all() or hmap.domain_error(z) or np.abs(z[:s]).max() > FULL_CONTROL:
+            return None
+        try:
+            ev = kin.evaluate(z)
+        except mi.IntegrationError:
+            return None
+        h = hmap.value(z) - c
+        if float(np.abs(ev.e).max()) < 1e-10 and float(np.abs(h).max()) < 1e-12:
+            return z
+        try:
+            d = hmap.structured_solve(ev, -h, -ev.e)
+        except mi.MobileIKError:
+            return None
+        z = np.clip(z + d, lower, upper)
+    return None
 
 
 def known_repeatable(summaries: dict[str, Summary], reference_found: Sequence[bool]) -> list[bool]:
@@ -548,11 +667,51 @@ def _json_safe(value: Any) -> Any:
     return value
 
 
+def seeds_argument(text: str) -> list[int]:
+    """``--seeds``: comma-separated integers (argparse reports a bad one and exits 2)."""
+    try:
+        seeds = [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be comma-separated integers, got {text!r}") from None
+    if not seeds:
+        raise argparse.ArgumentTypeError("names no seed")
+    return seeds
+
+
+def reference_cache(kind: str, seed: int, count: int, starts: int, full_starts: int) -> Path:
+    """The cached reference of one problem set (:func:`reference`)."""
+    return REFERENCE_DIR / f"{kind}_seed{seed}_n{count}_s{starts}_f{full_starts}.json"
+
+
+def reference_arguments(parser: argparse.ArgumentParser, starts: int) -> None:
+    """The reference's options, shared with ``real_arms.py``."""
+    parser.add_argument(
+        "--reference-starts",
+        type=int,
+        default=starts,
+        help=f"starts of the reference search of each start's level (default {starts}; 0: none)",
+    )
+    parser.add_argument(
+        "--full-starts",
+        type=int,
+        default=FULL_STARTS,
+        help=f"on-level starts of the reference's full-system Newton (default {FULL_STARTS}; 0: none)",
+    )
+    parser.add_argument(
+        "--refresh-reference",
+        action="store_true",
+        help=f"recompute the reference even where {REFERENCE_DIR.name}/ holds it for these problems",
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=DEFAULT_COUNT, help="number of problems (default 200)")
     parser.add_argument(
         "--seed", type=int, default=DEFAULT_SEED, help="seed of the problem set (default 2026)"
+    )
+    parser.add_argument(
+        "--seeds", type=seeds_argument, help="comma-separated seeds, one problem set each (e.g. 2026,7,11)"
     )
     parser.add_argument(
         "--algorithms", help="comma-separated algorithms (default: all of mobile_ik.ALGORITHMS)"
@@ -570,57 +729,62 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=DEFAULT_REPEAT,
         help=f"run every solve this many times, timed by the least (default {DEFAULT_REPEAT})",
     )
-    parser.add_argument(
-        "--reference-starts",
-        type=int,
-        default=REFERENCE_STARTS,
-        help=f"starts of the reference search of each start's level (default {REFERENCE_STARTS}; 0: none)",
-    )
+    reference_arguments(parser, REFERENCE_STARTS)
     args = parser.parse_args(argv)
-    if args.reference_starts < 0:
-        parser.error(f"--reference-starts: must be at least 0, got {args.reference_starts}")
+    if args.reference_starts < 0 or args.full_starts < 0:
+        parser.error("--reference-starts and --full-starts must be at least 0")
     if args.repeat < 1:
         parser.error(f"--repeat: must be at least 1, got {args.repeat}")
     algorithms = (
         None if args.algorithms is None else [a.strip() for a in args.algorithms.split(",") if a.strip()]
     )
-    start = time.perf_counter()
-    cases = random_problems(args.count, args.seed)
     names = tuple(mi.ALGORITHMS) if algorithms is None else tuple(algorithms)
+    unknown = [a for a in names if a not in mi.ALGORITHMS]
+    if unknown:
+        parser.error(f"--algorithms: unknown {', '.join(unknown)}; available: {', '.join(mi.ALGORITHMS)}")
+    everything = [_one_seed(args, names, seed) for seed in args.seeds or [args.seed]]
+    if args.json is not None:
+        data = everything[0] if len(everything) == 1 else {"seeds": everything}
+        args.json.write_text(json.dumps(_json_safe(data), indent=1) + "\n")
+    return 0
+
+
+def _one_seed(args: argparse.Namespace, names: Sequence[str], seed: int) -> dict[str, Any]:
+    """The benchmark on one seed's problems: the tables printed; what :func:`to_json` gives."""
+    start = time.perf_counter()
+    cases = random_problems(args.count, seed)
     summaries: dict[str, Summary] = {}
     for name in names:  # one at a time, each one's wall time on stderr
         began = time.perf_counter()
-        try:
-            summaries.update(
-                run(cases, [name], verify_all=args.verify_all, jobs=args.jobs, repeat=args.repeat)
-            )
-        except ValueError as exc:
-            parser.error(str(exc))
+        summaries.update(run(cases, [name], verify_all=args.verify_all, jobs=args.jobs, repeat=args.repeat))
         print(f"{name}: {len(cases)} solves in {time.perf_counter() - began:.1f} s", file=sys.stderr)
-    began = time.perf_counter()
-    found = reference(cases, args.reference_starts) if args.reference_starts else []
-    if found:
-        print(
-            f"reference search: {len(cases)} searches in {time.perf_counter() - began:.1f} s", file=sys.stderr
-        )
+    found = []
+    if args.reference_starts:
+        cache = reference_cache("robustness", seed, len(cases), args.reference_starts, args.full_starts)
+        if args.refresh_reference and cache.is_file():
+            cache.unlink()
+        began = time.perf_counter()
+        found = reference(cases, args.reference_starts, args.full_starts, cache)
+        print(f"reference: {len(cases)} problems in {time.perf_counter() - began:.1f} s", file=sys.stderr)
     wall = time.perf_counter() - start
     known = known_repeatable(summaries, found)
+    print(f"## seed {seed}")
+    print()
     print(table(summaries, known))
     print()
     print(
-        f"A repeatable solution is known to exist on {sum(known)} of {len(cases)} problems "
-        f"(the reference search of {args.reference_starts} starts found one on {sum(found)})."
+        f"A repeatable solution is known to exist on {sum(known)} of {len(cases)} problems (the "
+        f"reference — {args.reference_starts} starts of the search, then {args.full_starts} of "
+        f"Newton on the full system — found one on {sum(found)})."
     )
     print()
-    print(description(len(cases), args.seed, wall, args.jobs, args.repeat))
+    print(description(len(cases), seed, wall, args.jobs, args.repeat))
     print()
     print("Fig. 2-size subset (car, RTR arm, harmonics (0, 0)):")
     print()
     print(fig2_table(fig2_rows(cases, summaries)))
-    if args.json is not None:
-        data = to_json(cases, summaries, args.seed, found)
-        args.json.write_text(json.dumps(_json_safe(data), indent=1) + "\n")
-    return 0
+    print()
+    return to_json(cases, summaries, seed, found)
 
 
 if __name__ == "__main__":

@@ -207,14 +207,16 @@ class Kinematics:
             else _penalty.penalised(self._rhs, self._mount, self._platform_prm, *penalty, n)
         )
 
-    def integration(self) -> Integration:
+    def integration(self, states_only: bool = False) -> Integration:
         """What the compiled integration of an evaluation takes (:meth:`_run`, then
         :func:`mobile_ik._placement.finish`), for a compiled caller that evaluates ``K`` and ``J``
         itself (the level search's descent, :mod:`mobile_ik.algorithms._descent`); the arrays are
-        copies.  None of the penalty: a caller needs kinematics without one."""
+        copies.  None of the penalty: a caller needs kinematics without one.  ``states_only``:
+        :meth:`residual`'s integration, ``q`` alone by the platform's states-only right-hand side."""
+        n = self._n if states_only else self._n * (1 + self._s)
         return Integration(
-            self._rhs,
-            self._y0[: self._n * (1 + self._s)].copy(),
+            self._rhs_states if states_only else self._rhs,
+            self._y0[:n].copy(),
             self._horizon,
             self._prm.copy(),
             self._lam_at,

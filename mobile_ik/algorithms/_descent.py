@@ -37,7 +37,19 @@ from ._chain import Chain, chain_frame, chain_of
 if TYPE_CHECKING:
     from ._level import Level
 
-__all__ = ["NONE", "ROOT", "SPENT", "UNUSABLE", "WORK", "Descent", "Found", "descend", "descent_of"]
+__all__ = [
+    "NONE",
+    "ROOT",
+    "SPENT",
+    "UNUSABLE",
+    "WORK",
+    "Descent",
+    "Found",
+    "descend",
+    "descent_of",
+    "screen",
+    "warm",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -50,6 +62,8 @@ class Descent(NamedTuple):
     """Everything a compiled descent of one level needs, fixed for its search (:func:`descent_of`)."""
 
     integration: Integration
+    #: the screening's integration: ``q`` alone, at its own tolerance (:func:`screen`)
+    screening: Integration
     chain: Chain
     #: the target position (a position task's)
     target: FloatArray
@@ -87,10 +101,12 @@ class Found(NamedTuple):
     closest_error: float
 
 
-def descent_of(level: Level, kin: Kinematics, constants: tuple[float, float, int, float]) -> Descent | None:
-    """The compiled descent's inputs for ``level`` with the search's kinematics ``kin``, or None
-    where the problem is not one it serves (module docstring).  ``constants``: the largest
-    control, the hesitation share and steps, the initial trust radius."""
+def descent_of(
+    level: Level, kin: Kinematics, screening: Kinematics, constants: tuple[float, float, int, float]
+) -> Descent | None:
+    """The compiled descent's inputs for ``level`` with the search's kinematics ``kin`` and the
+    screening's ``screening``, or None where the problem is not one it serves (module docstring).
+    ``constants``: the largest control, the hesitation share and steps, the initial trust radius."""
     hmap, problem = level.rows, level.problem
     if hmap is None or problem.task.rotation is not None or kin.penalty is not None:
         return None
@@ -103,6 +119,7 @@ def descent_of(level: Level, kin: Kinematics, constants: tuple[float, float, int
     largest, share, steps, radius = constants
     return Descent(
         kin.integration(),
+        screening.integration(states_only=True),
         chain,
         np.array(problem.task.position, dtype=float),
         np.array(level.level, dtype=float),
@@ -152,7 +169,53 @@ def descend(descent: Descent, z: FloatArray, iterations: int, goal: float, left:
     return Found(int(status), root, int(evaluations), int(steps), closest, float(error))
 
 
+def screen(descent: Descent, zs: FloatArray) -> tuple[FloatArray, NDArray[np.int64], NDArray[np.bool_]]:
+    """The task error squared at each row of ``zs`` by :meth:`Kinematics.residuals`' integration
+    (``q`` alone, at the screening's tolerance) and the arm's compiled placement, all in one
+    compiled call; each row's integrator steps (the bound on steps where it failed) and whether
+    it could be integrated."""
+    return _screen(descent, np.ascontiguousarray(zs, dtype=float))  # type: ignore[no-any-return]
+
+
+def warm(descent: Descent, z: FloatArray) -> None:
+    """The compiled descent and screening called with nothing to do (no evaluation left, no row):
+    their compiled code is loaded before a solve is timed (``level_search.prepare``)."""
+    _descend(descent, np.array(z, dtype=float), 0, 0.0, 0, 0)
+    _screen(descent, np.empty((0, z.size)))
+
+
 # -- compiled ---------------------------------------------------------------------------------
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _screen(d, zs):  # type: ignore[no-untyped-def]
+    """:func:`screen`, compiled: the integration of :func:`mobile_ik._kernel.integrate_many` and
+    the placement of :meth:`Kinematics.residual` (:func:`mobile_ik._placement.finish` with no
+    coefficients and no joints), row by row."""
+    g, ch = d.screening, d.chain
+    k, s = zs.shape[0], d.control_of.size
+    p, n = zs.shape[1] - s, g.y0.size
+    errors, steps, ok = np.full(k, np.inf), np.empty(k, dtype=np.int64), np.zeros(k, dtype=np.bool_)
+    prm, work = g.prm.copy(), np.empty(g.work_size)
+    R, local, jac, none = np.empty((3, 3)), np.empty(3), np.empty((6, p)), np.empty((6, 0))
+    out = np.empty(12 + 6 * n)
+    for row in range(k):
+        z = zs[row]
+        prm[g.lam_at :] = z[:s]
+        state, status, steps[row] = _kernel.integrate(
+            g.rhs, g.y0, g.horizon, prm, work, g.rtol, g.atol, g.max_steps
+        )
+        if status != _kernel.OK:
+            steps[row] = g.max_steps
+            continue
+        chain_frame(
+            z[s:], ch.kinds, ch.axes, ch.rotations, ch.translations, ch.parents, ch.columns, ch.base,
+            ch.tip_joint, ch.tip_rotation, ch.tip_translation, R, local, jac,
+        )  # fmt: skip
+        _placement.finish(g.mount, state, g.platform_prm, g.offset, R, local, none, n, 0, out)
+        e0, e1, e2 = out[9] - d.target[0], out[10] - d.target[1], out[11] - d.target[2]
+        errors[row], ok[row] = e0 * e0 + e1 * e1 + e2 * e2, True
+    return errors, steps, ok
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import lstsq
 
-from ..kinematics import Evaluation, IntegrationError, Kinematics, Residual
+from ..kinematics import Evaluation, IntegrationError, Kinematics
 from ..linalg import SingularError, solve_checked
 from ..maps import CouplingMap, Domain, InvariantManifold, Projection, StructuredSolve
 from ..settings import Status
@@ -198,10 +198,12 @@ class Level:
         self._closer(evaluation.z, evaluation.e)
         return evaluation
 
-    def screen(self, zs: Sequence[FloatArray]) -> list[Residual]:
+    def screen(self, zs: Sequence[FloatArray]) -> list[tuple[float, FloatArray]]:
         """The task error alone at each of ``zs`` (:meth:`Kinematics.residuals`: ``q`` integrated
-        without its sensitivity, all in one compiled call), each counted as an evaluation; the
-        points where the platform cannot be integrated are left out.
+        without its sensitivity, all in one compiled call; by the compiled descent's screening,
+        :func:`._descent.screen`, where :attr:`descent` serves the problem), each counted as an
+        evaluation: ``(‖e‖², z)`` per point, the points where the platform cannot be integrated
+        left out.
 
         Raises:
             StopError: the search's evaluations are spent (the points it had left are screened).
@@ -210,13 +212,22 @@ class Level:
         self.evaluations += min(len(zs), left)
         states = self.problem.platform.n
         screened = []
-        for residual in self.screening.residuals(np.array(zs[:left])) if left and zs else ():
-            if residual is None:
-                self.run.charge(self.screening.max_steps, states)
-                continue
-            self.run.charge(residual.steps, states)
-            self._closer(residual.z, residual.e)
-            screened.append(residual)
+        if left and zs and self.descent is not None:
+            rows = np.array(zs[:left])
+            errors, steps, usable = _descent.screen(self.descent, rows)
+            self.run.charge(int(steps.sum()), states)
+            for error, z, ok in zip(errors.tolist(), rows, usable.tolist()):
+                if ok:
+                    self._closest_at(z, error)
+                    screened.append((error, z))
+        else:
+            for residual in self.screening.residuals(np.array(zs[:left])) if left and zs else ():
+                if residual is None:
+                    self.run.charge(self.screening.max_steps, states)
+                    continue
+                self.run.charge(residual.steps, states)
+                self._closer(residual.z, residual.e)
+                screened.append((float(residual.e @ residual.e), residual.z))
         if len(zs) > left:
             self._count()
         return screened
@@ -242,9 +253,8 @@ class Level:
         )
         self.evaluations += found.evaluations
         run.charge(found.steps)
-        if self.closest is None or found.closest_error < self.closest[1]:
-            if math.isfinite(found.closest_error):
-                self.closest = (found.closest, found.closest_error)
+        if math.isfinite(found.closest_error):
+            self._closest_at(found.closest, found.closest_error)
         if found.status == _descent.SPENT:
             raise StopError(Status.MAX_ITERATIONS, f"the search spent its {self.budget} evaluations")
         if found.status == _descent.UNUSABLE:
@@ -257,7 +267,10 @@ class Level:
             raise StopError(Status.MAX_ITERATIONS, f"the search spent its {self.budget} evaluations")
 
     def _closer(self, z: FloatArray, e: FloatArray) -> None:
-        error = float(e @ e)
+        self._closest_at(z, float(e @ e))
+
+    def _closest_at(self, z: FloatArray, error: float) -> None:
+        """Keep ``z`` as :attr:`closest` where its task error squared ``error`` is less."""
         if self.closest is None or error < self.closest[1]:
             self.closest = (z, error)
 

@@ -69,7 +69,7 @@ from ..problem import Problem
 from ..results import Search
 from ..settings import DEFAULT_STARTS, REPEATABLE_DRIFT, Status
 from ..settings import MAX_STARTS as MAX_STARTS  # its home before mobile_ik.settings
-from ._descent import descent_of
+from ._descent import descent_of, warm
 from ._design import coupled_design, design, design_ranges
 from ._level import LARGEST_CONTROL as LARGEST_CONTROL  # the level's constants, documented above
 from ._level import SCREEN_TOLERANCE as SCREEN_TOLERANCE
@@ -106,6 +106,8 @@ NEARER_STARTS = 4
 SEARCH_ERROR = 1e-7
 #: Newton steps at the solve's accuracy from the search's root.
 POLISH_ITERATIONS = 6
+#: The compiled descent's rules (:func:`._descent.descent_of`): the constants above.
+_RULES = (LARGEST_CONTROL, HESITANT_SHARE, HESITANT_STEPS, _INITIAL_RADIUS)
 
 
 def distance(problem: Problem, z: FloatArray, z0: FloatArray) -> float:
@@ -149,6 +151,10 @@ def prepare(run: Run, evaluation: Evaluation) -> None:
     coupling = plain_coupling(run.hmap)
     if coupling is not None:  # the search's Newton step on it (Level.newton_step)
         coupling.free_step(evaluation)
+        level = Level(run)
+        compiled = descent_of(level, level.kin, level.screening, _RULES)
+        if compiled is not None:  # the compiled descent and screening, called with nothing to do
+            warm(compiled, evaluation.z)
 
 
 @dataclass
@@ -190,8 +196,7 @@ def search(run: Run, settings: SolverSettings, extra: Sequence[FloatArray] = ())
         How it was found (``""`` where none was); :attr:`Run.search` reports the search.
     """
     level = Level(run)
-    rules = (LARGEST_CONTROL, HESITANT_SHARE, HESITANT_STEPS, _INITIAL_RADIUS)
-    level.descent = descent_of(level, level.kin, rules)  # None: the descents run in Python
+    level.descent = descent_of(level, level.kin, level.screening, _RULES)  # None: in Python
     budget = settings.search_starts or DEFAULT_STARTS
     level.budget = EVALUATIONS_PER_ITERATION * settings.max_iterations
     tally = _Tally()
@@ -246,17 +251,17 @@ def _from_design(
         screened = level.screen(list(itertools.islice(candidates, SCREENED * block)))
         if not screened:
             return
-        screened.sort(key=lambda res: float(res.e @ res.e))
-        for candidate in screened[:block]:
+        screened.sort(key=lambda item: item[0])
+        for _, candidate in screened[:block]:
             if solutions:
-                if distance(problem, candidate.z, problem.z0) >= solutions[0][0]:
+                if distance(problem, candidate, problem.z0) >= solutions[0][0]:
                     continue  # it would hardly give a nearer solution (module docstring)
                 if tally.nearer >= NEARER_STARTS:
                     tally.ended = f"{NEARER_STARTS} starts nearer to z0 than the nearest solution were tried"
                     break
                 tally.nearer += 1
             tally.tried += 1
-            path = _descend(run, settings, level, candidate.z)[1]
+            path = _descend(run, settings, level, candidate)[1]
             if path is None or any(_same_root(problem, path[-1].z, o[2][-1].z) for o in solutions):
                 continue
             first = not solutions
