@@ -1,8 +1,10 @@
 """Seeded benchmark on the shipped real arms with full-pose targets: how often ``auto`` is repeatable.
 
-Run as ``python benchmarks/real_arms.py [--count N] [--seed S] [--algorithms a,b]
-[--reference-starts R] [--json OUT.json]`` (defaults: 45 problems, seed 2026, ``auto`` and
-``pseudoinverse``, a reference search of 256 starts).
+Run as ``python benchmarks/real_arms.py [--count N] [--seed S | --seeds 2026,7,11]
+[--algorithms a,b] [--reference-starts R] [--full-starts F] [--refresh-reference] [--json OUT.json]``
+(defaults: 45 problems, seed 2026, ``auto`` and ``pseudoinverse``, a reference of 2,048 starts of
+the search and 2,048 of Newton on the full system, cached in ``benchmarks/reference/`` as
+``robustness.py`` does; recompute it with ``--refresh-reference``).
 
 The problems (:func:`random_problems`), in turn: the UR5 on a car (``length`` = 1, mount
 ``(0.2, 0, 0.5)``), the Panda on a unicycle (mount ``(0.1, 0, 0.4)``, fingers locked at 0.02) and

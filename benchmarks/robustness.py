@@ -1,8 +1,17 @@
 """Seeded robustness benchmark: every algorithm on random reachable problems.
 
-Run as ``python benchmarks/robustness.py [--count N] [--seed S] [--algorithms a,b] [--repeat K]
-[--reference-starts R] [--json OUT.json]`` (defaults: 200 problems, seed 2026, every algorithm in
-:data:`mobile_ik.ALGORITHMS`, 3 runs of every solve, a reference search of 512 starts).
+Run as ``python benchmarks/robustness.py [--count N] [--seed S | --seeds 2026,7,11] [--algorithms a,b]
+[--repeat K] [--reference-starts R] [--full-starts F] [--refresh-reference] [--json OUT.json]``
+(defaults: 200 problems, seed 2026, every algorithm in :data:`mobile_ik.ALGORITHMS`, 3 runs of
+every solve, a reference of 2,048 starts of the search and 2,048 of Newton on the full system).
+``--seeds`` gives one table per seed (issue 26 reports three: 2026 and 7, used while tuning, and
+11, never looked at while tuning).
+
+The reference (:func:`reference`) is cached in ``benchmarks/reference/`` per problem set (seed,
+count, starts; the problems' fingerprint checked): a run reads it where it is there and writes it
+where not.  Recompute it with ``python benchmarks/robustness.py --seeds 2026,7,11 --algorithms
+pseudoinverse --repeat 1 --refresh-reference`` (about 10 CPU minutes a seed; the cached files for
+seeds 7 and 11 were made with ``--full-starts 512``, the machine being shared).
 
 The problems (:func:`random_problems`): a car (``length`` = 1) or a unicycle carrying the RTR
 or the RRR arm (``urdf/``), 0 to 2 harmonics per control, a random start pose (x, y in
@@ -18,8 +27,9 @@ succeeds when it converged and its verified error is at most 1e-9; a *false conv
 converged status whose verified error is larger (it should never happen).  The table gives,
 per algorithm, the success rate, the successes that are repeatable (final drift
 ``‖H(z) − H(z0)‖∞`` ≤ 1e-9), the repeatable successes among the problems where a repeatable
-solution is known to exist (:func:`reference`: a long search of the start's level, many more
-starts than the default budget, found one, or an algorithm returned one), false convergences,
+solution is known to exist (:func:`reference`: a long search of the start's level — 2,048 starts
+of the reduced descent, then Newton on the full system from as many random on-level starts —
+found one inside the enforced bounds, or an algorithm returned one), false convergences,
 median, p90, p99 and max solve time (``result.seconds``, the least of the runs: they must agree bit
 for bit, the spread is the machine's) and iterations over all solves, the median final drift
 over the successes, and the failures by status.  A second table gives the successes, the

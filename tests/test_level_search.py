@@ -78,9 +78,8 @@ def test_auto_returns_the_search_solution_where_newton_from_z0_stalls(cases) -> 
             unsearched += 1
             continue
         # the search ran where auto's Newton from z0 gave up (it is impatient: a patient Newton may
-        # still creep to a root) and the least-drift search, to its pause, was not repeatable
-        assert any(event.endswith("; pseudo-inverse from there") for event in result.events)
-        assert any("a search of the start's level, first from the least-drift" in e for e in result.events)
+        # still creep to a root), first from where it stopped
+        assert any("a search of the start's level, from where it stopped" in e for e in result.events)
         if result.search.solutions:
             searched += 1
             assert result.repeatable and drift(case.problem, result.z) <= 1e-9
@@ -159,8 +158,9 @@ def test_a_level_without_solutions_is_reported_and_not_repeatable() -> None:
     assert not result.repeatable and result.final_drift > 1e-3
     search = result.search
     assert search is not None and (search.solutions, search.distance) == (0, None)
-    assert search.starts == search.budget == mi.algorithms.DEFAULT_STARTS
-    assert search.reason == f"no solution on the start's level found in {mi.algorithms.DEFAULT_STARTS} starts"
+    # the design's budget, then the least-drift points put on the level (one usable here)
+    assert search.budget == mi.algorithms.DEFAULT_STARTS and search.starts == search.budget + 1
+    assert search.reason == f"no solution on the start's level found in {search.starts} starts"
     assert result.message.endswith(search.reason)
     alone = mi.solve(problem, algorithm="level-search", search_starts=5)
     assert alone.status is mi.Status.STALLED and alone.search.starts == 5
@@ -439,3 +439,50 @@ def test_the_compiled_descent_serves_position_tasks_on_hyperbolic_maps(cases) ->
     assert descent._polynomial(shifted, problem.arm.p) is None
     assert descent._polynomial(hmap, problem.arm.p) is not None
     assert chain.chain_of(problem.manipulator) is not None
+
+
+def test_the_compiled_pose_error_and_its_jacobian_are_pinocchios() -> None:
+    """_se3.log6_jacobian gives Pinocchio's log6 and Jlog6 to 1e-10 at random rigid motions of
+    angles up to π (the axis near π is ill-conditioned in either), and at a small angle its Jlog6 agrees with a central difference of log6."""
+    import pinocchio as pin
+
+    se3 = importlib.import_module("mobile_ik.algorithms._se3")
+    rng = np.random.default_rng(4)
+    e, J = np.empty(6), np.empty((6, 6))
+    for angle in np.linspace(0.05, math.pi - 1e-4, 40):
+        axis = rng.normal(size=3)
+        motion = pin.SE3(pin.exp3(axis / np.linalg.norm(axis) * angle), rng.normal(size=3))
+        se3.log6_jacobian(motion.rotation.copy(), motion.translation.copy(), e, J)
+        np.testing.assert_allclose(e, pin.log6(motion).vector, atol=1e-10, rtol=0)
+        np.testing.assert_allclose(J, pin.Jlog6(motion), atol=1e-10, rtol=0)
+    motion = pin.SE3(pin.exp3(np.array([2e-4, -1e-4, 1.5e-4])), np.array([0.4, -1.0, 0.6]))
+    se3.log6_jacobian(motion.rotation.copy(), motion.translation.copy(), e, J)
+    h, difference = 1e-7, np.empty((6, 6))
+    for i in range(6):
+        step = np.zeros(6)
+        step[i] = h
+        ahead = pin.log6(motion * pin.exp6(pin.Motion(step))).vector
+        behind = pin.log6(motion * pin.exp6(pin.Motion(-step))).vector
+        difference[:, i] = (ahead - behind) / (2 * h)
+    np.testing.assert_allclose(J, difference, atol=1e-8, rtol=0)
+
+
+def test_the_compiled_descent_gives_the_python_answers_on_real_arms(monkeypatch) -> None:
+    """On pose problems of the real arms (UR5, the Panda with one joint held, Gen3), level-search
+    with the compiled descent and with the Python one return the same status, repeatability and
+    solution (to 1e-8); each solution lies on the level to 1e-9 and verifies."""
+    import real_arms
+
+    cases = real_arms.random_problems(9, 2026)
+    compiled = [mi.solve(case.problem, algorithm="level-search", search_starts=8) for case in cases]
+    monkeypatch.setattr(level_search, "descent_of", lambda *args: None)
+    python = [mi.solve(case.problem, algorithm="level-search", search_starts=8) for case in cases]
+    found = 0
+    for case, a, b in zip(cases, compiled, python):
+        assert a.status == b.status and a.repeatable == b.repeatable
+        np.testing.assert_allclose(a.z, b.z, atol=1e-8, rtol=0)
+        if a.converged:
+            found += 1
+            assert drift(case.problem, a.z) <= 1e-9
+            assert mi.verify(a).verified_error <= 1e-9
+    assert found >= 3

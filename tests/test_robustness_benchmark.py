@@ -146,3 +146,35 @@ def test_the_fig2_size_rows_count_the_subset_only(cases) -> None:  # type: ignor
     assert row["median_ms"] == pytest.approx(1.5) and row["median_final_drift"] == pytest.approx(0.25)
     assert rb.fig2_table([row]).count("\n") == 2
     assert rb.row(rb.Summary("auto", outcomes))["repeatable"] == 1
+
+
+def test_the_full_system_newton_of_the_reference_finds_a_verified_root_on_the_level(cases) -> None:  # type: ignore[no-untyped-def]
+    """reference's second descent: Newton on F(z) = (H − c, K − y_d) from random on-level joints
+    returns, where it finds one, a root on the start's level to 1e-9 that verifies to 1e-9."""
+    found = 0
+    for index, case in enumerate(cases):
+        z = rb.full_newton(case, 48, index)
+        if z is None:
+            continue
+        found += 1
+        problem = case.problem
+        assert np.abs(problem.map.value(z) - problem.map.value(problem.z0)).max() <= 1e-9
+        s = problem.basis.size
+        result = mi.solve(problem.replace(lambda0=z[:s], x0=z[s:]), algorithm="newton")
+        assert result.converged and mi.verify(result).verified_error <= 1e-9
+    assert found >= 1
+
+
+def test_the_reference_is_cached_for_its_problems_only(cases, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A reference is written whole to its cache, read back where the problems and starts are the
+    same, and recomputed where the problems differ (their fingerprint)."""
+    cache = tmp_path / "reference" / "r.json"
+    known = rb.reference(cases[:3], 4, 4, cache)
+    assert cache.is_file() and not cache.with_suffix(".tmp").exists()
+    stored = rb.json.loads(cache.read_text())
+    assert stored["known"] == known and stored["fingerprint"] == rb.fingerprint(cases[:3])
+    stored["known"] = [not k for k in known]  # a read reference is the file's, not recomputed
+    cache.write_text(rb.json.dumps(stored))
+    assert rb.reference(cases[:3], 4, 4, cache) == [not k for k in known]
+    assert rb.fingerprint(cases[:2]) != rb.fingerprint(cases[:3])
+    assert rb.reference(cases[:2], 4, 4, cache) == known[:2]  # other problems: computed again

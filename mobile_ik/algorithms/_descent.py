@@ -33,6 +33,7 @@ from ..kinematics import Integration, Kinematics
 from ..linalg import SINGULAR_CONDITION
 from ..maps.coupling import _free_step
 from ._chain import Chain, chain_frame, chain_of
+from ._se3 import log6_jacobian
 
 if TYPE_CHECKING:
     from ._level import Level
@@ -65,8 +66,11 @@ class Descent(NamedTuple):
     #: the screening's integration: ``q`` alone, at its own tolerance (:func:`screen`)
     screening: Integration
     chain: Chain
-    #: the target position (a position task's)
+    #: the target position and orientation (the identity for a position task), and the task's
+    #: dimension ``r`` (3: a position, 6: a pose, its error ``log6(T_d⁻¹ T)``, :mod:`._se3`)
     target: FloatArray
+    rotation: FloatArray
+    r: int
     #: the level ``c`` and the map's index arrays (:class:`~mobile_ik.maps.CouplingMap`)
     level: FloatArray
     control_of: NDArray[np.int64]
@@ -108,7 +112,7 @@ def descent_of(
     screening's ``screening``, or None where the problem is not one it serves (module docstring).
     ``constants``: the largest control, the hesitation share and steps, the initial trust radius."""
     hmap, problem = level.rows, level.problem
-    if hmap is None or problem.task.rotation is not None or kin.penalty is not None:
+    if hmap is None or kin.penalty is not None:
         return None
     polynomial = _polynomial(hmap, problem.arm.p)
     chain = chain_of(problem.manipulator)
@@ -122,6 +126,8 @@ def descent_of(
         screening.integration(states_only=True),
         chain,
         np.array(problem.task.position, dtype=float),
+        np.eye(3) if problem.task.rotation is None else np.array(problem.task.rotation, dtype=float),
+        problem.task.r,
         np.array(level.level, dtype=float),
         np.asarray(hmap._control_of, dtype=np.int64),
         np.array(hmap._to_joints, dtype=float),
@@ -199,6 +205,7 @@ def _screen(d, zs):  # type: ignore[no-untyped-def]
     prm, work = g.prm.copy(), np.empty(g.work_size)
     R, local, jac, none = np.empty((3, 3)), np.empty(3), np.empty((6, p)), np.empty((6, 0))
     out = np.empty(12 + 6 * n)
+    e, change = np.empty(d.r), np.empty((6, 6))
     for row in range(k):
         z = zs[row]
         prm[g.lam_at :] = z[:s]
@@ -213,8 +220,8 @@ def _screen(d, zs):  # type: ignore[no-untyped-def]
             ch.tip_joint, ch.tip_rotation, ch.tip_translation, R, local, jac,
         )  # fmt: skip
         _placement.finish(g.mount, state, g.platform_prm, g.offset, R, local, none, n, 0, out)
-        e0, e1, e2 = out[9] - d.target[0], out[10] - d.target[1], out[11] - d.target[2]
-        errors[row], ok[row] = e0 * e0 + e1 * e1 + e2 * e2, True
+        _task(d, out[:9].reshape((3, 3)), out[9:12], e, change)
+        errors[row], ok[row] = e @ e, True
     return errors, steps, ok
 
 
@@ -237,11 +244,28 @@ def _slopes(d, x):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _task(d, R, y, e, change):  # type: ignore[no-untyped-def]
+    """The task error at the tool's ``R``, ``y`` into ``e``; for a pose task also the matrix that
+    maps the tool's world-axes motion to the error's rate into ``change`` (6 × 6):
+    ``Jlog6(T_d⁻¹ T) · blockdiag(Rᵀ, Rᵀ)`` (:meth:`mobile_ik.tasks.Task.linearised`)."""
+    if d.r == 3:
+        for i in range(3):
+            e[i] = y[i] - d.target[i]
+        return
+    Rd = d.rotation
+    relative, offset = Rd.T @ R, Rd.T @ (y - d.target)
+    jlog = np.empty((6, 6))
+    log6_jacobian(relative, offset, e, jlog)
+    change[:, :3] = jlog[:, :3] @ R.T
+    change[:, 3:] = jlog[:, 3:] @ R.T
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _evaluate(d, z, e, J, D):  # type: ignore[no-untyped-def]
-    """``e`` (3), ``J`` (3 × (s + p)) and ``D`` (3 × p) at ``z``, as :meth:`Kinematics.evaluate`
-    of a position task computes them, written into the arrays; whether the platform could be
-    integrated, and the steps to charge (the bound on steps where it could not)."""
-    g, ch = d.integration, d.chain
+    """``e`` (r), ``J`` (r × (s + p)) and ``D`` (r × p) at ``z``, as :meth:`Kinematics.evaluate`
+    computes them, written into the arrays; whether the platform could be integrated, and the
+    steps to charge (the bound on steps where it could not)."""
+    g, ch, r = d.integration, d.chain, d.r
     s, p = d.control_of.size, J.shape[1] - d.control_of.size
     n = (g.y0.size) // (1 + s)
     prm = g.prm.copy()
@@ -256,16 +280,20 @@ def _evaluate(d, z, e, J, D):  # type: ignore[no-untyped-def]
         z[s:], ch.kinds, ch.axes, ch.rotations, ch.translations, ch.parents, ch.columns, ch.base,
         ch.tip_joint, ch.tip_rotation, ch.tip_translation, R, local, jac,
     )  # fmt: skip
-    out = np.empty(12 + 6 * (n + p) + 3 * (s + p))
+    out = np.empty(12 + 6 * (n + p) + r * (s + p))
     _placement.finish(g.mount, state, g.platform_prm, g.offset, R, local, jac, n, s, out)
     at_D = 12 + 6 * n
     at_J = at_D + 6 * p
-    for i in range(3):
-        e[i] = out[9 + i] - d.target[i]
-        for k in range(p):
-            D[i, k] = out[at_D + i * p + k]
-        for k in range(s + p):
-            J[i, k] = out[at_J + i * (s + p) + k]
+    motion_D = out[at_D : at_D + r * p].reshape((r, p))
+    motion_J = out[at_J : at_J + r * (s + p)].reshape((r, s + p))
+    change = np.empty((6, 6))
+    _task(d, out[:9].reshape((3, 3)), out[9:12], e, change)
+    if r == 3:
+        D[:, :] = motion_D
+        J[:, :] = motion_J
+    else:
+        D[:, :] = change @ motion_D
+        J[:, :] = change @ motion_J
     return True, steps
 
 
@@ -354,7 +382,7 @@ def _descend(d, z, iterations, goal, left, work):  # type: ignore[no-untyped-def
     A compiled kernel of one loop, longer than a Python function should be: its branches are the
     Python descent's, one for one, so that the two can be read side by side."""
     s = d.control_of.size
-    r, size = 3, z.size
+    r, size = d.r, z.size
     e, J, D = np.empty(r), np.empty((r, size)), np.empty((r, size - s))
     e_t, J_t, D_t = np.empty(r), np.empty((r, size)), np.empty((r, size - s))
     trial, w, w_t = np.empty(size), np.empty(d.joints.size), np.empty(d.joints.size)

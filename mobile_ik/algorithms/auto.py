@@ -5,10 +5,13 @@
    that decreases ``‖F‖²`` by less than 5 % (no sign of quadratic convergence) instead of
    creeping towards the local minimum of ``‖F‖`` where it would stall.  A solution whose
    platform leaves an enforced state bound counts as stalled.
-2. Otherwise ``pseudoinverse`` reaches the target (:mod:`.pseudoinverse`) from where Newton
-   stopped (near the manifold, often near the target), or failing that from ``z0``; and
-   from there the solution of least drift is sought — ``min ½‖h‖²``, ``h = H(z) − H(z0)``,
-   subject to ``K(z) = y_d`` — by constrained Gauss–Newton (SQP) steps: each solves
+2. Otherwise the search of the start's level (:mod:`.level_search`), first from where Newton
+   stopped, put on the level: the nearest solution it finds is the answer.
+3. Where it finds none, ``pseudoinverse`` reaches the target (:mod:`.pseudoinverse`) from where
+   Newton stopped (near the manifold, often near the target), or failing that from ``z0``, or
+   from the search's closest point; and from there the solution of least drift is sought —
+   ``min ½‖h‖²``, ``h = H(z) − H(z0)``, subject to ``K(z) = y_d`` — by constrained
+   Gauss–Newton (SQP) steps: each solves
 
        [DHᵀDH + μI   Jᵀ] [d]   [−DHᵀh]
        [J            0 ] [ν] = [  −e ]
@@ -21,16 +24,14 @@
    in a row — a stationary point (``J̄`` singular there).  Minimum-norm Gauss–Newton steps
    then bring the task error below the tolerance; where they fail, or found no less drift, the
    pseudo-inverse's solution is kept.
-3. Where that is not repeatable, the search of the start's level (:mod:`.level_search`),
-   first from the least-drift point put on the level: the nearest solution it finds is the
-   answer; where it finds none, the least-drift point is, and the message says so ("no
-   solution on the start's level found in N starts").  The least-drift search pauses for the
-   level search after :data:`LEAST_DRIFT_LEAD` iterations where it has not ended by then (the
-   level search starts from its iterate there), and resumes where it paused only where the
-   level search finds no solution: the answer is then the same, bit for bit, as without the
-   pause, and a solution on the level costs no more least-drift iterations.  Where the
-   pseudo-inverse reached no target at all, the search runs from ``z0``'s level alone, and
-   failing it the pseudo-inverse once more from the search's closest point.
+4. Where that is not repeatable, the least-drift point and its iterate after
+   :data:`LEAST_DRIFT_LEAD` iterations are put on the level and descended from (a search of
+   the given starts only, with one block of the design's nearer starts where one leads to a
+   solution); where neither does, the least-drift point is the answer, and the message says so
+   ("no solution on the start's level found in N starts").
+
+Searching before the pseudo-inverse and the least drift spares them wherever the level holds a
+solution the search finds (docs/design.md §1.10 has the figures).
 
 The result says how repeatable it is (``final_drift``, ``repeatable``: ≤ 1e-9) and how hard
 it looked (``search``: a :class:`~mobile_ik.results.Search` with no starts where Newton or the
@@ -74,9 +75,8 @@ RESTARTS = 8
 RESTART_ITERATIONS = 60
 #: Iterations of the least-drift search.
 LEAST_DRIFT_ITERATIONS = 60
-#: Iterations of the least-drift search before the search of the start's level, where it has
-#: not ended by then: the level search starts from its iterate there, and where it finds no
-#: solution the least-drift search resumes where it paused (docs/design.md §1.10).
+#: The least-drift search's iterate after this many iterations (where it has not ended by then)
+#: is a start on the level beside its end point (docs/design.md §1.10).
 LEAST_DRIFT_LEAD = 6
 #: The least-drift search ends when the merit decreases by less than this share in a step
 #: this many times in a row, or when ``½‖h‖²`` does by less than ``_SETTLED`` this many
@@ -109,49 +109,56 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         return status, f"newton: {message}"
     stopped = run.evaluation
     assert stopped is not None
+    s = run.problem.basis.size
+    run.restart(f"newton {status.value} ({message}); a search of the start's level, from where it stopped")
+    found = search(run, settings, extra=[stopped.z[s:]])
+    if found:
+        return Status.CONVERGED, f"converged {found} (repeatable)"
+    searched = run.search
+    assert searched is not None
     run.guard_domain = False
-    run.restart(f"newton {status.value} ({message}); pseudo-inverse from there")
+    run.restart(f"{searched.reason}; pseudo-inverse from where newton stopped")
+    run.accept(stopped)
     status, message = _reach(run, settings, [stopped, start])
-    if status is not Status.CONVERGED:  # the search may still find the target on the level
-        run.restart(f"pseudo-inverse {status.value} ({message}); a search of the start's level")
-        found = search(run, settings)
-        if found:
-            return Status.CONVERGED, f"converged {found} (repeatable)"
-        assert run.search is not None
+    if status is not Status.CONVERGED:  # from the search's closest point, then other controls
         closest = [] if run.closest is None else [run.attempt(run.closest)]
-        run.restart(f"{run.search.reason}; pseudo-inverse from the search's closest point")
+        run.restart(
+            f"pseudo-inverse {status.value} ({message}); pseudo-inverse from the search's closest point"
+        )
         status, message = _reach(run, settings, [ev for ev in closest if ev is not None])
         if status is not Status.CONVERGED and run.constrained:
             status, message = _reach_otherwise(run, settings, status, message)
         if status is not Status.CONVERGED:
             return status, f"the target was not reached: pseudo-inverse {status.value} ({message})"
-        along = _LeastDrift(run)
-        along.advance(run, settings, LEAST_DRIFT_ITERATIONS)
-        return Status.CONVERGED, _least_drift_message(along.finish(run, settings), run.search.reason)
     along = _LeastDrift(run)
-    # None: it paused (it has not ended), for the search of the level
-    drift = along.finish(run, settings) if along.advance(run, settings, LEAST_DRIFT_LEAD) else None
-    if drift is not None and drift <= REPEATABLE_DRIFT:
-        _unsearched(run, settings, "the least-drift search along the target ended on the start's level")
-        return Status.CONVERGED, _least_drift_message(drift, "")
+    early = None if along.advance(run, settings, LEAST_DRIFT_LEAD) else run.evaluation
+    along.advance(run, settings, LEAST_DRIFT_ITERATIONS)
+    drift = along.finish(run, settings)
+    if drift <= REPEATABLE_DRIFT:
+        return Status.CONVERGED, _least_drift_message(drift, searched.reason)
     answer = run.evaluation
     assert answer is not None
-    point = (
-        "the least-drift point"
-        if drift is not None
-        else f"the least-drift search's iterate {LEAST_DRIFT_LEAD}"
-    )
-    run.restart(f"not repeatable; a search of the start's level, first from {point}")
-    found = search(run, settings, extra=[answer.z[run.problem.basis.size :]])
+    run.restart("not repeatable; the least-drift points put on the start's level and descended from")
+    given = [ev.z[s:] for ev in (answer, early) if ev is not None]
+    found = search(run, settings, extra=given, given_only=True)
+    assert run.search is not None
+    run.search = _merged(searched, run.search)
     if found:
         return Status.CONVERGED, f"converged {found} (repeatable)"
-    assert run.search is not None
-    run.restart(f"{run.search.reason}; back to {point}")
+    run.restart(f"{run.search.reason}; back to the least-drift point")
     run.accept(answer)
-    if drift is None:
-        along.advance(run, settings, LEAST_DRIFT_ITERATIONS)
-        drift = along.finish(run, settings)
     return Status.CONVERGED, _least_drift_message(drift, run.search.reason)
+
+
+def _merged(first: Search, then: Search) -> Search:
+    """The report of the search of the level and of the later descent from the least-drift point
+    (``then``): the starts of both (its budget the first's: the later starts are the least-drift
+    points), the solutions and distance of ``then``."""
+    starts = first.starts + then.starts
+    reason = then.reason
+    if not then.solutions:  # the first's reason, counting the starts of both
+        reason = first.reason.replace(f" in {first.starts} starts", f" in {starts} starts", 1)
+    return Search(starts, then.solutions, first.budget, then.distance, reason)
 
 
 def _unsearched(run: Run, settings: SolverSettings, how: str) -> None:

@@ -185,12 +185,16 @@ class _Tally:
         return True
 
 
-def search(run: Run, settings: SolverSettings, extra: Sequence[FloatArray] = ()) -> str:
+def search(
+    run: Run, settings: SolverSettings, extra: Sequence[FloatArray] = (), given_only: bool = False
+) -> str:
     """Search the level ``run.level`` (module docstring); the nearest solution found becomes the
     run's iterate, after its start.
 
     ``extra``: joints to start from after ``x0`` (put on the level), before the design: where one
     leads to a solution, one block of the design's starts nearer to ``z0`` is tried too.
+    ``given_only``: only from ``extra`` (not ``x0``), and the design only after a solution from
+    one of them (``auto``'s descent from its least-drift point, after a search that found none).
 
     Returns:
         How it was found (``""`` where none was); :attr:`Run.search` reports the search.
@@ -203,10 +207,11 @@ def search(run: Run, settings: SolverSettings, extra: Sequence[FloatArray] = ())
     try:
         candidates = _candidates(level, SCREENED * budget)
         own = next(candidates, None)  # x0 on the level
-        priors = [] if own is None else [own]
-        priors += level.usable_points([np.array(x, dtype=float) for x in extra])
-        _from_priors(run, settings, level, tally, priors)
-        _from_design(run, settings, level, tally, candidates, budget)
+        priors = [] if own is None or given_only else [own]
+        given = level.usable_points([np.array(x, dtype=float) for x in extra])
+        _from_priors(run, settings, level, tally, priors + given, len(priors))
+        if tally.refine or not given_only:
+            _from_design(run, settings, level, tally, candidates, budget)
     except StopError as exc:
         if exc.status is not Status.MAX_ITERATIONS:
             raise  # the solve's work bound: no phase may go on
@@ -218,10 +223,11 @@ def search(run: Run, settings: SolverSettings, extra: Sequence[FloatArray] = ())
 
 
 def _from_priors(
-    run: Run, settings: SolverSettings, level: Level, tally: _Tally, priors: list[FloatArray]
+    run: Run, settings: SolverSettings, level: Level, tally: _Tally, priors: list[FloatArray], own: int
 ) -> None:
-    """Descend from ``x0`` on the level and the given starts, in turn, up to the first solution."""
-    for index, z in enumerate(priors):
+    """Descend from ``x0`` on the level (``own``: 1, or 0 where it is not among ``priors``) and the
+    given starts, in turn, up to the first solution."""
+    for index, z in enumerate(priors, start=1 - own):
         usable, path = _descend(run, settings, level, z)
         if not usable:
             continue
