@@ -443,7 +443,8 @@ def test_the_compiled_descent_serves_position_tasks_on_hyperbolic_maps(cases) ->
 
 def test_the_compiled_pose_error_and_its_jacobian_are_pinocchios() -> None:
     """_se3.log6_jacobian gives Pinocchio's log6 and Jlog6 to 1e-10 at random rigid motions of
-    angles up to π (the axis near π is ill-conditioned in either), and at a small angle its Jlog6 agrees with a central difference of log6."""
+    angles up to π (the axis near π is ill-conditioned in either), and at a small angle its Jlog6
+    agrees with a central difference of log6."""
     import pinocchio as pin
 
     se3 = importlib.import_module("mobile_ik.algorithms._se3")
