@@ -46,7 +46,11 @@ _HOMES = {
     "register_map": "maps",
     "Box": "obstacles",
     "Clearance": "obstacles",
+    "Cylinder": "obstacles",
     "Disc": "obstacles",
+    "Mesh": "obstacles",
+    "Sphere": "obstacles",
+    "register_obstacle": "obstacles",
     "PathResult": "paths",
     "PathSpec": "paths",
     "follow": "paths",
@@ -90,7 +94,7 @@ if TYPE_CHECKING:
     from .manipulator import MobileManipulator
     from .maps import MAPS, AugmentingMap, CouplingMap, Layout, make_map, register_map
     from .motion import Motion, NotVerifiedError
-    from .obstacles import Box, Clearance, Disc
+    from .obstacles import Box, Clearance, Cylinder, Disc, Mesh, Sphere, register_obstacle
     from .paths import PathResult, PathSpec, follow
     from .platforms import PLATFORMS, Platform, make_platform, register_platform
     from .problem import Problem
@@ -123,12 +127,14 @@ __all__ = [
     "Box",
     "Clearance",
     "CouplingMap",
+    "Cylinder",
     "Disc",
     "Evaluation",
     "FourierBasis",
     "IntegrationError",
     "Kinematics",
     "Layout",
+    "Mesh",
     "MobileIKError",
     "MobileManipulator",
     "Motion",
@@ -146,6 +152,7 @@ __all__ = [
     "Search",
     "SingularError",
     "SolverSettings",
+    "Sphere",
     "Status",
     "URDFError",
     "UnknownNameError",
@@ -157,6 +164,7 @@ __all__ = [
     "make_platform",
     "reachability",
     "register_map",
+    "register_obstacle",
     "register_platform",
     "simulate",
     "solve",

@@ -64,6 +64,20 @@ class MobileManipulator:
             out[:3, :3] = out[:3, :3] @ self.mount_rotation
         return out
 
+    def base_transforms(self, qs: FloatArray) -> FloatArray:
+        """:meth:`base_transform` at platform states ``qs`` (k × n), in one array: k × 4 × 4 (to
+        rounding, batched for the collision checks' thousands of instants)."""
+        poses = np.array([self.platform.mount_pose(q) for q in qs], dtype=float).reshape(-1, 3)
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        out = np.zeros((len(poses), 4, 4))
+        out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1] = c, -s, s, c
+        out[:, 2, 2] = out[:, 3, 3] = 1.0
+        out[:, :2, 3] = poses[:, :2]
+        out[:, :3, 3] += out[:, :3, :3] @ self.mount
+        if self.mount_rotation is not None:
+            out[:, :3, :3] = out[:, :3, :3] @ self.mount_rotation
+        return out
+
     def tool(self, q: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``k(q, x)`` with ``C = ∂k/∂q`` (3 × n) and ``D = ∂k/∂x`` (3 × p), world frame."""
         _, y, C, D = self.tool_frame(q, x)

@@ -20,18 +20,29 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .arm import Arm
+from .collisions import CollisionScene, has_collision_geometry, srdf_pairs
 from .controls import FourierBasis
 from .errors import ProblemError, UnknownNameError, rekeying
 from .kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Kinematics
 from .limits import MODES
 from .manipulator import MobileManipulator
 from .maps import AugmentingMap, Layout, check_shape, make_map, map_spec
-from .obstacles import MARGIN, Obstacle, centres, clearance, default_radius, footprint_radius, packed
+from .obstacles import (
+    FOOTPRINT,
+    MARGIN,
+    Clearance,
+    Obstacle,
+    centres,
+    clearance,
+    default_radius,
+    footprint_radius,
+    packed,
+)
 from .obstacles import obstacles as checked_obstacles
 from .platforms import Platform, make_platform
 from .tasks import Task, target_rotation
+from .validate import flag, number, vector
 from .validate import harmonics as valid_harmonics
-from .validate import number, vector
 
 __all__ = ["LIMITS", "MAX_MAGNITUDE", "SIZE_CAPS", "Problem"]
 
@@ -83,6 +94,14 @@ class Problem:
             the platform's own (:attr:`footprint`).
         bounds: bounds on platform states given with the problem (``platform_options["bounds"]``),
             ``(state, lower, upper)`` each, beside the platform's own (:meth:`state_bounds`).
+        body: the platform's body as a box ``(length, width, height)`` standing on the floor
+            about the reference point (``platform_options["body"]``); None: the box part
+            ``body`` of the plugin's drawing (:mod:`mobile_ik.collisions`).
+        collisions: whether the arm's links and the platform's body are checked against the
+            obstacles in space and one another; None: where the URDF has collision geometry
+            and the problem has an obstacle in space (:attr:`collides`).
+        disable_collisions: pairs of bodies (link names, ``"platform"``) never checked (an
+            SRDF's ``disable_collisions``).
     """
 
     platform: Platform
@@ -101,6 +120,9 @@ class Problem:
     obstacles: tuple[Obstacle, ...] = ()
     radius: float | None = None
     bounds: tuple[tuple[str, float, float], ...] = ()
+    body: tuple[float, float, float] | None = None
+    collisions: bool | None = None
+    disable_collisions: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
         for array in (self.q0, self.x0, self.lambda0, self.target, self.mount, self.mount_rpy):
@@ -133,6 +155,9 @@ class Problem:
         package_dirs: Sequence[str | Path] | None = None,
         limits: str | None = None,
         obstacles: Sequence[Obstacle | Mapping[str, Any]] | None = None,
+        collisions: bool | None = None,
+        srdf: str | Path | None = None,
+        disable_collisions: Sequence[Sequence[str]] | None = None,
         source: str = "<python>",
     ) -> Problem:
         """Validate and assemble a problem.
@@ -143,7 +168,10 @@ class Problem:
         ``"check"`` or ``"ignore"`` (None: the algorithm's default, :mod:`mobile_ik.limits`).
         ``obstacles`` are :class:`~mobile_ik.Disc` and :class:`~mobile_ik.Box` objects (or their
         tables); ``platform_options`` may also give the footprint's ``radius`` and ``bounds`` on
-        the platform's states, ``{"x": (lower, upper), …}`` (:mod:`mobile_ik.obstacles`).
+        the platform's states, ``{"x": (lower, upper), …}`` (:mod:`mobile_ik.obstacles`), and
+        its ``body`` ``(length, width, height)``; ``collisions``, ``srdf`` (a file whose
+        ``disable_collisions`` pairs are added to ``disable_collisions``) say how the arm's
+        links are checked (:mod:`mobile_ik.collisions`).
 
         Raises:
             ProblemError: naming the offending argument (``key``) and value.
@@ -151,11 +179,16 @@ class Problem:
         options = dict(platform_options or {})
         radius = options.pop("radius", None)
         bounds = options.pop("bounds", None)
+        body = options.pop("body", None)
         plat = _platform(platform, options if platform_options is not None else None)
         radius_ = None if radius is None else footprint_radius(radius, "platform_options.radius")
         bounds_ = _bounds(plat, bounds)
         obstacles_ = checked_obstacles(obstacles)
         arm = _arm(urdf, tip, lock, package_dirs)
+        body_ = None if body is None else _body(body)
+        pairs = _disabled(arm, disable_collisions, srdf)
+        if collisions is not None:
+            collisions = flag(collisions, "collisions")
         basis = _basis(harmonics, horizon)
         if basis.m != plat.m:
             raise ProblemError(
@@ -185,6 +218,9 @@ class Problem:
             obstacles=obstacles_,
             radius=radius_,
             bounds=bounds_,
+            body=body_,
+            collisions=collisions,
+            disable_collisions=pairs,
             **checked,
         )
         problem._check_domain()
@@ -192,11 +228,15 @@ class Problem:
         return problem
 
     def _check_start_clear(self) -> None:
-        """Refuse a start whose footprint is inside an obstacle (naming it and ``q0``)."""
-        if not self.obstacles:
+        """Refuse a start whose footprint, platform body or arm is inside an obstacle, or whose
+        arm is in collision with itself or the platform's body (naming both bodies, and ``q0``
+        or ``x0``)."""
+        if not self.obstacles and not self.collides:
             return
-        start = clearance(self.obstacles, self.footprint, np.zeros(1), centres(self.platform, self.q0[None]))
-        if not start.clear:
+        start = self.clearance_of(np.zeros(1), self.q0[None], self.x0[None])
+        if start is None or start.clear:
+            return
+        if start.body == FOOTPRINT:
             k = start.obstacle
             raise ProblemError(
                 f"the start's footprint (radius {self.footprint:g}) is inside obstacle {k} "
@@ -204,6 +244,35 @@ class Problem:
                 key="q0",
                 value=self.q0.tolist(),
             )
+        key, value = ("q0", self.q0) if start.body == "platform" and start.other is None else ("x0", self.x0)
+        raise ProblemError(
+            f"the start is in collision: {start.describe(self.obstacles)}", key=key, value=value.tolist()
+        )
+
+    @cached_property
+    def collides(self) -> bool:
+        """Whether the arm's links and the platform's body are checked (:attr:`collisions`; by
+        default where the URDF has collision geometry and an obstacle stands in space)."""
+        if self.collisions is not None:
+            return self.collisions
+        return any(shape.spatial for shape in self.obstacles) and has_collision_geometry(self.arm.text)
+
+    @cached_property
+    def collision_scene(self) -> CollisionScene:
+        """The robot's bodies and the obstacles in space, built on first use (coal loaded then)."""
+        return CollisionScene(self)
+
+    def clearance_of(self, times: FloatArray, qs: FloatArray, xs: FloatArray) -> Clearance | None:
+        """The least clearance of the motion sampled at ``times``: platform states ``qs``
+        (k × n), joints ``xs`` (k × p): the footprint's and, where :attr:`collides`, every
+        checked body's (:mod:`mobile_ik.collisions`); None where nothing is checked."""
+        found = []
+        if self.obstacles:
+            found.append(clearance(self.obstacles, self.footprint, times, centres(self.platform, qs)))
+        if self.collides:
+            found.append(self.collision_scene.nearest(times, qs, xs))
+        present = [c for c in found if c is not None]
+        return min(present, key=lambda c: c.distance) if present else None
 
     @cached_property
     def footprint(self) -> float:
@@ -279,9 +348,9 @@ class Problem:
             for name, (low, high) in self.state_bounds().items():
                 margin = BOUND_MARGIN * (high - low) if math.isfinite(high - low) else 0.0
                 rows.append((float(state.index(name)), low + margin, high - margin))
-        if not self.obstacles and not rows:
+        shapes = packed(self.obstacles, self.footprint + MARGIN)
+        if not len(shapes) and not rows:
             return None
-        shapes = packed(self.obstacles, self.footprint + MARGIN) if self.obstacles else np.zeros((0, 6))
         return shapes, np.array(rows, dtype=float).reshape(-1, 3)
 
     def replace(self, **changes: Any) -> Problem:
@@ -296,7 +365,13 @@ class Problem:
             problem._check_domain()
         if "q0" in changes:
             problem._check_start_clear()
-        for shared in ("manipulator", "layout", "footprint"):  # built once (a batch replaces per target)
+        for shared in (
+            "manipulator",
+            "layout",
+            "footprint",
+            "collides",
+            "collision_scene",
+        ):  # built once (a batch replaces per target)
             if shared in self.__dict__:
                 problem.__dict__[shared] = self.__dict__[shared]
         return problem
@@ -321,6 +396,9 @@ class Problem:
             self.obstacles,
             self.radius,
             self.bounds,
+            self.body,
+            self.collisions,
+            self.disable_collisions,
         )
 
     def _identity(self) -> tuple[Any, ...]:
@@ -429,3 +507,36 @@ def _vectors(platform: Platform, arm: Arm, basis: FourierBasis, **given: Any) ->
         "target": (3, ""),
     }
     return {key: vector(value, key, *shapes[key], bound=MAX_MAGNITUDE) for key, value in given.items()}
+
+
+def _body(value: Any) -> tuple[float, float, float]:
+    """The platform body's ``(length, width, height)``: three numbers > 0 (metres)."""
+    size = vector(value, "platform_options.body", 3, " (length, width, height)", bound=1e3)
+    if not np.all(size > 0):
+        raise ProblemError(
+            "each of length, width, height must be > 0", key="platform_options.body", value=size.tolist()
+        )
+    return (float(size[0]), float(size[1]), float(size[2]))
+
+
+def _disabled(
+    arm: Arm, pairs: Sequence[Sequence[str]] | None, srdf: str | Path | None
+) -> tuple[tuple[str, str], ...]:
+    """The body pairs never checked: ``pairs`` (each two link names or ``platform``) and the
+    ``disable_collisions`` of the SRDF file ``srdf``."""
+    links = [f.name for f in arm.model.frames if f.name != "universe"]
+    out: list[tuple[str, str]] = []
+    if pairs is not None:
+        if isinstance(pairs, (str, bytes)) or not isinstance(pairs, Sequence):
+            raise ProblemError("must be a list of [link, link] pairs", key="disable_collisions", value=pairs)
+        for i, pair in enumerate(pairs):
+            key = f"disable_collisions[{i}]"
+            if isinstance(pair, (str, bytes)) or not isinstance(pair, Sequence) or len(pair) != 2:
+                raise ProblemError("must be a pair [link, link]", key=key, value=pair)
+            for name in pair:
+                if name != "platform" and name not in links:
+                    raise ProblemError(f"no link '{name}' in the URDF", key=key, value=list(pair))
+            out.append((str(pair[0]), str(pair[1])))
+    if srdf is not None:
+        out.extend(srdf_pairs(Path(srdf), links))
+    return tuple(dict.fromkeys(out))

@@ -19,11 +19,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .collisions import joints_along
 from .errors import ResultFileError
 from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate, simulate_states
 from .limits import Violation, sampled_extremes, violations
 from .motion import Motion, motion
-from .obstacles import MARGIN, Clearance, centres, clearance
+from .obstacles import MARGIN, Clearance
 from .persistence import format_module
 from .settings import REPEATABLE_DRIFT, SolverSettings, Status
 from .validate import is_finite_number
@@ -225,7 +226,8 @@ def _recheck(
     problem = result.problem
     horizon = problem.basis.horizon
     times = np.linspace(0.0, horizon, VERIFY_STATE_SAMPLES)
-    dense = np.linspace(0.0, horizon, VERIFY_CLEARANCE_SAMPLES) if problem.obstacles else times
+    checked = bool(problem.obstacles) or problem.collides
+    dense = np.linspace(0.0, horizon, VERIFY_CLEARANCE_SAMPLES) if checked else times
     grid = np.union1d(times, dense)
     _, states = simulate_states(problem, result.z, grid, tolerance=tolerance)
     qs = states[np.searchsorted(grid, times)]
@@ -238,9 +240,9 @@ def _recheck(
             problem.arm, problem.platform, result.x, sampled_extremes(times, qs), problem.state_bounds()
         )
     gap = None
-    if problem.obstacles:
-        centred = centres(problem.platform, states[np.searchsorted(grid, dense)])
-        gap = clearance(problem.obstacles, problem.footprint, dense, centred)
+    if checked:
+        along = joints_along(problem.x0, result.x, dense)
+        gap = problem.clearance_of(dense, states[np.searchsorted(grid, dense)], along)
     return error, task.position_error(positions[0]), task.orientation_error(rotations[0]), found, gap
 
 

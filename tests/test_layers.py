@@ -42,7 +42,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "linalg",
         ),
     ),
-    ("kinematics", ("manipulator", "kinematics", "maps", "engine", "motion")),
+    ("kinematics", ("manipulator", "kinematics", "maps", "engine", "motion", "collisions")),
     ("problem", ("problem",)),
     ("result", ("results",)),
     ("solving", ("algorithms",)),

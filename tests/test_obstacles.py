@@ -139,7 +139,7 @@ def test_a_start_inside_an_obstacle_is_refused_naming_it() -> None:
         ([{"kind": "disc", "center": [0, 5], "radius": -1.0}], "obstacles[0].radius", "must be > 0"),
         ([{"kind": "disc", "center": [0, 5], "radius": math.inf}], "obstacles[0].radius", "must be finite"),
         ([{"kind": "box", "min": [1, 1], "max": [2, 1]}], "obstacles[0].max", "must exceed min"),
-        ([{"kind": "cone"}], "obstacles[0].kind", "must be one of disc, box"),
+        ([{"kind": "cone"}], "obstacles[0].kind", "must be one of box, cylinder, disc, mesh, sphere"),
         ([mi.Disc((0, 5), 1.0)] * 1001, "obstacles", "at most 1000"),
     ],
 )

@@ -10,11 +10,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from ..collisions import joints_along
 from ..engine import ExtendedSolver, SingularError, solver_for
 from ..kinematics import MAX_STEPS, Evaluation, IntegrationError, Kinematics
 from ..limits import extreme_violations, violations, wrapped
 from ..maps import AugmentingMap, Domain
-from ..obstacles import Clearance, centres, clearance
+from ..obstacles import Clearance
 from ..problem import Problem
 from ..results import Result, Search, obstructed, outside_bounds
 from ..settings import SolverSettings, Status
@@ -427,7 +428,7 @@ class Run:
             else violations(problem.arm, problem.platform, x, ev.extremes, problem.state_bounds())
         )
         status, message = outside_bounds(status, message, limits_mode, found, avoided=self.constrained)
-        gap = self.clearance(ev.z)
+        gap = self.clearance(ev.z[:s], x)
         status, message = obstructed(status, message, gap, problem, avoided=self.constrained)
         iterates, index = self.history()
         return Result(
@@ -455,19 +456,20 @@ class Run:
             clearance=gap,
         )
 
-    def clearance(self, z: FloatArray) -> Clearance | None:
-        """The clearance of the motion at ``z`` from the problem's obstacles, at
-        :data:`CLEARANCE_SAMPLES` instants by the solver's integrator (None without obstacles, or
-        where the motion cannot be integrated)."""
+    def clearance(self, lam: FloatArray, x: FloatArray) -> Clearance | None:
+        """The clearance of the motion at controls ``lam`` and joints ``x`` (reached linearly in
+        time from ``x0``) from the problem's obstacles and, where the problem checks collisions,
+        of the arm and the platform's body, at :data:`CLEARANCE_SAMPLES` instants by the
+        solver's integrator (None where nothing is checked, or the motion cannot be integrated)."""
         problem = self.problem
-        if not problem.obstacles:
+        if not problem.obstacles and not problem.collides:
             return None
         times = np.linspace(0.0, problem.basis.horizon, CLEARANCE_SAMPLES)
         try:
-            qs = self.kin.sample(z[: problem.basis.size], times)
+            qs = self.kin.sample(lam, times)
         except IntegrationError:
             return None
-        return clearance(problem.obstacles, problem.footprint, times, centres(problem.platform, qs))
+        return problem.clearance_of(times, qs, joints_along(problem.x0, x, times))
 
 
 def reported_joints(problem: Problem, z: FloatArray) -> FloatArray:

@@ -80,6 +80,7 @@ SCHEMA: tuple[Entry, ...] = (
     Entry("platform", "q0", "q0", lambda p: p.q0.tolist(), required=True),
     Entry("platform", "radius", "platform_options.radius", lambda p: p.radius),
     Entry("platform", "bounds", "platform_options.bounds", _bounds),
+    Entry("platform", "body", "platform_options.body", lambda p: None if p.body is None else list(p.body)),
     Entry("arm", "urdf", "urdf", lambda p: str(p.arm.path.resolve()), required=True, kind="string"),
     Entry("arm", "tip", "tip", lambda p: p.arm.tip, kind="string"),
     Entry("arm", "x0", "x0", lambda p: p.x0.tolist(), required=True),
@@ -88,6 +89,14 @@ SCHEMA: tuple[Entry, ...] = (
     Entry("arm", "lock", "lock", lambda p: dict(p.arm.lock) or None),
     Entry("arm", "limits", "limits", lambda p: p.limits, kind="string"),
     Entry("arm", "package_dirs", "package_dirs", lambda p: [str(d) for d in p.arm.package_dirs] or None),
+    Entry("arm", "collisions", "collisions", lambda p: p.collisions),
+    Entry("arm", "srdf", "srdf", lambda p: None, kind="string"),
+    Entry(
+        "arm",
+        "disable_collisions",
+        "disable_collisions",
+        lambda p: [list(pair) for pair in p.disable_collisions] or None,
+    ),
     Entry("controls", "horizon", "horizon", lambda p: p.basis.horizon),
     Entry("controls", "harmonics", "harmonics", lambda p: list(p.basis.harmonics), required=True),
     Entry("controls", "lambda0", "lambda0", lambda p: p.lambda0.tolist(), required=True),
@@ -217,8 +226,11 @@ def settings_from_table(table: Mapping[str, Any]) -> SolverSettings:
     return SolverSettings(**dict(table))
 
 
-def _arguments(data: Mapping[str, Any], base: Path | None) -> dict[str, Any]:
-    """The :meth:`Problem.create` arguments of a problem file's tables (shapes checked).
+def _arguments(
+    data: Mapping[str, Any], base: Path | None, mesh_roots: list[Path] | None = None
+) -> dict[str, Any]:
+    """The :meth:`Problem.create` arguments of a problem file's tables (shapes checked); a mesh
+    obstacle's file must lie in one of ``mesh_roots`` (default: ``base`` and the package folders).
 
     Raises:
         ProblemError: keyed as in the file (``"arm.urdf"``), not by argument.
@@ -288,7 +300,43 @@ def _arguments(data: Mapping[str, Any], base: Path | None) -> dict[str, Any]:
             base / folder if base is not None and not Path(folder).is_absolute() else Path(folder)
             for folder in dirs
         ]
+    if "srdf" in arguments and base is not None and not Path(arguments["srdf"]).is_absolute():
+        arguments["srdf"] = base / arguments["srdf"]
+    if "obstacles" in arguments:
+        roots = (
+            mesh_roots
+            if mesh_roots is not None
+            else [*([base] if base else []), *arguments.get("package_dirs", [])]
+        )
+        arguments["obstacles"] = _mesh_files(arguments["obstacles"], base, roots)
     return arguments
+
+
+def _mesh_files(tables: list[Any], base: Path | None, roots: list[Path]) -> list[Any]:
+    """The obstacle tables with each mesh's ``file`` resolved (a relative name from ``base``,
+    symbolic links and ``..`` included) and refused outside the folders ``roots`` (the problem
+    file's folder and the package folders, the rule of the arm's meshes, :mod:`mobile_ik.viz.meshes`)."""
+    out = []
+    for i, table in enumerate(tables):
+        name = table.get("file") if isinstance(table, Mapping) and table.get("kind") == "mesh" else None
+        if not isinstance(name, str) or not name:
+            out.append(table)
+            continue
+        path = Path(name) if base is None or Path(name).is_absolute() else base / name
+        try:
+            real = path.resolve()
+        except (OSError, RuntimeError):
+            real = path
+        folders = [Path(root).resolve() for root in roots]
+        if not any(real.is_relative_to(folder) for folder in folders):
+            raise ProblemError(
+                "is refused: a mesh must lie in the problem file's folder or a package folder "
+                "(arm.package_dirs)",
+                key=f"obstacles[{i}].file",
+                value=name,
+            )
+        out.append({**table, "file": str(real)})
+    return out
 
 
 def problem_tables(problem: Problem) -> dict[str, Any]:
@@ -368,8 +416,10 @@ def result_problem(
     solver = data.get("solver")
     if not isinstance(solver, dict):
         raise ProblemError("must be the solver table", key="solver")
+    dirs = tables.get("arm", {}).get("package_dirs", []) if isinstance(tables.get("arm"), dict) else []
+    roots = _below(folder, [Path(d) for d in dirs if isinstance(d, str)]) + ([folder] if folder else [])
     try:  # its keys are the file's already
-        arguments = _arguments(tables, None)
+        arguments = _arguments(tables, None, roots)
     except ProblemError as exc:
         raise exc.rekeyed(under="problem") from None
     try:

@@ -12,9 +12,10 @@ import math
 from pathlib import Path
 from typing import Any
 
+from ..collisions import PLATFORM
 from ..errors import ProblemError, ResultFileError
 from ..limits import MODES, Violation
-from ..obstacles import Clearance
+from ..obstacles import FOOTPRINT, Clearance
 from ..problem import Problem
 from ..results import Result, Search
 from ..settings import MAX_STARTS, Status
@@ -211,10 +212,14 @@ def clearance_from_dict(value: Any, problem: Problem, key: str = "clearance") ->
     if value is None:
         return None
     fields = [f.name for f in dataclasses.fields(Clearance)]
-    if not isinstance(value, dict) or set(value) != set(fields):
+    required = set(fields) - {
+        "body",
+        "other",
+    }  # results written before whole-body collisions: the footprint's
+    if not isinstance(value, dict) or not required <= set(value) or not set(value) <= set(fields):
         raise ProblemError(f"must be null or a table with the keys {', '.join(fields)}", key=key, value=value)
     count = len(problem.obstacles)
-    if not count:
+    if not count and not problem.collides:
         raise ProblemError("must be null: the problem has no obstacles", key=key, value=value)
     reader = Reader(value)
     try:
@@ -226,9 +231,17 @@ def clearance_from_dict(value: Any, problem: Problem, key: str = "clearance") ->
     horizon = problem.basis.horizon
     if not 0.0 <= time <= horizon:
         raise ProblemError(f"must be a time in [0, {horizon:g}] s", key=f"{key}.time", value=value["time"])
-    obstacle = whole_number(value["obstacle"], f"{key}.obstacle", minimum=0, at_most=count - 1)
+    body, other = value.get("body", FOOTPRINT), value.get("other")
+    names = {FOOTPRINT, PLATFORM, *(f.name for f in problem.arm.model.frames)}
+    for name, where in ((body, "body"), (other, "other")):
+        if not (name is None and where == "other") and name not in names:
+            raise ProblemError("must name a body of the robot", key=f"{key}.{where}", value=name)
+    lowest = -1 if other is not None else 0
+    obstacle = whole_number(
+        value["obstacle"], f"{key}.obstacle", minimum=lowest, at_most=max(count - 1, lowest)
+    )
     samples = whole_number(value["samples"], f"{key}.samples", minimum=1, at_most=MAX_CLEARANCE_SAMPLES)
-    return Clearance(distance, obstacle, time, (float(point[0]), float(point[1])), samples)
+    return Clearance(distance, obstacle, time, (float(point[0]), float(point[1])), samples, body, other)
 
 
 def _violations(value: Any, problem: Problem) -> tuple[Violation, ...]:

@@ -131,9 +131,10 @@ def _mark(ax: Axes, xy: Any, marker: str, size: float, color: Any, *, gid: str, 
 
 
 def _obstacles(ax: Axes, problem: Any, gid: str) -> None:
-    """The problem's obstacles on the floor: a disc as a Circle, a box as a Rectangle over
-    ``[min, max]``, obstacle ``k``'s gid ``gid`` + ``k``, the first one labelled."""
-    from matplotlib.patches import Circle, Rectangle
+    """The problem's obstacles seen from above, as their kinds outline them
+    (:meth:`~mobile_ik.obstacles.ObstacleKind.outline`): a Circle, a Rectangle or a Polygon,
+    obstacle ``k``'s gid ``gid`` + ``k``, the first one labelled."""
+    from matplotlib.patches import Circle, Polygon, Rectangle
 
     for k, shape in enumerate(problem.obstacles):
         style: dict[str, Any] = {
@@ -145,11 +146,14 @@ def _obstacles(ax: Axes, problem: Any, gid: str) -> None:
             "gid": f"{gid}{k}",
             "label": "obstacles" if k == 0 else None,
         }
-        if shape.kind == "disc":
-            ax.add_patch(Circle(shape.center, shape.radius, **style))
-        else:
-            (x0, y0), (x1, y1) = shape.min, shape.max
+        outline = shape.outline()
+        if outline.shape == "circle":
+            ax.add_patch(Circle(tuple(outline.points[0]), outline.radius, **style))
+        elif outline.shape == "rectangle":
+            (x0, y0), (x1, y1) = outline.points
             ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, **style))
+        else:
+            ax.add_patch(Polygon(outline.points, closed=True, **style))
 
 
 def _footprint(ax: Axes, problem: Any, q: Any, *, gid: str, label: str | None, alpha: float = 0.9) -> None:

@@ -3,8 +3,9 @@
 Drawn only for a problem with obstacles (:attr:`mobile_ik.Problem.obstacles`), under the scene's
 root:
 
-* ``obstacles/<k>``: obstacle ``k`` (the problem's order), a disc as a flat cylinder and a box as
-  a flat box over ``[min, max]``, :data:`OBSTACLE_HEIGHT` tall, standing on the floor;
+* ``obstacles/<k>``: obstacle ``k`` (the problem's order) as its kind draws it: a floor region
+  (a disc, a two-number box) :data:`OBSTACLE_HEIGHT` tall standing on the floor, an obstacle in
+  space (a box, a sphere, a cylinder, a mesh) as it stands;
 * ``<group>/footprint``: the disc of radius :attr:`mobile_ik.Problem.footprint` the platform
   occupies about its reference point (the ``(x, y)`` of its mount pose), moved with it by the
   clip (its geometry at ``<group>/footprint/shape``);
@@ -20,12 +21,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..obstacles import Box, Disc, Obstacle
+from ..obstacles import FLOOR_HEIGHT, Drawing, Obstacle
 from ..visuals import rotation_x
 
 __all__ = [
@@ -41,8 +43,8 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: Height of a drawn obstacle, metres (the obstacles are floor regions: only their x-y counts).
-OBSTACLE_HEIGHT = 0.15
+#: Height of a drawn floor region, metres (only its x-y counts; :data:`mobile_ik.obstacles.FLOOR_HEIGHT`).
+OBSTACLE_HEIGHT = FLOOR_HEIGHT
 #: Height of the drawn footprint disc, metres.
 FOOTPRINT_HEIGHT = 0.02
 #: Height of the swept outline above the floor, metres (above the grid, as the platform path).
@@ -74,38 +76,45 @@ class FloorObject:
 
 
 def obstacle_objects(obstacles: Sequence[Obstacle]) -> list[FloorObject]:
-    """Obstacle ``k`` at ``obstacles/<k>``: a :class:`Disc` as a cylinder of its radius about its
-    centre, a :class:`Box` as a box over ``[min, max]``, both standing on the floor."""
-    import meshcat.geometry as mg
-
+    """Obstacle ``k`` at ``obstacles/<k>``, drawn as its kind says (:meth:`ObstacleKind.drawing`):
+    a box, a cylinder standing on its axis, a sphere or a mesh read from its file."""
     out = []
     for k, shape in enumerate(obstacles):
-        material = _material(OBSTACLE_COLOUR, OBSTACLE_OPACITY)
-        if isinstance(shape, Disc):
-            geometry = mg.Cylinder(OBSTACLE_HEIGHT, shape.radius)
-            transform = _standing(*shape.center, OBSTACLE_HEIGHT) @ rotation_x(math.pi / 2)
-        elif isinstance(shape, Box):
-            lo, hi = np.asarray(shape.min), np.asarray(shape.max)
-            geometry = mg.Box([float(hi[0] - lo[0]), float(hi[1] - lo[1]), OBSTACLE_HEIGHT])
-            middle = (lo + hi) / 2.0
-            transform = _standing(float(middle[0]), float(middle[1]), OBSTACLE_HEIGHT)
-        else:  # pragma: no cover - Problem.create admits discs and boxes only
-            raise TypeError(f"cannot draw an obstacle of type {type(shape).__name__}")
-        out.append(FloorObject(f"obstacles/{k}", geometry, material, transform))
+        drawing = shape.drawing()
+        geometry, turn = _geometry(drawing)
+        transform = drawing.transform if turn is None else drawing.transform @ turn
+        out.append(
+            FloorObject(f"obstacles/{k}", geometry, _material(OBSTACLE_COLOUR, OBSTACLE_OPACITY), transform)
+        )
     return out
 
 
+def _geometry(drawing: Drawing) -> tuple[Any, FloatArray | None]:
+    """The meshcat geometry of a drawing, and the turn from its axes to meshcat's (a meshcat
+    cylinder's axis is its y)."""
+    import meshcat.geometry as mg
+
+    if drawing.shape == "box":
+        return mg.Box(list(drawing.size)), None
+    if drawing.shape == "cylinder":
+        radius, height = drawing.size
+        return mg.Cylinder(height, radius), rotation_x(math.pi / 2)
+    if drawing.shape == "sphere":
+        return mg.Sphere(drawing.size[0]), None
+    if drawing.shape == "mesh" and drawing.file is not None:
+        reader = {".stl": mg.StlMeshGeometry, ".obj": mg.ObjMeshGeometry, ".dae": mg.DaeMeshGeometry}
+        return reader[Path(drawing.file).suffix.lower()].from_file(drawing.file), None
+    raise TypeError(f"cannot draw a {drawing.shape}")
+
+
 def obstacle_points(obstacles: Sequence[Obstacle]) -> FloatArray:
-    """The corners of each obstacle's bounding box, on the floor and at its top (for the camera)."""
+    """The corners of each obstacle's bounding box (for the camera)."""
     corners: list[tuple[float, float, float]] = []
     for shape in obstacles:
-        if isinstance(shape, Disc):
-            (x, y), r = shape.center, shape.radius
-            lo, hi = (x - r, y - r), (x + r, y + r)
-        else:
-            lo, hi = shape.min, shape.max
-        heights = (0.0, OBSTACLE_HEIGHT)
-        corners.extend((px, py, pz) for px in (lo[0], hi[0]) for py in (lo[1], hi[1]) for pz in heights)
+        lo, hi = shape.bounds()
+        corners.extend(
+            (px, py, pz) for px in (lo[0], hi[0]) for py in (lo[1], hi[1]) for pz in (lo[2], hi[2])
+        )
     return np.array(corners, dtype=np.float64).reshape(-1, 3)
 
 

@@ -1,13 +1,15 @@
-"""Obstacles on the floor, the platform's footprint, and the clearance of a motion (docs/design.md §1.11).
+"""The platform's footprint among the obstacles, and the clearance of a motion (docs/design.md §1.11).
 
-An obstacle is a :class:`Disc` or an axis-aligned :class:`Box` in the floor plane (world x-y,
-metres).  The platform occupies a disc of radius ``radius`` around its reference point, the
+An obstacle is an instance of a registered kind (:mod:`mobile_ik.obstacles.base`); its section by
+the floor (a circle or a rectangle, world x-y, metres) is what the footprint keeps out of.  The
+platform occupies a disc of radius ``radius`` around its reference point, the
 ``(x, y)`` of its mount pose.  The motion is *clear* where, at every instant of ``[0, T]``, the
 footprint's distance to every obstacle is ≥ 0:
 
     clearance(t) = min_k d_k(p(t)) − radius,
 
-with ``d_k`` the signed distance from the point ``p(t)`` to obstacle ``k`` (negative inside).
+with ``d_k`` the signed distance from the point ``p(t)`` to obstacle ``k``'s floor section
+(negative inside; an obstacle that does not reach the floor is none of the footprint's).
 
 Solving keeps the motion clear through the penalty integral ``ξ(T) = ∫₀ᵀ Σ_k max(0, ρ − d_k)² dt``
 (``ρ = radius + MARGIN``), integrated with the platform and its sensitivity
@@ -20,25 +22,25 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import ProblemError
-from .validate import number, vector
+from ..errors import ProblemError
+from ..validate import number
+from .base import CIRCLE, KINDS, MAX_COORDINATE, ObstacleKind
 
 __all__ = [
-    "KINDS",
+    "FOOTPRINT",
     "MARGIN",
     "MAX_OBSTACLES",
-    "Box",
     "Clearance",
-    "Disc",
     "Obstacle",
     "centres",
     "clearance",
     "default_radius",
+    "floor_shapes",
     "footprint_radius",
     "obstacles",
     "packed",
@@ -54,77 +56,15 @@ MAX_OBSTACLES = 1000
 #: about this margin, not by a rounding error (and clear at every instant, not only at the
 #: integrator's steps).
 MARGIN = 0.01
-#: The largest magnitude of an obstacle coordinate or radius (metres), as for the problem's vectors.
-MAX_COORDINATE = 1e6
 
-
-@dataclass(frozen=True)
-class Disc:
-    """A disc on the floor.
-
-    Attributes:
-        center: ``(x, y)``, world frame, metres.
-        radius: > 0, metres.
-    """
-
-    center: tuple[float, float]
-    radius: float
-    kind: ClassVar[str] = "disc"
-
-    def __post_init__(self) -> None:
-        c = vector(self.center, "center", 2, " (x, y)", bound=MAX_COORDINATE)
-        object.__setattr__(self, "center", (float(c[0]), float(c[1])))
-        object.__setattr__(
-            self, "radius", number(self.radius, "radius", positive=True, at_most=MAX_COORDINATE)
-        )
-
-    def to_dict(self) -> dict[str, Any]:
-        """The problem file's ``[[obstacles]]`` table."""
-        return {"kind": "disc", "center": list(self.center), "radius": self.radius}
-
-    def __str__(self) -> str:
-        return f"disc at ({self.center[0]:.4g}, {self.center[1]:.4g}) of radius {self.radius:.4g}"
-
-
-@dataclass(frozen=True)
-class Box:
-    """An axis-aligned box on the floor.
-
-    Attributes:
-        min: ``(x, y)`` of its lower corner, world frame, metres.
-        max: ``(x, y)`` of its upper corner; each entry > the lower corner's.
-    """
-
-    min: tuple[float, float]
-    max: tuple[float, float]
-    kind: ClassVar[str] = "box"
-
-    def __post_init__(self) -> None:
-        lo = vector(self.min, "min", 2, " (x, y)", bound=MAX_COORDINATE)
-        hi = vector(self.max, "max", 2, " (x, y)", bound=MAX_COORDINATE)
-        if not np.all(lo < hi):
-            raise ProblemError(f"must exceed min = {lo.tolist()} in x and y", key="max", value=hi.tolist())
-        object.__setattr__(self, "min", (float(lo[0]), float(lo[1])))
-        object.__setattr__(self, "max", (float(hi[0]), float(hi[1])))
-
-    def to_dict(self) -> dict[str, Any]:
-        """The problem file's ``[[obstacles]]`` table."""
-        return {"kind": "box", "min": list(self.min), "max": list(self.max)}
-
-    def __str__(self) -> str:
-        (x0, y0), (x1, y1) = self.min, self.max
-        return f"box [{x0:.4g}, {x1:.4g}] × [{y0:.4g}, {y1:.4g}]"
-
-
-Obstacle = Disc | Box
-
-#: The shapes by the name of their ``kind``.
-KINDS: dict[str, type[Disc] | type[Box]] = {"disc": Disc, "box": Box}
+#: An obstacle: an instance of a registered kind (:mod:`mobile_ik.obstacles.base`).
+Obstacle = ObstacleKind
 
 
 def obstacles(values: Sequence[Any] | None, key: str = "obstacles") -> tuple[Obstacle, ...]:
-    """The obstacles of :meth:`mobile_ik.Problem.create`: :class:`Disc` and :class:`Box` objects,
-    or their tables (``{"kind": "disc", "center": …, "radius": …}``), checked.
+    """The obstacles of :meth:`mobile_ik.Problem.create`: objects of the registered kinds
+    (:class:`~mobile_ik.Disc`, :class:`~mobile_ik.Box`, :class:`~mobile_ik.Sphere`, …), or their
+    tables (``{"kind": "disc", "center": …, "radius": …}``), checked.
 
     Raises:
         ProblemError: naming ``obstacles[i].field`` and its value.
@@ -132,32 +72,36 @@ def obstacles(values: Sequence[Any] | None, key: str = "obstacles") -> tuple[Obs
     if values is None:
         return ()
     if isinstance(values, (str, bytes, Mapping)) or not isinstance(values, Sequence):
-        raise ProblemError("must be a list of obstacles (Disc, Box or their tables)", key=key, value=values)
+        raise ProblemError(
+            "must be a list of obstacles (Disc, Box, … or their tables)", key=key, value=values
+        )
     if len(values) > MAX_OBSTACLES:
         raise ProblemError(f"{len(values)} obstacles; at most {MAX_OBSTACLES} are accepted", key=key)
     return tuple(_obstacle(value, f"{key}[{i}]") for i, value in enumerate(values))
 
 
 def _obstacle(value: Any, key: str) -> Obstacle:
-    if isinstance(value, (Disc, Box)):
+    if isinstance(value, ObstacleKind):
         return value
     if not isinstance(value, Mapping):
-        raise ProblemError("must be a Disc, a Box or a table with a 'kind'", key=key, value=value)
+        raise ProblemError(
+            "must be an obstacle (Disc, Box, …) or a table with a 'kind'", key=key, value=value
+        )
     kind = value.get("kind")
-    shape = KINDS.get(kind) if isinstance(kind, str) else None
+    shape = KINDS.get(kind) if isinstance(kind, str) and kind in KINDS else None
     if shape is None:
         raise ProblemError(f"must be one of {', '.join(KINDS)}", key=f"{key}.kind", value=kind)
-    fields = ("center", "radius") if shape is Disc else ("min", "max")
+    fields = (*shape.keys, *shape.optional)
     unknown = sorted(set(value) - {"kind", *fields})
     if unknown:
         raise ProblemError(
             f"unknown key for a {kind} (it takes {', '.join(fields)})", key=f"{key}.{unknown[0]}"
         )
-    for name in fields:
+    for name in shape.keys:
         if name not in value:
             raise ProblemError(f"a {kind} needs '{name}'", key=f"{key}.{name}")
     try:
-        return shape(*(value[name] for name in fields))  # type: ignore[arg-type]
+        return shape(**{name: value[name] for name in fields if name in value})
     except ProblemError as exc:
         raise exc.rekeyed(under=key) from None
 
@@ -170,17 +114,21 @@ def footprint_radius(value: Any, key: str = "radius") -> float:
     return out
 
 
+def floor_shapes(shapes: Sequence[Obstacle]) -> list[tuple[int, tuple[float, float, float, float, float]]]:
+    """The obstacles that reach the floor, ``(index, floor section)`` each (:meth:`ObstacleKind.floor`)."""
+    return [(j, row) for j, shape in enumerate(shapes) if (row := shape.floor()) is not None]
+
+
 def signed_distances(shapes: Sequence[Obstacle], points: FloatArray) -> FloatArray:
-    """Signed distance from each point (k × 2) to each obstacle: k × len(shapes), negative inside."""
+    """Signed distance from each point (k × 2) to each obstacle's floor section: k × len(shapes),
+    negative inside (+inf for an obstacle that does not reach the floor)."""
     points = np.asarray(points, dtype=float).reshape(-1, 2)
-    out = np.empty((points.shape[0], len(shapes)))
-    for j, shape in enumerate(shapes):
-        if isinstance(shape, Disc):
-            out[:, j] = (
-                np.hypot(points[:, 0] - shape.center[0], points[:, 1] - shape.center[1]) - shape.radius
-            )
+    out = np.full((points.shape[0], len(shapes)), np.inf)
+    for j, (code, a, b, c, d) in floor_shapes(shapes):
+        if code == CIRCLE:
+            out[:, j] = np.hypot(points[:, 0] - a, points[:, 1] - b) - c
         else:
-            lo, hi = np.asarray(shape.min), np.asarray(shape.max)
+            lo, hi = np.array([a, b]), np.array([c, d])
             middle, half = (lo + hi) / 2.0, (hi - lo) / 2.0
             q = np.abs(points - middle) - half  # per axis: > 0 outside that slab
             outside = np.hypot(np.maximum(q[:, 0], 0.0), np.maximum(q[:, 1], 0.0))
@@ -188,16 +136,26 @@ def signed_distances(shapes: Sequence[Obstacle], points: FloatArray) -> FloatArr
     return out
 
 
+#: The body of a :class:`Clearance` that is the platform's footprint disc.
+FOOTPRINT = "footprint"
+
+
 @dataclass(frozen=True)
 class Clearance:
-    """The least distance from the footprint to any obstacle over a sampled motion.
+    """The least distance from a body of the robot to any obstacle over a sampled motion.
 
     Attributes:
-        distance: ``min_t min_k d_k(p(t)) − radius`` (metres); < 0: the footprint enters it.
-        obstacle: the index of the nearest obstacle (the problem's order).
+        distance: metres; < 0: the body enters the obstacle (by ``-distance``).  The
+            footprint's is ``min_t min_k d_k(p(t)) − radius``; an arm link's or the platform
+            body's the least over the samples of its distance less the sweep allowance
+            (:mod:`mobile_ik.collisions`).
+        obstacle: the index of the nearest obstacle (the problem's order), or −1 where the
+            nearest is another body of the robot (``other``).
         time: when, seconds.
         point: the footprint's centre then, ``(x, y)``.
         samples: how many instants were checked.
+        body: ``"footprint"``, ``"platform"`` (the platform's body) or an arm link's name.
+        other: the other body of a self-collision (a link name or ``"platform"``), else None.
     """
 
     distance: float
@@ -205,36 +163,57 @@ class Clearance:
     time: float
     point: tuple[float, float]
     samples: int
+    body: str = FOOTPRINT
+    other: str | None = None
 
     @property
     def clear(self) -> bool:
-        """Whether the footprint keeps out of every obstacle at every sample."""
+        """Whether the body keeps out of every obstacle at every sample."""
         return self.distance >= 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """The result file's ``clearance`` object."""
-        return {
+        out: dict[str, Any] = {
             "distance": self.distance,
             "obstacle": self.obstacle,
             "time": self.time,
             "point": list(self.point),
             "samples": self.samples,
+            "body": self.body,
         }
+        if self.other is not None:
+            out["other"] = self.other
+        return out
 
     def describe(self, shapes: Sequence[Obstacle]) -> str:
-        """One line: how near, to which obstacle, when and where."""
+        """One line: which body, how near, to which obstacle, when and where."""
         where = f"at t = {self.time:.4g} s, ({self.point[0]:.4g}, {self.point[1]:.4g})"
-        shape = shapes[self.obstacle] if 0 <= self.obstacle < len(shapes) else None
-        name = f"obstacle {self.obstacle}" + (f" ({shape})" if shape is not None else "")
+        if self.other is not None:
+            name = f"the {_body(self.other)}"
+        else:
+            shape = shapes[self.obstacle] if 0 <= self.obstacle < len(shapes) else None
+            name = f"obstacle {self.obstacle}" + (f" ({shape})" if shape is not None else "")
         if self.distance < 0.0:
-            return f"the footprint enters {name} by {-self.distance:.3g} m {where}"
-        return f"clearance {self.distance:.3g} m from {name} {where}"
+            return f"the {_body(self.body)} enters {name} by {-self.distance:.3g} m {where}"
+        return f"clearance {self.distance:.3g} m of the {_body(self.body)} from {name} {where}"
 
 
-def clearance(shapes: Sequence[Obstacle], radius: float, times: FloatArray, centers: FloatArray) -> Clearance:
-    """The :class:`Clearance` of footprint centres ``centers`` (k × 2) at ``times`` (k,)."""
+def _body(name: str) -> str:
+    """A body as a message names it."""
+    if name in (FOOTPRINT, "platform"):
+        return name if name == FOOTPRINT else "platform's body"
+    return f"link '{name}'"
+
+
+def clearance(
+    shapes: Sequence[Obstacle], radius: float, times: FloatArray, centers: FloatArray
+) -> Clearance | None:
+    """The footprint's :class:`Clearance` at centres ``centers`` (k × 2) at ``times`` (k,); None
+    where no obstacle reaches the floor."""
     if not shapes:
         raise ValueError("no obstacles to clear")
+    if not floor_shapes(shapes):
+        return None
     distances = signed_distances(shapes, centers)
     flat = int(np.argmin(distances))
     k, j = divmod(flat, len(shapes))
@@ -253,16 +232,12 @@ def centres(platform: Any, qs: FloatArray) -> FloatArray:
 
 
 def packed(shapes: Sequence[Obstacle], reach: float) -> FloatArray:
-    """The obstacles for the compiled penalty (:mod:`mobile_ik._kernel`): one row each,
-    ``(kind, a, b, c, d, reach)`` — a disc ``(0, x, y, R, 0, ρ)``, a box ``(1, x0, y0, x1, y1, ρ)``
-    — with ``ρ`` the distance inside which the penalty is positive."""
-    out = np.zeros((len(shapes), 6))
-    for j, shape in enumerate(shapes):
-        if isinstance(shape, Disc):
-            out[j] = (0.0, *shape.center, shape.radius, 0.0, reach)
-        else:
-            out[j] = (1.0, *shape.min, *shape.max, reach)
-    return out
+    """The obstacles' floor sections for the compiled penalty (:mod:`mobile_ik._kernel`): one row
+    each of those that reach the floor, ``(kind, a, b, c, d, reach)`` — a circle ``(0, x, y, R, 0, ρ)``,
+    a rectangle ``(1, x0, y0, x1, y1, ρ)`` — with ``ρ`` the distance inside which the penalty is
+    positive."""
+    rows = [(*row, reach) for _, row in floor_shapes(shapes)]
+    return np.array(rows, dtype=float).reshape(-1, 6)
 
 
 def default_radius(platform: object) -> float:
@@ -272,7 +247,7 @@ def default_radius(platform: object) -> float:
     declared = getattr(platform, "footprint_radius", None)
     if callable(declared):
         return footprint_radius(declared(), "footprint_radius")
-    from .visuals import footprints  # SciPy's hull, only where obstacles are solved
+    from ..visuals import footprints  # SciPy's hull, only where obstacles are solved
 
     q = np.zeros(platform.n)  # type: ignore[attr-defined]
     x, y, _ = platform.mount_pose(q)  # type: ignore[attr-defined]

@@ -1,0 +1,378 @@
+"""The arm's links and the platform's body among the obstacles in space, and of one another
+(docs/design.md §1.11, "Whole-body collisions").
+
+The arm's geometry is the URDF's ``<collision>`` elements, read by Pinocchio
+(``buildGeomFromUrdfString(..., pin.COLLISION)``) into a ``GeometryModel``; the platform's body is
+a box (``[platform] body = [length, width, height]`` standing on the floor about the reference
+point, or the box part named ``body`` of the plugin's drawing); the obstacles are their kinds'
+coal geometries (:meth:`mobile_ik.obstacles.ObstacleKind.geometry`).  Distances are coal's
+(``coal.distance``: signed for primitives, negative by the penetration depth; a mesh is its
+surface).  The pairs checked:
+
+* every link and the platform's body against every obstacle in space;
+* every two links that are not adjacent in the URDF (one the other's parent), do not move as one
+  (on the same joint) and are not disabled by the SRDF's ``disable_collisions``;
+* the platform's body against every link but the root link and the links of the joints attached
+  to it (they stand on the mount), unless disabled (an SRDF may name the body ``platform``).
+
+Over a motion the arm's joints move linearly in time from ``x0`` to ``x`` (as exported,
+:data:`mobile_ik.motion.INTERPOLATION`) while the platform follows ``q(t)``.  The distance is
+sampled at the given instants; the **sweep allowance** closes the gaps between them: at sample
+``k`` a body's distance is lowered by half the largest displacement of any of its points towards
+the neighbouring samples, bounded by ``|Δc| + r·|Δφ|`` (``c``, ``r`` its bounding sphere's centre
+and radius, ``Δφ`` the angle of its rotation between the samples; for a pair of the robot's bodies
+both allowances).  The distance is 1-Lipschitz in the points' displacements, so what is reported
+bounds the distance between the samples from below wherever the motion between two samples is
+about straight (2,001 samples: an allowance of millimetres).
+
+coal and the geometry are loaded only for a problem that checks collisions
+(:attr:`mobile_ik.Problem.collides`).
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import ProblemError
+from .obstacles import Clearance, Obstacle
+from .visuals import PlatformLook, planar_transform
+
+__all__ = [
+    "PLATFORM",
+    "Body",
+    "CollisionScene",
+    "has_collision_geometry",
+    "joints_along",
+    "srdf_pairs",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: The platform's body as a clearance and an SRDF name it.
+PLATFORM = "platform"
+#: The largest SRDF read, bytes.
+MAX_SRDF_BYTES = 20 << 20
+
+
+def joints_along(x0: FloatArray, x: FloatArray, times: FloatArray) -> FloatArray:
+    """The arm's joints at ``times`` (k × p) as the exported motion moves them: linearly in time
+    from ``x0`` at ``t = 0`` to ``x`` at the last time, the ends exactly
+    (:data:`mobile_ik.motion.INTERPOLATION`)."""
+    times = np.asarray(times, dtype=float)
+    horizon = float(times[-1]) if times.size and times[-1] > 0 else 1.0
+    out = x0 + (times / horizon)[:, None] * (np.asarray(x, dtype=float) - x0)
+    out[0] = x0
+    if times.size > 1:
+        out[-1] = x
+    return out
+
+
+def has_collision_geometry(text: str) -> bool:
+    """Whether a URDF text gives any link a ``<collision>`` element (read without Pinocchio)."""
+    try:
+        robot = ET.fromstring(text)
+    except ET.ParseError:
+        return False
+    return any(link.find("collision") is not None for link in robot.iter("link"))
+
+
+def srdf_pairs(path: Path, links: Sequence[str]) -> tuple[tuple[str, str], ...]:
+    """The ``disable_collisions`` pairs of an SRDF file, each naming links of ``links`` (or
+    ``platform``).
+
+    Raises:
+        ProblemError: key ``srdf``: the file cannot be read, is not XML, or names a link the
+            URDF lacks.
+    """
+    try:
+        if path.stat().st_size > MAX_SRDF_BYTES:
+            raise ProblemError(
+                f"larger than {MAX_SRDF_BYTES >> 20} MiB; not read", key="srdf", value=str(path)
+            )
+        root = ET.fromstring(path.read_bytes())
+    except OSError as exc:
+        raise ProblemError(f"cannot be read: {exc.strerror or exc}", key="srdf", value=str(path)) from None
+    except ET.ParseError as exc:
+        raise ProblemError(f"not an SRDF (XML): {exc}", key="srdf", value=str(path)) from None
+    known = {*links, PLATFORM}
+    out = []
+    for element in root.iter("disable_collisions"):
+        pair = (element.get("link1", ""), element.get("link2", ""))
+        for name in pair:
+            if name not in known:
+                raise ProblemError(
+                    f"disable_collisions names link '{name}', which the URDF lacks",
+                    key="srdf",
+                    value=str(path),
+                )
+        out.append(pair)
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class Body:
+    """One collision body of the robot.
+
+    Attributes:
+        name: the link's name, or ``platform``.
+        geometry: its coal geometry.
+        joint: its Pinocchio joint (−1: the platform's body).
+        local: 4 × 4 placement in its joint's frame (the body's: in the platform part's frame).
+        centre: its bounding sphere's centre in its own frame.
+        radius: its bounding sphere's radius.
+    """
+
+    name: str
+    geometry: Any
+    joint: int
+    local: FloatArray
+    centre: FloatArray
+    radius: float
+
+
+def _bounding(geometry: Any) -> tuple[FloatArray, float]:
+    geometry.computeLocalAABB()
+    return np.asarray(geometry.aabb_center, dtype=float).copy(), float(geometry.aabb_radius)
+
+
+class CollisionScene:
+    """The robot's bodies and the obstacles in space, and the pairs to check (see the module).
+
+    Args:
+        problem: the problem (its manipulator, obstacles, platform body, disabled pairs).
+    """
+
+    def __init__(self, problem: Any) -> None:
+        import coal  # noqa: F401  (the geometry's library: loaded here, only for collisions)
+        import pinocchio as pin
+
+        self.problem = problem
+        arm = problem.arm
+        self.model = arm.model
+        self.geom = pin.buildGeomFromUrdfString(
+            arm.model, arm.text, pin.COLLISION, package_dirs=[str(d) for d in arm.mesh_dirs]
+        )
+        self.bodies: list[Body] = []
+        for obj in self.geom.geometryObjects:
+            centre, radius = _bounding(obj.geometry)
+            link = arm.model.frames[obj.parentFrame].name
+            local = np.asarray(obj.placement.homogeneous, dtype=float)
+            self.bodies.append(Body(link, obj.geometry, int(obj.parentJoint), local, centre, radius))
+        self.links = len(self.bodies)
+        self.look, self.box = _platform_body(problem)
+        centre, radius = _bounding(self.box)
+        self.bodies.append(Body(PLATFORM, self.box, -1, np.eye(4), centre, radius))
+        self.obstacles = [
+            (j, *shape.geometry()) for j, shape in enumerate(problem.obstacles) if shape.spatial
+        ]
+        self.spheres = [_obstacle_sphere(problem.obstacles[j]) for j, _, _ in self.obstacles]
+        self.pairs = _self_pairs(self.model, self.bodies, set(map(frozenset, problem.disable_collisions)))
+
+    # -- placements ---------------------------------------------------------------------------
+    def placements(self, qs: FloatArray, xs: FloatArray) -> FloatArray:
+        """The bodies' world placements at platform states ``qs`` (k × n) and joints ``xs``
+        (k × p): k × bodies × 4 × 4."""
+        import pinocchio as pin
+
+        problem, model = self.problem, self.model
+        data = model.createData()
+        joints = sorted({body.joint for body in self.bodies[: self.links]})
+        at = np.empty((len(qs), model.njoints, 4, 4))
+        base = problem.manipulator.base_transforms(qs)
+        out = np.empty((len(qs), len(self.bodies), 4, 4))
+        for k, (q, x) in enumerate(zip(qs, xs)):
+            pin.forwardKinematics(model, data, problem.arm.configuration(x))
+            for j in joints:
+                at[k, j] = data.oMi[j].homogeneous
+            out[k, -1] = self._platform_pose(q)
+        for b, body in enumerate(self.bodies[: self.links]):
+            out[:, b] = base @ at[:, body.joint] @ body.local
+        return out
+
+    def _platform_pose(self, q: FloatArray) -> FloatArray:
+        if self.look is None:  # [platform] body: a box standing on the floor about the reference point
+            x, y, heading = (float(v) for v in self.problem.platform.mount_pose(q))
+            return planar_transform(x, y, heading, z=self.problem.body[2] / 2.0)
+        return self.look.poses(q)["body"]
+
+    # -- distances ----------------------------------------------------------------------------
+    def clearances(
+        self, times: FloatArray, qs: FloatArray, xs: FloatArray, *, per_body: bool = True
+    ) -> dict[str, Clearance]:
+        """Each body's :class:`Clearance` over the samples (the least over the obstacles and the
+        bodies it is paired with, the sweep allowance included); bodies with nothing to check are
+        left out.  ``per_body=False``: only the least of all, under the key ``""`` (far fewer
+        exact distances: one threshold for every pair)."""
+        poses = self.placements(qs, xs)
+        centres = np.einsum("kbij,bj->kbi", poses[:, :, :3, :3], np.array([b.centre for b in self.bodies]))
+        centres += poses[:, :, :3, 3]
+        steps = _steps(poses, centres, np.array([b.radius for b in self.bodies]))
+        pairs = []
+        for b, body in enumerate(self.bodies):
+            for o, (j, geometry, placement) in enumerate(self.obstacles):
+                bound = self._bound(o, centres[:, b]) - body.radius
+                pairs.append(_Pair(b, geometry, placement, j, None, bound, steps[:, b]))
+        for a, b in self.pairs:
+            bound = np.linalg.norm(centres[:, a] - centres[:, b], axis=1)
+            bound -= self.bodies[a].radius + self.bodies[b].radius
+            other = self.bodies[b]
+            pairs.append(_Pair(a, other.geometry, b, -1, other.name, bound, steps[:, a] + steps[:, b]))
+        best: dict[str, Clearance] = {}
+        for pair in sorted(pairs, key=lambda pair: float(pair.bound.min(initial=math.inf))):
+            self._least(best, self.bodies[pair.body].name if per_body else "", pair, poses, times, qs)
+        return best
+
+    def _bound(self, o: int, points: FloatArray) -> FloatArray:
+        """A lower bound of the distance from the points to obstacle ``o``: its closed form where
+        it has one, else the distance to its bounding sphere."""
+        exact = self.problem.obstacles[self.obstacles[o][0]].distance(points)
+        if exact is not None:
+            return exact
+        centre, radius = self.spheres[o]
+        return np.linalg.norm(points - centre, axis=1) - radius
+
+    def _least(
+        self,
+        best: dict[str, Clearance],
+        key: str,
+        pair: _Pair,
+        poses: FloatArray,
+        times: FloatArray,
+        qs: FloatArray,
+    ) -> None:
+        """The pair's exact distances, nearest lower bound first, until the bound passes the least
+        found under ``key``; each exact distance ``d`` at sample ``k`` bounds the others from
+        below by ``d − (the displacement between the samples)`` (the distance is 1-Lipschitz in
+        the bodies' displacements), so few are computed.  The record updated where nearer."""
+        current = best.get(key)
+        least = math.inf if current is None else current.distance
+        along = np.concatenate([[0.0], np.cumsum(pair.step)])  # how far the pair has moved
+        allowance = np.zeros(along.size)
+        if pair.step.size:
+            allowance[:-1] = pair.step
+            allowance[1:] = np.maximum(allowance[1:], pair.step)
+            allowance /= 2.0
+        low = pair.bound - allowance
+        body = self.bodies[pair.body]
+        while True:
+            k = int(np.argmin(low))
+            if not low[k] < least:
+                return
+            second = poses[k, pair.other_pose] if isinstance(pair.other_pose, int) else pair.other_pose
+            raw = _distance(body.geometry, poses[k, pair.body], pair.geometry, second)
+            if raw - allowance[k] < least:
+                least = float(raw - allowance[k])
+                x, y, _ = self.problem.platform.mount_pose(qs[k])
+                best[key] = Clearance(
+                    least,
+                    pair.obstacle,
+                    float(times[k]),
+                    (float(x), float(y)),
+                    int(times.size),
+                    body.name,
+                    pair.other,
+                )
+            np.maximum(low, raw - np.abs(along - along[k]) - allowance, out=low)
+            low[k] = math.inf
+
+    def nearest(self, times: FloatArray, qs: FloatArray, xs: FloatArray) -> Clearance | None:
+        """The least of :meth:`clearances` (None: nothing to check)."""
+        return self.clearances(times, qs, xs, per_body=False).get("")
+
+
+@dataclass(frozen=True)
+class _Pair:
+    """A body and what it keeps clear of: an obstacle's geometry and placement, or another body
+    (its index into the placements); ``bound`` a lower bound of their distance at each sample,
+    ``step`` the most any point of the pair moves from each sample to the next."""
+
+    body: int
+    geometry: Any
+    other_pose: FloatArray | int
+    obstacle: int
+    other: str | None
+    bound: FloatArray
+    step: FloatArray
+
+
+def _distance(g1: Any, m1: FloatArray, g2: Any, m2: FloatArray) -> float:
+    """coal's distance between two geometries at world placements (4 × 4)."""
+    import coal
+
+    request, result = coal.DistanceRequest(), coal.DistanceResult()
+    t1 = coal.Transform3s(np.ascontiguousarray(m1[:3, :3]), np.ascontiguousarray(m1[:3, 3]))
+    t2 = coal.Transform3s(np.ascontiguousarray(m2[:3, :3]), np.ascontiguousarray(m2[:3, 3]))
+    return float(coal.distance(g1, t1, g2, t2, request, result))
+
+
+def _steps(poses: FloatArray, centres: FloatArray, radii: FloatArray) -> FloatArray:
+    """The most any point of each body moves from each sample to the next ((k − 1) × bodies):
+    ``|Δc| + r·Δφ`` (the module's sweep allowance is half the larger of a sample's two)."""
+    if poses.shape[0] < 2:
+        return np.zeros((0, poses.shape[1]))
+    moved = np.linalg.norm(np.diff(centres, axis=0), axis=2)
+    relative = np.einsum("kbji,kbjl->kbil", poses[:-1, :, :3, :3], poses[1:, :, :3, :3])
+    cosine = np.clip((np.trace(relative, axis1=2, axis2=3) - 1.0) / 2.0, -1.0, 1.0)
+    return np.asarray(moved + radii * np.arccos(cosine))
+
+
+def _obstacle_sphere(shape: Obstacle) -> tuple[FloatArray, float]:
+    lo, hi = shape.bounds()
+    return (lo + hi) / 2.0, float(np.linalg.norm(hi - lo) / 2.0)
+
+
+def _platform_body(problem: Any) -> tuple[PlatformLook | None, Any]:
+    """The platform's body: the drawing's part ``body`` where it is a box and no ``[platform]
+    body`` is given (the look that poses it), else the given box standing on the floor."""
+    import coal
+
+    if problem.body is not None:
+        return None, coal.Box(*problem.body)
+    look = PlatformLook(problem.platform)
+    part = next((p for p in look.parts if p.name == "body" and p.shape == "box"), None)
+    if part is None:
+        raise ProblemError(
+            "the platform's drawing has no box named 'body': give [platform] body = [length, width, height]",
+            key="platform_options.body",
+        )
+    return look, coal.Box(*part.size)
+
+
+def _self_pairs(model: Any, bodies: Sequence[Body], disabled: set[frozenset[str]]) -> list[tuple[int, int]]:
+    """The pairs of the robot's bodies to check (indices into ``bodies``; see the module)."""
+    adjacent = set()
+    for frame in model.frames:  # a link's parent link, through the joint frame between them
+        joint = model.frames[frame.parentFrame]
+        if joint.type in (pin_type("JOINT"), pin_type("FIXED_JOINT")):
+            above = model.frames[joint.parentFrame].name
+            adjacent.add(frozenset((frame.name, above)))
+    # the root's links and the links of the joints attached to it stand on the mount
+    mounted = {b.name for b in bodies if b.joint == 0 or (b.joint > 0 and model.parents[b.joint] == 0)}
+    pairs = []
+    for a in range(len(bodies)):
+        for b in range(a + 1, len(bodies)):
+            first, second = bodies[a], bodies[b]
+            names = frozenset((first.name, second.name))
+            if len(names) == 1 or names in disabled or names in adjacent:
+                continue
+            if second.name == PLATFORM:
+                if first.name not in mounted:
+                    pairs.append((a, b))
+            elif first.joint != second.joint:
+                pairs.append((a, b))
+    return pairs
+
+
+def pin_type(name: str) -> Any:
+    """Pinocchio's frame type of ``name`` (``JOINT``, ``FIXED_JOINT``, ``BODY``)."""
+    import pinocchio as pin
+
+    return getattr(pin.FrameType, name)
