@@ -114,7 +114,7 @@ def test_degenerate_shapes_are_refused_naming_key_and_value(
 def test_a_mesh_that_is_not_a_mesh_or_too_large_is_refused(tmp_path: Path) -> None:
     fake = tmp_path / "x.stl"
     fake.write_bytes(b"solid nothing\nendsolid nothing\n")
-    with pytest.raises(mi.ProblemError, match="no triangles|not a mesh"):
+    with pytest.raises(mi.ProblemError, match=r"no triangles|not a mesh"):
         mi.Mesh(str(fake))
     big = tmp_path / "big.stl"
     with big.open("wb") as out:
