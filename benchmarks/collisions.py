@@ -65,7 +65,11 @@ def _known_motion(rng: np.random.Generator, arm: mi.Arm) -> tuple[dict[str, Any]
     name = tuple(PLATFORMS)[int(rng.integers(len(PLATFORMS)))]
     q0 = np.zeros(PLATFORMS[name])
     q0[:2], q0[2] = rng.uniform(-3.0, 3.0, size=2), rng.uniform(-math.pi, math.pi)
-    options: dict[str, Any] = {"radius": FOOTPRINT, "body": list(BODY), **({"length": 1.0} if name == "car" else {})}
+    options: dict[str, Any] = {
+        "radius": FOOTPRINT,
+        "body": list(BODY),
+        **({"length": 1.0} if name == "car" else {}),
+    }
     basis = mi.FourierBasis((1, 1), 1.0)
     arguments: dict[str, Any] = {
         "platform": name,
@@ -149,9 +153,11 @@ def scene(rng: np.random.Generator, arm: mi.Arm) -> tuple[mi.Problem, dict[str, 
 
 
 def _solve(problem: mi.Problem) -> tuple[mi.Result, float]:
+    """The verified answer of ``auto`` and the CPU seconds of the solve alone."""
     start = time.process_time()
     result = mi.solve(problem)
-    return mi.verify(result), time.process_time() - start
+    seconds = time.process_time() - start
+    return mi.verify(result), seconds
 
 
 def run(seed: int, count: int) -> dict[str, Any]:
@@ -162,7 +168,9 @@ def run(seed: int, count: int) -> dict[str, Any]:
     for k in range(count):
         problem, arguments = scene(rng, arm)
         whole, whole_s = _solve(problem)
-        footprint, footprint_s = _solve(mi.Problem.create(**{**arguments, "collisions": False}, obstacles=problem.obstacles))
+        footprint, footprint_s = _solve(
+            mi.Problem.create(**{**arguments, "collisions": False}, obstacles=problem.obstacles)
+        )
         free, free_s = _solve(mi.Problem.create(**arguments))
         touch = _clearance(problem, footprint.z) if footprint.converged else None
         checked = whole.verified_clearance
@@ -208,7 +216,9 @@ def report(run_: dict[str, Any]) -> list[str]:
     ]
     if clear:
         gaps = [r["clearance"] for r in clear]
-        lines.append(f"    clearance of the clear answers: median {np.median(gaps):.3f} m, min {min(gaps):.3f} m")
+        lines.append(
+            f"    clearance of the clear answers: median {np.median(gaps):.3f} m, min {min(gaps):.3f} m"
+        )
     converged = [r for r in rows if r["footprint_status"] == "converged"]
     lines += [
         f"  footprint only: {len(converged)} converged, {sum(r['footprint_touches'] for r in rows)} of them "

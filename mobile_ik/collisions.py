@@ -58,6 +58,9 @@ FloatArray = NDArray[np.float64]
 
 #: The platform's body as a clearance and an SRDF name it.
 PLATFORM = "platform"
+#: coal's GJK and EPA tolerance (its default, 1e-6, would leave the distance's derivative to
+#: finite differences of 1e-6 in noise).
+TOLERANCE = 1e-10
 #: The largest SRDF read, bytes.
 MAX_SRDF_BYTES = 20 << 20
 
@@ -175,6 +178,7 @@ class CollisionScene:
         ]
         self.spheres = [_obstacle_sphere(problem.obstacles[j]) for j, _, _ in self.obstacles]
         self.pairs = _self_pairs(self.model, self.bodies, set(map(frozenset, problem.disable_collisions)))
+        self._data, self._at = self.model.createData(), b""
 
     # -- placements ---------------------------------------------------------------------------
     def placements(self, qs: FloatArray, xs: FloatArray) -> FloatArray:
@@ -204,6 +208,29 @@ class CollisionScene:
         return self.look.poses(q)["body"]
 
     # -- distances ----------------------------------------------------------------------------
+    def motion(self, qs: FloatArray, xs: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The bodies' placements (:meth:`placements`), their bounding spheres' centres
+        (k × bodies × 3) and the most any of their points moves to the next sample ((k − 1) × bodies)."""
+        poses = self.placements(qs, xs)
+        centres = np.einsum("kbij,bj->kbi", poses[:, :, :3, :3], np.array([b.centre for b in self.bodies]))
+        centres += poses[:, :, :3, 3]
+        return poses, centres, _steps(poses, centres, np.array([b.radius for b in self.bodies]))
+
+    def pairs_of(self, poses: FloatArray, centres: FloatArray, steps: FloatArray) -> list[_Pair]:
+        """The checked pairs over a sampled motion (:meth:`motion`), each with a lower bound of its
+        distance at every sample and its sweep allowance."""
+        pairs = []
+        for b, body in enumerate(self.bodies):
+            for o, (j, geometry, placement) in enumerate(self.obstacles):
+                bound = self._bound(o, centres[:, b]) - body.radius
+                pairs.append(_Pair.of(b, geometry, placement, j, None, bound, steps[:, b]))
+        for a, b in self.pairs:
+            bound = np.linalg.norm(centres[:, a] - centres[:, b], axis=1)
+            bound -= self.bodies[a].radius + self.bodies[b].radius
+            other = self.bodies[b]
+            pairs.append(_Pair.of(a, other.geometry, b, -1, other.name, bound, steps[:, a] + steps[:, b]))
+        return pairs
+
     def clearances(
         self, times: FloatArray, qs: FloatArray, xs: FloatArray, *, per_body: bool = True
     ) -> dict[str, Clearance]:
@@ -211,24 +238,43 @@ class CollisionScene:
         bodies it is paired with, the sweep allowance included); bodies with nothing to check are
         left out.  ``per_body=False``: only the least of all, under the key ``""`` (far fewer
         exact distances: one threshold for every pair)."""
-        poses = self.placements(qs, xs)
-        centres = np.einsum("kbij,bj->kbi", poses[:, :, :3, :3], np.array([b.centre for b in self.bodies]))
-        centres += poses[:, :, :3, 3]
-        steps = _steps(poses, centres, np.array([b.radius for b in self.bodies]))
-        pairs = []
-        for b, body in enumerate(self.bodies):
-            for o, (j, geometry, placement) in enumerate(self.obstacles):
-                bound = self._bound(o, centres[:, b]) - body.radius
-                pairs.append(_Pair(b, geometry, placement, j, None, bound, steps[:, b]))
-        for a, b in self.pairs:
-            bound = np.linalg.norm(centres[:, a] - centres[:, b], axis=1)
-            bound -= self.bodies[a].radius + self.bodies[b].radius
-            other = self.bodies[b]
-            pairs.append(_Pair(a, other.geometry, b, -1, other.name, bound, steps[:, a] + steps[:, b]))
+        poses, centres, steps = self.motion(qs, xs)
         best: dict[str, Clearance] = {}
+        pairs = self.pairs_of(poses, centres, steps)
         for pair in sorted(pairs, key=lambda pair: float(pair.bound.min(initial=math.inf))):
             self._least(best, self.bodies[pair.body].name if per_body else "", pair, poses, times, qs)
         return best
+
+    def witness(
+        self, pair: _Pair, poses: FloatArray, k: int
+    ) -> tuple[float, FloatArray, FloatArray, FloatArray]:
+        """The pair's distance at sample ``k``, coal's witness points on its two bodies and the
+        normal from the first to the second (world frame)."""
+        second = poses[k, pair.other_pose] if isinstance(pair.other_pose, int) else pair.other_pose
+        return _witness(self.bodies[pair.body].geometry, poses[k, pair.body], pair.geometry, second)
+
+    def joint_jacobian(self, x: FloatArray, joint: int) -> FloatArray:
+        """Pinocchio's Jacobian (6 × p) of ``joint`` at joints ``x``, in the arm base's axes."""
+        import pinocchio as pin
+
+        data = self._kinematics(x)
+        return np.asarray(
+            pin.getJointJacobian(self.model, data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        )
+
+    def joint_origin(self, x: FloatArray, joint: int) -> FloatArray:
+        """Where ``joint``'s frame is at joints ``x``, arm base frame."""
+        return np.asarray(self._kinematics(x).oMi[joint].translation, dtype=float)
+
+    def _kinematics(self, x: FloatArray) -> Any:
+        """Pinocchio's data with the joint Jacobians at ``x`` (the last one kept)."""
+        import pinocchio as pin
+
+        key = np.asarray(x, dtype=float).tobytes()
+        if self._at != key:
+            pin.computeJointJacobians(self.model, self._data, self.problem.arm.configuration(x))
+            self._at = key
+        return self._data
 
     def _bound(self, o: int, points: FloatArray) -> FloatArray:
         """A lower bound of the distance from the points to obstacle ``o``: its closed form where
@@ -255,11 +301,7 @@ class CollisionScene:
         current = best.get(key)
         least = math.inf if current is None else current.distance
         along = np.concatenate([[0.0], np.cumsum(pair.step)])  # how far the pair has moved
-        allowance = np.zeros(along.size)
-        if pair.step.size:
-            allowance[:-1] = pair.step
-            allowance[1:] = np.maximum(allowance[1:], pair.step)
-            allowance /= 2.0
+        allowance = pair.allowance
         low = pair.bound - allowance
         body = self.bodies[pair.body]
         while True:
@@ -292,7 +334,8 @@ class CollisionScene:
 class _Pair:
     """A body and what it keeps clear of: an obstacle's geometry and placement, or another body
     (its index into the placements); ``bound`` a lower bound of their distance at each sample,
-    ``step`` the most any point of the pair moves from each sample to the next."""
+    ``step`` the most any point of the pair moves from each sample to the next, ``allowance``
+    the sweep allowance at each sample (half the larger of its two steps)."""
 
     body: int
     geometry: Any
@@ -301,16 +344,46 @@ class _Pair:
     other: str | None
     bound: FloatArray
     step: FloatArray
+    allowance: FloatArray
+
+    @classmethod
+    def of(
+        cls,
+        body: int,
+        geometry: Any,
+        other_pose: FloatArray | int,
+        obstacle: int,
+        other: str | None,
+        bound: FloatArray,
+        step: FloatArray,
+    ) -> _Pair:
+        allowance = np.zeros(step.size + 1)
+        if step.size:
+            allowance[:-1] = step
+            allowance[1:] = np.maximum(allowance[1:], step)
+        return cls(body, geometry, other_pose, obstacle, other, bound, step, allowance / 2.0)
 
 
 def _distance(g1: Any, m1: FloatArray, g2: Any, m2: FloatArray) -> float:
     """coal's distance between two geometries at world placements (4 × 4)."""
+    return _witness(g1, m1, g2, m2)[0]
+
+
+def _witness(
+    g1: Any, m1: FloatArray, g2: Any, m2: FloatArray
+) -> tuple[float, FloatArray, FloatArray, FloatArray]:
+    """coal's distance, witness points and normal (from the first to the second) of two
+    geometries at world placements (4 × 4)."""
     import coal
 
     request, result = coal.DistanceRequest(), coal.DistanceResult()
+    request.gjk_tolerance = request.epa_tolerance = TOLERANCE
+    request.gjk_max_iterations = request.epa_max_iterations = 1000
     t1 = coal.Transform3s(np.ascontiguousarray(m1[:3, :3]), np.ascontiguousarray(m1[:3, 3]))
     t2 = coal.Transform3s(np.ascontiguousarray(m2[:3, :3]), np.ascontiguousarray(m2[:3, 3]))
-    return float(coal.distance(g1, t1, g2, t2, request, result))
+    distance = float(coal.distance(g1, t1, g2, t2, request, result))
+    first, second = np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
+    return distance, first, second, np.array(result.normal)
 
 
 def _steps(poses: FloatArray, centres: FloatArray, radii: FloatArray) -> FloatArray:

@@ -4,7 +4,7 @@ integration (eqs. 2–4, docs/design.md §1), and an independent simulation for 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -135,6 +135,9 @@ class Kinematics:
         penalty: ``(shapes, bounds)``: the obstacles (rows of :func:`mobile_ik.obstacles.packed`)
             and the state bounds (rows ``(state index, lower, upper)``) whose penalty integral
             is integrated with the platform (:attr:`Evaluation.penalty`); None: none.
+        bodies: the whole-body penalty, ``bodies(kinematics, z) → (ξ_b, ∂ξ_b/∂z)``, added to the
+            penalty integral (:class:`mobile_ik.collision_penalty.BodyPenalty`; only with a
+            ``penalty``); None: none.
     """
 
     def __init__(
@@ -147,6 +150,7 @@ class Kinematics:
         rtol: float = DEFAULT_RTOL,
         atol: float = DEFAULT_ATOL,
         penalty: tuple[FloatArray, FloatArray] | None = None,
+        bodies: Callable[[Kinematics, FloatArray], tuple[float, FloatArray]] | None = None,
     ) -> None:
         platform = manipulator.platform
         self.manipulator = manipulator
@@ -164,6 +168,7 @@ class Kinematics:
         self.max_steps = MAX_STEPS
         n, s = platform.n, basis.size
         self.penalty = penalty
+        self.bodies = bodies if penalty is not None else None
         self._y0 = np.zeros(n + n * s + (0 if penalty is None else 1 + s))
         self._y0[:n] = self.q0
         head = [basis.omega, float(s), *map(float, basis.harmonics)]
@@ -287,6 +292,15 @@ class Kinematics:
         self._run(self._rhs, self._y0[: self._n * (1 + self._s)], lam, _NO_EXTREMES, stops, out)
         return out
 
+    def sample_sensitivities(self, lam: FloatArray, times: FloatArray) -> FloatArray:
+        """:meth:`sample` with the sensitivity: ``(q(t), vec S(t))`` at ``times``, shape
+        (len(times), n + n·s), ``S`` row-major (n × s)."""
+        stops = np.ascontiguousarray(times, dtype=float)
+        size = self._n * (1 + self._s)
+        out = np.empty((stops.size, size))
+        self._run(self._rhs, self._y0[:size], lam, _NO_EXTREMES, stops, out)
+        return out
+
     def _failure(self, status: int) -> IntegrationError:
         reason = {
             _kernel.TOO_SMALL_STEP: "the step size underflowed",
@@ -330,6 +344,10 @@ class Kinematics:
             penalty = float(state[n + n * s])
             gradient = np.zeros(s + p)
             gradient[:s] = state[n + n * s + 1 :]
+            if self.bodies is not None:  # the arm's links and the platform's body (§1.11)
+                extra, rate = self.bodies(self, z)
+                penalty += extra
+                gradient += rate
             gradient.setflags(write=False)
         # positional: by keyword, a named tuple is built in about 1 µs more
         return Evaluation(

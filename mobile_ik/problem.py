@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .arm import Arm
+from .collision_penalty import BodyPenalty
 from .collisions import CollisionScene, has_collision_geometry, srdf_pairs
 from .controls import FourierBasis
 from .errors import ProblemError, UnknownNameError, rekeying
@@ -331,11 +332,20 @@ class Problem:
         bounded: bool = False,
     ) -> Kinematics:
         """The kinematics of this problem at the given integrator accuracy; ``avoid``: with the
-        penalty integral of the obstacles, and ``bounded`` of the state bounds too (what a solve
+        penalty integral of the obstacles (and, where :attr:`collides`, the whole-body penalty of
+        :mod:`mobile_ik.collision_penalty`), and ``bounded`` of the state bounds too (what a solve
         that keeps clear of them needs, docs/design.md §1.11)."""
         penalty = self.penalty(bounded) if avoid else None
+        bodies = BodyPenalty(self.collision_scene) if avoid and self.collides else None
         return Kinematics(
-            self.manipulator, self.basis, self.q0, task=self.task, rtol=rtol, atol=atol, penalty=penalty
+            self.manipulator,
+            self.basis,
+            self.q0,
+            task=self.task,
+            rtol=rtol,
+            atol=atol,
+            penalty=penalty,
+            bodies=bodies,
         )
 
     def penalty(self, bounded: bool) -> tuple[FloatArray, FloatArray] | None:
@@ -349,7 +359,7 @@ class Problem:
                 margin = BOUND_MARGIN * (high - low) if math.isfinite(high - low) else 0.0
                 rows.append((float(state.index(name)), low + margin, high - margin))
         shapes = packed(self.obstacles, self.footprint + MARGIN)
-        if not len(shapes) and not rows:
+        if not len(shapes) and not rows and not self.collides:
             return None
         return shapes, np.array(rows, dtype=float).reshape(-1, 3)
 

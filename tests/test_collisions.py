@@ -152,23 +152,52 @@ def test_the_scene_places_the_links_where_pinocchio_does() -> None:
     np.testing.assert_allclose(poses[0, 4, :3, 3], tool, atol=1e-12)
 
 
-def test_only_the_arm_could_hit_and_the_answer_is_blocked_honestly() -> None:
-    """A wall in space the footprint passes under: its floor section is none; the arm sweeps
-    through it: the converged claim is refuted, blocked, naming the link, the obstacle, the depth,
-    the time; verify's independent re-check (2,001 instants) agrees."""
-    wall = mi.Box((1.2, -1.0, 0.9), (1.4, 1.0, 2.5))
-    p = problem([wall])
-    result = mi.solve(p)
+def test_the_whole_body_penalty_gradient_against_central_differences() -> None:
+    """∂ξ/∂z of the avoiding kinematics (footprint integral + the links' sampled penalty: coal's
+    witness points, Pinocchio's joint Jacobians, the sensitivity S(t_k)) against central
+    differences of ξ, step 1e-6, where a link enters a sphere."""
+    p = problem([mi.Sphere((1.0, 0.1, 1.2), 0.4)])
+    kin = p.kinematics(avoid=True)
+    z = p.z0.copy()
+    z[0] = 1.5
+    evaluation = kin.evaluate(z)
+    assert evaluation.penalty > 1e-3
+    h = 1e-6
+    differences = [
+        (kin.evaluate(z + h * e).penalty - kin.evaluate(z - h * e).penalty) / (2 * h) for e in np.eye(z.size)
+    ]
+    np.testing.assert_allclose(evaluation.penalty_gradient, differences, rtol=1e-6, atol=1e-9)
+
+
+def test_only_the_arm_could_hit_and_the_answer_keeps_clear() -> None:
+    """A sphere in space above the route the footprint passes under: footprint only, the answer
+    drives a link through it (the whole-body re-check finds it); with collisions (the default)
+    the answer keeps clear, verified at 2,001 instants."""
+    sphere = mi.Sphere((1.6, 0.0, 1.5), 0.3)
+    footprint_only = mi.solve(problem([sphere], collisions=False))
+    assert footprint_only.status is mi.Status.CONVERGED and footprint_only.clearance is None
+    times = np.linspace(0.0, 1.0, 2001)
+    whole = problem([sphere])
+    _, qs = mi.simulate(whole, footprint_only.z, times)[:2]
+    touched = whole.clearance_of(times, qs, joints_along(whole.x0, footprint_only.x, times))
+    assert touched is not None and touched.distance < -0.05
+    result = mi.verify(mi.solve(whole))
+    assert result.status is mi.Status.CONVERGED and result.verified_error < 1e-9
+    checked = result.verified_clearance
+    assert checked is not None and checked.samples == 2001 and checked.distance > 0.0
+
+
+def test_a_wall_the_arm_cannot_reach_over_ends_blocked() -> None:
+    """A wall from the floor to 5 m across the route, the target 2 m behind it (the arm reaches
+    1.5 m): no motion is clear; the avoiding pseudo-inverse ends blocked, naming the body, the
+    obstacle, the depth and the time, and verify agrees."""
+    wall = mi.Box((0.8, -10.0, 0.0), (1.0, 10.0, 5.0))
+    result = mi.solve(problem([wall]), settings=mi.SolverSettings(algorithm="pseudoinverse"))
     assert result.status is mi.Status.BLOCKED
     found = result.clearance
-    assert found is not None and found.distance < 0 and found.body in ("column", "forearm", "tool", "slider")
-    assert f"link '{found.body}' enters obstacle 0" in result.message and "t = " in result.message
-    checked = mi.verify(result)
-    assert checked.status is mi.Status.BLOCKED and checked.verified_clearance is not None
-    assert checked.verified_clearance.samples == 2001 and checked.verified_clearance.distance < 0
-    # the same problem without collisions is footprint-only: converged (the arm passes through the wall)
-    free = mi.solve(problem([wall], collisions=False))
-    assert free.status is mi.Status.CONVERGED and free.clearance is None
+    assert found is not None and found.distance < 0 and found.obstacle == 0
+    assert "enters obstacle 0" in result.message and "t = " in result.message and " m at " in result.message
+    assert mi.verify(result).status is mi.Status.BLOCKED
 
 
 def test_a_clear_scene_converges_and_its_clearance_is_the_least_distance() -> None:
@@ -248,7 +277,7 @@ def test_collisions_default_on_only_with_geometry_and_obstacles_in_space() -> No
 
 def test_a_result_with_a_link_clearance_round_trips(tmp_path: Path) -> None:
     wall = mi.Box((1.2, -1.0, 0.9), (1.4, 1.0, 2.5))
-    result = mi.solve(problem([wall]))
+    result = mi.solve(problem([wall]), settings=mi.SolverSettings(algorithm="newton"))
     result.save(tmp_path / "r.json")
     back = mi.Result.load(tmp_path / "r.json")
     assert back.clearance == result.clearance and back.status is mi.Status.BLOCKED

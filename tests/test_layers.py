@@ -42,7 +42,10 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "linalg",
         ),
     ),
-    ("kinematics", ("manipulator", "kinematics", "maps", "engine", "motion", "collisions")),
+    (
+        "kinematics",
+        ("manipulator", "kinematics", "maps", "engine", "motion", "collisions", "collision_penalty"),
+    ),
     ("problem", ("problem",)),
     ("result", ("results",)),
     ("solving", ("algorithms",)),

@@ -1,0 +1,135 @@
+"""The penalty of the arm's links and the platform's body near obstacles and one another, and its
+gradient (docs/design.md §1.11, "Whole-body collisions"): what lets ``auto``, ``pseudoinverse`` and
+``level-search`` keep the whole body clear, added to the footprint's penalty integral.
+
+At :data:`SAMPLES` instants ``t_k`` of ``[0, T]`` (the platform and its sensitivity ``S(t_k)`` by
+the solver's integrator, the joints linear in time from ``x0`` to ``x``),
+
+    ξ_b(z) = Σ_k Δt Σ_pairs max(0, ρ − d(t_k))²,     ρ = 2 · MARGIN = 0.02 m,
+
+``d`` coal's distance of a checked pair (:mod:`mobile_ik.collisions`): a motion with ``ξ_b = 0`` is
+clear at the samples by 2 cm, and at the dense check (1,001 and 2,001 instants less the sweep
+allowance) by about 1 cm where the bodies move less than 2 cm between two of these samples (a
+faster motion may end ``blocked`` at the dense check: the claim is refuted, never passed).  Its
+gradient is exact for the sampled sum where the nearest points are unique (two parallel faces
+make ``d`` a minimum over a face: a kink): with coal's witness points ``p₁``, ``p₂`` and
+normal ``n`` (from body 1 to body 2), ``∂d = n·(∂p₂ − ∂p₁)``, a point fixed on a link moving as
+Pinocchio's joint Jacobian says (``v + ω × (p − o)``, the joints' share ``t_k / T``) and the
+platform's mount pose as its Jacobian says (``∂(px, py, θ)/∂q · S(t_k)``).  The platform's body
+is taken to move rigidly with the planar mount pose (as the shipped plugins draw it; a plugin
+that moves its ``body`` part otherwise gets a gradient that is not its own).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .collisions import CollisionScene, joints_along
+from .obstacles import MARGIN
+
+__all__ = ["REACH", "SAMPLES", "BodyPenalty"]
+
+FloatArray = NDArray[np.float64]
+
+#: Instants at which the penalty is summed.
+SAMPLES = 101
+#: The distance within which a pair is penalised, metres: twice the footprint's margin, the second
+#: for what the motion may do between the samples (the dense check's sweep allowance).
+REACH = 2.0 * MARGIN
+
+
+class BodyPenalty:
+    """The whole-body penalty of a problem's collision scene (see the module).
+
+    Args:
+        scene: the problem's :class:`~mobile_ik.collisions.CollisionScene`.
+    """
+
+    def __init__(self, scene: CollisionScene) -> None:
+        self.scene = scene
+        problem = scene.problem
+        self.horizon = problem.basis.horizon
+        self.times = np.linspace(0.0, self.horizon, SAMPLES)
+        self.weight = self.horizon / (SAMPLES - 1)
+
+    def __call__(self, kin: Any, z: FloatArray) -> tuple[float, FloatArray]:
+        """``ξ_b(z)`` and ``∂ξ_b/∂z`` (s + p), the platform sampled by ``kin``."""
+        scene, s = self.scene, kin.s
+        states = kin.sample_sensitivities(z[:s], self.times)
+        n = states.shape[1] // (1 + s)
+        qs, sens = states[:, :n], states[:, n:].reshape(-1, n, s)
+        xs = joints_along(scene.problem.x0, z[s:], self.times)
+        poses, centres, steps = scene.motion(qs, xs)
+        value, gradient = 0.0, np.zeros(z.size)
+        rates = _Rates(self, qs, xs, sens, s)
+        for pair in scene.pairs_of(poses, centres, steps):
+            low = pair.bound.copy()
+            along = np.concatenate([[0.0], np.cumsum(pair.step)])  # how far the pair has moved
+            for k in np.flatnonzero(low < REACH):
+                if not low[k] < REACH:  # an exact distance nearby rules it out (1-Lipschitz)
+                    continue
+                distance, p1, p2, normal = scene.witness(pair, poses, int(k))
+                np.maximum(low, distance - np.abs(along - along[k]), out=low)
+                depth = REACH - distance
+                if not depth > 0.0:
+                    continue
+                value += self.weight * depth * depth
+                if np.isfinite(normal).all() and np.isfinite(p1).all() and np.isfinite(p2).all():
+                    rate = -(normal @ rates.of(pair.body, p1, int(k)))  # ∂d = n·(∂p₂ − ∂p₁)
+                    if isinstance(pair.other_pose, int):  # another body of the robot
+                        rate += normal @ rates.of(pair.other_pose, p2, int(k))
+                    gradient -= 2.0 * self.weight * depth * rate  # (coal gives no normal at a touch)
+        return value, gradient
+
+
+class _Rates:
+    """``∂p/∂z`` of points fixed on the bodies at the samples of one evaluation, what they share
+    at a sample computed once (the mount pose's rate, the base, the joints' Jacobians)."""
+
+    def __init__(self, owner: BodyPenalty, qs: FloatArray, xs: FloatArray, sens: FloatArray, s: int) -> None:
+        self.owner, self.qs, self.xs, self.sens, self.s = owner, qs, xs, sens, s
+        self._samples: dict[int, tuple[FloatArray, FloatArray, FloatArray]] = {}
+        self._joints: dict[tuple[int, int], tuple[FloatArray, FloatArray]] = {}
+
+    def _sample(self, k: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        if k not in self._samples:
+            problem = self.owner.scene.problem
+            q = self.qs[k]
+            pose = problem.platform.mount_pose(q)
+            self._samples[k] = (
+                pose,
+                problem.platform.mount_pose_jacobian(q) @ self.sens[k],
+                problem.manipulator.base_transform(q),
+            )
+        return self._samples[k]
+
+    def _joint(self, k: int, joint: int) -> tuple[FloatArray, FloatArray]:
+        if (k, joint) not in self._joints:
+            scene = self.owner.scene
+            self._joints[k, joint] = (
+                scene.joint_jacobian(self.xs[k], joint),
+                scene.joint_origin(self.xs[k], joint),
+            )
+        return self._joints[k, joint]
+
+    def of(self, body: int, point: FloatArray, k: int) -> FloatArray:
+        """``∂p/∂z`` (3 × (s + p)) of the world point ``point`` fixed on ``body`` at sample ``k``."""
+        s, scene = self.s, self.owner.scene
+        pose, moving, base = self._sample(k)
+        out = np.zeros((3, s + scene.problem.arm.p))
+        dx, dy = point[0] - pose[0], point[1] - pose[1]
+        out[0, :s] = moving[0] - dy * moving[2]  # ∂p/∂(px, py, θ) · ∂pose/∂q · S(t_k)
+        out[1, :s] = moving[1] + dx * moving[2]
+        joint = scene.bodies[body].joint
+        if joint > 0:
+            jac, origin = self._joint(k, joint)
+            r = base[:3, :3].T @ (point - base[:3, 3]) - origin
+            w = jac[3:]
+            linear = jac[:3] + np.array(
+                [w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2], w[0] * r[1] - w[1] * r[0]]
+            )
+            out[:, s:] = (self.owner.times[k] / self.owner.horizon) * (base[:3, :3] @ linear)
+        return out
