@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .collisions import CollisionScene, joints_along
+from .kinematics import IntegrationError
 from .obstacles import MARGIN
 
 __all__ = ["REACH", "SAMPLES", "BodyPenalty"]
@@ -63,8 +64,17 @@ class BodyPenalty:
         qs, sens = states[:, :n], states[:, n:].reshape(-1, n, s)
         xs = joints_along(scene.problem.x0, z[s:], self.times)
         poses, centres, steps = scene.motion(qs, xs)
-        value, gradient = 0.0, np.zeros(z.size)
-        rates = _Rates(self, qs, xs, sens, s)
+        with np.errstate(over="ignore", invalid="ignore"):
+            value, gradient = self._sum(scene, poses, centres, steps, _Rates(self, qs, xs, sens, s))
+        if not (np.isfinite(value) and np.isfinite(gradient).all()):  # controls that ran away
+            raise IntegrationError("the whole-body penalty is not finite: the motion ran away")
+        return value, gradient
+
+    def _sum(
+        self, scene: CollisionScene, poses: FloatArray, centres: FloatArray, steps: FloatArray, rates: _Rates
+    ) -> tuple[float, FloatArray]:
+        """The penalty and its gradient over the checked pairs (see the module)."""
+        value, gradient = 0.0, np.zeros(rates.s + scene.problem.arm.p)
         for pair in scene.pairs_of(poses, centres, steps):
             low = pair.bound.copy()
             along = np.concatenate([[0.0], np.cumsum(pair.step)])  # how far the pair has moved

@@ -245,6 +245,18 @@ class CollisionScene:
             self._least(best, self.bodies[pair.body].name if per_body else "", pair, poses, times, qs)
         return best
 
+    def series(self, qs: FloatArray, xs: FloatArray) -> dict[str, FloatArray]:
+        """Each body's least distance to what it is checked against at every sample (k,), coal's
+        exact distances without the sweep allowance (what :func:`mobile_ik.plots.figure` draws)."""
+        poses, centres, steps = self.motion(qs, xs)
+        out: dict[str, FloatArray] = {}
+        for pair in self.pairs_of(poses, centres, steps):
+            found = np.array([self.witness(pair, poses, k)[0] for k in range(len(qs))])
+            for name in (self.bodies[pair.body].name, pair.other):
+                if name is not None:
+                    out[name] = np.minimum(out[name], found) if name in out else found
+        return out
+
     def witness(
         self, pair: _Pair, poses: FloatArray, k: int
     ) -> tuple[float, FloatArray, FloatArray, FloatArray]:

@@ -8,9 +8,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..collisions import joints_along
 from ..kinematics import simulate
 from ..maps import ProductInvariants
-from ..obstacles import Clearance
+from ..obstacles import FOOTPRINT, Clearance, centres, signed_distances
 from ..results import Result
 from ._common import (
     _PLATFORM_COLOR,
@@ -48,6 +49,8 @@ GIDS = {
     "error": "error, tolerance",
     "controls": "control:{i}",
     "invariants": "invariant:{i}:{k} (hyperbolic), invariant:{r} (another map), invariants-note",
+    "clearance": "panel:clearance (a fifth panel, where the problem checks whole-body collisions), "
+    "body-clearance:{body} (a body's least distance over time: footprint, platform or a link, a Line2D)",
 }
 
 
@@ -76,8 +79,13 @@ def figure(result: Result, *, title: str | None = None, samples: int = SAMPLES) 
     """
     problem = result.problem
     platform, basis = problem.platform, problem.basis
-    fig = _new_figure(11.0, 8.6)
-    axes = fig.subplots(2, 2)
+    bodies = problem.collides
+    fig = _new_figure(11.0, 12.4 if bodies else 8.6)
+    if bodies:  # a fifth panel below the four: the clearance of each body over time
+        grid = fig.add_gridspec(3, 2, height_ratios=(1.0, 1.0, 0.8))
+        axes = np.array([[fig.add_subplot(grid[i, j]) for j in range(2)] for i in range(2)])
+    else:
+        axes = fig.subplots(2, 2)
     ax_path, ax_error, ax_controls, ax_inv = axes[0, 0], axes[0, 1], axes[1, 0], axes[1, 1]
 
     t, q, y = simulate(problem, result.z, int(samples))
@@ -85,8 +93,14 @@ def figure(result: Result, *, title: str | None = None, samples: int = SAMPLES) 
     _error_panel(ax_error, result)
     _controls_panel(ax_controls, result, platform, basis, t)
     _invariants_panel(ax_inv, result)
+    panels, gids = [ax_path, ax_error, ax_controls, ax_inv], ["path", "error", "controls", "invariants"]
+    if bodies:
+        ax_bodies = fig.add_subplot(grid[2, :])
+        _bodies_panel(ax_bodies, result, t, q)
+        panels.append(ax_bodies)
+        gids.append("clearance")
 
-    _label_panels((ax_path, ax_error, ax_controls, ax_inv), ("path", "error", "controls", "invariants"))
+    _label_panels(panels, gids)
     fig.suptitle(title if title is not None else _default_title(result, platform, basis), fontsize=12)
     return fig
 
@@ -179,6 +193,26 @@ def _clearance(ax: Axes, problem: Any, clearance: Clearance | None) -> None:
         zorder=7,
         gid="clearance-label",
     )
+
+
+def _bodies_panel(ax: Axes, result: Result, t: FloatArray, q: FloatArray) -> None:
+    """Each body's least distance to the obstacles and to the bodies it is checked against, over
+    ``[0, T]`` (the footprint's from its floor sections), zero marked."""
+    problem = result.problem
+    series = problem.collision_scene.series(q, joints_along(problem.x0, result.x, t))
+    if any(shape.floor() is not None for shape in problem.obstacles):
+        series = {
+            FOOTPRINT: signed_distances(problem.obstacles, centres(problem.platform, q)).min(axis=1)
+            - problem.footprint,
+            **series,
+        }
+    for name, distance in series.items():
+        ax.plot(t, distance, lw=1.1, label=name, gid=f"body-clearance:{name}")
+    ax.axhline(0.0, color=_TARGET_COLOR, lw=0.8, ls="--")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("least distance [m]")
+    ax.set_title("clearance of each body over the motion")
+    ax.legend(loc="upper right", fontsize=8, ncol=min(4, max(1, len(series))))
 
 
 def _error_panel(ax: Axes, result: Result) -> None:
