@@ -282,3 +282,35 @@ def test_a_result_with_a_link_clearance_round_trips(tmp_path: Path) -> None:
     back = mi.Result.load(tmp_path / "r.json")
     assert back.clearance == result.clearance and back.status is mi.Status.BLOCKED
     assert back.problem.obstacles == result.problem.obstacles and back.problem.body == (0.6, 0.4, 0.3)
+
+
+def test_the_new_keys_round_trip_through_the_problem_file(tmp_path: Path) -> None:
+    from mobile_ik.files import problem_from_tables, problem_tables
+
+    srdf = tmp_path / "rtr.srdf"
+    srdf.write_text('<robot name="rtr"><disable_collisions link1="base_link" link2="tool"/></robot>')
+    p = problem([mi.Sphere((5.0, 5.0, 1.0), 0.2), mi.Cylinder((4.0, 4.0), 0.1, 0.5)], srdf=srdf)
+    tables = problem_tables(p)
+    assert tables["arm"]["disable_collisions"] == [["base_link", "tool"]] and "srdf" not in tables["arm"]
+    assert tables["platform"]["body"] == [0.6, 0.4, 0.3]
+    back, _ = problem_from_tables(tables, base=None, source="<test>")
+    assert back == p and back.disable_collisions == p.disable_collisions
+
+
+def test_the_plot_draws_each_bodys_clearance_over_the_motion() -> None:
+    """The fifth panel's lines are coal's distances of each body at the plot's samples."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from mobile_ik.plots import figure
+
+    p = problem([mi.Sphere((1.5, 1.6, 1.0), 0.3)])
+    result = mi.solve(p, settings=mi.SolverSettings(algorithm="newton"))
+    fig = figure(result, samples=41)
+    panel = next(ax for ax in fig.axes if ax.get_gid() == "panel:clearance")
+    lines = {line.get_gid(): line for line in panel.get_lines() if line.get_gid()}
+    t, q, _ = mi.simulate(p, result.z, 41)
+    series = p.collision_scene.series(q, joints_along(p.x0, result.x, t))
+    assert set(series) <= {gid.split(":", 1)[1] for gid in lines}
+    for name, distance in series.items():
+        np.testing.assert_allclose(lines[f"body-clearance:{name}"].get_ydata(), distance, rtol=0, atol=1e-12)
