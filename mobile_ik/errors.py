@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import unicodedata
-import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -114,16 +113,6 @@ class ProblemError(MobileIKError, ValueError):
         copy = type(self).__new__(type(self))
         ProblemError.__init__(copy, self.reason, key=new, value=self.value, source=source or self.source)
         return copy
-
-    def located(self, source: str, prefix: str = "") -> ProblemError:
-        """Deprecated: ``rekeyed(under=prefix, source=source)``."""
-        warnings.warn("ProblemError.located is deprecated; use rekeyed", DeprecationWarning, stacklevel=2)
-        return self.rekeyed(under=prefix, source=source)
-
-    def with_key(self, key: str) -> ProblemError:
-        """Deprecated: ``rekeyed(key)``."""
-        warnings.warn("ProblemError.with_key is deprecated; use rekeyed", DeprecationWarning, stacklevel=2)
-        return self.rekeyed(key)
 
 
 @contextmanager

@@ -33,16 +33,13 @@ from .tasks import Task, target_rotation
 from .validate import harmonics as valid_harmonics
 from .validate import number, vector
 
-__all__ = ["LIMITS", "MAX_MAGNITUDE", "SIZE_CAPS", "Problem"]
+__all__ = ["MAX_MAGNITUDE", "SIZE_CAPS", "Problem"]
 
 FloatArray = NDArray[np.float64]
 
 #: The largest sizes a problem may have, so that no input makes a solve allocate or run without
 #: bound: harmonics per control, control coefficients ``s`` in all, the horizon ``T`` in seconds.
 SIZE_CAPS: dict[str, int] = {"harmonics": 50, "coefficients": 400, "horizon": 10_000}
-#: The former name of :data:`SIZE_CAPS` (the same dict), kept for callers: ``limits`` names the
-#: ``[arm] limits`` mode and the violations of a result.
-LIMITS = SIZE_CAPS
 #: The largest magnitude of an entry of ``q0``, ``x0``, ``lambda0`` and ``target`` (metres,
 #: radians, control units): far beyond any robot's, and far enough below the largest float
 #: that no product of a solve overflows (a target of 1e308 printed overflow warnings).

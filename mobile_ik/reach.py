@@ -10,15 +10,13 @@ start; ``mobile-ik reach`` does both from a problem file.
 
 A grid has at most :data:`MAX_GRID_POINTS` points, so that no input makes a command run
 without bound.  The map's JSON (``mobile_ik.reach/1``) is the file layer's
-(:mod:`mobile_ik.files.reach_json`): :meth:`ReachabilityMap.to_dict` is a thin wrapper of it, and
-``REACH_FORMAT`` resolves here too, deprecated (it warns and names its home); both find the
+(:mod:`mobile_ik.files.reach_json`): :meth:`ReachabilityMap.to_dict` is a thin wrapper of it, which finds the
 format through :mod:`mobile_ik.persistence`, with no import of the layer above.
 """
 
 from __future__ import annotations
 
 import time
-import warnings
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -264,16 +262,3 @@ def reachability(
         problem=problem,
         settings=settings,
     )
-
-
-def __getattr__(name: str) -> Any:
-    """``REACH_FORMAT``, from :mod:`mobile_ik.files.reach_json`, with a DeprecationWarning (PEP
-    562: the file layer sits above this module)."""
-    if name != "REACH_FORMAT":
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    warnings.warn(
-        "mobile_ik.reach.REACH_FORMAT is deprecated; use mobile_ik.files.reach_json.REACH_FORMAT",
-        DeprecationWarning,
-        stacklevel=2,
-    )
-    return format_module("reach").REACH_FORMAT

@@ -9,7 +9,6 @@ table checks at import that it runs exactly these algorithms.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, fields
 from enum import StrEnum
 from typing import Any
@@ -152,16 +151,6 @@ class SolverSettings:
         """The gain γ the paper's algorithms use: :attr:`gamma`, or :data:`DEFAULT_GAMMA` where
         it is not given."""
         return DEFAULT_GAMMA if self.gamma is None else self.gamma
-
-    @property
-    def gain(self) -> float:
-        """Deprecated: :attr:`effective_gamma` (one setting, one name)."""
-        warnings.warn(
-            "SolverSettings.gain is deprecated; use SolverSettings.effective_gamma",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        return self.effective_gamma
 
     def to_dict(self) -> dict[str, Any]:
         """The ``[solver]`` table (options not given are left out)."""

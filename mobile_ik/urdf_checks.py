@@ -23,12 +23,10 @@ from typing import Any
 
 from .errors import URDFError, quoted
 
-__all__ = ["URDF_CAPS", "URDF_LIMITS", "Mimic", "Tree", "check_tree", "read_urdf", "validate_once"]
+__all__ = ["URDF_CAPS", "Mimic", "Tree", "check_tree", "read_urdf", "validate_once"]
 
 #: A URDF of more bytes, or of more joints, is refused before it is parsed or built.
 URDF_CAPS = {"bytes": 20 << 20, "joints": 1000}
-#: The former name of :data:`URDF_CAPS` (the same dict), kept for callers.
-URDF_LIMITS = URDF_CAPS
 
 
 @dataclass(frozen=True)

@@ -311,11 +311,10 @@ def test_options_an_algorithm_does_not_take_are_refused(fig2) -> None:
 
 
 def test_the_gain_in_use_is_gamma_or_its_default() -> None:
-    """One setting, one name: ``effective_gamma``; the former ``gain`` warns and agrees."""
+    """One setting, one name: ``effective_gamma``."""
     assert mi.SolverSettings(algorithm="discrete").effective_gamma == DEFAULT_GAMMA
     assert mi.SolverSettings(algorithm="discrete", gamma=0.7).effective_gamma == 0.7
-    with pytest.warns(DeprecationWarning, match="effective_gamma"):
-        assert mi.SolverSettings(algorithm="reduced", gamma=0.3).gain == 0.3
+    assert not hasattr(mi.SolverSettings(algorithm="reduced", gamma=0.3), "gain")
 
 
 def test_a_map_without_a_capability_is_refused_up_front() -> None:

@@ -537,18 +537,3 @@ def test_cli_batch_on_a_real_dask_cluster_by_address(
 
 def serial_of(problem: mi.Problem, rows: np.ndarray) -> list[mi.Result]:
     return mi.solve_many(problem, rows, workers=1)
-
-
-def test_the_batch_files_old_names_still_resolve_and_warn() -> None:
-    """``mobile_ik.batch.read_rows`` and its kin moved to :mod:`mobile_ik.files.rows`: the old
-    names are the same objects, each use warning and naming the new home."""
-    from mobile_ik import reach
-    from mobile_ik.files import reach_json
-
-    for name in ("MAX_ROWS", "MAX_ROWS_BYTES", "flat_record", "read_rows", "write_parquet"):
-        with pytest.warns(DeprecationWarning, match=f"mobile_ik.files.rows.{name}"):
-            assert getattr(batch, name) is getattr(row_files, name)
-    with pytest.warns(DeprecationWarning, match="mobile_ik.files.reach_json.REACH_FORMAT"):
-        assert reach.REACH_FORMAT == reach_json.REACH_FORMAT
-    with pytest.raises(AttributeError):
-        batch.no_such_name  # noqa: B018

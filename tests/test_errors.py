@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import pytest
 
-import mobile_ik as mi
 from mobile_ik.errors import ProblemError, URDFError, rekeying
 
 
@@ -32,11 +31,3 @@ def test_rekeying_re_raises_every_problem_error_of_a_block() -> None:
     assert raised.value.key == "platform_options.length" and raised.value.__cause__ is None
     with pytest.raises(ValueError, match="not a ProblemError"), rekeying(under="x"):
         raise ValueError("not a ProblemError")
-
-
-def test_the_former_methods_warn_and_agree() -> None:
-    error = mi.ProblemError("bad", key="tip")
-    with pytest.warns(DeprecationWarning, match="rekeyed"):
-        assert error.located("f.toml", "arm").key == "arm.tip"
-    with pytest.warns(DeprecationWarning, match="rekeyed"):
-        assert error.with_key("other").key == "other"

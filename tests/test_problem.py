@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 import mobile_ik as mi
-from mobile_ik import files, problem, urdf_checks
 from mobile_ik.obstacles import MARGIN
 from mobile_ik.problem import BOUND_MARGIN, MAX_MAGNITUDE, SIZE_CAPS
 
@@ -125,8 +124,3 @@ def test_errors_name_the_argument(changes: dict, key: str, reason: str) -> None:
     error = refusal(**changes)
     assert error.key == key and error.reason.startswith(reason), (error.key, error.reason)
     assert error.source == ""
-
-
-def test_the_caps_keep_their_former_names() -> None:
-    assert problem.LIMITS is SIZE_CAPS and files.FILE_LIMITS is files.FILE_CAPS
-    assert urdf_checks.URDF_LIMITS is urdf_checks.URDF_CAPS

@@ -25,19 +25,12 @@ once, and then raises :class:`WorkerLostError` the same way.
 The package follows these seams: :mod:`.api` (what is solved: :func:`solve_many`'s inputs),
 ``_work`` (a chunk and its items, shared), :mod:`.local` (the local pool) and
 :mod:`.cluster` (Dask).  The batch files — the targets and starts ``mobile-ik batch`` reads, the
-JSON lines and Parquet it writes — are the file layer's (:mod:`mobile_ik.files.rows`);
-``read_rows``, ``flat_record``, ``write_parquet``, ``MAX_ROWS`` and ``MAX_ROWS_BYTES`` still
-resolve here, deprecated: each use warns and names its home (a module ``__getattr__`` that
-finds the format through :mod:`mobile_ik.persistence`, with no import of the layer above).
+JSON lines and Parquet it writes — are the file layer's (:mod:`mobile_ik.files.rows`).
 This module only re-exports.
 """
 
 from __future__ import annotations
 
-import warnings
-from typing import Any
-
-from ..persistence import format_module
 from ._work import CHUNKS_PER_WORKER, MAX_CHUNK, BatchProgress, WorkerLostError, WorkerLostWarning
 from .api import solve_many
 from .cluster import CONNECT_TIMEOUT, MAX_DASK_CHUNK
@@ -55,19 +48,3 @@ __all__ = [
     "shutdown_workers",
     "solve_many",
 ]
-
-#: Names of the batch files that moved up to the file layer: deprecated aliases here.
-_ROWS = ("MAX_ROWS", "MAX_ROWS_BYTES", "flat_record", "read_rows", "write_parquet")
-
-
-def __getattr__(name: str) -> Any:
-    """A name of :data:`_ROWS`, from :mod:`mobile_ik.files.rows`, with a DeprecationWarning
-    (PEP 562)."""
-    if name not in _ROWS:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    warnings.warn(
-        f"mobile_ik.batch.{name} is deprecated; use mobile_ik.files.rows.{name}",
-        DeprecationWarning,
-        stacklevel=2,
-    )
-    return getattr(format_module("rows"), name)

@@ -20,7 +20,7 @@ are checked on every load, so that no file makes a command allocate or run witho
 This module only re-exports.
 """
 
-from ._common import FILE_CAPS, FILE_LIMITS, unknown_key
+from ._common import FILE_CAPS, unknown_key
 from .path import (
     PATH_FORMAT,
     PATH_KEYS,
@@ -57,7 +57,6 @@ from .result_json import (
 
 __all__ = [
     "FILE_CAPS",
-    "FILE_LIMITS",
     "PATH_FORMAT",
     "PATH_KEYS",
     "PATH_RESULT_KEYS",

@@ -26,8 +26,6 @@ FloatArray = NDArray[np.float64]
 #: text, a few MiB for the shipped arms; JSON costs up to about 25 times its size in memory
 #: once parsed).  A result larger than the read limit is not written.
 FILE_CAPS = {"problem_bytes": 1 << 20, "result_bytes": 64 << 20}
-#: The former name of :data:`FILE_CAPS` (the same dict), kept for callers.
-FILE_LIMITS = FILE_CAPS
 
 
 def unknown_key(key: str, known: Sequence[str], where: str = "") -> ProblemError:
