@@ -68,12 +68,14 @@ _HOMES = {
 }
 
 #: The module of each value type's file format (:mod:`mobile_ik.persistence`): the package, above
-#: both the value types and the file layer, tells the one where the other is.
+#: both the value types and the file layer, tells the one where the other is; and the module of
+#: the algorithms' registry, which the settings' validation reads.
 _FORMATS = {
     "result": "files.result_json",
     "path": "files.path",
     "reach": "files.reach_json",
     "rows": "files.rows",
+    "algorithms": "algorithms",
 }
 for _kind, _module in _FORMATS.items():
     _persistence.register(_kind, f"{__name__}.{_module}")

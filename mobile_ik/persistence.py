@@ -7,7 +7,9 @@ The value types (:class:`~mobile_ik.Result`, :class:`~mobile_ik.PathResult`,
 for the public API.  The package itself, the layer above both, records here where each format
 is read and written when it is imported (:func:`register`); a method asks for its format by
 kind (:func:`format_module`), which imports that module on first use.  So no module names a
-layer above its own, and importing a value type imports no format.
+layer above its own, and importing a value type imports no format.  The settings' validation
+(:mod:`mobile_ik.settings`, a leaf) finds the algorithms' registry the same way (kind
+``"algorithms"``).
 """
 
 from __future__ import annotations

@@ -133,6 +133,11 @@ class Registry(Generic[T]):
         self._load_entry_points()
         return sorted(self._items)
 
+    def in_order(self) -> list[str]:
+        """Names in the order they were registered, entry points (loaded now) last."""
+        self._load_entry_points()
+        return list(self._items)
+
     def __contains__(self, name: object) -> bool:
         self._load_entry_points()
         return name in self._items

@@ -1,19 +1,23 @@
 """The value types every layer may use: how to solve (:class:`SolverSettings`, the option
 schema), how a solve ended (:class:`Status`), and the repeatability threshold.
 
-A leaf module: it imports only :mod:`mobile_ik.errors` and :mod:`mobile_ik.validate`. The
-algorithms themselves (:mod:`mobile_ik.algorithms`) sit above it; what settings validation
-needs of them — their names and the options each takes — is data here, and the algorithm
-table checks at import that it runs exactly these algorithms.
+A leaf module: it imports only :mod:`mobile_ik.errors`, :mod:`mobile_ik.validate` and
+:mod:`mobile_ik.persistence`. The algorithms themselves sit above it, an open set: each
+algorithm's module declares its name and the options of :data:`OPTIONS` it takes, in the
+registry of :mod:`mobile_ik.algorithms`. What settings validation needs of them is read from
+that registry, which the package records in :mod:`mobile_ik.persistence` (the inversion
+``Result.save`` uses to reach its format): this module names no layer above it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, fields
 from enum import StrEnum
 from typing import Any
 
 from .errors import ProblemError
+from .persistence import format_module
 from .validate import number, whole_number
 
 __all__ = [
@@ -31,6 +35,7 @@ __all__ = [
     "SETTINGS_FIELDS",
     "SolverSettings",
     "Status",
+    "algorithm_options",
 ]
 
 #: Default local-error tolerances of the compiled integrator.  At these values the error
@@ -52,19 +57,78 @@ MAX_STARTS = 10_000
 PROJECTIONS = ("none", "orthogonal")
 #: The settings that are options of some algorithms only (None where not given).
 OPTIONS = ("gamma", "projection", "search_starts")
-#: Each algorithm :func:`mobile_ik.solve` runs (the default first) and the options of
-#: :data:`OPTIONS` it takes; the algorithm table (:mod:`mobile_ik.algorithms`) holds the rest.
-ALGORITHM_OPTIONS: dict[str, frozenset[str]] = {
-    "auto": frozenset({"search_starts"}),
-    "level-search": frozenset({"search_starts"}),
-    "newton": frozenset(),
-    "pseudoinverse": frozenset(),
-    "discrete": frozenset({"gamma", "projection"}),
-    "continuous": frozenset({"gamma"}),
-    "reduced": frozenset({"gamma"}),
-}
-#: Names of the algorithms :func:`mobile_ik.solve` runs (``[solver] algorithm``), the default first.
-ALGORITHMS = tuple(ALGORITHM_OPTIONS)
+
+
+def algorithm_options() -> dict[str, frozenset[str]]:
+    """Each algorithm :func:`mobile_ik.solve` runs (``[solver] algorithm``; the default first)
+    and the options of :data:`OPTIONS` it takes, as its module declares them (the registry of
+    :mod:`mobile_ik.algorithms`, :data:`~mobile_ik.algorithms.ALGORITHM_REGISTRY`)."""
+    registry = _registry()
+    return {name: registry.get(name).options for name in registry.in_order()}
+
+
+def _registry() -> Any:
+    """The algorithms' registry, found through :mod:`mobile_ik.persistence` (no import up)."""
+    return format_module("algorithms").ALGORITHM_REGISTRY
+
+
+def _options_of(algorithm: Any) -> frozenset[str] | None:
+    """The options ``algorithm`` takes, or None where no algorithm has that name."""
+    registry = _registry()
+    if not isinstance(algorithm, str) or algorithm not in registry:
+        return None
+    options: frozenset[str] = registry.get(algorithm).options
+    return options
+
+
+class _Names(Sequence[str]):
+    """The registered algorithms' names, the default first: a live, read-only view of the
+    registry (an algorithm registered later is among them)."""
+
+    def __getitem__(self, index: Any) -> Any:
+        return tuple(algorithm_options())[index]
+
+    def __len__(self) -> int:
+        return len(algorithm_options())
+
+    def __contains__(self, name: object) -> bool:
+        return _options_of(name) is not None
+
+    def __eq__(self, other: object) -> bool:
+        return tuple(self) == (tuple(other) if isinstance(other, _Names) else other)
+
+    def __hash__(self) -> int:
+        return hash(tuple(self))
+
+    def __repr__(self) -> str:
+        return repr(tuple(self))
+
+
+class _Options(Mapping[str, frozenset[str]]):
+    """:func:`algorithm_options` as a live, read-only mapping."""
+
+    def __getitem__(self, name: str) -> frozenset[str]:
+        options = _options_of(name)
+        if options is None:
+            raise KeyError(name)
+        return options
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(algorithm_options())
+
+    def __len__(self) -> int:
+        return len(algorithm_options())
+
+    def __repr__(self) -> str:
+        return repr(algorithm_options())
+
+
+#: Names of the algorithms :func:`mobile_ik.solve` runs (``[solver] algorithm``), the default
+#: first: the registry's, read when used.
+ALGORITHMS: Sequence[str] = _Names()
+#: Each algorithm and the options of :data:`OPTIONS` it takes, as its module declares them: the
+#: registry's, read when used.
+ALGORITHM_OPTIONS: Mapping[str, frozenset[str]] = _Options()
 
 
 class Status(StrEnum):
@@ -94,7 +158,7 @@ class SolverSettings:
     Errors name the field (``"gamma"``); a problem file's ``[solver]`` table has the same keys.
 
     Attributes:
-        algorithm: one of :data:`ALGORITHMS`; default ``"auto"``.
+        algorithm: a registered algorithm (:data:`ALGORITHMS`); default ``"auto"``.
         gamma: the gain γ > 0 of the paper's algorithms (eqs. 15, 17, 19); None: their
             default :data:`DEFAULT_GAMMA`.  Refused for the others.
         projection: ``discrete`` only: ``"none"`` (the paper's scheme, the default) or
@@ -119,16 +183,16 @@ class SolverSettings:
     atol: float = DEFAULT_ATOL
 
     def __post_init__(self) -> None:
-        if not isinstance(self.algorithm, str) or self.algorithm not in ALGORITHM_OPTIONS:
+        takes = _options_of(self.algorithm)
+        if takes is None:
             raise ProblemError(
-                f"unknown algorithm; available: {', '.join(ALGORITHMS)}",
+                f"unknown algorithm; available: {', '.join(algorithm_options())}",
                 key="algorithm",
                 value=self.algorithm,
             )
-        takes = ALGORITHM_OPTIONS[self.algorithm]
         for option in OPTIONS:
             if getattr(self, option) is not None and option not in takes:
-                users = ", ".join(name for name, its in ALGORITHM_OPTIONS.items() if option in its)
+                users = ", ".join(name for name, its in algorithm_options().items() if option in its)
                 raise ProblemError(
                     f"algorithm '{self.algorithm}' takes no {option} (it is an option of {users})",
                     key=option,
@@ -161,8 +225,8 @@ class SolverSettings:
         the old one that it does not take (options given in ``changes`` are checked)."""
         current = self.to_dict()
         algorithm = changes.get("algorithm", self.algorithm)
-        if algorithm in ALGORITHM_OPTIONS and algorithm != self.algorithm:
-            takes = ALGORITHM_OPTIONS[algorithm]
+        takes = _options_of(algorithm)
+        if takes is not None and algorithm != self.algorithm:
             current = {k: v for k, v in current.items() if k not in OPTIONS or k in takes}
         return SolverSettings(**{**current, **changes})
 

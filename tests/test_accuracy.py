@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import mobile_ik as mi
-from mobile_ik.algorithms import _ALGORITHMS, _accuracy
+from mobile_ik.algorithms import ALGORITHM_REGISTRY, _accuracy
 from mobile_ik.algorithms._accuracy import Accuracy, LooseEvaluation, looseness_of
 from mobile_ik.algorithms._run import Run
 
@@ -129,7 +129,7 @@ class _Watch:
 def _exact_error(result: mi.Result) -> float:
     """``‖e‖`` of the result's iterate by the problem's kinematics at the solve's own tolerance."""
     settings = result.settings
-    constrained = _ALGORITHMS[settings.algorithm].avoids
+    constrained = ALGORITHM_REGISTRY.get(settings.algorithm).avoids
     limits = result.limits_mode == "enforce"
     kin = result.problem.kinematics(rtol=settings.rtol, atol=settings.atol, avoid=constrained, bounded=limits)
     e = kin.evaluate(np.concatenate([result.lam, result.x])).e

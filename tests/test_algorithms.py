@@ -473,3 +473,28 @@ def test_a_runaway_solve_ends_at_the_work_bound(monkeypatch: pytest.MonkeyPatch)
     # the bound holds for every phase of auto too
     monkeypatch.setattr(run_module, "WORK_BOUND", 20_000)
     assert mi.solve(problem).status is mi.Status.WORK_BOUND
+
+
+def test_an_algorithm_is_one_declaration(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A new algorithm is one :class:`Algorithm` registered: the settings take its name and its
+    declared options (and refuse the others), ``solve`` runs its entry, and the list of
+    algorithms names it last; here a copy of ``newton`` under another name, bit for bit newton."""
+    from mobile_ik import algorithms
+    from mobile_ik.algorithms import ALGORITHM_REGISTRY, Algorithm, newton
+
+    copy = Algorithm("newton-copy", newton.newton, options=frozenset({"search_starts"}), bounded=True)
+    monkeypatch.setitem(ALGORITHM_REGISTRY._items, copy.name, copy)
+    assert algorithms.ALGORITHMS[-1] == "newton-copy" and algorithms.ALGORITHMS[0] == "auto"
+    assert mi.SolverSettings(algorithm="newton-copy", search_starts=3).search_starts == 3
+    with pytest.raises(
+        mi.ProblemError, match=r"takes no gamma \(it is an option of discrete, continuous, reduced\)"
+    ):
+        mi.SolverSettings(algorithm="newton-copy", gamma=0.3)
+    problem = car_problem(harmonics=(0, 0), lam=[0.7, -0.2])
+    mine, theirs = mi.solve(problem, algorithm="newton-copy"), mi.solve(problem, algorithm="newton")
+    assert mine.settings.algorithm == "newton-copy" and mine.status == theirs.status
+    np.testing.assert_array_equal(np.r_[mine.lam, mine.x], np.r_[theirs.lam, theirs.x])
+    with pytest.raises(ValueError, match="declares unknown options"):
+        Algorithm("bad", newton.newton, options=frozenset({"speed"}))
+    with pytest.raises(mi.RegistryError, match="already registered"):
+        algorithms.register_algorithm(Algorithm("newton", newton.newton))

@@ -69,3 +69,29 @@ def test_every_page_is_in_a_toctree() -> None:
     entries = set(re.findall(r"^([a-z][\w/-]*)$", index, re.MULTILINE))
     pages = {p.relative_to(DOCS).with_suffix("").as_posix() for p in _pages()} - {"index"}
     assert pages <= entries, pages - entries
+
+
+def test_the_algorithm_tables_are_the_registry() -> None:
+    """The algorithms are an open set, the registry (``ALGORITHM_REGISTRY``): the guide's table
+    names each registered algorithm, in order, with exactly the options it declares; the problem
+    file page's ``[solver]`` comments and the README's table name the same algorithms."""
+    from mobile_ik.algorithms import ALGORITHM_REGISTRY
+    from mobile_ik.settings import OPTIONS
+
+    names = list(ALGORITHM_REGISTRY.in_order())
+    guide = (DOCS / "guide" / "algorithms.md").read_text(encoding="utf-8")
+    rows = re.findall(r"^\| `([a-z-]+)`(?: \(default\))? \|.*\| (.+) \|$", guide, re.MULTILINE)
+    assert [name for name, _ in rows] == names
+    for name, options in rows:
+        assert set(re.findall(r"`([a-z_]+)` \(", options)) == ALGORITHM_REGISTRY.get(name).options, name
+    page = (DOCS / "guide" / "problem-file.md").read_text(encoding="utf-8")
+    listed = re.search(r'^algorithm = "auto" +# (.+)$', page, re.MULTILINE)
+    assert listed is not None and listed.group(1).replace(" (default)", "").split(", ") == names
+    options = "|".join(OPTIONS)
+    for option, users in re.findall(rf"^# ({options}) = .*?# (.+?) only", page, re.MULTILINE):
+        takers = [name for name in names if option in ALGORITHM_REGISTRY.get(name).options]
+        assert re.split(r", | and ", users) == takers, option
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    table = readme[readme.index("| `[solver] algorithm` |") :].split("\n\n")[0]
+    first = [line.split("|")[1] for line in table.splitlines()[2:]]
+    assert [n for cell in first for n in re.findall(r"`([a-z-]+)`", cell)] == names

@@ -1,35 +1,20 @@
 """The algorithms and their settings; :func:`solve`.
 
-=================  ==========================================================  ============
-``algorithm``      what it does                                                 options
-=================  ==========================================================  ============
-``auto``           ``newton``; if it stalls, the search of the start's level;   ``search_starts``
-                   if that finds none, the reachable solution of least drift
-                   (the default; :mod:`.auto`)
-``level-search``   the nearest solution on the start's invariant level from a   ``search_starts``
-                   deterministic set of starts (:mod:`.level_search`)
-``newton``         Newton on ``(H − H(z0), K − y_d) = 0``, globalised:           —
-                   repeatable, quadratic (:mod:`.newton`)
-``pseudoinverse``  damped Moore–Penrose steps on the task (Levenberg–           —
-                   Marquardt): the non-repeatable baseline
-``discrete``       the paper's eq. (19), optionally projected back onto the     ``gamma``,
-                   initial manifold                                             ``projection``
-``continuous``     the paper's flow, eqs. (15/16)                               ``gamma``
-``reduced``        the paper's eq. (17) on the initial manifold                 ``gamma``
-=================  ==========================================================  ============
-
-Every algorithm takes ``tolerance``, ``max_iterations``, ``rtol`` and ``atol``; an option an
-algorithm does not take is refused, and an algorithm that needs a map capability the
-problem's map lacks is refused before it starts.
+The algorithms are an open set, :data:`ALGORITHM_REGISTRY` (:mod:`.base`): each module declares
+its own — its name, the options it takes, its entry — and the shipped ones are registered here
+in their order, the default first: ``auto`` (:mod:`.auto`), ``level-search``
+(:mod:`.level_search`), ``newton`` (:mod:`.newton`), ``pseudoinverse`` (:mod:`.pseudoinverse`)
+and the paper's ``discrete``, ``continuous`` and ``reduced`` (:mod:`.paper`); the user guide's
+table says what each does.  Every algorithm takes ``tolerance``, ``max_iterations``, ``rtol``
+and ``atol``; an option an algorithm does not take is refused, and an algorithm that needs a
+map capability the problem's map lacks is refused before it starts.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,7 +23,7 @@ from ..engine import SingularError
 from ..errors import ProblemError
 from ..kinematics import Evaluation, IntegrationError
 from ..limits import joint_violations
-from ..maps import InvariantManifold, Projection
+from ..maps import Projection
 from ..problem import Problem
 from ..results import Result
 from ..settings import (
@@ -54,19 +39,14 @@ from ..settings import (
     SolverSettings,
     Status,
 )
+from . import auto, level_search, newton, paper, pseudoinverse
 from ._accuracy import Accuracy
 from ._run import KEPT_ITERATES, Progress, Run, StopError
-from .auto import auto
-from .auto import prepare as prepare_auto
-from .level_search import level_search
-from .level_search import prepare as prepare_level_search
-from .newton import newton
-from .paper import continuous, discrete, prepare_reduced, reduced
-from .pseudoinverse import prepare as prepare_pseudoinverse
-from .pseudoinverse import pseudoinverse
+from .base import ALGORITHM_REGISTRY, Algorithm, register_algorithm
 
 __all__ = [
     "ALGORITHMS",
+    "ALGORITHM_REGISTRY",
     "DEFAULT_GAMMA",
     "DEFAULT_STARTS",
     "KEPT_ITERATES",
@@ -79,6 +59,7 @@ __all__ = [
     "Algorithm",
     "Progress",
     "SolverSettings",
+    "register_algorithm",
     "solve",
 ]
 
@@ -93,58 +74,17 @@ STEP_GROWTH = 200
 MIN_STEP_BOUND = 10_000
 
 
-@dataclass(frozen=True)
-class Algorithm:
-    """One entry of the algorithm table.
-
-    Attributes:
-        run: ``run(state, settings) -> (status, message)``.
-        needs: map capabilities (protocols of :mod:`mobile_ik.maps`) it requires.
-        flow: a pole of the map stops it (it cannot jump over one).
-        uses_map: it steps by the map (iterates must stay in the map's domain).
-        bounded: it can keep its iterates within the joint limits (``[arm] limits =
-            "enforce"``, its default); the others only check them.
-        avoids: it keeps the motion clear of the obstacles (and, under ``limits = "enforce"``,
-            within the platform's state bounds) by the penalty integral (docs/design.md §1.11);
-            the others only check the motion, and their solve ends ``blocked`` where it is not.
-        prepare: ``prepare(state, start)``, called with the start's evaluation before the solve
-            is timed: one discarded step of the compiled linear algebra the algorithm calls,
-            so that numba's loading of it (tens of milliseconds, once per process and kind of
-            problem) is not in :attr:`mobile_ik.Result.seconds`.
-        forcing: how the integration tolerance of its evaluations follows the task error
-            (:mod:`._accuracy`, docs/design.md §4.5): ``"guarded"`` (it accepts a step only
-            where its merit decreases: the forcing term ``min(η_max, ‖e‖)``, Newton's order
-            kept), ``"unguarded"`` (a fixed-gain scheme: ``η_max`` while it contracts); None:
-            every evaluation at the solve's tolerance.
-    """
-
-    run: Callable[[Run, SolverSettings], tuple[Status, str]]
-    needs: tuple[type, ...] = ()
-    flow: bool = False
-    uses_map: bool = True
-    bounded: bool = False
-    avoids: bool = False
-    prepare: Callable[[Run, Evaluation], None] | None = Run.prepare_extended_solve
-    forcing: Literal["guarded", "unguarded"] | None = "guarded"
-
-
-_ALGORITHMS = {
-    "auto": Algorithm(auto, bounded=True, avoids=True, prepare=prepare_auto),
-    "level-search": Algorithm(
-        level_search, bounded=True, avoids=True, prepare=prepare_level_search, forcing=None
-    ),
-    "newton": Algorithm(newton, bounded=True),
-    "pseudoinverse": Algorithm(
-        pseudoinverse, uses_map=False, bounded=True, avoids=True, prepare=prepare_pseudoinverse
-    ),
-    "discrete": Algorithm(discrete, forcing="unguarded"),
-    "continuous": Algorithm(continuous, flow=True, forcing="unguarded"),
-    "reduced": Algorithm(
-        reduced, needs=(InvariantManifold,), flow=True, prepare=prepare_reduced, forcing="unguarded"
-    ),
-}
-if tuple(_ALGORITHMS) != ALGORITHMS:  # the settings' schema names these algorithms, in this order
-    raise ImportError("mobile_ik.settings.ALGORITHMS and the algorithm table disagree")
+#: The shipped algorithms, registered in this order (the default first); each module declares its own.
+for _shipped in (
+    auto.ALGORITHM,
+    level_search.ALGORITHM,
+    newton.ALGORITHM,
+    pseudoinverse.ALGORITHM,
+    paper.DISCRETE,
+    paper.CONTINUOUS,
+    paper.REDUCED,
+):
+    register_algorithm(_shipped)
 
 
 def settings_for(problem: Problem, settings: SolverSettings | None, **overrides: Any) -> SolverSettings:
@@ -184,10 +124,12 @@ def limits_mode(problem: Problem, settings: SolverSettings) -> str:
         ProblemError: ``enforce`` asked of an algorithm that cannot, or a start outside the
             limits it would enforce.
     """
-    bounded = _ALGORITHMS[settings.algorithm].bounded
+    bounded = ALGORITHM_REGISTRY.get(settings.algorithm).bounded
     mode = problem.limits or ("enforce" if bounded else "check")
     if mode == "enforce" and not bounded:
-        able = ", ".join(name for name, a in _ALGORITHMS.items() if a.bounded)
+        able = ", ".join(
+            name for name in ALGORITHM_REGISTRY.in_order() if ALGORITHM_REGISTRY.get(name).bounded
+        )
         raise ProblemError(
             f"algorithm '{settings.algorithm}' cannot keep its iterates within the joint limits "
             f'(algorithms that can: {able}); set limits = "check"',
@@ -207,7 +149,7 @@ def limits_mode(problem: Problem, settings: SolverSettings) -> str:
 
 
 def _check_capabilities(problem: Problem, settings: SolverSettings) -> None:
-    needs = list(_ALGORITHMS[settings.algorithm].needs)
+    needs = list(ALGORITHM_REGISTRY.get(settings.algorithm).needs)
     if settings.projection == "orthogonal":
         needs.append(Projection)
     for capability in needs:
@@ -259,7 +201,7 @@ def solve(
     settings, mode = _checked(problem, settings, overrides)
     hmap = problem.map
     assert hmap is not None  # settings_for refused a problem without one
-    algorithm = _ALGORITHMS[settings.algorithm]
+    algorithm = ALGORITHM_REGISTRY.get(settings.algorithm)
     kin = problem.kinematics(
         rtol=settings.rtol, atol=settings.atol, avoid=algorithm.avoids, bounded=mode == "enforce"
     )

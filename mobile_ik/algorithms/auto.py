@@ -57,6 +57,7 @@ from ..settings import DEFAULT_STARTS, REPEATABLE_DRIFT, Status
 from ._design import halton
 from ._run import Run, StopError, largest_magnitude
 from ._steps import least_drift_step
+from .base import Algorithm
 from .level_search import distance, search
 from .level_search import prepare as prepare_level_search
 from .newton import newton
@@ -409,3 +410,9 @@ def _polish(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     if math.sqrt(ee) < settings.tolerance:
         return Status.CONVERGED, "polished"
     return Status.MAX_ITERATIONS, f"the task error stays at {math.sqrt(ee):.3g}"
+
+
+#: ``auto``, the default: ``search_starts``; within the joint limits, clear of the obstacles.
+ALGORITHM = Algorithm(
+    "auto", auto, options=frozenset({"search_starts"}), bounded=True, avoids=True, prepare=prepare
+)

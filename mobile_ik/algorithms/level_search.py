@@ -75,6 +75,7 @@ from ._level import SCREEN_TOLERANCE as SCREEN_TOLERANCE
 from ._level import SEARCH_TOLERANCE as SEARCH_TOLERANCE
 from ._level import Level, newton_step, plain_coupling, quiet
 from ._run import Run, StopError, largest_magnitude
+from .base import Algorithm
 from .newton import newton
 
 if TYPE_CHECKING:
@@ -431,3 +432,16 @@ def _full_descent(
     if status is not Status.CONVERGED or sub.drift[-1] > REPEATABLE_DRIFT:
         return None
     return sub.trail
+
+
+#: ``level-search``: ``search_starts``; within the joint limits, clear of the obstacles; every
+#: evaluation at its own tolerances (no forcing).
+ALGORITHM = Algorithm(
+    "level-search",
+    level_search,
+    options=frozenset({"search_starts"}),
+    bounded=True,
+    avoids=True,
+    prepare=prepare,
+    forcing=None,
+)

@@ -19,6 +19,7 @@ from ..engine import SingularError, extended_jacobian
 from ..kinematics import Evaluation
 from ..settings import REPEATABLE_DRIFT, Status
 from ._run import Run, largest_magnitude
+from .base import Algorithm
 
 if TYPE_CHECKING:
     from . import SolverSettings
@@ -162,3 +163,7 @@ def _trial(run: Run, z: FloatArray) -> tuple[Evaluation, FloatArray, float] | No
     F = _residual(run, ev)
     phi = float(F @ F)
     return (ev, F, phi) if math.isfinite(phi) else None
+
+
+#: ``newton``: no option of its own; it keeps its iterates within the joint limits.
+ALGORITHM = Algorithm("newton", newton, bounded=True)

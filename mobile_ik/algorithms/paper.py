@@ -15,6 +15,7 @@ from ..kinematics import Evaluation
 from ..maps import InvariantManifold, Projection
 from ..settings import Status
 from ._run import Run, StopError
+from .base import Algorithm
 
 if TYPE_CHECKING:
     from . import SolverSettings
@@ -158,3 +159,19 @@ def continuous(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     if flow.status == "finished":  # the θ span is spent: the flow was too slow, not divergent
         return Status.MAX_ITERATIONS, f"the flow reached θ = {flow.t:.4g}, its end, at error {err:.3g}"
     return Status.DIVERGED, f"the flow stopped at error {err:.3g}: {message or flow.status}"
+
+
+#: ``discrete``: ``gamma`` and ``projection``; a fixed-gain scheme.
+DISCRETE = Algorithm("discrete", discrete, options=frozenset({"gamma", "projection"}), forcing="unguarded")
+#: ``continuous``: ``gamma``; a flow (a pole of the map stops it).
+CONTINUOUS = Algorithm("continuous", continuous, options=frozenset({"gamma"}), flow=True, forcing="unguarded")
+#: ``reduced``: ``gamma``; a flow on the initial manifold (it needs the map's).
+REDUCED = Algorithm(
+    "reduced",
+    reduced,
+    options=frozenset({"gamma"}),
+    needs=(InvariantManifold,),
+    flow=True,
+    prepare=prepare_reduced,
+    forcing="unguarded",
+)

@@ -19,6 +19,7 @@ from ..kinematics import Evaluation
 from ..settings import Status
 from ._run import Run, largest_magnitude
 from ._steps import damped_least_squares
+from .base import Algorithm
 
 if TYPE_CHECKING:
     from . import SolverSettings
@@ -133,3 +134,10 @@ def _scale(normal: FloatArray) -> float:
 def _trial(run: Run, z: FloatArray) -> tuple[Evaluation, FloatArray, FloatArray] | None:
     ev = run.attempt(z)
     return None if ev is None else (ev, *run.task(ev))
+
+
+#: ``pseudoinverse``: no option of its own; it steps by the task alone, within the joint limits,
+#: clear of the obstacles.
+ALGORITHM = Algorithm(
+    "pseudoinverse", pseudoinverse, uses_map=False, bounded=True, avoids=True, prepare=prepare
+)
