@@ -99,11 +99,7 @@ def check_tree(text: str, path: Path) -> Tree | None:
         robot = ET.fromstring(text)
     except ET.ParseError:
         return None
-    if robot.tag.startswith("{"):  # a default namespace (xmlns="…"): urdfdom reads the names alone
-        namespace = robot.tag.partition("}")[0] + "}"
-        for element in robot.iter():
-            if isinstance(element.tag, str) and element.tag.startswith(namespace):
-                element.tag = element.tag[len(namespace) :]
+    _local_names(robot)
     if robot.tag != "robot":
         raise _refuse(f"not a valid URDF: the root element is {quoted(robot.tag)}, not 'robot'", path)
     joints = robot.findall("joint")
@@ -141,6 +137,20 @@ def check_tree(text: str, path: Path) -> Tree | None:
         parent_of[child] = (parent, name)
     _one_root(links, names, parent_of, path)
     return Tree(tuple(names), _mimics(names, joints, path))
+
+
+def _local_names(robot: ET.Element) -> None:
+    """Every element's tag without its namespace, whatever the namespace and wherever declared.
+
+    Pinocchio's parser (urdfdom on TinyXML) knows no namespaces: to it ``<joint xmlns="urn:x">``
+    is a joint like any other, while ElementTree calls it ``{urn:x}joint``; a check matching the
+    plain tags alone would not see it (a joint from a link to itself behind it crashed the
+    process).  A prefixed ``<x:joint>``, which urdfdom skips, is judged as a joint too: the checks
+    see at least what the parser sees, never less.
+    """
+    for element in robot.iter():
+        if isinstance(element.tag, str) and element.tag.startswith("{"):
+            element.tag = element.tag.partition("}")[2]
 
 
 def _once(names: list[str], what: str, path: Path) -> None:

@@ -334,6 +334,94 @@ def test_a_urdf_in_a_default_namespace_is_read(tmp_path: Path) -> None:
         )
 
 
+def _namespaced(joint: str, namespace: str = 'xmlns="urn:x"') -> str:
+    return joint.replace("<joint ", f"<joint {namespace} ", 1)
+
+
+#: Joints ElementTree names ``{urn:x}joint`` and Pinocchio's parser reads as joints.
+NAMESPACED = {
+    "own parent, default namespace": (
+        _rtr_plus(_namespaced(_fixed("self", "tool", "tool"))),
+        "joint 'self' joins link 'tool' to itself",
+    ),
+    "own parent, prefixed": (
+        _rtr_plus(
+            _fixed("self", "tool", "tool")
+            .replace("joint", "x:joint")
+            .replace("<x:joint ", '<x:joint xmlns:x="urn:x" ', 1)
+        ),
+        "joint 'self' joins link 'tool' to itself",
+    ),
+    "two parents, in a namespace": (
+        _rtr_plus(_namespaced(_fixed("loop", "tool", "column"))),
+        "link 'column' has two parents",
+    ),
+}
+
+
+def _namespaced_chain(joints: int) -> str:
+    """``joints`` fixed joints in a namespace, chained from the RTR arm's tool."""
+    links = "".join(f'<link xmlns="urn:x" name="n{i}"/>' for i in range(1, joints + 1))
+    chain = "".join(
+        _namespaced(_fixed(f"n{i}", "tool" if i == 1 else f"n{i - 1}", f"n{i}")) for i in range(1, joints + 1)
+    )
+    return _rtr_plus(links + chain)
+
+
+@pytest.mark.parametrize("case", NAMESPACED)
+def test_a_namespaced_joint_is_checked_as_pinocchio_reads_it(tmp_path: Path, case: str) -> None:
+    """The check saw only un-namespaced tags; Pinocchio's parser crashed the process (SIGSEGV)."""
+    text, reason = NAMESPACED[case]
+    with pytest.raises(mi.URDFError) as info:
+        mi.Arm(tmp_path / "ns.urdf", "tool", text=text)
+    assert reason in str(info.value) and "ns.urdf" in str(info.value), str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_a_chain_of_namespaced_joints_is_refused_by_its_count(tmp_path: Path) -> None:
+    limit = URDF_CAPS["joints"]
+    for joints in (10_000, 150_000):  # 150,000 fill 20 MiB: 266 s in Pinocchio before the check saw them
+        text = _namespaced_chain(joints)
+        assert len(text.encode()) < URDF_CAPS["bytes"]
+        with pytest.raises(mi.URDFError, match=rf"has {joints + 4} joints; at most {limit} are read"):
+            mi.Arm(tmp_path / "chain.urdf", "tool", text=text)
+
+
+@pytest.mark.slow
+def test_namespaced_joints_are_refused_by_every_command_in_one_line(tmp_path: Path) -> None:
+    """From a problem file (solve) and from a result file (verify, export, view): exit 2, one line
+    naming the file and the joint, never a SIGSEGV."""
+    good = tmp_path / "good.toml"
+    good.write_text(toml_text(**paper_tables()))
+    assert _cli("solve", str(good), "--out", "r.json", "--quiet", cwd=tmp_path).returncode in (0, 1)
+    data = json.loads((tmp_path / "r.json").read_text())
+    cases = {
+        "self.urdf": (
+            NAMESPACED["own parent, default namespace"][0],
+            "joint 'self' joins link 'tool' to itself",
+        ),
+        "chain.urdf": (_namespaced_chain(10_000), "has 10004 joints"),
+    }
+    for name, (text, reason) in cases.items():
+        urdf = tmp_path / name
+        urdf.write_text(text)
+        problem = tmp_path / f"{name}.toml"
+        problem.write_text(toml_text(**paper_tables(arm={"urdf": str(urdf)})))
+        data["problem"]["urdf_text"] = text
+        (tmp_path / "bad.json").write_text(json.dumps(data))
+        for command in (
+            ["solve", str(problem)],
+            ["verify", "bad.json"],
+            ["export", "bad.json", "--out", "motion.csv"],
+            ["view", "bad.json", "--html", "page.html"],
+        ):
+            checked = _cli(*command, cwd=tmp_path)
+            assert checked.returncode == 2, (command, checked)
+            lines = checked.stderr.splitlines()
+            assert len(lines) == 1 and reason in lines[0], (command, checked.stderr)
+    assert not (tmp_path / "page.html").exists() and not (tmp_path / "motion.csv").exists()
+
+
 def test_a_crash_of_pinocchio_s_parser_is_never_silent(tmp_path: Path) -> None:
     """The backstop: with the checks bypassed, the parser's crash is reported on the real stderr
     (urdfdom's output is captured meanwhile, which had hidden it)."""
