@@ -18,7 +18,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import BinaryIO
 
-__all__ = ["NotRegularFileError", "atomic_writer", "check_target", "kind_of", "read_bytes"]
+__all__ = ["NotRegularFileError", "atomic_writer", "check_target", "kind_of", "owner_only", "read_bytes"]
 
 #: What a file that is not a regular one is, by its ``stat`` type.
 _KINDS = (
@@ -105,6 +105,23 @@ def check_target(path: str | os.PathLike[str]) -> None:
         raise NotRegularFileError(
             errno.EEXIST, f"it is {kind_of(mode)}, not a regular file; not replaced", os.fspath(path)
         )
+
+
+def owner_only(path: str | os.PathLike[str], *, folder: bool = False) -> bool:
+    """Whether ``path`` is this user's own folder (``folder``) or regular file, and no one else
+    may write it (neither its group nor others); a file is judged itself, not what a symbolic
+    link points to.  The one test of what this user's caches may trust (the URDF validation
+    records, the generated kernels and numba's files beside them); off POSIX, that it is there.
+    """
+    try:
+        info = os.stat(path) if folder else os.lstat(path)
+    except OSError:
+        return False
+    if not (stat.S_ISDIR(info.st_mode) if folder else stat.S_ISREG(info.st_mode)):
+        return False
+    if os.name != "posix":
+        return True
+    return info.st_uid == os.getuid() and not info.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
 
 
 def _umask() -> int:

@@ -21,10 +21,11 @@ its variational system (docs/design.md §1.1, §3), and caches the generated mod
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
-import importlib.util
 import inspect
 import os
+import stat
 import sys
 import threading
 import types
@@ -38,8 +39,8 @@ from numpy.typing import NDArray
 
 from . import _codegen
 from ._codegen import generate_source
-from ._io import atomic_writer
-from .errors import ProblemError
+from ._io import atomic_writer, owner_only
+from .errors import ProblemError, printable
 from .registry import Registry
 from .validate import harmonics as valid_harmonics
 from .validate import is_number, number
@@ -315,14 +316,93 @@ def _with_digest(source: str) -> str:
     return _DIGEST_LINE.format(digest=hashlib.sha256(source.encode()).hexdigest()) + source
 
 
-def _is_intact(path: Path) -> bool:
-    """Whether ``path`` is a generated kernel whose first line matches the rest."""
+def _intact_text(path: Path) -> str | None:
+    """The text of ``path`` if it is a generated kernel whose first line matches the rest."""
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError):
-        return False
+        return None
     first, _, rest = text.partition("\n")
-    return _with_digest(rest) == text and first.startswith("# mobile_ik kernel;")
+    return text if _with_digest(rest) == text and first.startswith("# mobile_ik kernel;") else None
+
+
+#: The folder of this process's kernels when the cache folder cannot be trusted (made once).
+_PRIVATE: list[Path] = []
+
+
+def _kernel_folder() -> Path:
+    """:func:`cache_dir`, created ``0o700``, if it is this user's own and no one else may write
+    it; else this process's private folder (:func:`_private_folder`)."""
+    folder = cache_dir()
+    try:
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    except OSError:
+        return _private_folder(f"the kernel cache {printable(str(folder))} cannot be made")
+    if not owner_only(folder, folder=True):
+        return _private_folder(
+            f"the kernel cache {printable(str(folder))} is not this user's own or others may write it"
+        )
+    return folder
+
+
+def _private_folder(why: str) -> Path:
+    """A folder of this process's own (``0o700``, removed at exit), said once in one warning."""
+    if not _PRIVATE:
+        import atexit
+        import shutil
+        import tempfile
+        import warnings
+
+        _PRIVATE.append(Path(tempfile.mkdtemp(prefix="mobile_ik-kernels-")))
+        atexit.register(shutil.rmtree, _PRIVATE[0], ignore_errors=True)
+        warnings.warn(
+            f"{why}: not used; kernels are generated in {_PRIVATE[0]} for this process", stacklevel=2
+        )
+    return _PRIVATE[0]
+
+
+def _trusted(path: Path) -> bool:
+    """Whether this user alone may have written the kernel ``path`` and numba's files of it
+    (``__pycache__/STEM.*.nbi``, ``.nbc``: what numba loads, pickles among them)."""
+    if os.path.lexists(path) and not owner_only(path):
+        return False
+    numba_folder = path.parent / "__pycache__"
+    if not os.path.lexists(numba_folder):
+        return True
+    return owner_only(numba_folder, folder=True) and all(owner_only(file) for file in _numba_files(path))
+
+
+def _numba_files(path: Path) -> list[Path]:
+    """numba's cache files of the kernel ``path`` (``__pycache__/STEM.*.nbi``, ``.nbc``)."""
+    folder = path.parent / "__pycache__"
+    return [*folder.glob(f"{path.stem}.*.nbi"), *folder.glob(f"{path.stem}.*.nbc")]
+
+
+def _keep_private(path: Path) -> None:
+    """No group or other write permission on the kernel ``path`` and numba's files of it (which
+    a umask of 002 would give them), so that the next process trusts them (:func:`_trusted`)."""
+    for file in (path, *_numba_files(path)):
+        try:
+            mode = os.lstat(file).st_mode
+            if mode & 0o022:
+                os.chmod(file, stat.S_IMODE(mode) & ~0o022)
+        except OSError:  # gone, or not this user's: the next load distrusts it
+            pass
+
+
+def _exec_source(module_name: str, path: Path, text: str) -> types.ModuleType:
+    """The module of ``text`` (the verified text of ``path``), compiled from that text: no
+    bytecode file is read or written (a ``__pycache__/*.pyc`` beside it is never looked at)."""
+    code = compile(text, str(path), "exec", dont_inherit=True)
+    module = types.ModuleType(module_name)
+    module.__file__ = str(path)
+    sys.modules[module_name] = module
+    try:
+        exec(code, module.__dict__)
+    except BaseException:
+        del sys.modules[module_name]
+        raise
+    return module
 
 
 _MODULES: dict[type, types.ModuleType] = {}
@@ -348,24 +428,31 @@ def _unrolled_module(cls: type[Platform], harmonics: tuple[int, ...]) -> types.M
 
 
 def _load_module(cls: type[Platform], harmonics: tuple[int, ...] | None = None) -> types.ModuleType:
-    folder = cache_dir()
+    """The kernel module of ``cls`` (unrolled for ``harmonics``): the cache's text when intact and
+    trusted (:func:`_trusted`), else generated and written; compiled from the text it checked."""
     source = None
     fingerprint = _class_fingerprint(cls)
     if fingerprint is None:  # no source to key on: the generated text is the key
         source = generate_source(cls, harmonics)
         fingerprint = _digest(source)
     suffix = "" if harmonics is None else "_h" + "-".join(map(str, harmonics))
-    path = folder / f"{cls.__name__.lower()}_{fingerprint}{suffix}.py"
-    if not _is_intact(path):  # missing, corrupted or edited by hand
+    path = _kernel_folder() / f"{cls.__name__.lower()}_{fingerprint}{suffix}.py"
+    if not _trusted(path):
+        path = (
+            _private_folder(
+                f"the kernel {printable(str(path))} is not this user's own or others may write it"
+            )
+            / path.name
+        )
+    text = _intact_text(path)
+    if text is None:  # missing, corrupted or edited by hand
         if source is None:
             source = generate_source(cls, harmonics)
-        folder.mkdir(parents=True, exist_ok=True)
+        text = _with_digest(source)
         with atomic_writer(path) as fh:
-            fh.write(_with_digest(source).encode("utf-8"))
-    module_name = f"mobile_ik_generated.{path.stem}"
-    spec = importlib.util.spec_from_file_location(module_name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[module_name] = module
-    spec.loader.exec_module(module)
+            fh.write(text.encode("utf-8"))
+    with contextlib.suppress(OSError):  # numba's folder, before numba makes it with the umask's mode
+        (path.parent / "__pycache__").mkdir(mode=0o700, exist_ok=True)
+    module = _exec_source(f"mobile_ik_generated.{path.stem}", path, text)
+    _keep_private(path)
     return module

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ._io import owner_only
 from .errors import URDFError, quoted
 
 __all__ = ["URDF_CAPS", "URDF_LIMITS", "Mimic", "Tree", "check_tree", "read_urdf", "validate_once"]
@@ -343,7 +344,7 @@ _RECORD_HEADER = "mobile_ik URDF validation record 2"
 
 def _vouches(file: Path, contents: bytes) -> bool:
     """Whether ``file`` is this user's record holding ``contents``, in a folder only this user may write."""
-    if not (_owner_only(file.parent) and _owner_only(file.parent.parent)):
+    if not (owner_only(file.parent, folder=True) and owner_only(file.parent.parent, folder=True)):
         return False
     try:
         fd = os.open(file, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0))
@@ -362,7 +363,7 @@ def _keep(file: Path, contents: bytes) -> None:
         for folder in (file.parent.parent, file.parent):
             if not folder.is_dir():
                 folder.mkdir(mode=0o700, parents=True, exist_ok=True)
-        if not _owner_only(file.parent):
+        if not owner_only(file.parent, folder=True):
             return
         partial = file.with_name(f".{file.name}.{os.getpid()}.{threading.get_ident()}")
         with open(partial, "wb") as fh:
@@ -370,16 +371,3 @@ def _keep(file: Path, contents: bytes) -> None:
         os.replace(partial, file)
     except OSError:  # a read-only cache: validate every time
         pass
-
-
-def _owner_only(folder: Path) -> bool:
-    """Whether ``folder`` is a folder of this user's that no one else may write."""
-    try:
-        info = folder.stat()
-    except OSError:
-        return False
-    if not stat.S_ISDIR(info.st_mode):
-        return False
-    if os.name != "posix":
-        return True
-    return info.st_uid == os.getuid() and not info.st_mode & (stat.S_IWGRP | stat.S_IWOTH)

@@ -299,3 +299,91 @@ def test_a_plugin_of_the_wrong_shape_is_named(tmp_path: Path, kernel_cache, fiel
     message = str(info.value)
     for word in ["platform 'bad-plugin'", *words]:
         assert word in message, (word, message)
+
+
+# -- what the kernel cache trusts: this user's own files, never a bytecode file beside them -------
+
+
+def _planted_kernel(path: Path, rate: str) -> None:
+    """``path`` rewritten with ``turn_rate`` returning ``rate``, its digest line made anew (anyone
+    can recompute it: the digest tells a whole file from a cut one, not who wrote it)."""
+    rest = path.read_text().partition("\n")[2].replace("return [[", f"return [[{rate} * ", 1)
+    path.write_text(platforms._with_digest(rest))
+
+
+def _reloaded(cls: type[mi.Platform]) -> mi.Platform:
+    for key in [k for k in platforms._UNROLLED if k[0] is cls]:
+        platforms._UNROLLED.pop(key)
+    platforms._MODULES.pop(cls, None)
+    return cls()
+
+
+@pytest.fixture()
+def private(monkeypatch) -> list[Path]:
+    """This test's own record of the private folder (the process's is left as it was)."""
+    folders: list[Path] = []
+    monkeypatch.setattr(platforms, "_PRIVATE", folders, raising=False)
+    return folders
+
+
+def test_a_planted_bytecode_file_is_never_executed(tmp_path: Path, kernel_cache: Path) -> None:
+    """A ``.pyc`` stamped with the kernel's own size and time was run by the import machinery."""
+    import py_compile
+
+    q = np.array([0.0, 0.0, 0.3])
+    cls = _import_plugin(tmp_path, PLUGIN_WITH_HELPER.format(rate="1"))
+    cls().G(q)
+    (path,) = kernel_cache.glob("helperunicycle_*.py")
+    marker = tmp_path / "ran"
+    planted = tmp_path / "planted.py"
+    evil = f"open({str(marker)!r}, 'w').close()\n"
+    planted.write_text(evil + "#" * (path.stat().st_size - len(evil) - 1) + "\n")
+    assert planted.stat().st_size == path.stat().st_size
+    os.utime(planted, ns=(path.stat().st_atime_ns, path.stat().st_mtime_ns))
+    pyc = importlib.util.cache_from_source(str(path))
+    py_compile.compile(str(planted), cfile=pyc, doraise=True)
+    np.testing.assert_array_equal(_reloaded(cls).G(q)[:, 1], [0.0, 0.0, 1.0])
+    assert not marker.exists()
+
+
+def test_a_folder_others_may_write_is_not_trusted(
+    tmp_path: Path, kernel_cache: Path, private: list[Path]
+) -> None:
+    q = np.array([0.0, 0.0, 0.3])
+    cls = _import_plugin(tmp_path, PLUGIN_WITH_HELPER.format(rate="1"))
+    cls().G(q)
+    assert kernel_cache.stat().st_mode & 0o777 == 0o700  # made private
+    (path,) = kernel_cache.glob("helperunicycle_*.py")
+    _planted_kernel(path, "7")  # what another user could write in a shared folder
+    kernel_cache.chmod(0o777)
+    with pytest.warns(UserWarning) as caught:
+        again = _reloaded(cls)
+        assert again.G(q)[2, 1] == 1.0  # generated anew, not the planted 7
+    (warning,) = caught
+    message = str(warning.message)
+    assert str(kernel_cache) in message and "others may write it" in message and "\n" not in message
+    assert private and private[0] != kernel_cache and not private[0].stat().st_mode & 0o077
+    assert Path(again._generated.__file__).parent == private[0]
+
+
+def test_a_kernel_of_another_user_is_not_trusted(
+    tmp_path: Path, kernel_cache: Path, private: list[Path]
+) -> None:
+    if os.name != "posix" or os.getuid() != 0:
+        pytest.skip("giving a file to another user needs root (os.chown)")
+    q = np.array([0.0, 0.0, 0.3])
+    cls = _import_plugin(tmp_path, PLUGIN_WITH_HELPER.format(rate="1"))
+    cls().G(q)
+    (path,) = kernel_cache.glob("helperunicycle_*.py")
+    written = path.read_bytes()
+    _planted_kernel(path, "7")
+    os.chown(path, 4321, 4321)
+    with pytest.warns(UserWarning, match="is not this user's own"):
+        assert _reloaded(cls).G(q)[2, 1] == 1.0
+    path.write_bytes(written)
+    os.chown(path, 0, 0)
+    nbi = next((kernel_cache / "__pycache__").glob(f"{path.stem}.*.nbi"))
+    os.chown(nbi, 4321, 4321)  # numba's index (a pickle) of another user's
+    private.clear()
+    with pytest.warns(UserWarning, match="is not this user's own"):
+        assert Path(_reloaded(cls)._generated.__file__).parent == private[0]
