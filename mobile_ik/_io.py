@@ -14,7 +14,7 @@ import os
 import stat
 import tempfile
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import BinaryIO
 
@@ -130,14 +130,59 @@ def _umask() -> int:
     return mask
 
 
+def _temporary_prefix(path: Path) -> str:
+    """The name a writer's temporary file of ``path`` begins with: ``.NAME.``; the writer's
+    process id follows (``.NAME.PID.RANDOM.tmp``), so that a later write knows a dead one's."""
+    return f".{path.name}."
+
+
+def _remove_stale_temporaries(path: Path) -> None:
+    """Remove the temporaries of ``path`` (this user's regular files) whose writer has died.
+
+    A writer killed mid-write (``kill -9``, a power cut) cannot remove its temporary; the next
+    write to the same name does.  A temporary of a live process (another writer of the same
+    name, or an unrelated process that has since got the same id) is left alone.
+    """
+    prefix = _temporary_prefix(path)
+    try:
+        entries = [
+            e for e in os.scandir(path.parent) if e.name.startswith(prefix) and e.name.endswith(".tmp")
+        ]
+    except OSError:
+        return
+    for entry in entries:
+        pid = entry.name[len(prefix) :].partition(".")[0]
+        if not pid.isdigit() or int(pid) == os.getpid() or _alive(int(pid)):
+            continue
+        with suppress(OSError):
+            info = entry.stat(follow_symlinks=False)
+            if stat.S_ISREG(info.st_mode) and (os.name != "posix" or info.st_uid == os.getuid()):
+                os.unlink(entry.path)
+
+
+def _alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists (one of another user's too)."""
+    if os.name != "posix":
+        return True  # no cheap test: never remove what may be a live writer's
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # EPERM: it exists, another user's
+        return True
+    return True
+
+
 @contextmanager
 def atomic_writer(path: str | Path) -> Iterator[BinaryIO]:
     """A binary file that replaces ``path`` only when the ``with`` block ends normally.
 
-    The data goes to a temporary file in the same folder, is flushed to disk, and is
-    renamed over ``path`` (``os.replace``); on any error the temporary file is removed and
-    ``path`` is left as it was.  An existing ``path`` that is not a regular file (a FIFO, a
-    device node, a socket, a symbolic link) is refused before anything is written
+    The data goes to a temporary file in the same folder (``.NAME.PID.RANDOM.tmp``), is
+    flushed to disk, and is renamed over ``path`` (``os.replace``); on any error the temporary
+    file is removed and ``path`` is left as it was.  A temporary that a killed writer left
+    (its process is gone) is removed by the next write to ``path``
+    (:func:`_remove_stale_temporaries`).  An existing ``path`` that is not a regular file (a
+    FIFO, a device node, a socket, a symbolic link) is refused before anything is written
     (:func:`check_target`).
 
     Raises:
@@ -145,7 +190,9 @@ def atomic_writer(path: str | Path) -> Iterator[BinaryIO]:
     """
     path = Path(path)
     check_target(path)
-    fd, tmp = tempfile.mkstemp(dir=path.absolute().parent, prefix=f".{path.name}.", suffix=".tmp")
+    folder = path.absolute().parent
+    _remove_stale_temporaries(folder / path.name)
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f"{_temporary_prefix(path)}{os.getpid()}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
             yield fh

@@ -10,6 +10,8 @@ import json
 import os
 import socket
 import stat
+import subprocess
+import sys
 import threading
 import warnings
 from collections.abc import Iterator
@@ -319,3 +321,44 @@ def test_a_result_with_runaway_controls_verifies_as_failed_without_warnings(
     captured = capsys.readouterr()
     assert "verification: FAILED" in captured.out and "re-integrated nan" in captured.out
     assert captured.err == ""
+
+
+def test_a_writer_killed_mid_write_leaves_no_temporary_after_the_next_write(tmp_path: Path) -> None:
+    """``kill -9`` while a large file is written: its partial temporary is the killed writer's;
+    the next write to the same name removes it, and leaves the file whole."""
+    target = tmp_path / "result.json"
+    script = f"""
+import sys, time
+from mobile_ik import _io
+with _io.atomic_writer({str(target)!r}) as fh:
+    fh.write(b"x" * (8 << 20))
+    fh.flush()
+    print("writing", flush=True)
+    for _ in range(6000):  # a large file, written slowly (at most a minute)
+        fh.write(b"x" * (64 << 10))
+        time.sleep(0.01)
+"""
+    writer = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    try:
+        assert writer.stdout is not None and writer.stdout.readline() == "writing\n"
+    finally:
+        writer.kill()  # SIGKILL
+        writer.wait(timeout=60)
+    (left,) = [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]  # what the kill left
+    assert left.name.startswith(".result.json.") and left.stat().st_size >= 8 << 20
+    assert not target.exists()
+    with _io.atomic_writer(target) as fh:
+        fh.write(b"whole")
+    assert target.read_bytes() == b"whole"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json"]
+
+
+def test_a_live_writer_s_temporary_is_left_alone(tmp_path: Path) -> None:
+    target = tmp_path / "result.json"
+    ours = tmp_path / f".result.json.{os.getpid()}.abc.tmp"  # this process's: alive
+    ours.write_bytes(b"partial")
+    other = tmp_path / ".other.json.1.abc.tmp"  # another name's: not looked at
+    other.write_bytes(b"partial")
+    with _io.atomic_writer(target) as fh:
+        fh.write(b"whole")
+    assert ours.exists() and other.exists() and target.read_bytes() == b"whole"
