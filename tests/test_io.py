@@ -362,3 +362,60 @@ def test_a_live_writer_s_temporary_is_left_alone(tmp_path: Path) -> None:
     with _io.atomic_writer(target) as fh:
         fh.write(b"whole")
     assert ours.exists() and other.exists() and target.read_bytes() == b"whole"
+
+
+# -- an output that names the command's own input is refused, the input untouched ----------------
+
+
+@pytest.fixture
+def inputs(tmp_path: Path, saved: dict[str, Any]) -> dict[str, Path]:
+    urdf = f'"{EXAMPLES.parent / "urdf"}/'
+    problem = tmp_path / "p.toml"
+    problem.write_text(FIG2.read_text().replace('"../urdf/', urdf))
+    path_problem = tmp_path / "path.toml"
+    path_problem.write_text((EXAMPLES / "circle_follow.toml").read_text().replace('"../urdf/', urdf))
+    result = tmp_path / "r.json"
+    result.write_text(json.dumps(saved))
+    targets = tmp_path / "t.csv"
+    targets.write_text("1.2,0.5,1\n")
+    (tmp_path / "alias.toml").symlink_to(problem)  # the input by another name
+    return {"P": problem, "F": path_problem, "R": result, "T": targets}
+
+
+OWN_INPUT = {
+    "solve --out": (["solve", "{P}", "--out", "{P}"], "P"),
+    "solve --out, another spelling": (["solve", "{P}", "--out", "{dir}/./p.toml"], "P"),
+    "solve --html": (["solve", "{P}", "--html", "{P}"], "P"),
+    "solve --out through a link": (["solve", "{dir}/alias.toml", "--out", "{P}"], "P"),
+    "follow --out": (["follow", "{F}", "--out", "{F}"], "F"),
+    "export --out": (["export", "{R}", "--out", "{R}"], "R"),
+    "view --html": (["view", "{R}", "--html", "{R}"], "R"),
+    "plot -o": (["plot", "{R}", "-o", "{R}"], "R"),
+    "batch --out the targets": (["batch", "{P}", "--targets", "{T}", "--out", "{T}", "--workers", "1"], "T"),
+    "batch --out the problem": (["batch", "{P}", "--targets", "{T}", "--out", "{P}", "--workers", "1"], "P"),
+}
+
+
+@pytest.mark.parametrize("case", OWN_INPUT)
+def test_an_output_naming_the_command_s_input_is_refused(
+    tmp_path: Path, inputs: dict[str, Path], case: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    command, _kept = OWN_INPUT[case]
+    before = {name: path.read_bytes() for name, path in inputs.items()}
+    argv = [part.format(dir=tmp_path, **inputs) for part in command]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1, err
+    assert "it is the command's input" in err or "not an .html file" in err, err
+    assert {name: path.read_bytes() for name, path in inputs.items()} == before
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+@pytest.mark.parametrize("command", ["solve", "view"])
+def test_a_page_must_be_an_html_file(tmp_path: Path, inputs: dict[str, Path], command: str, capsys) -> None:
+    source = inputs["P" if command == "solve" else "R"]
+    page = tmp_path / "page.json"
+    assert main([command, str(source), "--html", str(page)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and f"--html: '{page}' is not an .html file" in err, err
+    assert not page.exists()

@@ -46,14 +46,20 @@ def _drop_stdout() -> None:
         sys.stdout = open(os.devnull, "w")  # until the process ends
 
 
-def _check_output(path: str, what: str) -> Path:
-    """``path`` as a Path if a file can be written there; otherwise a one-line error."""
+def _check_output(path: str, what: str, *inputs: str | None) -> Path:
+    """``path`` as a Path if a file can be written there, and it is none of the command's
+    ``inputs`` (the same file by any name: a link, ``./``, another spelling); otherwise a
+    one-line error, before anything is read or solved."""
     from .._io import check_target
 
     out = Path(path)
     shown = printable(path)
     if out.is_dir():
         raise MobileIKError(f"{shown}: cannot write the {what}: it is a folder")
+    for given in inputs:
+        if given and _same_file(out, Path(given)):
+            reason = f"it is the command's input '{printable(given)}'; not replaced"
+            raise MobileIKError(f"{shown}: cannot write the {what}: {reason}")
     try:  # a FIFO, a device node, a socket or a symbolic link is not replaced
         check_target(out)
     except OSError as exc:
@@ -64,3 +70,23 @@ def _check_output(path: str, what: str) -> Path:
     if not os.access(folder, os.W_OK | os.X_OK):
         raise MobileIKError(f"{shown}: cannot write the {what}: folder '{printable(folder)}' is not writable")
     return out
+
+
+def _check_page(path: str, *inputs: str | None) -> Path:
+    """:func:`_check_output` of an ``--html`` page, which must be named ``*.html``."""
+    if Path(path).suffix.lower() not in (".html", ".htm"):
+        raise MobileIKError(f"--html: '{printable(path)}' is not an .html file; name the page NAME.html")
+    return _check_output(path, "page", *inputs)
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether ``a`` and ``b`` name one file (``os.path.samefile`` when both exist: hard and
+    symbolic links too), else one resolved path."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        pass
+    try:
+        return a.resolve() == b.resolve()
+    except (OSError, RuntimeError):
+        return False

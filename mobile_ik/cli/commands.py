@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import MobileIKError, ProblemError, printable
-from ._common import EXIT_NOT_CONVERGED, EXIT_OK, _check_output, _say
+from ._common import EXIT_NOT_CONVERGED, EXIT_OK, _check_output, _check_page, _same_file, _say
 from .reports import ProgressLine, _batch_summary, _path_summary, _reach_summary, _summary
 
 if TYPE_CHECKING:
@@ -33,9 +33,7 @@ def _solve(args: argparse.Namespace, stopping: list[int] | None) -> int:
     from ..files import file_key
 
     problem, settings = load_problem(args.file)
-    for path, what in ((args.out, "result"), (args.html, "page")):
-        if path:  # refused before solving, not after
-            _check_output(path, what)
+    _check_outputs(args, "result")
     line = None if args.quiet else ProgressLine.for_stream(sys.stderr)
 
     def progress(iteration: int, error: float) -> None:
@@ -58,6 +56,17 @@ def _solve(args: argparse.Namespace, stopping: list[int] | None) -> int:
     return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
 
 
+def _check_outputs(args: argparse.Namespace, what: str) -> None:
+    """``--out`` and ``--html`` of ``solve`` or ``follow``, refused before solving, not after:
+    neither the input file, nor one file twice, a page an .html file."""
+    if args.out:
+        _check_output(args.out, what, args.file)
+    if args.html:
+        _check_page(args.html, args.file)
+        if args.out and _same_file(Path(args.out), Path(args.html)):
+            raise MobileIKError(f"--html '{printable(args.html)}': the file --out writes too; name another")
+
+
 def _save(result: Result | PathResult, path: str, what: str) -> None:
     """``result.save(path)`` (whole or not at all); an OS error is one line naming the path."""
     try:
@@ -71,9 +80,7 @@ def _cmd_follow(args: argparse.Namespace) -> int:
     from ..files import file_key, load_path_problem
 
     problem, settings, spec = load_path_problem(args.file)
-    for path, what in ((args.out, "path result"), (args.html, "page")):
-        if path:  # refused before solving, not after
-            _check_output(path, what)
+    _check_outputs(args, "path result")
     line = None if args.quiet else ProgressLine.for_stream(sys.stderr)
     try:
         result = follow(problem, spec, settings, progress=None if line is None else line.samples)
@@ -151,6 +158,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
     args.view = not args.html
     if not args.view:
+        _check_page(args.html, args.file)
         _show(load_any_result(args.file), args)
         return EXIT_OK
     with _signals_as_flag() as stopping:
@@ -180,7 +188,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from .. import plots
     from ..files import load_any_result
 
-    out = _check_output(args.output, "figure")
+    out = _check_output(args.output, "figure", args.file)
     result = load_any_result(args.file)
     try:
         plots.save(result, out)
@@ -204,7 +212,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         import pyarrow  # noqa: F401
     problem, settings = load_problem(args.file)
     if args.out:  # refused before solving, not after
-        _check_output(args.out, "results")
+        _check_output(args.out, "results", args.file, args.targets, args.starts)
     targets = read_rows(args.targets, ("x", "y", "z"))
     starts = None if args.starts is None else read_rows(args.starts, problem.platform.state)
     if starts is not None and len(starts) != len(targets) and 1 not in (len(starts), len(targets)):
@@ -294,7 +302,7 @@ def _cmd_reach(args: argparse.Namespace) -> int:
         import matplotlib  # noqa: F401
     problem, settings = load_problem(args.file)
     if args.out:  # refused before solving, not after
-        _check_output(args.out, "map")
+        _check_output(args.out, "map", args.file)
     with _progress_bar(grid.nx * grid.ny, args.quiet) as progress:
         try:
             found = reachability(
@@ -332,5 +340,6 @@ def _cmd_list(args: argparse.Namespace) -> int:
 def _cmd_export(args: argparse.Namespace) -> int:
     from ..export import export_file
 
+    _check_output(args.out, "motion", args.file)
     _say(export_file(args.file, args.out, samples=args.samples, check=not args.no_check))
     return EXIT_OK
