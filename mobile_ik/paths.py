@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,12 +30,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import ProblemError
+from .errors import ProblemError, printable
 from .motion import Motion, path_motions
 from .persistence import format_module
 from .problem import Problem
 from .results import Result
-from .settings import SolverSettings, Status
+from .settings import SolverSettings, Status, check_total_iterations
 from .validate import MAX_VECTOR_LENGTH, flag, number, vector, whole_number
 
 __all__ = ["MAX_PATH_SAMPLES", "PATH_KINDS", "PathProgress", "PathResult", "PathSpec", "follow"]
@@ -322,6 +323,37 @@ def _path_targets(path: PathSpec | ArrayLike) -> tuple[FloatArray, int, int, boo
     return targets, len(targets) - 1 if closed else len(targets), 1, closed
 
 
+def _solve_sample(
+    problem: Problem,
+    k: int,
+    target: FloatArray,
+    previous: Result | None,
+    settings: SolverSettings,
+    level: FloatArray,
+) -> Result:
+    """Sample ``k`` solved from the previous sample's solution; where that solution cannot start
+    it (it cannot be integrated, or is outside the map's domain), from the previous sample's own
+    start (which did), with one warning naming the sample and the value at fault."""
+    from .algorithms import solve
+
+    if previous is None:
+        return solve(problem.replace(target=target), settings, level=level)
+    try:
+        current = problem.replace(target=target, x0=previous.x, lambda0=previous.lam)
+        return solve(current, settings, level=level)
+    except ProblemError as exc:
+        warnings.warn(
+            f"path sample {k}: the previous sample's solution cannot start it ({exc.key} = "
+            f"{printable(repr(exc.value), 160)}: {printable(exc.reason, 200)}); solved from sample "
+            f"{k - 1}'s start instead",
+            stacklevel=3,
+        )
+    earlier = previous.problem
+    return solve(
+        problem.replace(target=target, x0=earlier.x0, lambda0=earlier.lambda0), settings, level=level
+    )
+
+
 def follow(
     problem: Problem,
     targets: PathSpec | ArrayLike,
@@ -349,25 +381,26 @@ def follow(
     Returns:
         The :class:`PathResult`.
 
+    A sample that the previous solution cannot start (it cannot be integrated, or is outside
+    the map's domain) is solved from the previous sample's own start instead, with one warning
+    naming the sample and the value; the path goes on.
+
     Raises:
-        ProblemError: bad targets or settings, a problem without a map, or a sample's
-            solution that cannot start the next solve (outside the map's domain).
+        ProblemError: bad targets or settings (their total iterations beyond
+            :data:`~mobile_ik.settings.MAX_TOTAL_ITERATIONS` too), a problem without a map, or
+            a first sample whose start cannot be integrated.
     """
-    from .algorithms import settings_for, solve
+    from .algorithms import settings_for
 
     settings = settings_for(problem, settings, **overrides)
     assert problem.map is not None  # settings_for refused a problem without one
     points, samples, laps, closed = _path_targets(targets)
+    check_total_iterations(len(points), "path samples", settings, problem.source)
     level = np.asarray(problem.map.value(problem.z0), dtype=float)
     results: list[Result] = []
     start = time.perf_counter()
     for k, target in enumerate(points):
-        if k == 0:
-            current = problem.replace(target=target)
-        else:
-            previous = results[-1]
-            current = problem.replace(target=target, x0=previous.x, lambda0=previous.lam)
-        results.append(solve(current, settings, level=level))
+        results.append(_solve_sample(problem, k, target, results[-1] if results else None, settings, level))
         if progress is not None:
             progress(k + 1, len(points))
     seconds = time.perf_counter() - start

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from .errors import ProblemError
 from .persistence import format_module
 from .problem import Problem
-from .settings import SolverSettings
+from .settings import SolverSettings, check_total_iterations
 from .validate import is_finite_number, is_whole_number
 
 if TYPE_CHECKING:
@@ -246,6 +246,7 @@ def reachability(
     if not isinstance(grid, ReachGrid):
         grid = ReachGrid.parse(grid)
     settings = settings or SolverSettings()
+    check_total_iterations(grid.nx * grid.ny, "grid points", settings, problem.source)
     began = time.perf_counter()
     results = solve_many(
         problem, grid.targets(), settings=settings, workers=workers, scheduler=scheduler, progress=progress

@@ -26,12 +26,14 @@ __all__ = [
     "DEFAULT_STARTS",
     "MAX_ITERATIONS",
     "MAX_STARTS",
+    "MAX_TOTAL_ITERATIONS",
     "OPTIONS",
     "PROJECTIONS",
     "REPEATABLE_DRIFT",
     "SETTINGS_FIELDS",
     "SolverSettings",
     "Status",
+    "check_total_iterations",
 ]
 
 #: Default local-error tolerances of the compiled integrator.  At these values the error
@@ -43,6 +45,9 @@ DEFAULT_ATOL = 1e-12
 REPEATABLE_DRIFT = 1e-9
 #: Largest ``max_iterations`` accepted (with the kept history, memory stays bounded).
 MAX_ITERATIONS = 100_000
+#: Iterations one command may ask for in all: a path's samples (a map's points) times
+#: ``max_iterations`` (``follow``, ``reach``), so that the whole command is bounded, not each solve.
+MAX_TOTAL_ITERATIONS = 1_000_000
 #: The gain of the paper's algorithms when none is given.
 DEFAULT_GAMMA = 0.4
 #: Starts the search of the start's level tries when ``[solver] search_starts`` is not given.
@@ -180,3 +185,22 @@ class SolverSettings:
 
 #: The keys of a ``[solver]`` table.
 SETTINGS_FIELDS = tuple(f.name for f in fields(SolverSettings))
+
+
+def check_total_iterations(count: int, what: str, settings: SolverSettings, source: str = "") -> None:
+    """Refuse ``count`` solves (``what``: "path samples", "grid points") of ``settings`` whose
+    iterations exceed :data:`MAX_TOTAL_ITERATIONS` in all, before any is solved (``source``:
+    the problem's file, for the message).
+
+    Raises:
+        ProblemError: keyed ``max_iterations``, saying the product and the bound.
+    """
+    total = count * settings.max_iterations
+    if total > MAX_TOTAL_ITERATIONS:
+        raise ProblemError(
+            f"{count} {what} × max_iterations {settings.max_iterations} = {total} iterations; at most "
+            f"{MAX_TOTAL_ITERATIONS} in one command (fewer {what} or a lower max_iterations)",
+            key="max_iterations",
+            value=settings.max_iterations,
+            source=source,
+        )

@@ -371,3 +371,73 @@ def test_plot_and_view_of_a_path_file(pinv_path: mi.PathResult, tmp_path: Path) 
     assert main(["plot", str(broken), "-o", str(tmp_path / "b.png")]) == 2
     assert main(["view", str(broken), "--html", str(tmp_path / "b.html")]) == 2
     assert not (tmp_path / "b.png").exists() and not (tmp_path / "b.html").exists()
+
+
+# -- the whole command bounded; a sample its warm start cannot start --------------------------------
+
+
+def test_a_path_beyond_the_total_iterations_is_refused_before_any_solve(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch
+) -> None:
+    """10,000 samples of 1000 iterations each (a runaway problem: about 58 hours) are refused."""
+    import mobile_ik.algorithms
+
+    monkeypatch.setattr(mobile_ik.algorithms, "solve", lambda *a, **k: pytest.fail("solved"))
+    table = {"kind": "circle", "radius": 0.3, "samples": 5000, "laps": 2}
+    file = tmp_path / "problem.toml"
+    file.write_text(toml_text(**paper_tables(path=table, solver={"max_iterations": 1000})))
+    out = tmp_path / "out.json"
+    assert main(["follow", str(file), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1, err
+    assert str(file) in err and "key 'solver.max_iterations', value 1000" in err, err
+    bound = mi.settings.MAX_TOTAL_ITERATIONS
+    assert f"10001 path samples × max_iterations 1000 = 10001000 iterations; at most {bound}" in err
+    assert not out.exists()
+    problem, settings, spec = load_path_problem(file)
+    calls: list[int] = []
+    with pytest.raises(mi.ProblemError) as info:
+        mi.follow(
+            problem, spec, settings, max_iterations=1000, progress=lambda done, total: calls.append(done)
+        )
+    assert info.value.key == "max_iterations" and info.value.value == 1000 and calls == []
+    assert mi.settings.MAX_TOTAL_ITERATIONS // 1000 == 1000  # 1000 samples of 1000 iterations are not
+
+
+def test_a_sample_its_warm_start_cannot_start_is_solved_from_the_previous_start(
+    example: tuple[mi.Problem, mi.SolverSettings, mi.PathSpec], monkeypatch
+) -> None:
+    """Sample 3 is solved from sample 2's start, and the path goes on; it ended with exit 2 for
+    the whole path, blaming ``controls.lambda0`` with a value that is not the file's."""
+    import mobile_ik.algorithms
+
+    problem, settings, _ = example
+    spec = mi.PathSpec(kind="circle", center=[-0.3, 0.0, 1.0], radius=0.3, samples=12)
+    solve = mobile_ik.algorithms.solve
+    starts: list[np.ndarray] = []
+
+    def failing_warm_start(current: mi.Problem, *args: object, **kwargs: object) -> mi.Result:
+        starts.append(current.z0)
+        if len(starts) == 4:  # sample 3 from sample 2's solution: as an integration that fails
+            raise mi.ProblemError(
+                "the initial configuration cannot be integrated",
+                key="lambda0",
+                value=current.lambda0.tolist(),
+            )
+        return solve(current, *args, **kwargs)
+
+    monkeypatch.setattr(mobile_ik.algorithms, "solve", failing_warm_start)
+    with pytest.warns(UserWarning) as caught:
+        path = mi.follow(problem, spec, settings)
+    (warning,) = caught
+    message = str(warning.message)
+    assert message.startswith("path sample 3: the previous sample's solution cannot start it (lambda0 = [")
+    assert repr(float(path.results[2].lam[0]))[:10] in message and "\n" not in message
+    monkeypatch.undo()
+    assert len(path.statuses) == 13 and path.converged and path.gap is not None and path.gap < 1e-8
+    np.testing.assert_array_equal(path.results[3].problem.z0, path.results[1].z)  # sample 2's start
+    np.testing.assert_array_equal(path.results[4].problem.z0, path.results[3].z)  # then warm again
+    level = problem.map.value(problem.z0)
+    again = mi.solve(path.results[2].problem.replace(target=path.targets[3]), settings, level=level)
+    np.testing.assert_array_equal(path.configurations[3], again.z)
+    assert path.errors[3] < settings.tolerance and mi.verify(path.results[3]).verified_error < 1e-9

@@ -222,3 +222,25 @@ def test_cli_png_without_matplotlib_names_the_extra_before_solving(
     forbid(monkeypatch, "mobile_ik.reachability", "solved before saying the extra is missing")
     line = bad(tmp_path, capsys, "--grid", GRID)
     assert 'this command needs the "viz" extra' in line and 'pip install "mobile-ik[viz]"' in line
+
+
+def test_a_map_beyond_the_total_iterations_is_refused_before_any_solve(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch
+) -> None:
+    import mobile_ik.batch
+
+    monkeypatch.setattr(mobile_ik.batch, "solve_many", lambda *a, **k: pytest.fail("solved"))
+    out = tmp_path / "map.json"
+    assert (
+        main(["reach", str(FIG2), "--grid", "0:1:100, 0:1:100, 1", "--out", str(out), "--workers", "1"]) == 2
+    )
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1, err
+    assert str(FIG2) in err and "key 'solver.max_iterations', value 1000" in err, err
+    assert "10000 grid points × max_iterations 1000 = 10000000 iterations; at most 1000000" in err, err
+    assert not out.exists()
+    problem, settings = mi.load_problem(FIG2)
+    small = mi.SolverSettings(algorithm=settings.algorithm, max_iterations=100)
+    with pytest.raises(mi.ProblemError, match="at most 1000000") as info:
+        mi.reachability(problem, "0:1:100, 0:1:101, 1", small, workers=1)
+    assert info.value.key == "max_iterations" and info.value.value == 100
