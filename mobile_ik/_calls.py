@@ -10,6 +10,10 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from . import _compiling
+
+_compiling.listen()  # a compilation says so, once
+
 #: ``rhs(t, y, prm, dy, work)``: state, parameters, derivative out, scratch space.
 RHS_SIGNATURE = types.void(
     types.float64,

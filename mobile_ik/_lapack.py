@@ -18,6 +18,10 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import get_cython_function_address, intrinsic
 
+from . import _compiling
+
+_compiling.listen()  # a compilation says so, once
+
 #: The LAPACK routines used here, by name: their addresses (integers, so that the compiled
 #: functions that take them are cached on disk; a ctypes function would not be).
 LAPACK = {

@@ -37,7 +37,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _codegen
+from . import _codegen, _compiling
 from ._codegen import generate_source
 from ._io import atomic_writer, owner_only
 from .errors import ProblemError, printable
@@ -446,6 +446,7 @@ def _load_module(cls: type[Platform], harmonics: tuple[int, ...] | None = None) 
         )
     text = _intact_text(path)
     if text is None:  # missing, corrupted or edited by hand
+        _compiling.announce()
         if source is None:
             source = generate_source(cls, harmonics)
         text = _with_digest(source)

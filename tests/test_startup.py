@@ -216,3 +216,49 @@ def test_one_shot_commands_pause_the_collector_and_the_others_raise_its_threshol
     assert main(["solve", "p.toml", "--view"]) == 0  # a viewer serves until stopped: collected
     assert seen["solve"] == (True, 50_000)
     assert (gc.isenabled(), gc.get_threshold()) == before
+
+
+def _on_a_terminal(code: str, env: dict[str, str]) -> tuple[int, str]:
+    """Run ``code`` in a fresh Python whose standard error is a terminal; its status and what
+    it wrote there."""
+    import pty
+
+    main_fd, child_fd = pty.openpty()
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-c", code],
+            stderr=child_fd,
+            stdout=subprocess.DEVNULL,
+            env=env,
+            cwd=EXAMPLES.parent,
+        )
+        os.close(child_fd)
+        chunks = []
+        while True:
+            try:
+                chunk = os.read(main_fd, 4096)
+            except OSError:  # the terminal closed: the process has ended
+                break
+            if not chunk:
+                break
+            chunks.append(chunk)
+        return proc.wait(timeout=300), b"".join(chunks).decode()
+    finally:
+        os.close(main_fd)
+
+
+@pytest.mark.slow
+def test_compiling_on_a_cold_cache_says_so_in_one_line_and_a_warm_one_is_silent(tmp_path: Path) -> None:
+    from mobile_ik._compiling import NOTICE
+
+    env = dict(os.environ, MOBILE_IK_CACHE_DIR=str(tmp_path / "cache"))
+    code = (
+        "import numpy as np, mobile_ik as mi\n"
+        f"problem, settings = mi.load_problem({str(EXAMPLES / 'paper_fig2.toml')!r})\n"
+        "assert mi.verify(mi.solve(problem, settings)).verified_error < 1e-9\n"
+    )
+    status, cold = _on_a_terminal(code, env)
+    assert status == 0, cold
+    assert cold.splitlines() == [NOTICE], cold  # once, however many kernels were compiled
+    status, warm = _on_a_terminal(code, env)
+    assert status == 0 and warm == "", warm
