@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ._io import owner_only
 from .errors import URDFError, quoted
 
 __all__ = ["URDF_CAPS", "Mimic", "Tree", "check_tree", "read_urdf", "validate_once"]
@@ -97,11 +98,7 @@ def check_tree(text: str, path: Path) -> Tree | None:
         robot = ET.fromstring(text)
     except ET.ParseError:
         return None
-    if robot.tag.startswith("{"):  # a default namespace (xmlns="…"): urdfdom reads the names alone
-        namespace = robot.tag.partition("}")[0] + "}"
-        for element in robot.iter():
-            if isinstance(element.tag, str) and element.tag.startswith(namespace):
-                element.tag = element.tag[len(namespace) :]
+    _local_names(robot)
     if robot.tag != "robot":
         raise _refuse(f"not a valid URDF: the root element is {quoted(robot.tag)}, not 'robot'", path)
     joints = robot.findall("joint")
@@ -139,6 +136,20 @@ def check_tree(text: str, path: Path) -> Tree | None:
         parent_of[child] = (parent, name)
     _one_root(links, names, parent_of, path)
     return Tree(tuple(names), _mimics(names, joints, path))
+
+
+def _local_names(robot: ET.Element) -> None:
+    """Every element's tag without its namespace, whatever the namespace and wherever declared.
+
+    Pinocchio's parser (urdfdom on TinyXML) knows no namespaces: to it ``<joint xmlns="urn:x">``
+    is a joint like any other, while ElementTree calls it ``{urn:x}joint``; a check matching the
+    plain tags alone would not see it (a joint from a link to itself behind it crashed the
+    process).  A prefixed ``<x:joint>``, which urdfdom skips, is judged as a joint too: the checks
+    see at least what the parser sees, never less.
+    """
+    for element in robot.iter():
+        if isinstance(element.tag, str) and element.tag.startswith("{"):
+            element.tag = element.tag.partition("}")[2]
 
 
 def _once(names: list[str], what: str, path: Path) -> None:
@@ -331,7 +342,7 @@ _RECORD_HEADER = "mobile_ik URDF validation record 2"
 
 def _vouches(file: Path, contents: bytes) -> bool:
     """Whether ``file`` is this user's record holding ``contents``, in a folder only this user may write."""
-    if not (_owner_only(file.parent) and _owner_only(file.parent.parent)):
+    if not (owner_only(file.parent, folder=True) and owner_only(file.parent.parent, folder=True)):
         return False
     try:
         fd = os.open(file, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0))
@@ -350,7 +361,7 @@ def _keep(file: Path, contents: bytes) -> None:
         for folder in (file.parent.parent, file.parent):
             if not folder.is_dir():
                 folder.mkdir(mode=0o700, parents=True, exist_ok=True)
-        if not _owner_only(file.parent):
+        if not owner_only(file.parent, folder=True):
             return
         partial = file.with_name(f".{file.name}.{os.getpid()}.{threading.get_ident()}")
         with open(partial, "wb") as fh:
@@ -358,16 +369,3 @@ def _keep(file: Path, contents: bytes) -> None:
         os.replace(partial, file)
     except OSError:  # a read-only cache: validate every time
         pass
-
-
-def _owner_only(folder: Path) -> bool:
-    """Whether ``folder`` is a folder of this user's that no one else may write."""
-    try:
-        info = folder.stat()
-    except OSError:
-        return False
-    if not stat.S_ISDIR(info.st_mode):
-        return False
-    if os.name != "posix":
-        return True
-    return info.st_uid == os.getuid() and not info.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
