@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from ._values import fields_equal
 from .errors import MobileIKError
 from .kinematics import VERIFY_TOLERANCE, simulate
 from .validate import whole_number
@@ -80,7 +81,7 @@ class NotVerifiedError(MobileIKError, ValueError):
         )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Motion:
     """Named arrays of a solution's motion at N samples (see the module docstring).
 
@@ -127,6 +128,12 @@ class Motion:
                 raise ValueError(f"{name} has shape {array.shape}, expected {(k, width)}")
         for name in ("t", *widths):
             getattr(self, name).setflags(write=False)
+
+    def __eq__(self, other: object) -> bool:
+        """Equal when every field is (arrays entry by entry, NaN equal to NaN)."""
+        if not isinstance(other, Motion):
+            return NotImplemented
+        return fields_equal(self, other)
 
     @property
     def samples(self) -> int:

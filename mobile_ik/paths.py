@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._values import fields_equal
 from .errors import ProblemError
 from .motion import Motion, path_motions
 from .persistence import format_module
@@ -185,9 +186,13 @@ class PathSpec:
         return self.center + self.radius * (np.outer(np.cos(theta), u) + np.outer(np.sin(theta), v))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PathResult:
     """The outcome of :func:`follow`: the solution at every sample of a path.
+
+    A value: its arrays are read-only, and two path results are equal when every field is
+    (arrays entry by entry, NaN equal to NaN; each sample's :class:`~mobile_ik.Result` too).
+    Not hashable.
 
     Attributes:
         targets: the targets, ``k × 3`` (world frame, m).
@@ -232,6 +237,11 @@ class PathResult:
             if array.shape != shape:
                 raise ValueError(f"{name} has shape {array.shape}, expected {shape}")
             array.setflags(write=False)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, PathResult):
+            return NotImplemented
+        return fields_equal(self, other)
 
     @property
     def algorithm(self) -> str:

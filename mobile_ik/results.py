@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._values import fields_equal
 from .errors import ResultFileError
 from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate, simulate_states
 from .limits import Violation, sampled_extremes, violations
@@ -58,9 +59,18 @@ class Search:
     reason: str
 
 
-@dataclass(frozen=True)
+#: The array fields of a :class:`Result`, read-only once it is built.
+_RESULT_ARRAYS = ("error_history", "lam", "x", "q_final", "drift_history", "iterates", "iterate_index")
+
+
+@dataclass(frozen=True, eq=False)
 class Result:
     """The outcome of :func:`mobile_ik.solve`; the fields of the last good iterate.
+
+    A value: its arrays are read-only, and two results are equal when every field is (arrays
+    entry by entry, NaN equal to NaN; ``seconds`` too, so two solves of one problem are equal
+    only where they took the same time, a result and the file it was saved to and read back
+    where the file keeps every field).  Not hashable.
 
     Attributes:
         status: how the solve ended.
@@ -128,6 +138,17 @@ class Result:
     search: Search | None = None
     clearance: Clearance | None = None
     verified_clearance: Clearance | None = None
+
+    def __post_init__(self) -> None:
+        for name in _RESULT_ARRAYS:
+            array = getattr(self, name)
+            if array is not None:
+                array.setflags(write=False)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Result):
+            return NotImplemented
+        return fields_equal(self, other)
 
     @property
     def converged(self) -> bool:

@@ -156,6 +156,8 @@ class SolverSettings:
     """How to solve: algorithm, its options, stopping rule, integrator accuracy.
 
     Errors name the field (``"gamma"``); a problem file's ``[solver]`` table has the same keys.
+    Every field is stored as a plain Python value (``float``, ``int``, ``str``), whatever it was
+    given (a NumPy integer or float, say), so settings compare, print and save alike.
 
     Attributes:
         algorithm: a registered algorithm (:data:`ALGORITHMS`); default ``"auto"``.
@@ -190,6 +192,7 @@ class SolverSettings:
                 key="algorithm",
                 value=self.algorithm,
             )
+        object.__setattr__(self, "algorithm", str(self.algorithm))  # plain Python values only
         for option in OPTIONS:
             if getattr(self, option) is not None and option not in takes:
                 users = ", ".join(name for name, its in algorithm_options().items() if option in its)
@@ -204,11 +207,15 @@ class SolverSettings:
             raise ProblemError(
                 f"must be one of {', '.join(PROJECTIONS)}", key="projection", value=self.projection
             )
+        if self.projection is not None:
+            object.__setattr__(self, "projection", str(self.projection))
         if self.search_starts is not None:
-            whole_number(self.search_starts, "search_starts", at_most=MAX_STARTS)
+            starts = whole_number(self.search_starts, "search_starts", at_most=MAX_STARTS)
+            object.__setattr__(self, "search_starts", starts)
         for name in ("tolerance", "rtol", "atol"):
             object.__setattr__(self, name, number(getattr(self, name), name, positive=True))
-        whole_number(self.max_iterations, "max_iterations", at_most=MAX_ITERATIONS)
+        iterations = whole_number(self.max_iterations, "max_iterations", at_most=MAX_ITERATIONS)
+        object.__setattr__(self, "max_iterations", iterations)
 
     @property
     def effective_gamma(self) -> float:

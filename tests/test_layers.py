@@ -22,7 +22,10 @@ PACKAGE = Path(__file__).resolve().parent.parent / "mobile_ik"
 #: The layers, bottom to top (``docs/design.md`` §2.1). A name stands for the module and, if
 #: it is a package, its submodules.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("leaves", ("errors", "validate", "_io", "registry", "settings", "persistence", "_lapack", "_scipy")),
+    (
+        "leaves",
+        ("errors", "validate", "_io", "registry", "settings", "persistence", "_lapack", "_scipy", "_values"),
+    ),
     (
         "model",
         (

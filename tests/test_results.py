@@ -112,3 +112,64 @@ def test_obstructed() -> None:
     assert obstructed(Status.STALLED, "ok", inside, problem, avoided=False) == (Status.STALLED, "ok")
     assert obstructed(Status.CONVERGED, "ok", clear, problem, avoided=True) == (Status.CONVERGED, "ok")
     assert obstructed(Status.CONVERGED, "ok", None, problem, avoided=True) == (Status.CONVERGED, "ok")
+
+
+def test_a_result_is_a_value(fig2_result: mi.Result, tmp_path) -> None:
+    """A result compares by value (``==`` raised on its arrays), its arrays are read-only like a
+    problem's, and saving and loading it gives an equal result."""
+    copy = dataclasses.replace(fig2_result)
+    assert copy == fig2_result and copy is not fig2_result
+    assert not fig2_result != copy
+    assert np.isnan(dataclasses.replace(fig2_result, position_error=math.nan).position_error)
+    assert dataclasses.replace(fig2_result, position_error=math.nan) == dataclasses.replace(
+        fig2_result, position_error=math.nan
+    )  # NaN equal to NaN: a result equals itself whatever its undefined numbers
+    moved = dataclasses.replace(fig2_result, x=fig2_result.x + np.r_[1e-15, 0.0, 0.0])
+    assert moved != fig2_result
+    assert dataclasses.replace(fig2_result, iterations=fig2_result.iterations + 1) != fig2_result
+    assert fig2_result != "a result" and fig2_result != fig2_result.to_dict()
+    with pytest.raises(TypeError):
+        hash(fig2_result)
+    for name in ("error_history", "lam", "x", "q_final", "drift_history", "iterates"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(fig2_result, name)[0] = 0.0
+    fig2_result.save(tmp_path / "r.json")
+    assert mi.Result.load(tmp_path / "r.json") == fig2_result
+
+
+def test_a_motion_and_a_path_result_are_values(fig2_result: mi.Result) -> None:
+    motion = fig2_result.motion(11)
+    assert motion == fig2_result.motion(11)
+    assert motion != fig2_result.motion(12)
+    assert dataclasses.replace(motion, error=motion.error + 1.0) != motion
+    problem = car_problem(harmonics=(0, 0), lam=[0.7, -0.2])
+    targets = problem.target + np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    path = mi.follow(problem, targets, algorithm="newton")
+    same = dataclasses.replace(path)
+    assert same == path and dataclasses.replace(path, seconds=path.seconds + 1.0) != path
+    assert dataclasses.replace(path, results=path.results[:2] + (path.results[0],)) != path
+    with pytest.raises(ValueError, match="read-only"):
+        path.configurations[0, 0] = 0.0
+
+
+@pytest.mark.parametrize(
+    ("given", "stored"),
+    [
+        ({"max_iterations": np.int64(40)}, {"max_iterations": 40}),
+        ({"tolerance": np.float32(1e-9), "rtol": np.float64(1e-11)}, {"tolerance": float(np.float32(1e-9))}),
+        ({"algorithm": np.str_("level-search"), "search_starts": np.int32(3)}, {"search_starts": 3}),
+        ({"algorithm": "discrete", "gamma": np.float64(0.3), "projection": np.str_("none")}, {"gamma": 0.3}),
+    ],
+)
+def test_settings_store_plain_python_values(given: dict, stored: dict, tmp_path) -> None:
+    """Whatever it was given, a SolverSettings holds plain ``int``, ``float`` and ``str`` (a NumPy
+    integer survived and then ``Result.save`` failed: JSON cannot write it)."""
+    settings = mi.SolverSettings(**given)
+    for name, value in settings.to_dict().items():
+        assert type(value) in (int, float, str), (name, type(value))
+    for name, value in stored.items():
+        assert getattr(settings, name) == value and type(getattr(settings, name)) is type(value)
+    problem = car_problem(harmonics=(0, 0), lam=[0.7, -0.2])
+    result = mi.solve(problem, settings.with_changes(max_iterations=np.int64(3)))
+    result.save(tmp_path / "r.json")
+    assert mi.Result.load(tmp_path / "r.json").settings == result.settings
