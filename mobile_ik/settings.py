@@ -168,7 +168,8 @@ class SolverSettings:
         search_starts: ``auto`` and ``level-search``: the starts the search of the start's
             invariant level may try, a whole number in 1 … :data:`MAX_STARTS`; None: their
             default :data:`DEFAULT_STARTS`.  Refused for the others.
-        tolerance: stop when ``|K(z) − y_d| < tolerance`` (Euclidean norm, metres).
+        tolerance: stop when ``|K(z) − y_d| < tolerance`` (Euclidean norm, metres; the pose
+            error for a pose task): :meth:`reached`, the one stop rule.
         max_iterations: bound on the iterations, at most :data:`MAX_ITERATIONS`; it bounds
             the work too (evaluations of ``K`` are capped at a fixed multiple of it).
         rtol: relative local-error tolerance of the platform integrator.
@@ -216,6 +217,11 @@ class SolverSettings:
             object.__setattr__(self, name, number(getattr(self, name), name, positive=True))
         iterations = whole_number(self.max_iterations, "max_iterations", at_most=MAX_ITERATIONS)
         object.__setattr__(self, "max_iterations", iterations)
+
+    def reached(self, error: float) -> bool:
+        """Whether a task error ``‖e‖`` ends the solve: the stop rule of every algorithm,
+        ``error < tolerance`` (NaN never does)."""
+        return error < self.tolerance
 
     @property
     def effective_gamma(self) -> float:

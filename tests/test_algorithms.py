@@ -498,3 +498,16 @@ def test_an_algorithm_is_one_declaration(monkeypatch: pytest.MonkeyPatch) -> Non
         Algorithm("bad", newton.newton, options=frozenset({"speed"}))
     with pytest.raises(mi.RegistryError, match="already registered"):
         algorithms.register_algorithm(Algorithm("newton", newton.newton))
+
+
+def test_the_stop_rule_is_the_settings_own() -> None:
+    """One stop rule, ``SolverSettings.reached``: an error strictly below the tolerance (NaN
+    never); every algorithm that converges ends on an iterate it accepts."""
+    settings = mi.SolverSettings(tolerance=1e-6)
+    assert settings.reached(np.nextafter(1e-6, 0.0)) and not settings.reached(1e-6)
+    assert not settings.reached(float("nan")) and not settings.reached(float("inf"))
+    problem = car_problem(harmonics=(0, 0), lam=[0.7, -0.2])
+    for name in ("auto", "newton", "pseudoinverse"):
+        result = mi.solve(problem, algorithm=name, tolerance=1e-6)
+        assert result.converged and settings.reached(result.error), name
+        assert not settings.reached(result.error_history[-2]), name  # it stopped at the first

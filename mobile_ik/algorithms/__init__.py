@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from ..engine import SingularError
 from ..errors import ProblemError
-from ..kinematics import Evaluation, IntegrationError
+from ..kinematics import Evaluation, IntegrationError, Kinematics
 from ..limits import joint_violations
 from ..maps import Projection
 from ..problem import Problem
@@ -205,27 +205,22 @@ def solve(
     kin = problem.kinematics(
         rtol=settings.rtol, atol=settings.atol, avoid=algorithm.avoids, bounded=mode == "enforce"
     )
-    c = np.asarray(hmap.value(problem.z0) if level is None else level, dtype=float)
-    run = Run(problem, kin, hmap, c, progress, flow=algorithm.flow, guard_domain=algorithm.uses_map)
-    if mode == "enforce":
-        s = problem.basis.size
-        lower, upper = np.full(problem.layout.dim, -np.inf), np.full(problem.layout.dim, np.inf)
-        lower[s:], upper[s:] = problem.arm.lower, problem.arm.upper
-        run.box = (lower, upper)
-    try:  # also loads the compiled kernel outside the timed solve
-        start_evaluation = kin.evaluate(problem.z0)
-        kin.max_steps = min(kin.max_steps, max(MIN_STEP_BOUND, STEP_GROWTH * start_evaluation.steps))
-    except IntegrationError as exc:
-        raise ProblemError(
-            f"the initial configuration cannot be integrated ({exc})",
-            key="lambda0",
-            value=problem.lambda0.tolist(),
-            source=problem.source,
-        ) from None
+    start_evaluation = _start(problem, kin)
+    accuracy = None
     if algorithm.forcing is not None:
-        run.accuracy = Accuracy(kin, settings.tolerance, guarded=algorithm.forcing == "guarded")
-        e = start_evaluation.e
-        run.looseness = run.accuracy.looseness_for(math.sqrt(float(e @ e)), [])
+        accuracy = Accuracy(kin, settings.tolerance, guarded=algorithm.forcing == "guarded")
+    run = Run(
+        problem,
+        kin,
+        hmap,
+        np.asarray(hmap.value(problem.z0) if level is None else level, dtype=float),
+        progress,
+        flow=algorithm.flow,
+        guard_domain=algorithm.uses_map,
+        box=_joint_box(problem) if mode == "enforce" else None,
+        accuracy=accuracy,
+        looseness=0 if accuracy is None else accuracy.looseness_for(_norm(start_evaluation.e), []),
+    )
     _prepare(algorithm, run, start_evaluation)
     start = time.perf_counter()
     try:
@@ -241,6 +236,38 @@ def solve(
             f"the initial configuration cannot be evaluated: {message}", key="x0", source=problem.source
         )
     return run.result(status, message, seconds=seconds, settings=settings, limits_mode=mode)
+
+
+def _start(problem: Problem, kin: Kinematics) -> Evaluation:
+    """The start's evaluation (which loads the compiled kernel outside the timed solve); the
+    integrator's step bound of ``kin`` set from its steps (:data:`STEP_GROWTH`).
+
+    Raises:
+        ProblemError: the initial configuration cannot be integrated.
+    """
+    try:
+        evaluation = kin.evaluate(problem.z0)
+    except IntegrationError as exc:
+        raise ProblemError(
+            f"the initial configuration cannot be integrated ({exc})",
+            key="lambda0",
+            value=problem.lambda0.tolist(),
+            source=problem.source,
+        ) from None
+    kin.max_steps = min(kin.max_steps, max(MIN_STEP_BOUND, STEP_GROWTH * evaluation.steps))
+    return evaluation
+
+
+def _joint_box(problem: Problem) -> tuple[FloatArray, FloatArray]:
+    """The bounds on ``z`` that enforced joint limits give: the arm's limits on ``x``, none on λ."""
+    s = problem.basis.size
+    lower, upper = np.full(problem.layout.dim, -np.inf), np.full(problem.layout.dim, np.inf)
+    lower[s:], upper[s:] = problem.arm.lower, problem.arm.upper
+    return lower, upper
+
+
+def _norm(e: FloatArray) -> float:
+    return math.sqrt(float(e @ e))
 
 
 #: The kinds of solve whose compiled steps are loaded in this process (see :func:`_prepare`).

@@ -328,7 +328,7 @@ class _LeastDrift:
         lin = self.lin
         while self.done < until:
             self.done += 1
-            if run.drift[-1] <= REPEATABLE_DRIFT and lin.e_norm < settings.tolerance:
+            if run.drift[-1] <= REPEATABLE_DRIFT and settings.reached(lin.e_norm):
                 return Status.CONVERGED, "repeatable"
             found = lin.step(self.mu)
             if found is not None:
@@ -398,7 +398,7 @@ def _polish(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     e, J = run.task(ev)
     ee = float(e @ e)
     for _ in range(_POLISH_STEPS):
-        if math.sqrt(ee) < settings.tolerance:
+        if settings.reached(math.sqrt(ee)):
             return Status.CONVERGED, "polished"
         trial = run.evaluate(ev.z - np.linalg.lstsq(J, e, rcond=None)[0])
         e_t, J_t = run.task(trial)
@@ -407,7 +407,7 @@ def _polish(run: Run, settings: SolverSettings) -> tuple[Status, str]:
             return Status.STALLED, f"a Gauss–Newton step does not decrease the error {math.sqrt(ee):.3g}"
         run.accept(trial, error=None if run.constrained else math.sqrt(ee_t))
         ev, e, J, ee = trial, e_t, J_t, ee_t
-    if math.sqrt(ee) < settings.tolerance:
+    if settings.reached(math.sqrt(ee)):
         return Status.CONVERGED, "polished"
     return Status.MAX_ITERATIONS, f"the task error stays at {math.sqrt(ee):.3g}"
 

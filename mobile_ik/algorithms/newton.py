@@ -122,7 +122,7 @@ def newton(run: Run, settings: SolverSettings, *, impatient: bool = False) -> tu
 
 
 def _done(run: Run, settings: SolverSettings) -> bool:
-    return run.errors[-1] < settings.tolerance and run.drift[-1] <= REPEATABLE_DRIFT
+    return settings.reached(run.errors[-1]) and run.drift[-1] <= REPEATABLE_DRIFT
 
 
 def _residual(run: Run, ev: Evaluation) -> FloatArray:

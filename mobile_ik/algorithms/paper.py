@@ -38,11 +38,11 @@ def iterate(run: Run, settings: SolverSettings, step: Step) -> tuple[Status, str
     """``z ← step(evaluation(z), e(z))`` from ``z0`` until the tolerance or the iteration bound."""
     err = run.accept(run.evaluate(run.problem.z0))
     for _ in range(settings.max_iterations):
-        if err < settings.tolerance:
+        if settings.reached(err):
             break
         assert run.evaluation is not None
         err = run.accept(run.evaluate(step(run.evaluation, run.error_vector())))
-    if err < settings.tolerance:
+    if settings.reached(err):
         return Status.CONVERGED, f"converged in {run.iterations} iterations"
     return Status.MAX_ITERATIONS, f"error {err:.3g} after {settings.max_iterations} iterations"
 
@@ -108,7 +108,7 @@ def continuous(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     from scipy.integrate import RK45
 
     err0 = run.accept(run.evaluate(run.problem.z0))
-    if err0 < settings.tolerance:
+    if settings.reached(err0):
         return Status.CONVERGED, "converged at the initial configuration"
     gamma = settings.effective_gamma
     run.budget = run.evaluations + FLOW_EVALUATIONS_PER_STEP * settings.max_iterations
@@ -138,14 +138,14 @@ def continuous(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     theta_end = 2.0 * np.log(max(err0, settings.tolerance) / settings.tolerance) / gamma + 10.0 / gamma
     flow = RK45(rhs, 0.0, run.problem.z0, theta_end, rtol=1e-9, atol=1e-12)
     err, message = err0, ""
-    while run.iterations < settings.max_iterations and err >= settings.tolerance and flow.status == "running":
+    while run.iterations < settings.max_iterations and not settings.reached(err) and flow.status == "running":
         message = flow.step() or ""
         if stop:
             raise stop[0]
         if flow.status == "failed":
             break
         err = run.accept(evaluation(flow.y))
-    if err < settings.tolerance:
+    if settings.reached(err):
         return Status.CONVERGED, f"converged at θ = {flow.t:.4g} after {run.iterations} steps"
     if run.iterations >= settings.max_iterations:
         return Status.MAX_ITERATIONS, f"error {err:.3g} after {settings.max_iterations} steps"

@@ -70,7 +70,7 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     radius = _INITIAL_RADIUS
     history = [err]
     for _ in range(4 * settings.max_iterations):
-        if err < settings.tolerance or run.iterations - first >= settings.max_iterations:
+        if settings.reached(err) or run.iterations - first >= settings.max_iterations:
             break
         if mu > _MAX_DAMPING * max(scale, 1.0):
             return Status.STALLED, (
@@ -114,7 +114,7 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         else:
             mu, nu = mu * nu, 2.0 * nu
             radius = 0.5 * min(radius, length)
-    if err < settings.tolerance:
+    if settings.reached(err):
         return Status.CONVERGED, f"converged in {run.iterations} iterations"
     return Status.MAX_ITERATIONS, f"error {err:.3g} after {run.iterations - first} iterations"
 
