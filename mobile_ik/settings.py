@@ -161,6 +161,8 @@ class SolverSettings:
     """How to solve: algorithm, its options, stopping rule, integrator accuracy.
 
     Errors name the field (``"gamma"``); a problem file's ``[solver]`` table has the same keys.
+    Every field is stored as a plain Python value (``float``, ``int``, ``str``), whatever it was
+    given (a NumPy integer or float, say), so settings compare, print and save alike.
 
     Attributes:
         algorithm: a registered algorithm (:data:`ALGORITHMS`); default ``"auto"``.
@@ -171,7 +173,8 @@ class SolverSettings:
         search_starts: ``auto`` and ``level-search``: the starts the search of the start's
             invariant level may try, a whole number in 1 … :data:`MAX_STARTS`; None: their
             default :data:`DEFAULT_STARTS`.  Refused for the others.
-        tolerance: stop when ``|K(z) − y_d| < tolerance`` (Euclidean norm, metres).
+        tolerance: stop when ``|K(z) − y_d| < tolerance`` (Euclidean norm, metres; the pose
+            error for a pose task): :meth:`reached`, the one stop rule.
         max_iterations: bound on the iterations, at most :data:`MAX_ITERATIONS`; it bounds
             the work too (evaluations of ``K`` are capped at a fixed multiple of it).
         rtol: relative local-error tolerance of the platform integrator.
@@ -195,6 +198,7 @@ class SolverSettings:
                 key="algorithm",
                 value=self.algorithm,
             )
+        object.__setattr__(self, "algorithm", str(self.algorithm))  # plain Python values only
         for option in OPTIONS:
             if getattr(self, option) is not None and option not in takes:
                 users = ", ".join(name for name, its in algorithm_options().items() if option in its)
@@ -209,11 +213,20 @@ class SolverSettings:
             raise ProblemError(
                 f"must be one of {', '.join(PROJECTIONS)}", key="projection", value=self.projection
             )
+        if self.projection is not None:
+            object.__setattr__(self, "projection", str(self.projection))
         if self.search_starts is not None:
-            whole_number(self.search_starts, "search_starts", at_most=MAX_STARTS)
+            starts = whole_number(self.search_starts, "search_starts", at_most=MAX_STARTS)
+            object.__setattr__(self, "search_starts", starts)
         for name in ("tolerance", "rtol", "atol"):
             object.__setattr__(self, name, number(getattr(self, name), name, positive=True))
-        whole_number(self.max_iterations, "max_iterations", at_most=MAX_ITERATIONS)
+        iterations = whole_number(self.max_iterations, "max_iterations", at_most=MAX_ITERATIONS)
+        object.__setattr__(self, "max_iterations", iterations)
+
+    def reached(self, error: float) -> bool:
+        """Whether a task error ``‖e‖`` ends the solve: the stop rule of every algorithm,
+        ``error < tolerance`` (NaN never does)."""
+        return error < self.tolerance
 
     @property
     def effective_gamma(self) -> float:

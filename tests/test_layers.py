@@ -34,6 +34,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "_compiling",
             "_lapack",
             "_scipy",
+            "_values",
         ),
     ),
     (
