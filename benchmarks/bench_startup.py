@@ -9,7 +9,11 @@ Timed, as wall time of a fresh process (``subprocess.run`` from start to exit):
   (compiled kernels, generated platform code, validated URDF texts, and Python's bytecode of
   the package, written by that run even where ``PYTHONDONTWRITEBYTECODE`` is set, as it would
   be for an installed package): load, solve, verify and print, as a user's second run does;
-* ``mobile-ik --version``.
+* ``mobile-ik --version``;
+* the first solve's cost in a fresh process (``--first``): ``solve`` and ``verify`` of
+  ``examples/paper_fig3.toml`` twice in one process on a warm cache, the first one's time less
+  the second's (wall and CPU time): what loading the compiled code costs, the target being at
+  most 30 ms (issue 26).
 
 The runs of the three are interleaved (one of each per round), so that a change in the
 machine's load falls on all of them alike, and the medians are printed with the
@@ -34,6 +38,21 @@ FIG2 = ROOT / "examples" / "paper_fig2.toml"
 
 #: The solve's start-up target: at most this much above ``import numpy, pinocchio``.
 TARGET_SECONDS = 0.5
+#: The first solve's target: at most this much above a second one in the same process.
+FIRST_TARGET_SECONDS = 0.030
+
+#: Two solves in one process: their wall and CPU times, as JSON on the last line.
+FIRST_SOLVE = """
+import json, sys, time
+import mobile_ik as mi
+problem, settings = mi.load_problem(sys.argv[1])
+times = []
+for _ in range(2):
+    wall, cpu = time.perf_counter(), time.process_time()
+    assert mi.verify(mi.solve(problem, settings)).verified_error is not None
+    times.append((time.perf_counter() - wall, time.process_time() - cpu))
+print(json.dumps(times))
+"""
 
 
 def program() -> list[str]:
@@ -57,9 +76,12 @@ def wall(command: list[str], env: dict[str, str] | None = None) -> float:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=11, help="timed runs of each command (default 11)")
+    parser.add_argument("--first", action="store_true", help="time the first solve against a second one")
     args = parser.parse_args(argv)
     if args.runs < 1:
         parser.error(f"--runs: must be at least 1, got {args.runs}")
+    if args.first:
+        return first_solve(args.runs)
     commands = {
         'python -c "import numpy, pinocchio"': [sys.executable, "-c", "import numpy, pinocchio"],
         "mobile-ik solve examples/paper_fig2.toml": [*program(), "solve", str(FIG2)],
@@ -90,6 +112,29 @@ def main(argv: list[str] | None = None) -> int:
     verdict = "met" if difference <= TARGET_SECONDS else "not met"
     label = "solve − import numpy, pinocchio"
     print(f"  {label:42s} {difference:6.3f} s  (target ≤ {TARGET_SECONDS} s: {verdict})")
+    return 0
+
+
+def first_solve(runs: int) -> int:
+    """The first solve's time less a second one's, in ``runs`` fresh processes (warm caches)."""
+    import json
+
+    fig3 = ROOT / "examples" / "paper_fig3.toml"
+    command = [sys.executable, "-c", FIRST_SOLVE, str(fig3)]
+    subprocess.run(command, check=True, capture_output=True, cwd=ROOT)  # fills the caches
+    extra: dict[str, list[float]] = {"wall": [], "cpu": []}
+    for _ in range(runs):
+        out = subprocess.run(command, check=True, capture_output=True, text=True, cwd=ROOT).stdout
+        (first_wall, first_cpu), (warm_wall, warm_cpu) = json.loads(out.splitlines()[-1])
+        extra["wall"].append(first_wall - warm_wall)
+        extra["cpu"].append(first_cpu - warm_cpu)
+    print(f"first solve of {fig3.name} less a second one, {runs} fresh processes (warm caches):")
+    for name, values in extra.items():
+        ms = np.array(values) * 1e3
+        print(
+            f"  {name:4s} time: median {np.median(ms):6.1f} ms, p90 {np.percentile(ms, 90):6.1f} ms, "
+            f"max {ms.max():6.1f} ms  (target ≤ {FIRST_TARGET_SECONDS * 1e3:.0f} ms)"
+        )
     return 0
 
 
