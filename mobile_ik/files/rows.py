@@ -86,7 +86,7 @@ def _csv_rows(data: bytes, path: str, columns: Sequence[str]) -> FloatArray:
     count = 0
     try:
         for number, cells in enumerate(csv.reader(lines, strict=True)):
-            if number == 0 and all(not _is_float(cell) for cell in cells):
+            if number == 0 and len(cells) == width and all(_number(cell) is None for cell in cells):
                 continue  # a header
             count += 1
             if count > MAX_ROWS:
@@ -94,38 +94,58 @@ def _csv_rows(data: bytes, path: str, columns: Sequence[str]) -> FloatArray:
                     f"has more than {MAX_ROWS} rows; at most {MAX_ROWS} are accepted", source=path
                 )
             if len(cells) != width:
-                raise ProblemError(
-                    f"has {len(cells)} columns; needs {width} ({', '.join(columns)})",
-                    key=f"row {count}",
-                    value=",".join(cells),
-                    source=path,
-                )
+                raise _width_error(cells, count, columns, path)
             for j, cell in enumerate(cells):
-                if not _is_float(cell):
+                value = _number(cell)
+                if value is None:
                     raise ProblemError(
                         "must be a number",
                         key=f"row {count}, column {columns[j]}",
                         value=cell.strip(),
                         source=path,
                     )
-                values.append(float(cell))
+                values.append(value)
     except csv.Error as exc:
         raise ProblemError(f"cannot read it as CSV: {exc}", source=path) from None
     return np.frombuffer(values, dtype=float).reshape(count, width).copy()
 
 
-def _is_float(text: str) -> bool:
+def _number(text: str) -> float | None:
+    """The number a CSV cell holds, or None: Python's ``float`` syntax without its digit
+    separators (``float("7_0")`` is 70; a cell ``7_0`` is a typo, not seventy)."""
+    if "_" in text:
+        return None
     try:
-        float(text)
+        return float(text)
     except ValueError:
-        return False
-    return True
+        return None
+
+
+def _width_error(cells: list[str], row: int, columns: Sequence[str], path: str) -> ProblemError:
+    """The error of a row of ``len(cells)`` cells, saying so when another separator would
+    have made it a row of numbers or the header (``7;0;1``, tab- or space-separated)."""
+    width = len(columns)
+    text = ",".join(cells)
+    plural = "" if len(cells) == 1 else "s"
+    reason = f"has {len(cells)} column{plural}; needs {width} ({', '.join(columns)})"
+    for name, separator in (("';'", ";"), ("tabs", "\t"), ("spaces", None)):
+        parts = text.split(separator)
+        numbers = {_number(part) is not None for part in parts}
+        if (
+            len(cells) == 1
+            and len(parts) == width
+            and (numbers == {True} or (row == 1 and numbers == {False}))
+        ):
+            reason += f", separated by commas (this row's are separated by {name})"
+            break
+    return ProblemError(reason, key=f"row {row}", value=text, source=path)
 
 
 def _npy_rows(data: bytes, path: str, width: int) -> FloatArray:
     """The rows of a ``.npy`` file's bytes: real numbers only (no complex, object or bool array)."""
     import io
 
+    _check_npy_header(data, path)
     try:
         arr = np.load(io.BytesIO(data), allow_pickle=False)
     except (OSError, ValueError, EOFError) as exc:
@@ -142,6 +162,32 @@ def _npy_rows(data: bytes, path: str, width: int) -> FloatArray:
         raise ProblemError(f"has {arr.shape[0]} rows; at most {MAX_ROWS} are accepted", source=path)
     with np.errstate(over="ignore"):  # a float128 beyond a float's range: inf, refused as such
         return np.array(arr, dtype=float)
+
+
+def _check_npy_header(data: bytes, path: str) -> None:
+    """Refuse a ``.npy`` whose header declares more bytes of data than the file holds (cut short,
+    or a shape such as 10¹² × 3 in a small file), before NumPy allocates for that shape."""
+    import io
+
+    from numpy.lib import format as npy
+
+    stream = io.BytesIO(data)
+    try:
+        version = npy.read_magic(stream)
+        header = npy.read_array_header_1_0 if version == (1, 0) else npy.read_array_header_2_0
+        shape, _fortran, dtype = header(stream)
+    except (OSError, ValueError, EOFError, TypeError, SyntaxError):
+        return  # not an array header: np.load says what is wrong with it
+    count = 1
+    for n in shape:
+        count *= int(n)
+    shown = "×".join(str(n) for n in shape) or "()"
+    needed, held = count * dtype.itemsize, len(data) - stream.tell()
+    if not dtype.hasobject and held < needed:
+        raise ProblemError(
+            f"is cut short: its header declares shape {shown} ({needed} bytes of data), the file holds {held}",
+            source=path,
+        )
 
 
 #: Objects of a result record whose column is one of their fields, the rest dotted beside it:
