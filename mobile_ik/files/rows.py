@@ -185,7 +185,8 @@ def _check_npy_header(data: bytes, path: str) -> None:
     needed, held = count * dtype.itemsize, len(data) - stream.tell()
     if not dtype.hasobject and held < needed:
         raise ProblemError(
-            f"is cut short: its header declares shape {shown} ({needed} bytes of data), the file holds {held}",
+            f"is cut short: its header declares shape {shown} ({needed} bytes of data), "
+            f"the file holds {held}",
             source=path,
         )
 
