@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -548,3 +549,32 @@ def test_ctrl_c_and_sigterm_end_with_one_line_and_128_plus_the_signal(tmp_path: 
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
+
+
+def _ctrl_c_until_it_ends(proc: subprocess.Popen[str], every: float) -> tuple[str, str]:
+    """Ctrl-C sent to ``proc``'s process group every ``every`` s from the line it prints on
+    stderr until it ends, as a user pressing Ctrl-C again and again: its stdout and stderr."""
+    line = proc.stderr.readline()  # type: ignore[union-attr]
+    while proc.poll() is None:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGINT)
+        time.sleep(every)
+    out, err = proc.communicate(timeout=60)
+    return out, line + err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("every", [0.002, 0.01, 0.05])
+def test_ctrl_c_again_and_again_is_still_one_line_and_130(tmp_path: Path, every: float) -> None:
+    """Before: a second Ctrl-C 10–200 ms after the first, arriving as the command returned,
+    printed a KeyboardInterrupt traceback and the process died by SIGINT (5 of 12 tries).  Now
+    the stop signals are ignored once the command has returned, however many come."""
+    proc = _signalled(["solve", str(_long_problem(tmp_path)), "--quiet"], 2.5, signal.SIGINT, True)
+    try:
+        out, err = _ctrl_c_until_it_ends(proc, every)
+    finally:
+        proc.timer.cancel()  # type: ignore[attr-defined]
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert (proc.returncode, err, out) == (130, "mobile-ik: interrupted\n", "")

@@ -4,12 +4,14 @@ and `mobile-ik view` under signals and in headless Chromium."""
 from __future__ import annotations
 
 import http.client
+import os
 import signal
 import socket
 import subprocess
 import sys
 import tempfile
 import textwrap
+import time
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -154,7 +156,7 @@ def test_view_command_stops_on_sigterm_with_a_pending_connection(
             proc.kill()
         for connection in pending:
             connection.close()
-    assert proc.returncode == 0, err
+    assert proc.returncode == 143, err  # 128 + SIGTERM, as docs/cli.md says of every command
     assert "viewer stopped" in err and "Traceback" not in err and "Bad file descriptor" not in err
 
 
@@ -214,8 +216,44 @@ def test_view_command_stops_on_a_first_ctrl_c_during_start_up(
         proc.kill()
         _out, err = proc.communicate()
         pytest.fail(f"the viewer kept running after a Ctrl-C: {err}")
-    assert proc.returncode in (0, 130), err
+    assert proc.returncode == 130, err  # before: 0 once the viewer's flag handler was in place
     assert "Traceback" not in err, err
+    lines = err.splitlines()
+    assert lines[-1] in ("mobile-ik: interrupted", "viewer stopped", "viewer stopped before it started"), err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("every", [None, 0.002, 0.05])
+def test_view_command_ends_130_on_ctrl_c_however_many(
+    fig2_result: mi.Result, tmp_path: Path, every: Any
+) -> None:
+    """Before: ``view`` exited 0 on a Ctrl-C once it served, where docs/cli.md says 130 (and
+    130 on one in its first 0.1 s, where the viewer guide said 0).  Now 130 at any moment
+    (after Python's own start-up), one Ctrl-C or many, and the last line says it stopped."""
+    result_file = tmp_path / "fig2.json"
+    fig2_result.save(result_file)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mobile_ik", "view", str(result_file), "--port", "0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    try:
+        line = proc.stderr.readline()  # type: ignore[union-attr]
+        assert line.startswith("viewer: http://127.0.0.1:"), line
+        while proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+            if every is None:
+                break
+            time.sleep(every)
+        _out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert (proc.returncode, err) == (130, "viewer stopped\n")
 
 
 @pytest.mark.slow
@@ -281,5 +319,5 @@ def test_view_command_serves_on_loopback_and_exits_cleanly(
         proc.send_signal(signal.SIGTERM)
         _out, err = proc.communicate(timeout=30)
         busy.close()
-    assert proc.returncode == 0
+    assert proc.returncode == 143
     assert "viewer stopped" in err and "Traceback" not in err

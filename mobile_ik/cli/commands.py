@@ -24,7 +24,8 @@ if TYPE_CHECKING:
 def _cmd_solve(args: argparse.Namespace) -> int:
     if args.view:  # the viewer must stop on the first Ctrl-C, even one during the start-up
         with _signals_as_flag() as stopping:
-            return _solve(args, stopping)
+            status = _solve(args, stopping)
+        return _stopped_status(stopping, status)
     return _solve(args, None)
 
 
@@ -131,7 +132,8 @@ def _serve(result: Result | PathResult, port: int | None, stopping: list[int]) -
     """Serve the result on 127.0.0.1 until Ctrl-C or SIGTERM (``stopping`` fills), then close."""
     from .. import viz
 
-    if stopping:
+    if stopping:  # stopped while the result was loaded or solved
+        print("viewer stopped before it started", file=sys.stderr, flush=True)
         return
     viewer = None
     try:
@@ -155,7 +157,13 @@ def _cmd_view(args: argparse.Namespace) -> int:
         return EXIT_OK
     with _signals_as_flag() as stopping:
         _show(load_any_result(args.file), args, stopping)
-    return EXIT_OK
+    return _stopped_status(stopping, EXIT_OK)
+
+
+def _stopped_status(stopping: list[int], status: int) -> int:
+    """The exit status of a live viewer: 128 + the first stop signal (130 after Ctrl-C, 143
+    after SIGTERM, as every command's; its line is ``viewer stopped``), else ``status``."""
+    return 128 + stopping[0] if stopping else status
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:

@@ -49,7 +49,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     warnings.formatwarning = _one_line_warning
     with (
         _fewer_collections(paused=args.command in ONE_SHOT and not getattr(args, "view", False)),
-        _interrupts() as caught,
+        _interrupts(ending=argv is None) as caught,
     ):
         status = _run(args, caught)
     if argv is None:
@@ -93,7 +93,7 @@ STOP_RETRY = 0.02
 
 
 @contextmanager
-def _interrupts() -> Iterator[list[int]]:
+def _interrupts(*, ending: bool = False) -> Iterator[list[int]]:
     """Ctrl-C and SIGTERM raise KeyboardInterrupt once, and are recorded in the yielded list.
 
     Raised where it lands, a Ctrl-C may surface as another error: inside numba's dispatch of
@@ -108,6 +108,11 @@ def _interrupts() -> Iterator[list[int]]:
     a batch are stopped) is recorded, not raised into the clean-up.  Only the main thread of
     a process whose handlers are Python's defaults installs them (a SIGINT ignored by the
     shell, ``nohup`` or ``&``, stays ignored).
+
+    ``ending``: the process ends after the block (the ``mobile-ik`` program).  Its handlers
+    are then not given back to Python's defaults but set to ignore the stop signals: a second
+    Ctrl-C 10–200 ms after the first, arriving as the command returns, had raised a
+    KeyboardInterrupt out of :func:`main` (a traceback, and the process ended by SIGINT).
     """
     caught: list[int] = []
     raised: list[bool] = []
@@ -144,7 +149,7 @@ def _interrupts() -> Iterator[list[int]]:
         if alarm in previous:
             signal.setitimer(signal.ITIMER_REAL, 0)
         for signum, handler in previous.items():
-            signal.signal(signum, handler)
+            signal.signal(signum, signal.SIG_IGN if ending and signum in STOP_SIGNALS else handler)
 
 
 def _inside_import_or_exec(frame: FrameType | None) -> bool:
