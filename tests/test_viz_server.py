@@ -7,6 +7,7 @@ import http.client
 import os
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import tempfile
@@ -220,6 +221,44 @@ def test_view_command_stops_on_a_first_ctrl_c_during_start_up(
     assert "Traceback" not in err, err
     lines = err.splitlines()
     assert lines[-1] in ("mobile-ik: interrupted", "viewer stopped", "viewer stopped before it started"), err
+
+
+def _reset_after_upgrade(port: int, token: str, read: int) -> None:
+    """A websocket opened on the viewer and reset (RST) after ``read`` bytes of the scene, as
+    a browser tab closed while the scene loads."""
+    upgrade = "".join(f"{k}: {v}\r\n" for k, v in UPGRADE.items())
+    request = f"GET /?token={token} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n{upgrade}\r\n"
+    with socket.create_connection(("127.0.0.1", port), timeout=10) as connection:
+        connection.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1024)
+        connection.sendall(request.encode())
+        if read:
+            connection.recv(read)
+        connection.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+
+
+@pytest.mark.slow
+def test_a_websocket_closed_while_the_scene_loads_prints_nothing(
+    fig2_result: mi.Result, tmp_path: Path
+) -> None:
+    """Before: each printed tornado's "Uncaught exception GET /?token=…" traceback (the token
+    on the terminal) and "Task exception was never retrieved"; now the viewer goes on quietly."""
+    result_file = tmp_path / "fig2.json"
+    fig2_result.save(result_file)
+    proc = _view(result_file)
+    try:
+        url = proc.stderr.readline().split()[1]  # type: ignore[union-attr]
+        port, token = int(url.split(":")[2].split("/")[0]), url.split("token=")[1]
+        for i in range(20):
+            _reset_after_upgrade(port, token, 200 * (i % 3))
+        assert _status(port, f"/static/?token={token}") == 200  # still serving
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        _out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert (proc.returncode, err) == (130, "viewer stopped\n")
 
 
 @pytest.mark.slow

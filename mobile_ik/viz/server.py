@@ -195,7 +195,7 @@ class Viewer:
 
         def send() -> None:
             for client in list(self._clients):
-                client.write_message(message, binary=True)
+                _send(client, message)
 
         try:
             loop.call_soon_threadsafe(send)
@@ -230,7 +230,8 @@ def _application(viewer: Viewer) -> Any:
         def open(self, *args: str, **kwargs: str) -> None:
             viewer._clients.add(self)
             for message in viewer._recorder.messages():
-                self.write_message(message, binary=True)
+                if not _send(self, message):  # the browser left while the scene loaded
+                    break
 
         def on_message(self, message: str | bytes) -> None:  # the page sends image captures only
             pass
@@ -246,6 +247,31 @@ def _application(viewer: Viewer) -> Any:
         ],
         log_function=lambda handler: None,  # no access log on the terminal
     )
+
+
+def _send(client: Any, message: bytes) -> bool:
+    """Send ``message`` to a websocket client; False, and nothing printed, if it has gone.
+
+    A browser closing its websocket while the scene is sent made tornado print an "Uncaught
+    exception GET /?token=…" traceback (the token in it) and "Task exception was never
+    retrieved" for each write in flight: the closed write is dropped here, and the outcome of
+    a write that fails later is retrieved (and dropped) when it ends.
+    """
+    import tornado.websocket
+
+    try:
+        future = client.write_message(message, binary=True)
+    except tornado.websocket.WebSocketClosedError:
+        return False
+    future.add_done_callback(_retrieved)
+    return True
+
+
+def _retrieved(future: Any) -> None:
+    """A done callback that retrieves a write's exception (a closed connection), so that it is
+    not reported as never retrieved."""
+    if not future.cancelled():
+        future.exception()
 
 
 def _quiet_accept_race(loop: asyncio.AbstractEventLoop, context: dict[str, Any]) -> None:
