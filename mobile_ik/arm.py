@@ -299,6 +299,12 @@ class Arm:
         self.upper[self._one_v] = self.model.upperPositionLimit[self._one_q]
         for array in (self.lower, self.upper):
             array.setflags(write=False)
+        #: the joints' velocity limits from the URDF in the order of ``x`` (rad/s or m/s); ∞ where
+        #: the URDF gives none or gives 0 (which many URDFs write for "not stated")
+        velocity = np.asarray(self.model.velocityLimit, dtype=float)[: self.p].copy()
+        velocity[~(velocity > 0)] = np.inf
+        self.velocity_limits = velocity
+        self.velocity_limits.setflags(write=False)
         #: which joints are continuous (their angles are reported wrapped to (−π, π])
         self.continuous = np.zeros(self.p, dtype=bool)
         self.continuous[self._circle_v] = True

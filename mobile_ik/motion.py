@@ -1,23 +1,35 @@
-"""The motion of a solution, ready to execute: ``t``, ``q(t)``, ``u(t)``, ``x(t)`` and the tool
-pose at N evenly spaced times on ``[0, T]``.
+"""The motion of a solution, ready to execute: ``t``, ``q(t)``, ``u(t)``, ``x(t)``, their rates,
+the wheel commands and the tool pose at N evenly spaced times on ``[0, D]``.
 
-* ``q(t)``: the platform's states, from the independent integration :func:`mobile_ik.simulate`
-  (SciPy's DOP853 on the plain-Python vector fields at ``rtol = atol = 1e-13``, not the
-  solver's compiled kernel);
-* ``u(t) = P(t) λ``: the platform's controls, from the Fourier basis
-  (:class:`mobile_ik.FourierBasis`);
-* ``x(t)``: the arm's joints.  A solution fixes them at ``t = T`` only; the motion moves them
-  **linearly in time** from the start ``x0`` at ``t = 0`` to the solution ``x`` at ``t = T``,
-  ``x(t) = x0 + (t / T) (x − x0)`` (:data:`INTERPOLATION`), the end points exactly;
+The motion follows the solution's path under a time law ``s(t)`` from path time 0 to ``T`` over
+``D`` seconds (:mod:`mobile_ik.timing`; ``linear`` over ``D = T`` by default, the path's own
+timing, docs/design.md §1.12):
+
+* ``q(t) = q_path(s(t))``: the platform's states, from the independent integration
+  :func:`mobile_ik.simulate` (SciPy's DOP853 on the plain-Python vector fields at
+  ``rtol = atol = 1e-13``, not the solver's compiled kernel) at the path times ``s(t)``;
+* ``u(t) = P(s) λ ṡ``: the platform's controls, from the Fourier basis, scaled by the law's rate;
+* ``q̇(t) = G(q(t)) u(t)``: the state rates, from the vector fields (exact, not differences);
+* ``x(t)``: the arm's joints.  A solution fixes them at the path's end only; the motion moves
+  them **linearly in path time** from the start ``x0`` to the solution ``x``,
+  ``x = x0 + (s / T)(x − x0)`` (:data:`INTERPOLATION`), the end points exactly; their rates
+  ``(ṡ / T)(x − x0)`` and accelerations ``(s̈ / T)(x − x0)``;
+* the base twist: the platform pose's velocity in its own axes (forward, lateral, yaw rate),
+  from the pose Jacobian; the wheel commands the platform declares (:meth:`Platform.wheels`);
 * the tool pose: position (metres, world frame) and orientation as a unit quaternion
   ``(x, y, z, w)``, placed by Pinocchio at each sample's ``q`` and ``x``
   (:meth:`mobile_ik.MobileManipulator.tool_poses`); the quaternions' signs are chosen
   continuous along the motion, the first with ``w ≥ 0``.
 
+``fit_limits`` picks the least ``D`` at which every limit holds at every sample
+(:func:`limits`: the platform's rate limits, the URDF's joint velocity limits, the arm's
+acceleration bounds; :func:`mobile_ik.timing.least_duration`).
+
 A motion is checked by default: its own integration must bring the tool to the target, a task
 error at ``T`` of at most :data:`CHECK_TOLERANCE`.  That error is the one :func:`mobile_ik.verify`
 computes (the same integration, so the same number); ``check=False`` exports a result that does
-not verify.  The files (CSV, JSON ``mobile_ik.motion/1``) are written by :mod:`mobile_ik.export`.
+not verify.  The files (CSV, JSON ``mobile_ik.motion/1``, ROS 2 YAML) are written by
+:mod:`mobile_ik.export`.
 """
 
 from __future__ import annotations
@@ -29,12 +41,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import MobileIKError
-from .kinematics import VERIFY_TOLERANCE, simulate
+from ._sampled import PathSamples
+from .errors import MobileIKError, ProblemError
+from .timing import Limit, least_duration, limits, timing
+from .timing import duration as checked_duration
+from .timing import time_law as check_time_law
 from .validate import whole_number
 
 if TYPE_CHECKING:
-    from .controls import FourierBasis
     from .paths import PathResult
     from .problem import Problem
     from .results import Result
@@ -43,8 +57,10 @@ __all__ = [
     "CHECK_TOLERANCE",
     "INTERPOLATION",
     "MAX_SAMPLES",
+    "TWIST_COLUMNS",
     "Motion",
     "NotVerifiedError",
+    "limits",
     "motion",
     "motion_at",
     "path_motions",
@@ -57,10 +73,14 @@ FloatArray = NDArray[np.float64]
 MAX_SAMPLES = 100_000
 #: The task error at ``T`` a checked motion may have at most (its own integration).
 CHECK_TOLERANCE = 1e-9
-#: How the arm's joints move between ``x0`` at ``t = 0`` and ``x`` at ``t = T``.
+#: How the arm's joints move between ``x0`` at ``s = 0`` and ``x`` at ``s = T``.
 INTERPOLATION = "linear in time: x(t) = x0 + (t / T) (x - x0)"
+#: The same for a motion under a time law other than the path's own timing.
+INTERPOLATION_TIMED = "linear in path time: x(t) = x0 + (s(t) / T) (x - x0)"
 #: The tool pose columns after the states, controls and joints.
 TOOL_COLUMNS = ("tool_x", "tool_y", "tool_z", "tool_qx", "tool_qy", "tool_qz", "tool_qw")
+#: The base twist's columns: the platform pose's velocity in its own axes (m/s, m/s, rad/s).
+TWIST_COLUMNS = ("forward", "lateral", "yaw_rate")
 
 
 class NotVerifiedError(MobileIKError, ValueError):
@@ -80,14 +100,18 @@ class NotVerifiedError(MobileIKError, ValueError):
         )
 
 
+#: The arrays of a motion beside ``t`` that a file of the first version may lack (None then).
+RATES = ("s", "state_rates", "joint_rates", "joint_accelerations", "twist", "wheels")
+
+
 @dataclass(frozen=True)
 class Motion:
     """Named arrays of a solution's motion at N samples (see the module docstring).
 
     Attributes:
-        t: sample times, seconds, (N,), evenly spaced from 0 to ``T``.
+        t: sample times, seconds, (N,), evenly spaced from 0 to the duration ``D``.
         q: platform states ``q(t)``, (N, n), in the order of ``state_names``.
-        u: controls ``u(t) = P(t) λ``, (N, m), in the order of ``control_names``.
+        u: controls ``u(t)``, (N, m), in the order of ``control_names``.
         x: arm joints ``x(t)``, (N, p), in the order of ``joint_names`` (radians or metres).
         position: tool position, metres, world frame, (N, 3).
         quaternion: tool orientation, unit quaternion ``(x, y, z, w)``, world frame, (N, 4).
@@ -97,6 +121,19 @@ class Motion:
         error: the task error at ``T`` of this motion's integration (what ``check`` bounds).
         source: where the problem came from.
         interpolation: how ``x(t)`` moves between its ends (:data:`INTERPOLATION`).
+        time_law: the time law (a key of :data:`mobile_ik.timing.TIME_LAWS`).
+        path_horizon: ``T``, the path time the motion covers, seconds (None: ``D``, the path's
+            own timing).
+        s: the path time ``s(t)`` of each sample, (N,).
+        state_rates: ``q̇(t) = G(q) u``, (N, n).
+        joint_rates: ``ẋ(t)``, (N, p).
+        joint_accelerations: ``ẍ(t)``, (N, p).
+        twist: the base twist, (N, 3), columns :data:`TWIST_COLUMNS`.
+        wheels: the wheel commands, (N, w), columns ``wheel_names`` (:meth:`Platform.wheels`).
+        wheel_names: the wheel commands' names; empty for a platform without them.
+        fitted: the limit that set the duration of a motion fitted to its limits, else empty.
+
+    The arrays of :data:`RATES` are None for a motion read from a file written before they were.
     """
 
     t: FloatArray
@@ -111,6 +148,16 @@ class Motion:
     error: float
     source: str = "<python>"
     interpolation: str = INTERPOLATION
+    time_law: str = "linear"
+    path_horizon: float | None = None
+    s: FloatArray | None = None
+    state_rates: FloatArray | None = None
+    joint_rates: FloatArray | None = None
+    joint_accelerations: FloatArray | None = None
+    twist: FloatArray | None = None
+    wheels: FloatArray | None = None
+    wheel_names: tuple[str, ...] = ()
+    fitted: str = ""
 
     def __post_init__(self) -> None:
         k = self.t.shape[0]
@@ -120,13 +167,23 @@ class Motion:
             "x": len(self.joint_names),
             "position": 3,
             "quaternion": 4,
+            "s": None,
+            "state_rates": len(self.state_names),
+            "joint_rates": len(self.joint_names),
+            "joint_accelerations": len(self.joint_names),
+            "twist": len(TWIST_COLUMNS),
+            "wheels": len(self.wheel_names),
         }
         for name, width in widths.items():
             array = getattr(self, name)
-            if array.shape != (k, width):
-                raise ValueError(f"{name} has shape {array.shape}, expected {(k, width)}")
+            if array is None and name in RATES:
+                continue
+            shape = (k,) if width is None else (k, width)
+            if array.shape != shape:
+                raise ValueError(f"{name} has shape {array.shape}, expected {shape}")
         for name in ("t", *widths):
-            getattr(self, name).setflags(write=False)
+            if getattr(self, name) is not None:
+                getattr(self, name).setflags(write=False)
 
     @property
     def samples(self) -> int:
@@ -134,9 +191,14 @@ class Motion:
         return int(self.t.shape[0])
 
     @property
-    def horizon(self) -> float:
-        """``T``, seconds."""
+    def duration(self) -> float:
+        """``D``, seconds: the time of the last sample."""
         return float(self.t[-1])
+
+    @property
+    def horizon(self) -> float:
+        """``T``, seconds: the path time the motion covers (:attr:`path_horizon`, else ``D``)."""
+        return self.duration if self.path_horizon is None else float(self.path_horizon)
 
     @property
     def columns(self) -> tuple[str, ...]:
@@ -154,7 +216,15 @@ class Motion:
         return np.array([pin.Quaternion(np.asarray(c, dtype=float)).matrix() for c in self.quaternion])
 
 
-def motion(result: Result, samples: int = 101, *, check: bool = True) -> Motion:
+def motion(
+    result: Result,
+    samples: int = 101,
+    *,
+    check: bool = True,
+    duration: float | None = None,
+    time_law: str = "linear",
+    fit_limits: bool = False,
+) -> Motion:
     """The motion of a result: from ``q0`` and the problem's ``x0`` to ``q(T)`` and ``x``.
 
     Args:
@@ -162,13 +232,26 @@ def motion(result: Result, samples: int = 101, *, check: bool = True) -> Motion:
         samples: N, from 2 to :data:`MAX_SAMPLES`.
         check: refuse a result whose motion does not reach the target (error at ``T`` above
             :data:`CHECK_TOLERANCE`).
+        duration: ``D``, seconds (default: the problem's horizon ``T``).
+        time_law: ``"linear"`` or ``"rest"`` (:data:`mobile_ik.timing.TIME_LAWS`).
+        fit_limits: choose the least ``D`` that keeps every limit (:func:`limits`) at every
+            sample, instead of ``duration``.
 
     Raises:
-        ProblemError: ``samples`` out of range (key ``samples``).
+        ProblemError: ``samples``, ``duration`` or ``time_law`` out of range, ``fit_limits``
+            with a duration or without a limit (key named).
         NotVerifiedError: ``check`` and the result does not verify.
         IntegrationError: the platform cannot be integrated at the result's controls.
     """
-    return motion_at(result.problem, result.z, samples, check=check)
+    return motion_at(
+        result.problem,
+        result.z,
+        samples,
+        check=check,
+        duration=duration,
+        time_law=time_law,
+        fit_limits=fit_limits,
+    )
 
 
 def motion_at(
@@ -178,6 +261,9 @@ def motion_at(
     *,
     start: Sequence[float] | FloatArray | None = None,
     check: bool = True,
+    duration: float | None = None,
+    time_law: str = "linear",
+    fit_limits: bool = False,
 ) -> Motion:
     """The motion at the configuration ``z = (λ, x)`` of ``problem`` (see :func:`motion`).
 
@@ -187,43 +273,96 @@ def motion_at(
         samples: N, from 2 to :data:`MAX_SAMPLES`.
         start: the joints at ``t = 0`` (default: the problem's ``x0``).
         check: refuse a configuration whose motion does not reach the problem's target.
+        duration, time_law, fit_limits: as :func:`motion`.
     """
     samples = whole_number(samples, "samples", minimum=2, at_most=MAX_SAMPLES)
+    seconds, law, bounds = _timing_options(problem, duration, time_law, fit_limits)
     z = np.asarray(z, dtype=float)
-    basis, platform, arm = problem.basis, problem.platform, problem.arm
-    lam, x_end = z[: basis.size], z[basis.size :]
-    x_start = problem.x0 if start is None else np.asarray(start, dtype=float)
-    t, q, _ = simulate(problem, z, samples, tolerance=VERIFY_TOLERANCE)
-    fraction = (t / basis.horizon)[:, None]
-    x = x_start + fraction * (x_end - x_start)
-    x[0], x[-1] = x_start, x_end  # the ends exactly
-    u = _controls(basis, lam, t)
-    rotations, positions = _tool_poses(problem, q, x)
-    error = float(np.linalg.norm(problem.task.residual(rotations[-1], positions[-1])))
-    if check and not error <= CHECK_TOLERANCE:
-        raise NotVerifiedError(error)
+    horizon = problem.basis.horizon
+    path = PathSamples.at(problem, z, timing(law, samples, horizon, horizon), start)
+    fitted = ""
+    if bounds:  # the least duration: every velocity scales as 1/D, every acceleration as 1/D²
+        trial = _timed(path, horizon)
+        peaks = [(b, float(np.max(np.abs(getattr(trial, b.group)[:, b.column])))) for b in bounds]
+        seconds, binding = least_duration(peaks, horizon)
+        fitted = f"{binding.key} = {binding.value!r}"
+    out = _timed(path, seconds, fitted=fitted)
+    if check and not out.error <= CHECK_TOLERANCE:
+        raise NotVerifiedError(out.error)
+    return out
+
+
+def _timing_options(
+    problem: Problem, duration: float | None, time_law: str, fit_limits: bool
+) -> tuple[float, str, list[Limit]]:
+    """The duration, the law and (``fit_limits``) the limits to fit, each checked."""
+    law = check_time_law(time_law)
+    if fit_limits and duration is not None:
+        raise ProblemError("give a duration or fit the limits, not both", key="duration", value=duration)
+    seconds = problem.basis.horizon if duration is None else checked_duration(duration)
+    bounds = limits(problem) if fit_limits else []
+    if fit_limits and not bounds:
+        raise ProblemError(
+            "no limit to fit: the problem gives no rate limit ([platform] "
+            f"{', '.join(problem.platform.rate_limits) or 'none offered'}), no URDF joint velocity "
+            "limit and no [arm] max_acceleration",
+            key="fit_limits",
+            value=True,
+        )
+    return seconds, law, bounds
+
+
+def _timed(path: PathSamples, seconds: float, *, fitted: str = "") -> Motion:
+    """The motion along ``path`` over ``seconds``."""
+    horizon = path.problem.basis.horizon
+    same = seconds == horizon
+    law = path.timing if same else timing(path.timing.law, path.q.shape[0], horizon, seconds)
+    rate, acceleration = law.rate[:, None], law.acceleration[:, None]
+    u = path.controls * rate + 0.0  # + 0.0: an end at rest is 0.0, not -0.0
+    platform, arm = path.problem.platform, path.problem.arm
+    wheels = platform.wheels(path.q, u)
+    own = law.law == "linear" and seconds == horizon
     return Motion(
-        t=t,
-        q=q,
+        t=law.t,
+        q=path.q,
         u=u,
-        x=x,
-        position=positions,
-        quaternion=_quaternions(rotations),
+        x=path.x,
+        position=path.position,
+        quaternion=path.quaternion,
         state_names=tuple(platform.state),
         control_names=tuple(platform.controls),
         joint_names=tuple(arm.joint_names),
-        error=error,
-        source=problem.source,
+        error=path.error,
+        source=path.problem.source,
+        interpolation=INTERPOLATION if own else INTERPOLATION_TIMED,
+        time_law=law.law,
+        path_horizon=horizon,
+        s=law.s,
+        state_rates=path.rates * rate + 0.0,
+        joint_rates=rate / horizon * path.dx + 0.0,
+        joint_accelerations=acceleration / horizon * path.dx + 0.0,
+        twist=path.twist * rate + 0.0,
+        wheels=np.column_stack(list(wheels.values())) if wheels else np.zeros((law.t.size, 0)),
+        wheel_names=tuple(wheels),
+        fitted=fitted,
     )
 
 
-def path_motions(path: PathResult, samples: int = 101, *, check: bool = True) -> list[Motion]:
+def path_motions(
+    path: PathResult,
+    samples: int = 101,
+    *,
+    check: bool = True,
+    duration: float | None = None,
+    time_law: str = "linear",
+) -> list[Motion]:
     """One motion per sample of a path result, in path order.
 
     Sample k's motion runs the platform from the problem's ``q0`` under sample k's controls
     and moves the arm from the joints it started from (sample k − 1's solution, the problem's
     ``x0`` for sample 0: the start :func:`mobile_ik.follow` solved it from) to its own; the
     check is against sample k's target.  Works alike for a path result read from a file.
+    ``duration`` and ``time_law`` time each motion as :func:`motion` does.
     """
     samples = whole_number(samples, "samples", minimum=2, at_most=MAX_SAMPLES)
     problem = path.problem
@@ -231,35 +370,8 @@ def path_motions(path: PathResult, samples: int = 101, *, check: bool = True) ->
     out = []
     for k, (target, z) in enumerate(zip(path.targets, path.configurations)):
         start = problem.x0 if k == 0 else path.configurations[k - 1][s:]
-        out.append(motion_at(problem.replace(target=target), z, samples, start=start, check=check))
-    return out
-
-
-def _controls(basis: FourierBasis, lam: FloatArray, t: FloatArray) -> FloatArray:
-    """``u(t_k) = P(t_k) λ`` at every sample, (N, m)."""
-    return basis.controls(lam, t).reshape(t.size, basis.m)
-
-
-def _tool_poses(problem: Problem, q: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """The tool's rotation (N, 3, 3) and position (N, 3) at each sample's ``q`` and ``x``."""
-    manipulator = problem.manipulator
-    rotations, positions = np.empty((q.shape[0], 3, 3)), np.empty((q.shape[0], 3))
-    for k in range(q.shape[0]):
-        R, p = manipulator.tool_poses(q[k : k + 1], x[k])
-        rotations[k], positions[k] = R[0], p[0]
-    return rotations, positions
-
-
-def _quaternions(rotations: FloatArray) -> FloatArray:
-    """Unit quaternions ``(x, y, z, w)`` of rotations (Pinocchio's), the first with ``w ≥ 0`` and
-    each next one on the side of the previous (``q`` and ``−q`` are the same rotation)."""
-    import pinocchio as pin
-
-    out = np.array([pin.Quaternion(R).coeffs() for R in rotations], dtype=float).reshape(-1, 4)
-    out /= np.linalg.norm(out, axis=1)[:, None]
-    if out[0, 3] < 0:
-        out[0] = -out[0]
-    for k in range(1, out.shape[0]):
-        if float(out[k] @ out[k - 1]) < 0:
-            out[k] = -out[k]
+        sample = problem.replace(target=target)
+        out.append(
+            motion_at(sample, z, samples, start=start, check=check, duration=duration, time_law=time_law)
+        )
     return out

@@ -111,26 +111,52 @@ class Platform:
     state: ClassVar[tuple[str, ...]] = ()
     controls: ClassVar[tuple[str, ...]] = ()
     parameters: ClassVar[Mapping[str, float]] = {}
+    #: The rate limits the platform offers as keys (``[platform] max_speed``): key → (group,
+    #: name), the control (``"controls"``) or state rate (``"state_rates"``) whose absolute value
+    #: it bounds, in that quantity's units per second (docs/design.md §1.12); none by default.
+    rate_limits: ClassVar[Mapping[str, tuple[str, str]]] = {}
+    #: The keys of the platform's wheel model (:meth:`wheels`), such as ``("wheel_radius",
+    #: "track")``, metres; none: the platform has no wheel commands beyond its controls.
+    wheel_keys: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, **parameters: float) -> None:
         values = dict(self.parameters)
+        drive: dict[str, float] = {}
         label = self.name or type(self).__qualname__
         for key, value in parameters.items():
-            if key not in self.parameters:
-                known = ", ".join(self.parameters) or "none"
-                raise ProblemError(
-                    f"unknown parameter of platform '{label}' (parameters: {known})",
-                    key=key,
-                    value=value,
-                )
+            if key not in self.parameters and key not in self.drive_keys():
+                reason = f"unknown key of platform '{label}' ({self._keys()})"
+                raise ProblemError(reason, key=key, value=value)
             if not is_number(value):  # a bool is an int to Python, and "1" converts with float()
                 raise ProblemError(
                     f"a parameter of platform '{label}' must be a number", key=key, value=value
                 )
-            values[key] = number(value, key)
+            if key in self.parameters:
+                values[key] = number(value, key)
+            else:  # a limit of zero would stop the motion; a wheel of no size has no speed
+                drive[key] = number(value, key, positive=True)
         self.values: dict[str, float] = values
+        #: the rate limits and wheel dimensions given (:attr:`rate_limits`, :attr:`wheel_keys`)
+        self.drive: dict[str, float] = drive
         self._prm = np.array([values[k] for k in self.parameters], dtype=float)
         self.check()
+        self.check_drive()
+
+    @classmethod
+    def drive_keys(cls) -> tuple[str, ...]:
+        """The keys of :attr:`rate_limits` and :attr:`wheel_keys`: what a platform takes beside its
+        :attr:`parameters` (they do not enter its vector fields)."""
+        return (*cls.rate_limits, *cls.wheel_keys)
+
+    @classmethod
+    def _keys(cls) -> str:
+        """What the platform takes, for a message: parameters, rate limits, wheel keys."""
+        groups = (
+            ("parameters", cls.parameters),
+            ("rate limits", cls.rate_limits),
+            ("wheels", cls.wheel_keys),
+        )
+        return "; ".join(f"{what}: {', '.join(keys) or 'none'}" for what, keys in groups)
 
     # -- what a plugin writes -------------------------------------------------------------
     def check(self) -> None:
@@ -143,6 +169,30 @@ class Platform:
     def pose(self, q: Sequence[Any], p: Any) -> tuple[Any, Any, Any]:
         """Planar pose ``(x, y, heading)`` of the arm mount, as SymPy expressions."""
         raise NotImplementedError
+
+    def wheels(self, q: FloatArray, u: FloatArray) -> dict[str, FloatArray]:
+        """Wheel commands at states ``q`` (N, n) under controls ``u`` (N, m), by name, each (N,),
+        from :attr:`drive` (the keys :attr:`wheel_keys` name); optional, default none.
+
+        The plugin states each command's units in its docstring (rad/s for a wheel's rotation,
+        m/s for a speed, rad for a steering angle).  Called with the motion's controls, already
+        scaled by its time law.
+        """
+        return {}
+
+    def check_drive(self) -> None:
+        """Refuse an incomplete wheel model (raise :class:`ProblemError` naming the key); by
+        default every key of :attr:`wheel_keys` or none of them must be given."""
+        given = [key for key in self.wheel_keys if key in self.drive]
+        if given and len(given) < len(self.wheel_keys):
+            missing = next(key for key in self.wheel_keys if key not in self.drive)
+            label = self.name or type(self).__qualname__
+            raise ProblemError(
+                f"the wheel model of platform '{label}' needs {' and '.join(self.wheel_keys)}; "
+                f"'{missing}' is missing",
+                key=given[0],
+                value=self.drive[given[0]],
+            )
 
     def state_bounds(self) -> Mapping[str, tuple[float, float]]:
         """Bounds ``(lower, upper)`` on states, by state name, that the trajectory ``q(t)``
@@ -242,7 +292,7 @@ class Platform:
         return {k: v for k, v in self.__dict__.items() if not isinstance(v, types.ModuleType)}
 
     def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.values.items())
+        args = ", ".join(f"{k}={v!r}" for k, v in {**self.values, **self.drive}.items())
         return f"{type(self).__name__}({args})"
 
 

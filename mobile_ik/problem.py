@@ -83,6 +83,9 @@ class Problem:
             the platform's own (:attr:`footprint`).
         bounds: bounds on platform states given with the problem (``platform_options["bounds"]``),
             ``(state, lower, upper)`` each, beside the platform's own (:meth:`state_bounds`).
+        max_acceleration: bounds on the arm's joint accelerations (``[arm] max_acceleration``),
+            ``(joint, bound)`` each, rad/s² or m/s², > 0: what a motion fitted to its limits keeps
+            (:mod:`mobile_ik.timing`).
     """
 
     platform: Platform
@@ -101,6 +104,7 @@ class Problem:
     obstacles: tuple[Obstacle, ...] = ()
     radius: float | None = None
     bounds: tuple[tuple[str, float, float], ...] = ()
+    max_acceleration: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         for array in (self.q0, self.x0, self.lambda0, self.target, self.mount, self.mount_rpy):
@@ -133,6 +137,7 @@ class Problem:
         package_dirs: Sequence[str | Path] | None = None,
         limits: str | None = None,
         obstacles: Sequence[Obstacle | Mapping[str, Any]] | None = None,
+        max_acceleration: float | Mapping[str, float] | None = None,
         source: str = "<python>",
     ) -> Problem:
         """Validate and assemble a problem.
@@ -143,7 +148,10 @@ class Problem:
         ``"check"`` or ``"ignore"`` (None: the algorithm's default, :mod:`mobile_ik.limits`).
         ``obstacles`` are :class:`~mobile_ik.Disc` and :class:`~mobile_ik.Box` objects (or their
         tables); ``platform_options`` may also give the footprint's ``radius`` and ``bounds`` on
-        the platform's states, ``{"x": (lower, upper), …}`` (:mod:`mobile_ik.obstacles`).
+        the platform's states, ``{"x": (lower, upper), …}`` (:mod:`mobile_ik.obstacles`), and the
+        rate limits and wheel dimensions the platform declares (:attr:`Platform.drive_keys`).
+        ``max_acceleration`` bounds the arm's joint accelerations: one number for every joint or
+        ``{joint: bound}``.
 
         Raises:
             ProblemError: naming the offending argument (``key``) and value.
@@ -185,6 +193,7 @@ class Problem:
             obstacles=obstacles_,
             radius=radius_,
             bounds=bounds_,
+            max_acceleration=_accelerations(arm, max_acceleration),
             **checked,
         )
         problem._check_domain()
@@ -309,6 +318,7 @@ class Problem:
         return (
             type(plat),
             tuple(sorted(plat.values.items())),
+            tuple(sorted(plat.drive.items())),
             self.arm.text,
             self.arm.tip,
             tuple(sorted(self.arm.lock.items())),
@@ -321,6 +331,7 @@ class Problem:
             self.obstacles,
             self.radius,
             self.bounds,
+            self.max_acceleration,
         )
 
     def _identity(self) -> tuple[Any, ...]:
@@ -402,6 +413,23 @@ def _bounds(platform: Platform, given: Any) -> tuple[tuple[str, float, float], .
                 "the lower bound must be below the upper one", key=f"{key}.{name}", value=list(pair)
             )
         out.append((str(name), float(low), float(high)))
+    return tuple(out)
+
+
+def _accelerations(arm: Arm, given: Any) -> tuple[tuple[str, float], ...]:
+    """``max_acceleration``: one bound > 0 for every joint, or ``{joint: bound}``."""
+    key = "max_acceleration"
+    if given is None:
+        return ()
+    if not isinstance(given, Mapping):
+        bound = number(given, key, positive=True)
+        return tuple((name, bound) for name in arm.joint_names)
+    out = []
+    for name, bound in given.items():
+        if name not in arm.joint_names:
+            reason = f"must name a joint of the arm ({', '.join(arm.joint_names)})"
+            raise ProblemError(reason, key=f"{key}.{name}", value=bound)
+        out.append((str(name), number(bound, f"{key}.{name}", positive=True)))
     return tuple(out)
 
 

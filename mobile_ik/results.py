@@ -156,12 +156,22 @@ class Result:
             return np.arange(self.iterates.shape[0], dtype=np.int64)
         return self.iterate_index
 
-    def motion(self, samples: int = 101, *, check: bool = True) -> Motion:
-        """The motion to execute: ``t``, ``q(t)``, ``u(t)``, ``x(t)`` and the tool pose at
-        ``samples`` evenly spaced times on ``[0, T]`` (:func:`mobile_ik.motion.motion`; the
-        joints move linearly in time from ``x0`` to ``x``).  With ``check``, a result whose
-        re-integrated task error exceeds 1e-9 is refused (:class:`~mobile_ik.motion.NotVerifiedError`)."""
-        return motion(self, samples, check=check)
+    def motion(
+        self,
+        samples: int = 101,
+        *,
+        check: bool = True,
+        duration: float | None = None,
+        time_law: str = "linear",
+        fit_limits: bool = False,
+    ) -> Motion:
+        """The motion to execute: ``t``, ``q(t)``, ``u(t)``, ``x(t)``, their rates, the wheel
+        commands and the tool pose at ``samples`` evenly spaced times on ``[0, D]``
+        (:func:`mobile_ik.motion.motion`).  ``duration`` D in seconds (default: the horizon T),
+        ``time_law`` ``"linear"`` or ``"rest"`` (at rest at both ends), ``fit_limits``: the least D
+        that keeps every limit.  With ``check``, a result whose re-integrated task error
+        exceeds 1e-9 is refused (:class:`~mobile_ik.motion.NotVerifiedError`)."""
+        return motion(self, samples, check=check, duration=duration, time_law=time_law, fit_limits=fit_limits)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (format ``mobile_ik.result/2``, see :mod:`mobile_ik.files.result_json`)."""

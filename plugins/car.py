@@ -20,10 +20,22 @@ class Car(Platform):
 
     ``ẋ = v cos θ cos φ``, ``ẏ = v sin θ cos φ``, ``θ̇ = v sin φ / length``, ``φ̇ = u₂``.
     The arm is mounted at ``(x, y)`` with heading ``θ``.
+
+    Rate limits ``max_speed`` (``|v|``, the front wheels' speed, m/s), ``max_turn_rate``
+    (``|θ̇|``, rad/s) and ``max_steering_rate`` (``|φ̇|``, rad/s).  Wheel commands: the rear
+    axle's speed ``rear_speed = v cos φ`` (m/s), the steering angle ``steering = φ`` (rad) and
+    its rate ``steering_rate`` (rad/s); with ``wheel_radius`` (m), the rear wheels' rotation
+    ``rear = v cos φ / wheel_radius`` (rad/s).
     """
 
     state = ("x", "y", "theta", "phi")
     controls = ("v", "steering_rate")
+    rate_limits = {
+        "max_speed": ("controls", "v"),
+        "max_turn_rate": ("state_rates", "theta"),
+        "max_steering_rate": ("controls", "steering_rate"),
+    }
+    wheel_keys = ("wheel_radius",)
     #: ``max_steering``: the bound on ``|φ|`` along the trajectory (radians; at ±π/2 the
     #: front wheels would stand across the car)
     parameters = {"length": 1.0, "max_steering": math.pi / 2}
@@ -55,6 +67,15 @@ class Car(Platform):
 
     def pose(self, q, p):  # type: ignore[no-untyped-def]
         return q[0], q[1], q[2]
+
+    def wheels(self, q: NDArray[np.float64], u: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
+        """The rear axle's speed (m/s), the steering angle (rad) and rate (rad/s); with
+        ``wheel_radius``, the rear wheels' rotation (rad/s)."""
+        rear = u[:, 0] * np.cos(q[:, 3])
+        out = {"rear_speed": rear, "steering": q[:, 3].copy(), "steering_rate": u[:, 1].copy()}
+        if "wheel_radius" in self.drive:
+            out["rear"] = rear / self.drive["wheel_radius"]
+        return out
 
     # -- drawing (mobile_ik.visuals protocol) ---------------------------------------------
     def visual_parts(self) -> list[VisualPart]:

@@ -13,10 +13,17 @@ from mobile_ik.visuals import VisualPart, planar_transform, rotation_x
 
 @register_platform("unicycle")
 class Unicycle(Platform):
-    """Differential-drive / unicycle platform: ``ẋ = v cos θ``, ``ẏ = v sin θ``, ``θ̇ = ω``."""
+    """Differential-drive / unicycle platform: ``ẋ = v cos θ``, ``ẏ = v sin θ``, ``θ̇ = ω``.
+
+    Rate limits ``max_speed`` (``|v|``, m/s) and ``max_turn_rate`` (``|ω|``, rad/s); as a
+    differential drive with ``wheel_radius`` r and ``track`` b (metres, both or neither), the
+    wheel commands ``left``, ``right`` = ``(v ∓ ω b/2) / r`` in rad/s.
+    """
 
     state = ("x", "y", "theta")
     controls = ("v", "omega")
+    rate_limits = {"max_speed": ("controls", "v"), "max_turn_rate": ("controls", "omega")}
+    wheel_keys = ("wheel_radius", "track")
 
     def fields(self, q, p):  # type: ignore[no-untyped-def]
         import sympy as sp  # only when the kernel is (re)generated, not at start-up
@@ -26,6 +33,14 @@ class Unicycle(Platform):
 
     def pose(self, q, p):  # type: ignore[no-untyped-def]
         return q[0], q[1], q[2]
+
+    def wheels(self, q: NDArray[np.float64], u: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
+        """The differential drive's wheel speeds, rad/s: ``(v ∓ ω track/2) / wheel_radius``."""
+        if not self.drive:
+            return {}
+        radius, half = self.drive["wheel_radius"], self.drive["track"] / 2.0
+        v, omega = u[:, 0], u[:, 1]
+        return {"left": (v - omega * half) / radius, "right": (v + omega * half) / radius}
 
     # -- drawing (mobile_ik.visuals protocol) ---------------------------------------------
     def visual_parts(self) -> list[VisualPart]:

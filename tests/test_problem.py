@@ -109,7 +109,7 @@ def test_replace_validates_and_shares_what_is_built_once() -> None:
         (
             {"platform_options": {"wheels": 4}},
             "platform_options.wheels",
-            "unknown parameter of platform 'car'",
+            "unknown key of platform 'car'",
         ),
         ({"harmonics": (1, 51)}, "harmonics[1]", f"must be a whole number in 0..{SIZE_CAPS['harmonics']}"),
         ({"harmonics": (1, 1, 1)}, "harmonics", "platform 'car' has 2 controls"),

@@ -87,6 +87,7 @@ SCHEMA: tuple[Entry, ...] = (
     Entry("arm", "mount_rpy", "mount_rpy", lambda p: p.mount_rpy.tolist() if p.mount_rpy.any() else None),
     Entry("arm", "lock", "lock", lambda p: dict(p.arm.lock) or None),
     Entry("arm", "limits", "limits", lambda p: p.limits, kind="string"),
+    Entry("arm", "max_acceleration", "max_acceleration", lambda p: dict(p.max_acceleration) or None),
     Entry("arm", "package_dirs", "package_dirs", lambda p: [str(d) for d in p.arm.package_dirs] or None),
     Entry("controls", "horizon", "horizon", lambda p: p.basis.horizon),
     Entry("controls", "harmonics", "harmonics", lambda p: list(p.basis.harmonics), required=True),
@@ -304,6 +305,7 @@ def problem_tables(problem: Problem) -> dict[str, Any]:
         else:
             tables[entry.table] = value
     tables["platform"].update(problem.platform.values)
+    tables["platform"].update(problem.platform.drive)
     spec = problem.map_spec
     if spec is not None:
         tables["map"].update({k: v for k, v in spec.items() if k != "name"})
