@@ -31,6 +31,7 @@ _HOMES = {
     "URDFError": "errors",
     "UnknownNameError": "errors",
     "load_problem": "files",
+    "export_motion": "export",
     "Evaluation": "kinematics",
     "IntegrationError": "kinematics",
     "Kinematics": "kinematics",
@@ -85,6 +86,7 @@ if TYPE_CHECKING:
     from .controls import FourierBasis
     from .engine import SingularError, extended_inverse, extended_jacobian
     from .errors import MobileIKError, ProblemError, ResultFileError, UnknownNameError, URDFError
+    from .export import export_motion
     from .files import load_problem
     from .kinematics import Evaluation, IntegrationError, Kinematics, simulate
     from .manipulator import MobileManipulator
@@ -150,6 +152,7 @@ __all__ = [
     "URDFError",
     "UnknownNameError",
     "extended_inverse",
+    "export_motion",
     "extended_jacobian",
     "follow",
     "load_problem",

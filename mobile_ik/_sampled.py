@@ -30,34 +30,41 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class PathSamples:
-    """What a motion's samples are on its path, whatever its duration: the path times, the
-    states there, the controls, state rates and base twist per unit ``ṡ``, the joints, their
-    change ``x − x0`` and the tool.
+    """What a motion's samples are on its path, whatever its duration: the states, the controls,
+    state rates, base twist and joint rates per unit ``ṡ``, the joints' second derivative per
+    unit ``ṡ²``, and the tool.
 
     Attributes:
         problem: the problem.
-        timing: the time law at the path's own duration ``T`` (its path times ``s``).
-        q: ``q(s)``, (N, n), the independent integration at the path times.
-        controls: ``P(s) λ``, (N, m).
-        rates: ``G(q) P(s) λ``, (N, n).
+        timing: the time law at the path's own duration (its path times ``s``).
+        horizon: the path time at the end (``T``; ``K − 1`` for a sweep over ``K`` samples).
+        q: ``q(s)``, (N, n).
+        controls: the controls per unit ``ṡ``, (N, m).
+        rates: the state rates per unit ``ṡ``, (N, n).
         twist: the base twist per unit ``ṡ``, (N, 3).
         x: the joints at ``s``, (N, p).
-        dx: ``x − x0``, (p,).
+        dx: ``dx/ds``, (N, p).
+        ddx: ``d²x/ds²``, (N, p).
         position, quaternion: the tool pose, (N, 3) and (N, 4).
-        error: the task error at ``T``.
+        error: the task error at ``T`` (the largest over the samples of a sweep).
+        interpolation: how the joints (and a sweep's states) move between the ends; empty: the
+            joints linear in path time (:data:`mobile_ik.motion.INTERPOLATION`).
     """
 
     problem: Problem
     timing: Timing
+    horizon: float
     q: FloatArray
     controls: FloatArray
     rates: FloatArray
     twist: FloatArray
     x: FloatArray
     dx: FloatArray
+    ddx: FloatArray
     position: FloatArray
     quaternion: FloatArray
     error: float
+    interpolation: str = ""
 
     @classmethod
     def at(
@@ -68,7 +75,8 @@ class PathSamples:
         start: Sequence[float] | FloatArray | None,
     ) -> PathSamples:
         """The samples of ``z``'s path at the path times of ``law``, the joints from ``start``
-        (default ``x0``)."""
+        (default ``x0``): the independent integration at the path times, ``P(s) λ``,
+        ``G(q) P(s) λ``, the joints ``x0 + (s/T)(x − x0)``."""
         basis, platform = problem.basis, problem.platform
         lam, x_end = z[: basis.size], z[basis.size :]
         x_start = problem.x0 if start is None else np.asarray(start, dtype=float)
@@ -80,19 +88,87 @@ class PathSamples:
         rates = np.array([platform.G(q[k]) @ controls[k] for k in range(q.shape[0])]).reshape(q.shape)
         rotations, positions = _tool_poses(problem, q, x)
         error = float(np.linalg.norm(problem.task.residual(rotations[-1], positions[-1])))
+        dx = np.broadcast_to((x_end - x_start) / basis.horizon, x.shape)
         return cls(
             problem,
             law,
+            basis.horizon,
             q,
             controls,
             rates,
             _twist(platform, q, rates),
             x,
-            x_end - x_start,
+            dx,
+            np.zeros_like(x),
             positions,
             _quaternions(rotations),
             error,
         )
+
+    @classmethod
+    def sweep(
+        cls, problem: Problem, targets: FloatArray, configurations: FloatArray, law: Timing
+    ) -> PathSamples:
+        """The sweep through the end configurations ``(q(T), x)`` of a path's ``K`` samples, in
+        path order, at the path times of ``law`` (on ``0 … K − 1``, the sample index).
+
+        ``q(T)`` of each sample is the independent integration's; states and joints between
+        samples are a cubic spline in the index (not-a-knot; a line for two samples), their rates
+        its derivatives.  The controls are the least-squares ``u`` of ``G(q) u = q̇``: the end
+        states of a path are not in general a motion of a nonholonomic platform's vector
+        fields, and the residual's peak is stated in :attr:`interpolation`.
+        """
+        from scipy.interpolate import CubicSpline
+
+        platform, basis = problem.platform, problem.basis
+        ends = np.array([_end_state(problem, z) for z in configurations]).reshape(-1, platform.n)
+        knots = np.column_stack([ends, configurations[:, basis.size :]])
+        rotations, positions = _tool_poses(problem, ends, configurations[:, basis.size :])
+        errors = [
+            np.linalg.norm(problem.replace(target=y).task.residual(R, p))
+            for y, R, p in zip(targets, rotations, positions)
+        ]
+        index = np.arange(knots.shape[0], dtype=float)
+        spline = CubicSpline(index, knots, bc_type="not-a-knot" if index.size > 3 else "natural")
+        n = platform.n
+        values, first, second = spline(law.s), spline(law.s, 1), spline(law.s, 2)
+        q, x = values[:, :n], values[:, n:]
+        controls = np.array(
+            [np.linalg.lstsq(platform.G(q[k]), first[k, :n], rcond=None)[0] for k in range(q.shape[0])]
+        )
+        controls = controls.reshape(q.shape[0], platform.m)
+        slip = max(
+            (float(np.linalg.norm(platform.G(q[k]) @ controls[k] - first[k, :n])) for k in range(q.shape[0])),
+            default=0.0,
+        )
+        rotations, positions = _tool_poses(problem, q, x)
+        how = (
+            "the path samples' end configurations (q(T), x) in path order, a cubic spline in the "
+            f"sample index s = 0 ... {index.size - 1}; controls: least-squares u of G(q) u = q', "
+            f"residual up to {slip * float(np.max(law.rate)):.3g} (states per second)"
+        )
+        return cls(
+            problem,
+            law,
+            float(index[-1]),
+            q,
+            controls,
+            first[:, :n],
+            _twist(platform, q, first[:, :n]),
+            x,
+            first[:, n:],
+            second[:, n:],
+            positions,
+            _quaternions(rotations),
+            float(max(errors)),
+            how,
+        )
+
+
+def _end_state(problem: Problem, z: FloatArray) -> FloatArray:
+    """``q(T)`` of the configuration ``z``, from the independent integration."""
+    _, q = simulate_states(problem, z, np.array([problem.basis.horizon]), tolerance=VERIFY_TOLERANCE)
+    return q[0]
 
 
 def _twist(platform: Platform, q: FloatArray, rates: FloatArray) -> FloatArray:

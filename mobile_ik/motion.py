@@ -63,6 +63,7 @@ __all__ = [
     "limits",
     "motion",
     "motion_at",
+    "path_motion",
     "path_motions",
 ]
 
@@ -280,13 +281,7 @@ def motion_at(
     z = np.asarray(z, dtype=float)
     horizon = problem.basis.horizon
     path = PathSamples.at(problem, z, timing(law, samples, horizon, horizon), start)
-    fitted = ""
-    if bounds:  # the least duration: every velocity scales as 1/D, every acceleration as 1/D²
-        trial = _timed(path, horizon)
-        peaks = [(b, float(np.max(np.abs(getattr(trial, b.group)[:, b.column])))) for b in bounds]
-        seconds, binding = least_duration(peaks, horizon)
-        fitted = f"{binding.key} = {binding.value!r}"
-    out = _timed(path, seconds, fitted=fitted)
+    out = _fitted(path, seconds, bounds)
     if check and not out.error <= CHECK_TOLERANCE:
         raise NotVerifiedError(out.error)
     return out
@@ -313,15 +308,16 @@ def _timing_options(
 
 
 def _timed(path: PathSamples, seconds: float, *, fitted: str = "") -> Motion:
-    """The motion along ``path`` over ``seconds``."""
-    horizon = path.problem.basis.horizon
+    """The motion along ``path`` over ``seconds``: every velocity the path's times ``ṡ``, every
+    joint acceleration ``x'' ṡ² + x' s̈`` (docs/design.md §1.12)."""
+    horizon = path.horizon
     same = seconds == horizon
     law = path.timing if same else timing(path.timing.law, path.q.shape[0], horizon, seconds)
     rate, acceleration = law.rate[:, None], law.acceleration[:, None]
     u = path.controls * rate + 0.0  # + 0.0: an end at rest is 0.0, not -0.0
     platform, arm = path.problem.platform, path.problem.arm
     wheels = platform.wheels(path.q, u)
-    own = law.law == "linear" and seconds == horizon
+    own = law.law == "linear" and same
     return Motion(
         t=law.t,
         q=path.q,
@@ -334,18 +330,62 @@ def _timed(path: PathSamples, seconds: float, *, fitted: str = "") -> Motion:
         joint_names=tuple(arm.joint_names),
         error=path.error,
         source=path.problem.source,
-        interpolation=INTERPOLATION if own else INTERPOLATION_TIMED,
+        interpolation=path.interpolation or (INTERPOLATION if own else INTERPOLATION_TIMED),
         time_law=law.law,
         path_horizon=horizon,
         s=law.s,
         state_rates=path.rates * rate + 0.0,
-        joint_rates=rate / horizon * path.dx + 0.0,
-        joint_accelerations=acceleration / horizon * path.dx + 0.0,
+        joint_rates=path.dx * rate + 0.0,
+        joint_accelerations=path.ddx * rate**2 + path.dx * acceleration + 0.0,
         twist=path.twist * rate + 0.0,
         wheels=np.column_stack(list(wheels.values())) if wheels else np.zeros((law.t.size, 0)),
         wheel_names=tuple(wheels),
         fitted=fitted,
     )
+
+
+def _fitted(path: PathSamples, seconds: float, bounds: list[Limit]) -> Motion:
+    """The motion along ``path`` over ``seconds``, or, with ``bounds``, over the least duration
+    that keeps them: every velocity scales as 1/D, every acceleration as 1/D²."""
+    if not bounds:
+        return _timed(path, seconds)
+    trial = _timed(path, path.horizon)
+    peaks = [(b, float(np.max(np.abs(getattr(trial, b.group)[:, b.column])))) for b in bounds]
+    least, binding = least_duration(peaks, path.horizon)
+    return _timed(path, least, fitted=f"{binding.key} = {binding.value!r}")
+
+
+def path_motion(
+    path: PathResult,
+    samples: int = 101,
+    *,
+    check: bool = True,
+    duration: float | None = None,
+    time_law: str = "rest",
+    fit_limits: bool = False,
+) -> Motion:
+    """One motion over all the samples of a path result: through each sample's end
+    configuration ``(q(T), x)`` in path order, ``duration`` seconds (or fitted to the limits),
+    at rest at both ends by default (``time_law="rest"``).
+
+    The path time ``s`` counts path samples (``0 … K − 1``); states and joints between samples
+    are a cubic spline (:meth:`PathSamples.sweep`).  A nonholonomic platform's end states are not
+    in general a motion of its vector fields: the controls are the least-squares ones, the base
+    twist shows the lateral speed, and the interpolation text states the residual.  The check:
+    every sample's end configuration reaches its target (error at most :data:`CHECK_TOLERANCE`).
+    """
+    samples = whole_number(samples, "samples", minimum=2, at_most=MAX_SAMPLES)
+    problem = path.problem
+    if duration is None and not fit_limits:
+        raise ProblemError("a motion over a path's samples needs a duration or fit_limits", key="duration")
+    seconds, law, bounds = _timing_options(problem, duration, time_law, fit_limits)
+    horizon = float(len(path.statuses) - 1)
+    sweep = PathSamples.sweep(
+        problem, path.targets, path.configurations, timing(law, samples, horizon, horizon)
+    )
+    if check and not sweep.error <= CHECK_TOLERANCE:
+        raise NotVerifiedError(sweep.error)
+    return _fitted(sweep, seconds, bounds)
 
 
 def path_motions(

@@ -14,7 +14,7 @@ from scipy.integrate import solve_ivp
 import mobile_ik as mi
 from mobile_ik.cli import main
 from mobile_ik.export import load_motions, motion_csv, save_motions
-from mobile_ik.motion import MAX_SAMPLES, TOOL_COLUMNS, motion_at
+from mobile_ik.motion import MAX_SAMPLES, RATES, TOOL_COLUMNS, motion_at
 
 from .conftest import EXAMPLES
 
@@ -93,14 +93,22 @@ def test_files_read_back_equal(tmp_path: Path, fig2_result: mi.Result, suffix: s
     back = load_motions(out)
     assert isinstance(back, mi.Motion)
     expected = fig2_result.motion(41)
-    for name in ("t", "q", "u", "x", "position", "quaternion"):
+    for name in ("t", "q", "u", "x", "position", "quaternion", *RATES):
         assert np.array_equal(getattr(back, name), getattr(expected, name)), name
+    assert (back.time_law, back.horizon, back.duration, back.wheel_names) == (
+        "linear",
+        1.0,
+        1.0,
+        expected.wheel_names,
+    )
     assert back.columns == expected.columns and back.error == expected.error
     assert back.interpolation == expected.interpolation
     text = out.read_text()
     if suffix == ".csv":
         header = next(line for line in text.splitlines() if not line.startswith("#"))
-        assert header == "t,x,y,theta,phi,v,steering_rate,x1,x2,x3," + ",".join(TOOL_COLUMNS)
+        old = "t,x,y,theta,phi,v,steering_rate,x1,x2,x3," + ",".join(TOOL_COLUMNS)
+        rates = ",s,state_rate.x,state_rate.y,state_rate.theta,state_rate.phi,joint_rate.x1,"
+        assert header.startswith(old + rates) and header.endswith(",wheel.steering_rate")
         assert "# x(t): arm joints, linear in time" in text and "units: t s" in text
     else:
         data = json.loads(text)
@@ -202,7 +210,8 @@ def test_a_path_gives_one_motion_per_sample(tmp_path: Path, short_path: mi.PathR
         back = load_motions(out)
         assert isinstance(back, list) and len(back) == 3
         assert all(np.array_equal(a.table(), b.table()) for a, b in zip(back, motions))
-    assert motion_csv(motions).splitlines()[10].startswith("sample,t,x,y,theta,")
+    header = next(line for line in motion_csv(motions).splitlines() if not line.startswith("#"))
+    assert header.startswith("sample,t,x,y,theta,")
 
 
 def test_motion_at_a_configuration(fig2_result: mi.Result) -> None:

@@ -82,20 +82,22 @@ def test_every_sample_lies_on_the_path(limited: mi.Result, law: str, seconds: fl
     np.testing.assert_allclose(found.position[-1], problem.target, atol=1e-9)
 
 
+def _agrees(values: np.ndarray, rates: np.ndarray, h: float) -> None:
+    """``rates`` are the derivatives of ``values`` (central differences, 1e-4 of each column's peak)."""
+    differences = (values[2:] - values[:-2]) / (2 * h)
+    scale = np.maximum(np.max(np.abs(rates), axis=0), 1e-300)
+    assert np.max(np.abs(differences - rates[1:-1]) / scale) < 1e-4
+
+
 @pytest.mark.parametrize("law", list(TIME_LAWS))
 def test_rates_agree_with_central_differences(limited: mi.Result, fig2_result: mi.Result, law: str) -> None:
     for result in (limited, fig2_result):
         found = result.motion(4001, time_law=law, duration=3.7)
         h = found.t[1] - found.t[0]
 
-        def check(values: np.ndarray, rates: np.ndarray) -> None:
-            differences = (values[2:] - values[:-2]) / (2 * h)
-            scale = np.maximum(np.max(np.abs(rates), axis=0), 1e-300)
-            assert np.max(np.abs(differences - rates[1:-1]) / scale) < 1e-4
-
-        check(found.q, found.state_rates)
-        check(found.x, found.joint_rates)
-        check(found.joint_rates, found.joint_accelerations) if law == "rest" else None
+        _agrees(found.q, found.state_rates, h)
+        _agrees(found.x, found.joint_rates, h)
+        _agrees(found.joint_rates, found.joint_accelerations, h)
         pose = np.array([result.problem.platform.mount_pose(q) for q in found.q])
         c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
         d = (pose[2:] - pose[:-2]) / (2 * h)

@@ -25,7 +25,13 @@ EXIT_BROKEN_PIPE = 141
 
 
 #: Optional extras: top-level module → extra of the ``mobile-ik`` distribution.
-EXTRAS = {"matplotlib": "viz", "dask": "cluster", "distributed": "cluster", "pyarrow": "parquet"}
+EXTRAS = {
+    "matplotlib": "viz",
+    "dask": "cluster",
+    "distributed": "cluster",
+    "pyarrow": "parquet",
+    "yaml": "ros",
+}
 
 
 def _say(text: str = "") -> None:

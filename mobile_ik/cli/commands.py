@@ -332,5 +332,15 @@ def _cmd_list(args: argparse.Namespace) -> int:
 def _cmd_export(args: argparse.Namespace) -> int:
     from ..export import export_file
 
-    _say(export_file(args.file, args.out, samples=args.samples, check=not args.no_check))
+    line = export_file(
+        args.file,
+        args.out,
+        samples=args.samples,
+        check=not args.no_check,
+        duration=args.duration,
+        time_law=args.time_law,
+        fit_limits=args.fit_limits,
+        format=args.format,
+    )
+    _say(line)
     return EXIT_OK

@@ -94,13 +94,35 @@ def build_parser() -> argparse.ArgumentParser:
     p_reach.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p_reach.set_defaults(run=commands._cmd_reach)
     p_export = sub.add_parser(
-        "export", parents=[common], help="write the motion of a result: t, q(t), u(t), x(t), tool pose"
+        "export",
+        parents=[common],
+        help="write the motion of a result: t, q(t), u(t), x(t), their rates, wheels, tool pose",
     )
     p_export.add_argument("file", help="result or path result file (JSON)")
     p_export.add_argument(
         "--samples", type=int, default=101, metavar="N", help="times on [0, T] (2 to 100000)"
     )
-    p_export.add_argument("--out", required=True, metavar="MOTION.csv|.json", help="motion file")
+    p_export.add_argument("--out", required=True, metavar="MOTION.csv|.json|.yaml", help="motion file")
+    p_export.add_argument(
+        "--format",
+        choices=("csv", "json", "ros2-yaml"),
+        help="the file's format (default: by the suffix; ros2-yaml: a JointTrajectory and the base's "
+        "TwistStamped commands, extra 'ros')",
+    )
+    p_export.add_argument(
+        "--duration", type=float, metavar="SECONDS", help="the motion's duration (default: the horizon T)"
+    )
+    p_export.add_argument(
+        "--time-law",
+        choices=("linear", "rest"),
+        help="linear (the default for a result) or rest: at rest at both ends (the default over a path)",
+    )
+    p_export.add_argument(
+        "--fit-limits",
+        action="store_true",
+        help="the least duration that keeps every limit: [platform] max_speed, max_turn_rate, "
+        "max_steering_rate, the URDF's velocity limits, [arm] max_acceleration",
+    )
     p_export.add_argument("--no-check", action="store_true", help="export a result that does not verify")
     p_export.set_defaults(run=commands._cmd_export)
     p_list = sub.add_parser("list", parents=[common], help="list the registered platforms and maps")
