@@ -113,12 +113,13 @@ class PathSamples:
         path order, at the path times of ``law`` (on ``0 … K − 1``, the sample index).
 
         ``q(T)`` of each sample is the independent integration's; states and joints between
-        samples are a cubic spline in the index (not-a-knot; a line for two samples), their rates
-        its derivatives.  The controls are the least-squares ``u`` of ``G(q) u = q̇``: the end
+        samples are an interpolating spline in the index (quintic from six samples, cubic from
+        four, else piecewise linear), their rates its derivatives.  The controls are the
+        least-squares ``u`` of ``G(q) u = q̇``: the end
         states of a path are not in general a motion of a nonholonomic platform's vector
         fields, and the residual's peak is stated in :attr:`interpolation`.
         """
-        from scipy.interpolate import CubicSpline
+        from scipy.interpolate import make_interp_spline
 
         platform, basis = problem.platform, problem.basis
         ends = np.array([_end_state(problem, z) for z in configurations]).reshape(-1, platform.n)
@@ -129,7 +130,8 @@ class PathSamples:
             for y, R, p in zip(targets, rotations, positions)
         ]
         index = np.arange(knots.shape[0], dtype=float)
-        spline = CubicSpline(index, knots, bc_type="not-a-knot" if index.size > 3 else "natural")
+        degree = 5 if index.size >= 6 else 3 if index.size >= 4 else 1  # C⁴ where it can: a smooth jerk
+        spline = make_interp_spline(index, knots, k=degree)
         n = platform.n
         values, first, second = spline(law.s), spline(law.s, 1), spline(law.s, 2)
         q, x = values[:, :n], values[:, n:]
@@ -143,7 +145,7 @@ class PathSamples:
         )
         rotations, positions = _tool_poses(problem, q, x)
         how = (
-            "the path samples' end configurations (q(T), x) in path order, a cubic spline in the "
+            f"the path samples' end configurations (q(T), x) in path order, a degree-{degree} spline in the "
             f"sample index s = 0 ... {index.size - 1}; controls: least-squares u of G(q) u = q', "
             f"residual up to {slip * float(np.max(law.rate)):.3g} (states per second)"
         )

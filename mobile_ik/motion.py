@@ -369,9 +369,10 @@ def path_motion(
     at rest at both ends by default (``time_law="rest"``).
 
     The path time ``s`` counts path samples (``0 … K − 1``); states and joints between samples
-    are a cubic spline (:meth:`PathSamples.sweep`).  A nonholonomic platform's end states are not
-    in general a motion of its vector fields: the controls are the least-squares ones, the base
-    twist shows the lateral speed, and the interpolation text states the residual.  The check:
+    are a spline, quintic where there are six or more (:meth:`PathSamples.sweep`).  A
+    nonholonomic platform's end states are not in general a motion of its vector fields: the
+    controls are the least-squares ones, the base twist shows the lateral speed, and the
+    interpolation text states the residual.  The check:
     every sample's end configuration reaches its target (error at most :data:`CHECK_TOLERANCE`).
     """
     samples = whole_number(samples, "samples", minimum=2, at_most=MAX_SAMPLES)
@@ -402,9 +403,19 @@ def path_motions(
     and moves the arm from the joints it started from (sample k − 1's solution, the problem's
     ``x0`` for sample 0: the start :func:`mobile_ik.follow` solved it from) to its own; the
     check is against sample k's target.  Works alike for a path result read from a file.
-    ``duration`` and ``time_law`` time each motion as :func:`motion` does.
+    ``duration`` and ``time_law`` time each motion as :func:`motion` does.  ``samples`` times the
+    path's samples is at most :data:`MAX_SAMPLES` (a :class:`ProblemError` keyed ``samples``).
     """
     samples = whole_number(samples, "samples", minimum=2, at_most=MAX_SAMPLES)
+    count = len(path.statuses)
+    if samples * count > MAX_SAMPLES:  # bounded before any work: time and memory grow with the rows
+        raise ProblemError(
+            f"{samples} samples x {count} path samples = {samples * count:,} rows; at most "
+            f"{MAX_SAMPLES:,} in all (at most {max(MAX_SAMPLES // count, 1)} samples for this path, or one "
+            "motion over the whole path with a duration)",
+            key="samples",
+            value=samples,
+        )
     problem = path.problem
     s = problem.basis.size
     out = []
