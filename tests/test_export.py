@@ -294,3 +294,24 @@ def test_limits_and_wheels_survive_a_result_file(tmp_path: Path, limited: mi.Res
         back.motion(11, time_law="rest", fit_limits=True),
         limited.motion(11, time_law="rest", fit_limits=True),
     )
+
+
+def test_the_viewer_plays_at_the_exported_timing(tmp_path: Path, limited: mi.Result, capsys) -> None:
+    from .viz_helpers import BASE, _keys, _recorded
+
+    exported = limited.motion(41, time_law="rest", fit_limits=True)
+    recorder, summary = _recorded(limited, samples=41, duration=exported.duration, time_law="rest")
+    positions, _ = _keys(recorder, f"{BASE}/motion/mount")
+    assert summary.duration == exported.duration
+    np.testing.assert_allclose([key["time"] for key in positions], exported.t, rtol=1e-12)
+    manipulator = limited.problem.manipulator
+    mounts = np.array([manipulator.base_transform(q)[:3, 3] for q in exported.q])
+    np.testing.assert_allclose([key["value"] for key in positions], mounts, atol=1e-6)
+    saved = tmp_path / "r.json"
+    limited.save(saved)
+    page = tmp_path / "v.html"
+    assert main(["view", str(saved), "--html", str(page), "--duration", "20", "--time-law", "rest"]) == 0
+    assert page.stat().st_size > 0
+    assert main(["view", str(saved), "--html", str(tmp_path / "w.html"), "--duration", "-3"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "--duration" in err and "-3" in err and not (tmp_path / "w.html").exists()

@@ -10,7 +10,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..errors import MobileIKError, ProblemError, printable
 from ._common import EXIT_NOT_CONVERGED, EXIT_OK, _check_output, _say
@@ -90,20 +90,27 @@ def _cmd_follow(args: argparse.Namespace) -> int:
     return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
 
 
-def _show(result: Result | PathResult, args: argparse.Namespace, stopping: list[int] | None = None) -> None:
-    """Write ``--html`` and, with ``--view`` (or for ``view`` without ``--html``), serve."""
+def _show(
+    result: Result | PathResult,
+    args: argparse.Namespace,
+    stopping: list[int] | None = None,
+    options: dict[str, Any] | None = None,
+) -> None:
+    """Write ``--html`` and, with ``--view`` (or for ``view`` without ``--html``), serve;
+    ``options`` go to the scene (``view``'s playback timing)."""
     if not (args.html or args.view):
         return
     from .. import viz
 
+    options = options or {}
     if args.html:
         try:
-            path = viz.write_html(result, args.html)
+            path = viz.write_html(result, args.html, **options)
         except OSError as exc:
             raise MobileIKError(f"{printable(args.html)}: cannot write the page: {exc.strerror}") from None
         print(f"wrote {printable(path)}", file=sys.stderr if getattr(args, "json", False) else sys.stdout)
     if args.view:
-        _serve(result, args.port, stopping if stopping is not None else [])
+        _serve(result, args.port, stopping if stopping is not None else [], options)
 
 
 @contextmanager
@@ -127,7 +134,9 @@ def _signals_as_flag() -> Iterator[list[int]]:
             signal.signal(sig, handler)
 
 
-def _serve(result: Result | PathResult, port: int | None, stopping: list[int]) -> None:
+def _serve(
+    result: Result | PathResult, port: int | None, stopping: list[int], options: dict[str, Any] | None = None
+) -> None:
     """Serve the result on 127.0.0.1 until Ctrl-C or SIGTERM (``stopping`` fills), then close."""
     from .. import viz
 
@@ -135,7 +144,7 @@ def _serve(result: Result | PathResult, port: int | None, stopping: list[int]) -
         return
     viewer = None
     try:
-        viewer = viz.serve(result, port=port)
+        viewer = viz.serve(result, port=port, **(options or {}))
         if not stopping:
             print(f"viewer: {viewer.url}  (Ctrl-C to stop)", file=sys.stderr, flush=True)
         while not stopping and viewer.wait(0.2):
@@ -151,11 +160,30 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
     args.view = not args.html
     if not args.view:
-        _show(load_any_result(args.file), args)
+        result = load_any_result(args.file)
+        _show(result, args, options=_playback(args, result))
         return EXIT_OK
     with _signals_as_flag() as stopping:
-        _show(load_any_result(args.file), args, stopping)
+        result = load_any_result(args.file)
+        _show(result, args, stopping, _playback(args, result))
     return EXIT_OK
+
+
+def _playback(args: argparse.Namespace, result: Result | PathResult) -> dict[str, Any]:
+    """``view --duration``, ``--time-law``: the scene's playback timing (checked, one line)."""
+    from ..results import Result
+    from ..timing import duration
+
+    options: dict[str, Any] = {}
+    if args.duration is not None:
+        options["duration"] = duration(args.duration, "--duration")
+    if args.time_law is not None:
+        if not isinstance(result, Result):
+            raise ProblemError(
+                "a path result plays its samples evenly", key="--time-law", value=args.time_law
+            )
+        options["time_law"] = args.time_law
+    return options
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:

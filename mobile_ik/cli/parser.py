@@ -46,6 +46,15 @@ def build_parser() -> argparse.ArgumentParser:
     p_view.add_argument("file", help="result or path result file (JSON)")
     p_view.add_argument("--html", metavar="OUT.html", help="write a standalone HTML playback instead")
     p_view.add_argument("--port", type=int, help="port of the live viewer (default: 7000 or the next free)")
+    p_view.add_argument(
+        "--duration",
+        type=float,
+        metavar="SECONDS",
+        help="play the motion in this many seconds (an exported motion's duration: its timing; default 4)",
+    )
+    p_view.add_argument(
+        "--time-law", choices=("linear", "rest"), help="the time law of the motion clip, as export's"
+    )
     p_view.set_defaults(run=commands._cmd_view)
     p_verify = sub.add_parser(
         "verify", parents=[common], help="re-check a saved result by an independent integration"

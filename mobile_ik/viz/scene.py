@@ -31,6 +31,8 @@ from numpy.typing import NDArray
 from ..errors import ResultFileError
 from ..paths import PathResult
 from ..results import Result
+from ..timing import time_law as check_time_law
+from ..timing import timing
 from ..visuals import PlatformLook, VisualPart, rotation_x
 from ._meshcat import quiet_meshcat
 from .errors import ViewerError, VizWarning
@@ -106,6 +108,7 @@ def scene(
     show_iterations: bool = False,
     play: bool = True,
     package_dirs: Sequence[str | Path] = (),
+    time_law: str = "linear",
 ) -> SceneSummary:
     """Draw ``result`` into the meshcat visualizer ``vis`` and load its animation.
 
@@ -113,7 +116,9 @@ def scene(
         result: a solve result (from :func:`mobile_ik.solve` or :meth:`Result.load`).
         vis: a ``meshcat.Visualizer`` (e.g. :attr:`Recorder.visualizer`, or a live one).
         duration: playback length of each clip in seconds (the motion's ``[0, T]`` is
-            stretched to it).
+            stretched to it; an exported motion's duration plays it at its timing).
+        time_law: ``"linear"`` or ``"rest"``: when the motion clip passes each point of the path
+            (:mod:`mobile_ik.timing`, as ``mobile-ik export --time-law``).
         samples: time samples of the motion clip and of the paths.
         max_iterates: at most this many iterates in the iterations clip (evenly sampled,
             the first and the last always included).
@@ -142,7 +147,8 @@ def scene(
         raise ViewerError(f"samples and max_iterates must be at least 2, got {samples}, {max_iterates}")
     writer = _writer(vis, _Model(result, package_dirs))
     anim = ma.Animation(default_framerate=1)  # key times in seconds
-    framed = writer.motion(anim, samples=samples, duration=duration)
+    law = check_time_law(time_law)
+    framed = writer.motion(anim, samples=samples, duration=duration, law=law)
     indices = _sample_iterates(len(result.iterates), max_iterates)
     shown = writer.iterations(
         anim, indices, duration=duration, visible=show_iterations, samples=min(samples, 61)
@@ -192,8 +198,9 @@ class _SceneWriter:
         return [*([look.note] if look.note else []), *arm.warnings, *arm.notes, *self.notes]
 
     # -- the two parts of the scene
-    def motion(self, anim: Any, *, samples: int, duration: float) -> FloatArray:
-        """Target, paths and the motion clip; returns the points the camera frames."""
+    def motion(self, anim: Any, *, samples: int, duration: float, law: str) -> FloatArray:
+        """Target, paths and the motion clip (key frames at the law's times, the path at its path
+        times); returns the points the camera frames."""
         model = self.model
         target = model.target
         self.sphere("target", 0.06, _TARGET_COLOUR, translation=target)
@@ -201,7 +208,8 @@ class _SceneWriter:
         if model.target_pose is not None:  # a pose task: the target's axes, and the tip's along the motion
             self.triad("target_frame", model.target_pose)
             self.triad("motion/mount/tip_frame", model.tip_placement(model.result.x))
-        t, qs, ys = model.motion(np.linspace(0.0, model.horizon, samples))
+        timed = timing(law, samples, model.horizon, duration)
+        _, qs, ys = model.motion(timed.s)
         ground = model.ground_path(qs)
         self.line("motion/tool_path", ys, _TOOL_PATH_COLOUR)
         self.line("motion/platform_path", ground, _PLATFORM_PATH_COLOUR)
@@ -216,7 +224,7 @@ class _SceneWriter:
         self.arm("motion/mount/arm", self.arm_shapes)
         arm_poses = self.arm_poses(x)
         self.pose_arm("motion/mount/arm", arm_poses)
-        for frame, q, mount in zip(t / model.horizon * duration, qs, mounts):
+        for frame, q, mount in zip(timed.t, qs, mounts):
             with anim.at_frame(self.root, float(frame)) as f:
                 for name, pose in self.look.poses(q).items():
                     self.animate(f, f"motion/platform/{name}", pose)
