@@ -54,15 +54,16 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "visuals",
             "obstacles",
             "linalg",
+            "timing",
         ),
     ),
-    ("kinematics", ("manipulator", "kinematics", "maps", "engine", "motion")),
+    ("kinematics", ("manipulator", "kinematics", "maps", "engine", "_sampled", "motion")),
     ("problem", ("problem",)),
     ("result", ("results",)),
     ("solving", ("algorithms",)),
     ("drivers", ("paths", "batch", "reach")),
     ("formats", ("files",)),
-    ("showing", ("export", "plots", "viz")),
+    ("showing", ("export", "ros2", "plots", "viz")),
     ("api", ("",)),  # the package itself: its names resolve lazily, on first use
     ("entry", ("cli", "__main__")),
 )
