@@ -171,7 +171,7 @@ def run(seed: int, count: int) -> dict[str, Any]:
         footprint, footprint_s = _solve(
             mi.Problem.create(**{**arguments, "collisions": False}, obstacles=problem.obstacles)
         )
-        free, free_s = _solve(mi.Problem.create(**arguments))
+        free, free_s = _solve(mi.Problem.create(**{**arguments, "collisions": False}))
         touch = _clearance(problem, footprint.z) if footprint.converged else None
         checked = whole.verified_clearance
         rows.append(

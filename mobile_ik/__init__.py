@@ -31,6 +31,7 @@ _HOMES = {
     "URDFError": "errors",
     "UnknownNameError": "errors",
     "load_problem": "files",
+    "export_motion": "export",
     "Evaluation": "kinematics",
     "IntegrationError": "kinematics",
     "Kinematics": "kinematics",
@@ -72,12 +73,14 @@ _HOMES = {
 }
 
 #: The module of each value type's file format (:mod:`mobile_ik.persistence`): the package, above
-#: both the value types and the file layer, tells the one where the other is.
+#: both the value types and the file layer, tells the one where the other is; and the module of
+#: the algorithms' registry, which the settings' validation reads.
 _FORMATS = {
     "result": "files.result_json",
     "path": "files.path",
     "reach": "files.reach_json",
     "rows": "files.rows",
+    "algorithms": "algorithms",
 }
 for _kind, _module in _FORMATS.items():
     _persistence.register(_kind, f"{__name__}.{_module}")
@@ -89,6 +92,7 @@ if TYPE_CHECKING:
     from .controls import FourierBasis
     from .engine import SingularError, extended_inverse, extended_jacobian
     from .errors import MobileIKError, ProblemError, ResultFileError, UnknownNameError, URDFError
+    from .export import export_motion
     from .files import load_problem
     from .kinematics import Evaluation, IntegrationError, Kinematics, simulate
     from .manipulator import MobileManipulator
@@ -156,6 +160,7 @@ __all__ = [
     "Status",
     "URDFError",
     "UnknownNameError",
+    "export_motion",
     "extended_inverse",
     "extended_jacobian",
     "follow",

@@ -45,16 +45,13 @@ from .tasks import Task, target_rotation
 from .validate import flag, number, vector
 from .validate import harmonics as valid_harmonics
 
-__all__ = ["LIMITS", "MAX_MAGNITUDE", "SIZE_CAPS", "Problem"]
+__all__ = ["MAX_MAGNITUDE", "SIZE_CAPS", "Problem"]
 
 FloatArray = NDArray[np.float64]
 
 #: The largest sizes a problem may have, so that no input makes a solve allocate or run without
 #: bound: harmonics per control, control coefficients ``s`` in all, the horizon ``T`` in seconds.
 SIZE_CAPS: dict[str, int] = {"harmonics": 50, "coefficients": 400, "horizon": 10_000}
-#: The former name of :data:`SIZE_CAPS` (the same dict), kept for callers: ``limits`` names the
-#: ``[arm] limits`` mode and the violations of a result.
-LIMITS = SIZE_CAPS
 #: The largest magnitude of an entry of ``q0``, ``x0``, ``lambda0`` and ``target`` (metres,
 #: radians, control units): far beyond any robot's, and far enough below the largest float
 #: that no product of a solve overflows (a target of 1e308 printed overflow warnings).
@@ -103,6 +100,9 @@ class Problem:
             and the problem has an obstacle in space (:attr:`collides`).
         disable_collisions: pairs of bodies (link names, ``"platform"``) never checked (an
             SRDF's ``disable_collisions``).
+        max_acceleration: bounds on the arm's joint accelerations (``[arm] max_acceleration``),
+            ``(joint, bound)`` each, rad/s² or m/s², > 0: what a motion fitted to its limits keeps
+            (:mod:`mobile_ik.timing`).
     """
 
     platform: Platform
@@ -124,6 +124,7 @@ class Problem:
     body: tuple[float, float, float] | None = None
     collisions: bool | None = None
     disable_collisions: tuple[tuple[str, str], ...] = ()
+    max_acceleration: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         for array in (self.q0, self.x0, self.lambda0, self.target, self.mount, self.mount_rpy):
@@ -159,6 +160,7 @@ class Problem:
         collisions: bool | None = None,
         srdf: str | Path | None = None,
         disable_collisions: Sequence[Sequence[str]] | None = None,
+        max_acceleration: float | Mapping[str, float] | None = None,
         source: str = "<python>",
     ) -> Problem:
         """Validate and assemble a problem.
@@ -173,6 +175,10 @@ class Problem:
         its ``body`` ``(length, width, height)``; ``collisions``, ``srdf`` (a file whose
         ``disable_collisions`` pairs are added to ``disable_collisions``) say how the arm's
         links are checked (:mod:`mobile_ik.collisions`).
+        the platform's states, ``{"x": (lower, upper), …}`` (:mod:`mobile_ik.obstacles`), and the
+        rate limits and wheel dimensions the platform declares (:attr:`Platform.drive_keys`).
+        ``max_acceleration`` bounds the arm's joint accelerations: one number for every joint or
+        ``{joint: bound}``.
 
         Raises:
             ProblemError: naming the offending argument (``key``) and value.
@@ -222,6 +228,7 @@ class Problem:
             body=body_,
             collisions=collisions,
             disable_collisions=pairs,
+            max_acceleration=_accelerations(arm, max_acceleration),
             **checked,
         )
         problem._check_domain()
@@ -394,6 +401,7 @@ class Problem:
         return (
             type(plat),
             tuple(sorted(plat.values.items())),
+            tuple(sorted(plat.drive.items())),
             self.arm.text,
             self.arm.tip,
             tuple(sorted(self.arm.lock.items())),
@@ -409,6 +417,7 @@ class Problem:
             self.body,
             self.collisions,
             self.disable_collisions,
+            self.max_acceleration,
         )
 
     def _identity(self) -> tuple[Any, ...]:
@@ -490,6 +499,23 @@ def _bounds(platform: Platform, given: Any) -> tuple[tuple[str, float, float], .
                 "the lower bound must be below the upper one", key=f"{key}.{name}", value=list(pair)
             )
         out.append((str(name), float(low), float(high)))
+    return tuple(out)
+
+
+def _accelerations(arm: Arm, given: Any) -> tuple[tuple[str, float], ...]:
+    """``max_acceleration``: one bound > 0 for every joint, or ``{joint: bound}``."""
+    key = "max_acceleration"
+    if given is None:
+        return ()
+    if not isinstance(given, Mapping):
+        bound = number(given, key, positive=True)
+        return tuple((name, bound) for name in arm.joint_names)
+    out = []
+    for name, bound in given.items():
+        if name not in arm.joint_names:
+            reason = f"must name a joint of the arm ({', '.join(arm.joint_names)})"
+            raise ProblemError(reason, key=f"{key}.{name}", value=bound)
+        out.append((str(name), number(bound, f"{key}.{name}", positive=True)))
     return tuple(out)
 
 

@@ -22,7 +22,21 @@ PACKAGE = Path(__file__).resolve().parent.parent / "mobile_ik"
 #: The layers, bottom to top (``docs/design.md`` §2.1). A name stands for the module and, if
 #: it is a package, its submodules.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("leaves", ("errors", "validate", "_io", "registry", "settings", "persistence", "_lapack", "_scipy")),
+    (
+        "leaves",
+        (
+            "errors",
+            "validate",
+            "_io",
+            "registry",
+            "settings",
+            "persistence",
+            "_compiling",
+            "_lapack",
+            "_scipy",
+            "_values",
+        ),
+    ),
     (
         "model",
         (
@@ -40,18 +54,28 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "visuals",
             "obstacles",
             "linalg",
+            "timing",
         ),
     ),
     (
         "kinematics",
-        ("manipulator", "kinematics", "maps", "engine", "motion", "collisions", "collision_penalty"),
+        (
+            "manipulator",
+            "kinematics",
+            "maps",
+            "engine",
+            "_sampled",
+            "motion",
+            "collisions",
+            "collision_penalty",
+        ),
     ),
     ("problem", ("problem",)),
     ("result", ("results",)),
     ("solving", ("algorithms",)),
     ("drivers", ("paths", "batch", "reach")),
     ("formats", ("files",)),
-    ("showing", ("export", "plots", "viz")),
+    ("showing", ("export", "ros2", "plots", "viz")),
     ("api", ("",)),  # the package itself: its names resolve lazily, on first use
     ("entry", ("cli", "__main__")),
 )

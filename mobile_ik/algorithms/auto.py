@@ -57,6 +57,7 @@ from ..settings import DEFAULT_STARTS, REPEATABLE_DRIFT, Status
 from ._design import halton
 from ._run import Run, StopError, largest_magnitude
 from ._steps import least_drift_step
+from .base import Algorithm
 from .level_search import distance, search
 from .level_search import prepare as prepare_level_search
 from .newton import newton
@@ -327,7 +328,7 @@ class _LeastDrift:
         lin = self.lin
         while self.done < until:
             self.done += 1
-            if run.drift[-1] <= REPEATABLE_DRIFT and lin.e_norm < settings.tolerance:
+            if run.drift[-1] <= REPEATABLE_DRIFT and settings.reached(lin.e_norm):
                 return Status.CONVERGED, "repeatable"
             found = lin.step(self.mu)
             if found is not None:
@@ -397,7 +398,7 @@ def _polish(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     e, J = run.task(ev)
     ee = float(e @ e)
     for _ in range(_POLISH_STEPS):
-        if math.sqrt(ee) < settings.tolerance:
+        if settings.reached(math.sqrt(ee)):
             return Status.CONVERGED, "polished"
         trial = run.evaluate(ev.z - np.linalg.lstsq(J, e, rcond=None)[0])
         e_t, J_t = run.task(trial)
@@ -406,6 +407,12 @@ def _polish(run: Run, settings: SolverSettings) -> tuple[Status, str]:
             return Status.STALLED, f"a Gauss–Newton step does not decrease the error {math.sqrt(ee):.3g}"
         run.accept(trial, error=None if run.constrained else math.sqrt(ee_t))
         ev, e, J, ee = trial, e_t, J_t, ee_t
-    if math.sqrt(ee) < settings.tolerance:
+    if settings.reached(math.sqrt(ee)):
         return Status.CONVERGED, "polished"
     return Status.MAX_ITERATIONS, f"the task error stays at {math.sqrt(ee):.3g}"
+
+
+#: ``auto``, the default: ``search_starts``; within the joint limits, clear of the obstacles.
+ALGORITHM = Algorithm(
+    "auto", auto, options=frozenset({"search_starts"}), bounded=True, avoids=True, prepare=prepare
+)
