@@ -49,7 +49,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("solving", ("algorithms",)),
     ("drivers", ("paths", "batch", "reach")),
     ("formats", ("files",)),
-    ("showing", ("export", "ros2", "plots", "viz")),
+    ("showing", ("export", "plots", "viz")),
     ("api", ("",)),  # the package itself: its names resolve lazily, on first use
     ("entry", ("cli", "__main__")),
 )

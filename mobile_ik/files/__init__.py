@@ -9,6 +9,8 @@ module                 format
 :mod:`.reach_json`     the reachability map (``mobile_ik.reach/1``)
 :mod:`.rows`           the batch files: targets and starts (CSV, ``.npy``) in, JSON lines and
                        Parquet out
+:mod:`.motions`        a motion file by its suffix: :mod:`.motion_csv`, :mod:`.motion_json`
+                       (``mobile_ik.motion/1``), :mod:`.ros2_yaml` (ROS 2 messages)
 ``_common``            shared: file size limits, the bounded JSON reader, the whole-file
                        writer, typed field access, the unknown-key error
 =====================  ================================================================

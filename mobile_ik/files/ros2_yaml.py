@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from .motion import Motion
+from ..motion import Motion
 
 __all__ = ["ROS2_FORMAT", "ros2_dict", "ros2_yaml", "stamp"]
 
