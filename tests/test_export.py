@@ -1,4 +1,4 @@
-"""Motion files with time laws (mobile_ik.export, mobile_ik.ros2): the rate groups read back bit for
+"""Motion files with time laws (mobile_ik.export, mobile_ik.files.motions, files.ros2_yaml): the rate groups read back bit for
 bit, old files still load, the ROS 2 YAML parsed back equals the motion, a path exports as one
 motion, names cannot forge a CSV row, a path export is bounded, bad options refused."""
 
