@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._sampled import PathSamples
+from ._values import fields_equal
 from .errors import MobileIKError, ProblemError
 from .timing import Limit, least_duration, limits, timing
 from .timing import duration as checked_duration
@@ -105,7 +106,7 @@ class NotVerifiedError(MobileIKError, ValueError):
 RATES = ("s", "state_rates", "joint_rates", "joint_accelerations", "twist", "wheels")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Motion:
     """Named arrays of a solution's motion at N samples (see the module docstring).
 
@@ -185,6 +186,12 @@ class Motion:
         for name in ("t", *widths):
             if getattr(self, name) is not None:
                 getattr(self, name).setflags(write=False)
+
+    def __eq__(self, other: object) -> bool:
+        """Equal when every field is (arrays entry by entry, NaN equal to NaN)."""
+        if not isinstance(other, Motion):
+            return NotImplemented
+        return fields_equal(self, other)
 
     @property
     def samples(self) -> int:

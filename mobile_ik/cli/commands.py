@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..errors import MobileIKError, ProblemError, printable
-from ._common import EXIT_NOT_CONVERGED, EXIT_OK, _check_output, _say
+from ._common import EXIT_NOT_CONVERGED, EXIT_OK, _check_output, _check_page, _same_file, _say
 from .reports import ProgressLine, _batch_summary, _path_summary, _reach_summary, _summary
 
 if TYPE_CHECKING:
@@ -24,7 +24,8 @@ if TYPE_CHECKING:
 def _cmd_solve(args: argparse.Namespace) -> int:
     if args.view:  # the viewer must stop on the first Ctrl-C, even one during the start-up
         with _signals_as_flag() as stopping:
-            return _solve(args, stopping)
+            status = _solve(args, stopping)
+        return _stopped_status(stopping, status)
     return _solve(args, None)
 
 
@@ -33,9 +34,7 @@ def _solve(args: argparse.Namespace, stopping: list[int] | None) -> int:
     from ..files import file_key
 
     problem, settings = load_problem(args.file)
-    for path, what in ((args.out, "result"), (args.html, "page")):
-        if path:  # refused before solving, not after
-            _check_output(path, what)
+    _check_outputs(args, "result")
     line = None if args.quiet else ProgressLine.for_stream(sys.stderr)
 
     def progress(iteration: int, error: float) -> None:
@@ -58,6 +57,17 @@ def _solve(args: argparse.Namespace, stopping: list[int] | None) -> int:
     return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
 
 
+def _check_outputs(args: argparse.Namespace, what: str) -> None:
+    """``--out`` and ``--html`` of ``solve`` or ``follow``, refused before solving, not after:
+    neither the input file, nor one file twice, a page an .html file."""
+    if args.out:
+        _check_output(args.out, what, args.file)
+    if args.html:
+        _check_page(args.html, args.file)
+        if args.out and _same_file(Path(args.out), Path(args.html)):
+            raise MobileIKError(f"--html '{printable(args.html)}': the file --out writes too; name another")
+
+
 def _save(result: Result | PathResult, path: str, what: str) -> None:
     """``result.save(path)`` (whole or not at all); an OS error is one line naming the path."""
     try:
@@ -71,9 +81,7 @@ def _cmd_follow(args: argparse.Namespace) -> int:
     from ..files import file_key, load_path_problem
 
     problem, settings, spec = load_path_problem(args.file)
-    for path, what in ((args.out, "path result"), (args.html, "page")):
-        if path:  # refused before solving, not after
-            _check_output(path, what)
+    _check_outputs(args, "path result")
     line = None if args.quiet else ProgressLine.for_stream(sys.stderr)
     try:
         result = follow(problem, spec, settings, progress=None if line is None else line.samples)
@@ -140,7 +148,8 @@ def _serve(
     """Serve the result on 127.0.0.1 until Ctrl-C or SIGTERM (``stopping`` fills), then close."""
     from .. import viz
 
-    if stopping:
+    if stopping:  # stopped while the result was loaded or solved
+        print("viewer stopped before it started", file=sys.stderr, flush=True)
         return
     viewer = None
     try:
@@ -160,13 +169,20 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
     args.view = not args.html
     if not args.view:
+        _check_page(args.html, args.file)
         result = load_any_result(args.file)
         _show(result, args, options=_playback(args, result))
         return EXIT_OK
     with _signals_as_flag() as stopping:
         result = load_any_result(args.file)
         _show(result, args, stopping, _playback(args, result))
-    return EXIT_OK
+    return _stopped_status(stopping, EXIT_OK)
+
+
+def _stopped_status(stopping: list[int], status: int) -> int:
+    """The exit status of a live viewer: 128 + the first stop signal (130 after Ctrl-C, 143
+    after SIGTERM, as every command's; its line is ``viewer stopped``), else ``status``."""
+    return 128 + stopping[0] if stopping else status
 
 
 def _playback(args: argparse.Namespace, result: Result | PathResult) -> dict[str, Any]:
@@ -208,7 +224,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from .. import plots
     from ..files import load_any_result
 
-    out = _check_output(args.output, "figure")
+    out = _check_output(args.output, "figure", args.file)
     result = load_any_result(args.file)
     try:
         plots.save(result, out)
@@ -232,7 +248,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         import pyarrow  # noqa: F401
     problem, settings = load_problem(args.file)
     if args.out:  # refused before solving, not after
-        _check_output(args.out, "results")
+        _check_output(args.out, "results", args.file, args.targets, args.starts)
     targets = read_rows(args.targets, ("x", "y", "z"))
     starts = None if args.starts is None else read_rows(args.starts, problem.platform.state)
     if starts is not None and len(starts) != len(targets) and 1 not in (len(starts), len(targets)):
@@ -322,7 +338,7 @@ def _cmd_reach(args: argparse.Namespace) -> int:
         import matplotlib  # noqa: F401
     problem, settings = load_problem(args.file)
     if args.out:  # refused before solving, not after
-        _check_output(args.out, "map")
+        _check_output(args.out, "map", args.file)
     with _progress_bar(grid.nx * grid.ny, args.quiet) as progress:
         try:
             found = reachability(
@@ -360,6 +376,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
 def _cmd_export(args: argparse.Namespace) -> int:
     from ..export import export_file
 
+    _check_output(args.out, "motion", args.file)
     line = export_file(
         args.file,
         args.out,
