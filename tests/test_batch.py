@@ -417,6 +417,125 @@ def test_cli_batch_unreachable_scheduler_fails_fast(
     assert "Dask scheduler 'tcp://127.0.0.1:9': cannot connect within 1 s" in line
 
 
+@pytest.fixture
+def peers() -> Iterator[dict[str, int]]:
+    """Ports on 127.0.0.1 that accept TCP but are no Dask scheduler: an HTTP server, a socket
+    that never says a word, one that trickles a byte every 0.2 s; closed at the end."""
+    import http.server
+    import socket
+    import threading
+
+    stop = threading.Event()
+    listeners: list[socket.socket] = []
+
+    def peer(talk: bool) -> int:
+        server = socket.create_server(("127.0.0.1", 0))
+        server.settimeout(0.1)
+        listeners.append(server)
+
+        def serve() -> None:
+            while not stop.is_set():
+                try:
+                    conn, _ = server.accept()
+                except (TimeoutError, OSError):
+                    continue
+                listeners.append(conn)
+                while talk and not stop.wait(0.2):
+                    try:
+                        conn.sendall(b"\x07")
+                    except OSError:
+                        break
+
+        threading.Thread(target=serve, daemon=True).start()
+        return int(server.getsockname()[1])
+
+    class Quiet(http.server.BaseHTTPRequestHandler):
+        def log_message(self, *args: object) -> None:  # the test's server prints nothing
+            pass
+
+    web = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Quiet)
+    threading.Thread(target=web.serve_forever, daemon=True).start()
+    try:
+        yield {"http": int(web.server_port), "silent": peer(False), "trickling": peer(True)}
+    finally:
+        stop.set()
+        web.shutdown()
+        web.server_close()
+        for sock in listeners:
+            sock.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("address", "said"),
+    [
+        ("tcp://127.0.0.1:{http}", "no Dask scheduler answered within 1 s"),
+        ("tcp://127.0.0.1:{silent}", "no Dask scheduler answered within 1 s"),
+        ("127.0.0.1:{silent}", "no Dask scheduler answered within 1 s"),  # no scheme: TCP, as Dask's
+        ("tcp://127.0.0.1:{trickling}", "no Dask scheduler answered within 1 s"),
+    ],
+)
+def test_cli_batch_a_peer_that_is_no_scheduler_ends_in_bounded_time(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    peers: dict[str, int],
+    address: str,
+    said: str,
+) -> None:
+    """Before: the HTTP server, the silent socket and the address without a scheme hung for
+    good; the trickling peer ended as an internal error (``error: unpack_from requires…``)."""
+    pytest.importorskip("distributed")
+    monkeypatch.setattr(batch.cluster, "CONNECT_TIMEOUT", 1.0)
+    t = write_csv(tmp_path / "t.csv", targets(2).tolist())
+    address = address.format(**peers)
+    shown = address if "://" in address else f"tcp://{address}"
+    line = bad_input(tmp_path, capsys, "--targets", str(t), "--scheduler", address)
+    assert line == f"mobile-ik: error: Dask scheduler '{shown}': {said} (is it another kind of server?)"
+
+
+@pytest.mark.parametrize(
+    ("address", "said"),
+    [
+        ("ucx://127.0.0.1:8786", "only tcp://HOST:PORT addresses are spoken here, not 'ucx://'"),
+        ("tls://127.0.0.1:8786", "only tcp://HOST:PORT addresses are spoken here, not 'tls://'"),
+        ("ws://127.0.0.1:8786", "only tcp://HOST:PORT addresses are spoken here, not 'ws://'"),
+        ("http://127.0.0.1:8786", "only tcp://HOST:PORT addresses are spoken here, not 'http://'"),
+        ("tcp://127.0.0.1:abc", "the port 'abc' is not a number"),
+        ("tcp://127.0.0.1:99999", "the port 99999 is not in 1..65535"),
+        ("tcp://127.0.0.1", "needs the form tcp://HOST:PORT"),
+        ("tcp://:8786", "needs the form tcp://HOST:PORT"),
+    ],
+)
+def test_cli_batch_a_scheduler_address_of_another_kind_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], address: str, said: str
+) -> None:
+    """Before: ``ucx://`` and ``tls://`` were internal errors (TypeError), ``tcp://…:abc`` said
+    "cannot connect within 5 s"."""
+    pytest.importorskip("distributed")
+    t = write_csv(tmp_path / "t.csv", targets(2).tolist())
+    line = bad_input(tmp_path, capsys, "--targets", str(t), "--scheduler", address)
+    assert line.startswith(f"mobile-ik: error: Dask scheduler '{address}': {said}"), line
+
+
+@pytest.mark.slow
+def test_a_scheduler_with_no_workers_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    distributed = pytest.importorskip("distributed")
+    monkeypatch.setattr(batch.cluster, "CONNECT_TIMEOUT", 1.0)
+    t = write_csv(tmp_path / "t.csv", targets(2).tolist())
+    with distributed.LocalCluster(
+        n_workers=0, processes=False, protocol="tcp://", dashboard_address=None
+    ) as cluster:
+        address = cluster.scheduler_address
+        line = bad_input(tmp_path, capsys, "--targets", str(t), "--scheduler", address)
+    assert line == (
+        f"mobile-ik: error: Dask scheduler '{address}' has no workers (none joined within 1 s): "
+        f"start some with `dask worker {address}`"
+    )
+
+
 @pytest.mark.parametrize("name", ["paper_fig2.toml", "ur5_car_pose.toml", "panda_unicycle.toml"])
 def test_problems_and_results_pickle_and_solve_the_same_bits(name: str) -> None:
     """For a user's own processes or cluster: a solved problem pickles (no per-thread Pinocchio

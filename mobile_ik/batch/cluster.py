@@ -8,7 +8,7 @@ import pickle
 import warnings
 from typing import Any
 
-from ..errors import MobileIKError, ProblemError
+from ..errors import MobileIKError, ProblemError, printable
 from ..problem import Problem
 from ..settings import SolverSettings
 from ._work import (
@@ -116,7 +116,12 @@ def _is_lost_worker(exc: BaseException) -> bool:
 
 
 def _connect(address: Any) -> Any:
-    """A Dask client of the scheduler at ``address``, or a one-line error within the timeout."""
+    """A Dask client of the scheduler at ``address``, or a one-line error within the timeout.
+
+    The address is checked first (:func:`scheduler_address`), then the peer is asked who it is
+    (:func:`_probe`, bounded as a whole): Dask's own client waited for good on a peer that
+    accepts TCP but never answers as a scheduler (an HTTP server, a silent or trickling socket).
+    """
     from distributed import Client
 
     if not isinstance(address, str):
@@ -125,10 +130,99 @@ def _connect(address: Any) -> Any:
             key="scheduler",
             value=type(address).__name__,
         )
+    address = scheduler_address(address)
+    _probe(address)
     try:
-        return Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
+        client = Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise _unreachable(address, exc) from None
+    try:
+        client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
+    except (OSError, TimeoutError):
+        client.close()
         raise MobileIKError(
-            f"Dask scheduler '{address}': cannot connect within {CONNECT_TIMEOUT:g} s ({reason})"
+            f"Dask scheduler '{printable(address)}' has no workers (none joined within "
+            f"{CONNECT_TIMEOUT:g} s): start some with `dask worker {printable(address)}`"
         ) from None
+    return client
+
+
+def scheduler_address(text: str) -> str:
+    """``tcp://HOST:PORT`` from a ``--scheduler`` value (``HOST:PORT`` is taken as TCP, as Dask
+    takes it); anything else is one line saying what is wrong.
+
+    Only TCP is spoken here: ``tls://`` needs a security configuration, ``ucx://`` the UCX
+    libraries, ``ws://`` a websocket stack; a :class:`dask.distributed.Client` built for them
+    can be passed to :func:`mobile_ik.solve_many` instead.
+
+    Raises:
+        MobileIKError: a scheme other than ``tcp``, no host, a port that is not a number in
+            1..65535.
+    """
+    shown = printable(text, 120)
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    if scheme.lower() != "tcp":
+        raise MobileIKError(
+            f"Dask scheduler '{shown}': only tcp://HOST:PORT addresses are spoken here, not "
+            f"'{printable(scheme, 20)}://' (for TLS, UCX or websockets, pass a dask.distributed.Client "
+            "to mobile_ik.solve_many)"
+        )
+    host, colon, port = rest.rpartition(":")
+    if not colon or not host or "/" in rest:
+        raise MobileIKError(f"Dask scheduler '{shown}': needs the form tcp://HOST:PORT")
+    if not (port.isascii() and port.isdigit()):
+        raise MobileIKError(f"Dask scheduler '{shown}': the port '{printable(port, 20)}' is not a number")
+    if not 1 <= int(port) <= 65535:
+        raise MobileIKError(f"Dask scheduler '{shown}': the port {int(port)} is not in 1..65535")
+    return f"tcp://{host}:{int(port)}"
+
+
+def _probe(address: str) -> None:
+    """Ask the peer at ``address`` who it is, all within :data:`CONNECT_TIMEOUT` seconds.
+
+    Raises:
+        MobileIKError: nothing listens there, nothing answered in time, or the answer is not
+            a Dask scheduler's.
+    """
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def identity() -> Any:
+        comm = await connect(address, timeout=CONNECT_TIMEOUT)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    try:
+        reply = asyncio.run(asyncio.wait_for(identity(), CONNECT_TIMEOUT))
+    except TimeoutError:
+        raise MobileIKError(
+            f"Dask scheduler '{printable(address)}': no Dask scheduler answered within "
+            f"{CONNECT_TIMEOUT:g} s (is it another kind of server?)"
+        ) from None
+    except OSError as exc:
+        raise _unreachable(address, exc) from None
+    except Exception as exc:  # a peer speaking another protocol: whatever its parse raised
+        raise _not_a_scheduler(address, f"{type(exc).__name__}") from None
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        kind = reply.get("type") if isinstance(reply, dict) else type(reply).__name__
+        raise _not_a_scheduler(address, f"it answered as {printable(str(kind), 40)}")
+
+
+def _not_a_scheduler(address: str, why: str) -> MobileIKError:
+    return MobileIKError(
+        f"Dask scheduler '{printable(address)}': the server there is not a Dask scheduler ({why})"
+    )
+
+
+def _unreachable(address: str, exc: BaseException) -> MobileIKError:
+    reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return MobileIKError(
+        f"Dask scheduler '{printable(address)}': cannot connect within {CONNECT_TIMEOUT:g} s "
+        f"({printable(reason, 200)})"
+    )
