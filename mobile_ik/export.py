@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from ._io import atomic_writer
 from .errors import MobileIKError, ResultFileError, printable
-from .kinematics import VERIFY_TOLERANCE
+from .kinematics import VERIFY_TOLERANCE, IntegrationError
 from .motion import CHECK_TOLERANCE, MAX_SAMPLES, TOOL_COLUMNS, Motion, NotVerifiedError, motion, path_motions
 from .validate import whole_number
 
@@ -200,7 +200,7 @@ def export_file(file: str | Path, out: str | Path, *, samples: int = 101, check:
             if isinstance(result, Result)
             else path_motions(result, samples, check=check)
         )
-    except NotVerifiedError as exc:
+    except (NotVerifiedError, IntegrationError) as exc:  # a motion that cannot be integrated too
         raise ResultFileError(f"{printable(file)}: {exc}") from None
     save_motions(motions, out)
     what = "1 motion" if isinstance(motions, Motion) else f"{len(motions)} motions (one per path sample)"

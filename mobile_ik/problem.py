@@ -189,7 +189,20 @@ class Problem:
         )
         problem._check_domain()
         problem._check_start_clear()
+        problem._check_start_within_bounds()
         return problem
+
+    def _check_start_within_bounds(self) -> None:
+        """Refuse a start outside the problem's own :attr:`bounds` (naming the state and ``q0``),
+        as a start inside an obstacle is: no motion from it keeps the state within them at t = 0."""
+        for name, low, high in self.bounds:
+            value = float(self.q0[self.platform.state.index(name)])
+            if not low <= value <= high:
+                raise ProblemError(
+                    f"the start's {name} = {value:g} is outside its bounds [{low:g}, {high:g}]",
+                    key="q0",
+                    value=self.q0.tolist(),
+                )
 
     def _check_start_clear(self) -> None:
         """Refuse a start whose footprint is inside an obstacle (naming it and ``q0``)."""
@@ -296,6 +309,7 @@ class Problem:
             problem._check_domain()
         if "q0" in changes:
             problem._check_start_clear()
+            problem._check_start_within_bounds()
         for shared in ("manipulator", "layout", "footprint"):  # built once (a batch replaces per target)
             if shared in self.__dict__:
                 problem.__dict__[shared] = self.__dict__[shared]

@@ -39,6 +39,13 @@ __all__ = [
 #: better than 1e-11 on the paper's problems (README, "Accuracy").
 DEFAULT_RTOL = 1e-12
 DEFAULT_ATOL = 1e-12
+#: The ranges of the integrator's tolerances.  Its step control squares each state's error
+#: over ``atol + rtol |y|``: a state at 0 with ``atol`` below about 1e-154 overflows that
+#: square on round-off alone, and every step is rejected (Fig. 2 and 3 fail from 1e-160;
+#: they solve alike down to 1e-150), so ``atol`` ≥ 1e-100 keeps fifty orders of margin; an
+#: ``rtol`` below the double precision's 2.2e-16 asks what no step can give.  Above 1 neither
+#: bounds anything.
+INTEGRATOR_TOLERANCES = {"rtol": (1e-16, 1.0), "atol": (1e-100, 1.0)}
 #: A solution is repeatable when ``‖H(z) − H(z0)‖∞`` is at most this.
 REPEATABLE_DRIFT = 1e-9
 #: Largest ``max_iterations`` accepted (with the kept history, memory stays bounded).
@@ -145,6 +152,13 @@ class SolverSettings:
             whole_number(self.search_starts, "search_starts", at_most=MAX_STARTS)
         for name in ("tolerance", "rtol", "atol"):
             object.__setattr__(self, name, number(getattr(self, name), name, positive=True))
+        for name, (low, high) in INTEGRATOR_TOLERANCES.items():
+            if not low <= getattr(self, name) <= high:
+                raise ProblemError(
+                    f"must be within [{low:g}, {high:g}] (the integrator's range)",
+                    key=name,
+                    value=getattr(self, name),
+                )
         whole_number(self.max_iterations, "max_iterations", at_most=MAX_ITERATIONS)
 
     @property

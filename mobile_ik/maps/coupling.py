@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import operator
+import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -21,6 +22,11 @@ if TYPE_CHECKING:
     from ..kinematics import Evaluation
 
 FloatArray = NDArray[np.float64]
+
+#: The least ``|w(x_j)|`` inside the domain: the smallest normal float.  A subnormal weight
+#: (a coupled joint at 5e-324 beside its pole) made ``w'/w`` and ``λ = c/w`` overflow, then
+#: LAPACK fail (``LinAlgError``); it is at the pole, as ``w = 0`` is.
+WEIGHT_FLOOR = sys.float_info.min
 
 
 def coupled_joints(layout: Layout, joints: Sequence[int | str] | None) -> tuple[int, ...]:
@@ -183,9 +189,12 @@ class CouplingMap:
         w = self.weight(z[self._s :])
         if self.inside(w):
             return None
-        bad = (w == 0.0) | ~np.isfinite(w)
+        bad = (np.abs(w) < WEIGHT_FLOOR) | ~np.isfinite(w)
         i = int(np.argmax(bad))
-        return f"coupled joint {quoted(self.layout.joint_names[self.joints[i]])} reached w(x) = 0"
+        name = quoted(self.layout.joint_names[self.joints[i]])
+        if w[i] == 0.0 or not math.isfinite(w[i]):
+            return f"coupled joint {name} reached w(x) = 0"
+        return f"coupled joint {name} reached w(x) = 0 (w = {w[i]:.3g}: 1/w overflows)"
 
     def crossing(self, previous: FloatArray, z: FloatArray) -> str | None:
         """A coupled weight that changed sign from ``previous`` to ``z``, or None.
@@ -203,9 +212,10 @@ class CouplingMap:
 
     def inside(self, w: FloatArray) -> bool:
         """Whether the coupled weights ``w`` (:meth:`weight`) are inside the domain: finite and
-        none at zero (:meth:`domain_error`'s test)."""
+        none at zero, or so near it that ``1/w`` overflows (:data:`WEIGHT_FLOOR`;
+        :meth:`domain_error`'s test)."""
         weights = w.tolist()  # a handful: plain Python is quicker than NumPy's reductions
-        return 0.0 not in weights and all(map(math.isfinite, weights))
+        return min(map(abs, weights), default=1.0) >= WEIGHT_FLOOR and all(map(math.isfinite, weights))
 
     def crossed(self, previous: FloatArray, w: FloatArray) -> int | None:
         """The first coupled joint (its index in :attr:`joints`) whose weight changed sign from

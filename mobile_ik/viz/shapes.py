@@ -11,6 +11,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import printable
 from ..visuals import rotation_x
 from .meshes import MeshRoots, resolve_visuals
 
@@ -61,17 +62,17 @@ def arm_look(arm: Any, roots: MeshRoots) -> ArmLook:
     Only when no visual can be drawn (or Pinocchio cannot load them) is the arm drawn as its
     kinematic skeleton.
     """
-    where = f"URDF {arm.path}"
+    where = f"URDF {printable(str(arm.path), 200)}"  # a result's path: no raw newline or escape
     try:
         resolved = resolve_visuals(arm.text, roots)
     except ET.ParseError as exc:
-        return _skeleton_look(arm, [f"{where}: unreadable XML ({exc})"])
+        return _skeleton_look(arm, [f"{where}: unreadable XML ({printable(exc, 200)})"])
     warnings = [f"{where}: {note}" for note in resolved.notes]
     notes: list[str] = []
     try:
         shapes = _visual_shapes(arm.model, resolved.text, resolved.left_out, notes)
     except (RuntimeError, ValueError, OSError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        first = printable(str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__, 200)
         return _skeleton_look(arm, [*warnings, f"{where}: Pinocchio cannot load its visuals ({first})"])
     if not shapes:
         return _skeleton_look(arm, [*warnings, f"{where}: no visual can be drawn"])
