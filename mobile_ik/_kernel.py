@@ -21,13 +21,12 @@ import math
 
 import numba
 import numpy as np
-from numba import types
-from numba.extending import overload
 
-from ._calls import _FASTMATH, _call_address
+from . import _dop853
+from ._calls import _FASTMATH
 from ._calls import MOUNT_SIGNATURE as MOUNT_SIGNATURE  # the generated modules import them from here
 from ._calls import RHS_SIGNATURE as RHS_SIGNATURE
-from ._penalty import _penalty
+from ._rhs import call_rhs, controlled_states
 from ._scipy import dop853_coefficients as _dop  # SciPy's tableau, without scipy.integrate
 
 _N_STAGES = _dop.N_STAGES
@@ -42,22 +41,23 @@ _MAX_FACTOR = 10.0
 
 
 def _check_tableau() -> None:
-    """The stages of :func:`integrate` are written out over these non-zero entries."""
-    if _N_STAGES != 12:
-        raise ImportError("scipy's DOP853 tableau changed its number of stages; update _kernel.integrate")
-    used = np.zeros(_A.shape, dtype=bool)
-    for row, columns in {1: [0], 2: [0, 1], 3: [0, 2], 4: [0, 2, 3]}.items():
-        used[row, columns] = True
-    for row in range(5, _N_STAGES):
-        used[row, [0, *range(3, row)]] = True
-    unused_weights = [1, 2, 3, 4]
+    """The stages of :func:`integrate` (:mod:`._dop853`) were generated from this tableau."""
+    n = _N_STAGES
+    entries = [(s, j, float(_A[s, j])) for s in range(1, n) for j in range(s) if _A[s, j] != 0.0]
+    weights = [[(j, float(w[j])) for j in range(n) if w[j] != 0.0] for w in (_B, _E5, _E3)]
+    generated = [list(_dop853.B_ENTRIES), list(_dop853.E5_ENTRIES), list(_dop853.E3_ENTRIES)]
+    nodes = [(s, float(_C[s])) for s in range(1, n)]
     if (
-        np.any(_A[~used] != 0.0)
-        or np.any(_B[unused_weights] != 0.0)
-        or np.any(_E5[[*unused_weights, _N_STAGES]] != 0.0)
-        or np.any(_E3[[*unused_weights, _N_STAGES]] != 0.0)
+        entries != list(_dop853.A_ENTRIES)
+        or nodes != list(_dop853.C_ENTRIES)
+        or weights != generated
+        or np.any(_E5[n:] != 0.0)
+        or np.any(_E3[n:] != 0.0)
     ):
-        raise ImportError("scipy's DOP853 tableau changed its pattern of zeros; update _kernel.integrate")
+        raise ImportError(
+            "scipy's DOP853 tableau is not the one mobile_ik._dop853 was generated from; "
+            "regenerate it (mobile_ik._codegen.write_dop853)"
+        )
 
 
 _check_tableau()
@@ -67,54 +67,6 @@ OK = 0
 TOO_SMALL_STEP = 1
 TOO_MANY_STEPS = 2
 NOT_FINITE = 3
-
-
-def _call_rhs(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
-    """``rhs(t, y, prm, dy, work)`` for an address or a first-class cfunc (compiled only)."""
-    raise NotImplementedError("only callable from compiled code")
-
-
-@overload(_call_rhs, inline="always")
-def _call_rhs_overload(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
-    if isinstance(rhs, types.Array):  # a penalised right-hand side (:func:`penalised`)
-
-        def penalised(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
-            _call_address(np.int64(rhs[0]), t, y, prm, dy, work)
-            _penalty(rhs, y, dy)
-
-        return penalised
-    if isinstance(rhs, types.Integer):
-
-        def by_address(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
-            _call_address(rhs, t, y, prm, dy, work)
-
-        return by_address
-
-    def first_class(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
-        rhs(t, y.ctypes, prm.ctypes, dy.ctypes, work.ctypes)
-
-    return first_class
-
-
-def _controlled(rhs, size):  # type: ignore[no-untyped-def]
-    """The leading states the step-size control's error norm counts (compiled only): all of
-    them, or of a penalised state ``(q, vec S, ξ, ∂ξ/∂λ)`` the ``(q, vec S)``.  The penalty ``ξ``'s
-    local error is bounded too, but not counted in the norm's size, and its sensitivity's is
-    not bounded: where the penalty is zero along the motion, the steps are those of the plain
-    integration to the bit, and where it is not, they are shortened where ``ξ`` needs it."""
-    raise NotImplementedError("only callable from compiled code")
-
-
-@overload(_controlled, inline="always")
-def _controlled_overload(rhs, size):  # type: ignore[no-untyped-def]
-    if isinstance(rhs, types.Array):
-
-        def penalised(rhs, size):  # type: ignore[no-untyped-def]
-            n = int(rhs[2])
-            return size - 1 - (size - n - 1) // (n + 1)
-
-        return penalised
-    return lambda rhs, size: size
 
 
 # -- the integrator -----------------------------------------------------------------------
@@ -138,8 +90,9 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
     rounding.  It evaluates ``rhs`` 12 times per accepted step and 11 times per rejected
     one (SciPy 12 for both): the error estimate does not use the derivative at the new
     point, so that evaluation waits for the step to be accepted and is then the next
-    step's first stage (FSAL).  The stages are written out over the tableau's non-zero
-    entries (hence the length); the state and derivative buffers are swapped, not copied.
+    step's first stage (FSAL).  The stages are generated from the tableau, written out over
+    its non-zero entries (:mod:`._dop853`); the state and derivative buffers are swapped, not
+    copied.
 
     Args:
         rhs: address (``cfunc.address``) of a compiled right-hand side with
@@ -164,7 +117,7 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
     """
     size = y0.size
     # the states whose local error the step-size control bounds, and how many count in its norm
-    controlled = _controlled(rhs, size)
+    controlled = controlled_states(rhs, size)
     checked = size if controlled == size else controlled + 1
     y = y0.copy()
     tracked = extremes.shape[1]
@@ -182,7 +135,7 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
     f = np.empty(size)  # the derivative at (t, y): the first stage
     f_new = np.empty(size)  # the derivative at an accepted step's end: the next first stage
     K = np.empty((_N_STAGES, size))  # stages 1 to 11 in rows 1 to 11 (the first stage is f)
-    _call_rhs(rhs, 0.0, y, prm, f, work)
+    call_rhs(rhs, 0.0, y, prm, f, work)
     # initial step (Hairer, Nørsett, Wanner, Sec. II.4), as scipy does
     d0 = 0.0
     d1 = 0.0
@@ -196,7 +149,7 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
     h0 = min(h0, t_end)
     for i in range(size):
         stage[i] = y[i] + h0 * f[i]
-    _call_rhs(rhs, h0, stage, prm, K[1], work)
+    call_rhs(rhs, h0, stage, prm, K[1], work)
     d2 = 0.0
     for i in range(controlled):
         sc = atol + abs(y[i]) * rtol
@@ -225,132 +178,10 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
             if next_stop < stops.size and t_new > stops[next_stop]:
                 t_new = stops[next_stop]
             h = t_new - t
-            # the stages, written out over the non-zero entries of the tableau (50 of the
-            # 66 below the diagonal of A, 8 of the 12 weights and error weights)
-            for i in range(size):
-                stage[i] = y[i] + h * (_A[1, 0] * f[i])
-            _call_rhs(rhs, t + _C[1] * h, stage, prm, K[1], work)
-            for i in range(size):
-                stage[i] = y[i] + h * (_A[2, 0] * f[i] + _A[2, 1] * K[1, i])
-            _call_rhs(rhs, t + _C[2] * h, stage, prm, K[2], work)
-            for i in range(size):
-                stage[i] = y[i] + h * (_A[3, 0] * f[i] + _A[3, 2] * K[2, i])
-            _call_rhs(rhs, t + _C[3] * h, stage, prm, K[3], work)
-            for i in range(size):
-                stage[i] = y[i] + h * (_A[4, 0] * f[i] + _A[4, 2] * K[2, i] + _A[4, 3] * K[3, i])
-            _call_rhs(rhs, t + _C[4] * h, stage, prm, K[4], work)
-            for i in range(size):
-                stage[i] = y[i] + h * (_A[5, 0] * f[i] + _A[5, 3] * K[3, i] + _A[5, 4] * K[4, i])
-            _call_rhs(rhs, t + _C[5] * h, stage, prm, K[5], work)
-            for i in range(size):
-                stage[i] = y[i] + h * (
-                    _A[6, 0] * f[i] + _A[6, 3] * K[3, i] + _A[6, 4] * K[4, i] + _A[6, 5] * K[5, i]
-                )
-            _call_rhs(rhs, t + _C[6] * h, stage, prm, K[6], work)
-            for i in range(size):
-                stage[i] = y[i] + h * (
-                    _A[7, 0] * f[i]
-                    + _A[7, 3] * K[3, i]
-                    + _A[7, 4] * K[4, i]
-                    + _A[7, 5] * K[5, i]
-                    + _A[7, 6] * K[6, i]
-                )
-            _call_rhs(rhs, t + _C[7] * h, stage, prm, K[7], work)
-            for i in range(size):
-                stage[i] = y[i] + h * (
-                    _A[8, 0] * f[i]
-                    + _A[8, 3] * K[3, i]
-                    + _A[8, 4] * K[4, i]
-                    + _A[8, 5] * K[5, i]
-                    + _A[8, 6] * K[6, i]
-                    + _A[8, 7] * K[7, i]
-                )
-            _call_rhs(rhs, t + _C[8] * h, stage, prm, K[8], work)
-            for i in range(size):
-                stage[i] = y[i] + h * (
-                    _A[9, 0] * f[i]
-                    + _A[9, 3] * K[3, i]
-                    + _A[9, 4] * K[4, i]
-                    + _A[9, 5] * K[5, i]
-                    + _A[9, 6] * K[6, i]
-                    + _A[9, 7] * K[7, i]
-                    + _A[9, 8] * K[8, i]
-                )
-            _call_rhs(rhs, t + _C[9] * h, stage, prm, K[9], work)
-            for i in range(size):
-                stage[i] = y[i] + h * (
-                    _A[10, 0] * f[i]
-                    + _A[10, 3] * K[3, i]
-                    + _A[10, 4] * K[4, i]
-                    + _A[10, 5] * K[5, i]
-                    + _A[10, 6] * K[6, i]
-                    + _A[10, 7] * K[7, i]
-                    + _A[10, 8] * K[8, i]
-                    + _A[10, 9] * K[9, i]
-                )
-            _call_rhs(rhs, t + _C[10] * h, stage, prm, K[10], work)
-            for i in range(size):
-                stage[i] = y[i] + h * (
-                    _A[11, 0] * f[i]
-                    + _A[11, 3] * K[3, i]
-                    + _A[11, 4] * K[4, i]
-                    + _A[11, 5] * K[5, i]
-                    + _A[11, 6] * K[6, i]
-                    + _A[11, 7] * K[7, i]
-                    + _A[11, 8] * K[8, i]
-                    + _A[11, 9] * K[9, i]
-                    + _A[11, 10] * K[10, i]
-                )
-            _call_rhs(rhs, t + _C[11] * h, stage, prm, K[11], work)
-            # the new point and scipy's error estimate (the 5th- and 3rd-order embedded
-            # pairs) in one pass; neither uses f at the new point
-            e5 = 0.0
-            e3 = 0.0
-            for i in range(checked):
-                y_new[i] = y[i] + h * (
-                    _B[0] * f[i]
-                    + _B[5] * K[5, i]
-                    + _B[6] * K[6, i]
-                    + _B[7] * K[7, i]
-                    + _B[8] * K[8, i]
-                    + _B[9] * K[9, i]
-                    + _B[10] * K[10, i]
-                    + _B[11] * K[11, i]
-                )
-                inverse_scale = 1.0 / (atol + rtol * max(abs(y[i]), abs(y_new[i])))
-                d5 = (
-                    _E5[0] * f[i]
-                    + _E5[5] * K[5, i]
-                    + _E5[6] * K[6, i]
-                    + _E5[7] * K[7, i]
-                    + _E5[8] * K[8, i]
-                    + _E5[9] * K[9, i]
-                    + _E5[10] * K[10, i]
-                    + _E5[11] * K[11, i]
-                ) * inverse_scale
-                d3 = (
-                    _E3[0] * f[i]
-                    + _E3[5] * K[5, i]
-                    + _E3[6] * K[6, i]
-                    + _E3[7] * K[7, i]
-                    + _E3[8] * K[8, i]
-                    + _E3[9] * K[9, i]
-                    + _E3[10] * K[10, i]
-                    + _E3[11] * K[11, i]
-                ) * inverse_scale
-                e5 += d5 * d5
-                e3 += d3 * d3
-            for i in range(checked, size):  # the penalty's sensitivity: integrated, not controlled
-                y_new[i] = y[i] + h * (
-                    _B[0] * f[i]
-                    + _B[5] * K[5, i]
-                    + _B[6] * K[6, i]
-                    + _B[7] * K[7, i]
-                    + _B[8] * K[8, i]
-                    + _B[9] * K[9, i]
-                    + _B[10] * K[10, i]
-                    + _B[11] * K[11, i]
-                )
+            # the stages and the new point with scipy's error estimate, generated from the
+            # tableau (mobile_ik._dop853: its non-zero entries written out)
+            _dop853.stages(rhs, t, h, y, f, K, size, stage, prm, work)
+            e5, e3 = _dop853.finish(h, y, f, K, y_new, checked, size, atol, rtol)
             if e5 == 0.0 and e3 == 0.0:
                 err = 0.0
             else:
@@ -367,7 +198,7 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
             h_abs *= max(_MIN_FACTOR, factor)
             rejected = True
         # accepted: f at the new point is the next step's first stage (FSAL)
-        _call_rhs(rhs, t_new, y_new, prm, f_new, work)
+        call_rhs(rhs, t_new, y_new, prm, f_new, work)
         t = t_new
         y, y_new = y_new, y
         f, f_new = f_new, f

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 import math
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -11,6 +13,8 @@ from scipy.integrate import DOP853, solve_ivp
 
 import mobile_ik as mi
 from mobile_ik import _kernel
+
+from .conftest import EXAMPLES
 
 
 @numba.cfunc(_kernel.RHS_SIGNATURE)
@@ -142,3 +146,64 @@ def test_tracked_extremes_are_points_of_the_solution_at_its_step_ends() -> None:
         _oscillator.address, y0, 3.0, prm, work, 1e-12, 1e-12, 100_000
     )
     assert status_again == status and steps_again == steps and np.array_equal(again, y)
+
+
+def test_the_stages_are_the_generators_output_of_scipys_tableau() -> None:
+    """``mobile_ik/_dop853.py`` is :func:`mobile_ik._codegen.dop853_source` of SciPy's DOP853
+    tableau, to the byte (regenerate with ``_codegen.write_dop853()``), and the generator
+    writes a stage per row of A with exactly the tableau's non-zero entries."""
+    from mobile_ik import _codegen, _dop853
+    from mobile_ik._scipy import dop853_coefficients as dop
+
+    n = dop.N_STAGES
+    text = _codegen.dop853_source(dop.A[:n, :n], dop.B, dop.C[:n], dop.E5, dop.E3)
+    assert Path(_dop853.__file__).read_text(encoding="utf-8") == text
+    nonzero = {(s, j) for s in range(1, n) for j in range(s) if dop.A[s, j] != 0.0}
+    assert {(s, j) for s, j, _ in _dop853.A_ENTRIES} == nonzero and len(nonzero) == 50
+    for s, j, value in _dop853.A_ENTRIES:
+        assert value == dop.A[s, j]
+    assert [j for j, _ in _dop853.B_ENTRIES] == [0, 5, 6, 7, 8, 9, 10, 11]
+    with pytest.raises(ValueError, match="new point's derivative"):
+        _codegen.dop853_source(dop.A[:n, :n], dop.B, dop.C[:n], np.ones_like(dop.E5), dop.E3)
+
+
+#: Evaluations of the hand-unrolled integrator (before its stages were generated): per example
+#: and start (z0, then z0 + 0.05 N(0, 1) twice, seed 1), its steps, the first 16 hex digits of
+#: the SHA-256 of every array of the evaluation, and the first task error entry.
+HAND_UNROLLED = {
+    "paper_fig2.toml": [
+        (6, "7d86410ab208ad19", "-0x1.fe8647cf93223p+2"),
+        (6, "b9d5095c926463f6", "-0x1.fdaa6eead9dbcp+2"),
+        (5, "2910a840866364b3", "-0x1.fd8565ee1d1b7p+2"),
+    ],
+    "paper_fig3.toml": [
+        (24, "1fc411d133cdbb79", "-0x1.fe8647cf93224p+2"),
+        (24, "73a13fbd935d49e4", "-0x1.fe15fc70fe64bp+2"),
+        (24, "874d6c98f6a2f25b", "-0x1.fcd1f4785307ap+2"),
+    ],
+    "obstacles.toml": [
+        (25, "e7946a6d5e346ecc", "-0x1.7ce97529b10abp+2"),
+        (25, "7f29e08d58643ef2", "-0x1.7bbbbf2967d67p+2"),
+        (25, "23ce27ea48bd7363", "-0x1.7a91163ff27b4p+2"),
+    ],
+    "ur5_car_pose.toml": [
+        (19, "6399c647643b6d10", "0x1.cd83837ce904fp-1"),
+        (19, "3c07f7e1d02fd770", "0x1.bd8ed0b6d9893p-1"),
+        (19, "9aed564ba2fb4ee3", "0x1.e813365e4807dp-1"),
+    ],
+}
+
+
+@pytest.mark.parametrize("name", sorted(HAND_UNROLLED))
+def test_the_generated_stages_give_the_hand_unrolled_numbers(name: str) -> None:
+    """Bit for bit: every array of an evaluation (``K``, ``J``, ``q(T)``, the penalty of the
+    obstacles example...) and the steps, at three points of four examples."""
+    problem, _ = mi.load_problem(EXAMPLES / name)
+    kin = problem.kinematics(rtol=1e-12, atol=1e-12, avoid=True, bounded=True)
+    rng = np.random.default_rng(1)
+    for k, (steps, digest, first) in enumerate(HAND_UNROLLED[name]):
+        z = problem.z0 + (0 if k == 0 else 0.05) * rng.standard_normal(problem.z0.size)
+        evaluation = kin.evaluate(z)
+        arrays = b"".join(np.asarray(v).tobytes() for v in evaluation if isinstance(v, np.ndarray))
+        assert (evaluation.steps, hashlib.sha256(arrays).hexdigest()[:16]) == (steps, digest), k
+        assert float(evaluation.e[0]).hex() == first

@@ -35,6 +35,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "urdf_checks",
             "_calls",
             "_penalty",
+            "_rhs",
+            "_dop853",
             "_kernel",
             "_placement",
             "arm",
