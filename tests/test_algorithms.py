@@ -93,12 +93,15 @@ def test_running_out_of_iterations_keeps_the_last_iterate(fig3) -> None:
 
 def test_wild_gain_ends_with_a_status_not_an_exception(fig2) -> None:
     problem, settings = fig2
-    for gamma in (1.0, 1.9, 3.0):
+    expected = {1.0: mi.Status.ZERO_JOINT, 1.9: mi.Status.DIVERGED, 3.0: mi.Status.DIVERGED}
+    for gamma, status in expected.items():
         r = mi.solve(problem, settings, gamma=gamma, max_iterations=300)
-        assert isinstance(r.status, mi.Status)
-        assert np.all(np.isfinite(r.z)) and np.isfinite(r.error)
-        if r.status is mi.Status.CONVERGED:
-            assert r.error < 1e-10
+        assert r.status is status, (gamma, r.status, r.message)
+        assert np.all(np.isfinite(r.z)) and np.isfinite(r.error) and r.error > 1.0
+        assert (
+            "reached w(x) = 0" if status is mi.Status.ZERO_JOINT else "the controls ran away"
+        ) in r.message
+        np.testing.assert_array_equal(r.z, r.iterates[-1])  # the last good iterate is returned
 
 
 def test_singular_extended_jacobian_is_reported() -> None:

@@ -419,10 +419,15 @@ def test_verify_says_failed_for_a_tampered_result(tmp_path: Path, fig2_result: m
     assert main(["verify", str(_tampered(tmp_path, fig2_result, 1e-3))]) == 1
     line = capsys.readouterr().out.splitlines()[-1]
     assert line.startswith("verification: FAILED (reported error ") and ", re-integrated " in line, line
-    assert main(["verify", str(_tampered(tmp_path, fig2_result, 1e-3)), "--json"]) == 1
+    tampered = _tampered(tmp_path, fig2_result, 1e-3)
+    assert main(["verify", str(tampered), "--json"]) == 1
     captured = capsys.readouterr()
-    json.loads(captured.out)
+    record = json.loads(captured.out)
     assert captured.err.startswith("verification: FAILED")
+    # the record is the tampered result re-checked: its reported numbers kept, its error the check's
+    assert record["lambda"][0] == fig2_result.lam[0] + 1e-3 and record["error"] == fig2_result.error
+    assert record["verified_error"] == mi.verify(mi.Result.load(tampered)).verified_error
+    assert 5e-4 < record["verified_error"] < 2e-3  # a change of 1e-3 in v's constant term, T = 1 s
 
 
 def test_the_verification_rule(fig2_result: mi.Result) -> None:

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import json
 import math
-import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +25,38 @@ from mobile_ik.cli import main
 from .conftest import EXAMPLES, RTR, X0, paper_tables, toml_text
 
 HUGE = 10**400
+
+
+@contextmanager
+def integrations() -> Iterator[list[int]]:
+    """Every integration run in the block: the solver's evaluations (0 each) and the independent
+    check's (:func:`mobile_ik.simulate`, its SciPy steps each), so that a test asserts what a
+    command did instead of how long it took."""
+    done: list[int] = []
+    evaluate, integrate = kinematics.Kinematics.evaluate, kinematics._integrate
+
+    def counted_evaluate(self: Any, *args: Any, **kwargs: Any) -> Any:
+        done.append(0)
+        return evaluate(self, *args, **kwargs)
+
+    def counted_integrate(problem: Any, solver: Any, t: Any) -> Any:
+        try:
+            return integrate(problem, solver, t)
+        finally:
+            done.append(solver.nfev)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(kinematics.Kinematics, "evaluate", counted_evaluate)
+        patch.setattr(kinematics, "_integrate", counted_integrate)
+        yield done
+
+
+def test_the_integrations_are_counted(tmp_path: Path, capsys: Any) -> None:
+    """The counter of :func:`integrations` sees a solve and its verification."""
+    path = write(tmp_path, toml_text(**paper_tables()))
+    with integrations() as done:
+        assert main(["solve", str(path), "--out", str(tmp_path / "r.json")]) == 0
+    assert done.count(0) > 10 and [n for n in done if n > 0]
 
 
 def refused(capsys: Any, *args: str) -> str:
@@ -75,9 +108,9 @@ def test_hostile_values_are_refused_naming_the_key(
     tmp_path: Path, capsys: Any, changes: dict, key: str
 ) -> None:
     path = write(tmp_path, toml_text(**paper_tables(**changes)))
-    start = time.perf_counter()
-    line = refused(capsys, "solve", str(path), "--out", str(tmp_path / "out.json"))
-    assert time.perf_counter() - start < 30  # refused up front, not after a run
+    with integrations() as done:
+        line = refused(capsys, "solve", str(path), "--out", str(tmp_path / "out.json"))
+    assert done == []  # refused up front: nothing was solved
     assert str(path) in line and f"key '{key}'" in line, line
     assert len(line) < 400
     assert not (tmp_path / "out.json").exists()
@@ -112,9 +145,9 @@ def test_a_huge_target_is_refused_quickly_in_one_short_line(tmp_path: Path, caps
     huge = "target = [" + "1.0, " * 400_000 + "1.0]"
     text = toml_text(**paper_tables()).replace("target = [0.0, 0.0, 1.0]", huge)
     path = write(tmp_path, text)
-    start = time.perf_counter()
-    line = refused(capsys, "solve", str(path))
-    assert time.perf_counter() - start < 10
+    with integrations() as done:
+        line = refused(capsys, "solve", str(path))
+    assert done == []
     assert len(line) < 300 and "larger than the limit of 1 MiB" in line
 
 
@@ -209,9 +242,9 @@ def test_malformed_result_files_are_refused_in_one_line(
     file = write(tmp_path, json.dumps(_edit(saved, path, value)), "r.json")
     out = tmp_path / ("fig.png" if command == "plot" else "page.html")
     extra = {"verify": [], "plot": ["-o", str(out)], "view": ["--html", str(out)]}[command]
-    start = time.perf_counter()
-    line = refused(capsys, command, str(file), *extra)
-    assert time.perf_counter() - start < 30
+    with integrations() as done:
+        line = refused(capsys, command, str(file), *extra)
+    assert done == []  # refused as it was read, before any re-integration
     assert str(file) in line
     assert not out.exists()
 
@@ -343,7 +376,12 @@ def test_any_mutated_problem_file_loads_or_is_refused_in_one_line(tmp_path: Path
         lines += [f"{json.dumps(k)} = {_toml_value(v)}" for k, v in table.items() if v is not None]
     path = tmp_path / "p.toml"
     path.write_text("\n".join(lines) + "\n")
-    start = time.perf_counter()
+    with integrations() as done:
+        _load_and_reload(path)
+    assert done == []  # reading a problem integrates nothing
+
+
+def _load_and_reload(path: Path) -> None:
     try:
         problem, solver = mi.load_problem(path)
     except mi.ProblemError as exc:
@@ -354,8 +392,7 @@ def test_any_mutated_problem_file_loads_or_is_refused_in_one_line(tmp_path: Path
         assert mi.load_problem(path)[0] == problem
         tables = files.problem_tables(problem)
         assert files.problem_from_tables(tables, base=None, source="again")[0] == problem
-        assert isinstance(solver, mi.SolverSettings)
-    assert time.perf_counter() - start < 5
+        assert solver == mi.load_problem(path)[1]
 
 
 @settings(
@@ -398,18 +435,19 @@ def test_any_mutated_result_loads_or_is_refused_and_verifies_in_bounded_time(
 ) -> None:
     """Found by this test once: ``lambda = [1e12, 4e8]`` re-integrated for a minute (now bounded)."""
     data = _edit(saved, field, value)
-    start = time.perf_counter()
-    try:
-        result = mi.Result.from_dict(data, source="mutated.json")
-    except mi.ResultFileError as exc:
-        message = str(exc)
-        assert "\n" not in message and len(message) < 600, message
-        assert message.startswith("mutated.json")
-    else:
-        assert mi.Result.from_dict(json.loads(result.to_json())).to_json() == result.to_json()
-        checked = mi.verify(result)
-        assert checked.verified_error is not None
-    assert time.perf_counter() - start < 8
+    with integrations() as done:
+        try:
+            result = mi.Result.from_dict(data, source="mutated.json")
+        except mi.ResultFileError as exc:
+            message = str(exc)
+            assert "\n" not in message and len(message) < 600, message
+            assert message.startswith("mutated.json")
+        else:
+            assert mi.Result.from_dict(json.loads(result.to_json())).to_json() == result.to_json()
+            checked = mi.verify(result)
+            assert checked.verified_error is not None
+    # bounded: each re-integration at most its step bound (12 evaluations a step)
+    assert all(n <= 12 * kinematics.SIMULATE_MAX_STEPS + 2 for n in done), done
 
 
 _PROBLEMS = st.builds(
