@@ -10,10 +10,10 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..errors import MobileIKError, ProblemError, printable
-from ._common import EXIT_NOT_CONVERGED, EXIT_OK, _check_output, _say
+from ._common import EXIT_NOT_CONVERGED, EXIT_OK, _check_output, _check_page, _same_file, _say
 from .reports import ProgressLine, _batch_summary, _path_summary, _reach_summary, _summary
 
 if TYPE_CHECKING:
@@ -24,7 +24,8 @@ if TYPE_CHECKING:
 def _cmd_solve(args: argparse.Namespace) -> int:
     if args.view:  # the viewer must stop on the first Ctrl-C, even one during the start-up
         with _signals_as_flag() as stopping:
-            return _solve(args, stopping)
+            status = _solve(args, stopping)
+        return _stopped_status(stopping, status)
     return _solve(args, None)
 
 
@@ -33,9 +34,7 @@ def _solve(args: argparse.Namespace, stopping: list[int] | None) -> int:
     from ..files import file_key
 
     problem, settings = load_problem(args.file)
-    for path, what in ((args.out, "result"), (args.html, "page")):
-        if path:  # refused before solving, not after
-            _check_output(path, what)
+    _check_outputs(args, "result")
     line = None if args.quiet else ProgressLine.for_stream(sys.stderr)
 
     def progress(iteration: int, error: float) -> None:
@@ -58,6 +57,17 @@ def _solve(args: argparse.Namespace, stopping: list[int] | None) -> int:
     return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
 
 
+def _check_outputs(args: argparse.Namespace, what: str) -> None:
+    """``--out`` and ``--html`` of ``solve`` or ``follow``, refused before solving, not after:
+    neither the input file, nor one file twice, a page an .html file."""
+    if args.out:
+        _check_output(args.out, what, args.file)
+    if args.html:
+        _check_page(args.html, args.file)
+        if args.out and _same_file(Path(args.out), Path(args.html)):
+            raise MobileIKError(f"--html '{printable(args.html)}': the file --out writes too; name another")
+
+
 def _save(result: Result | PathResult, path: str, what: str) -> None:
     """``result.save(path)`` (whole or not at all); an OS error is one line naming the path."""
     try:
@@ -71,9 +81,7 @@ def _cmd_follow(args: argparse.Namespace) -> int:
     from ..files import file_key, load_path_problem
 
     problem, settings, spec = load_path_problem(args.file)
-    for path, what in ((args.out, "path result"), (args.html, "page")):
-        if path:  # refused before solving, not after
-            _check_output(path, what)
+    _check_outputs(args, "path result")
     line = None if args.quiet else ProgressLine.for_stream(sys.stderr)
     try:
         result = follow(problem, spec, settings, progress=None if line is None else line.samples)
@@ -90,20 +98,27 @@ def _cmd_follow(args: argparse.Namespace) -> int:
     return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
 
 
-def _show(result: Result | PathResult, args: argparse.Namespace, stopping: list[int] | None = None) -> None:
-    """Write ``--html`` and, with ``--view`` (or for ``view`` without ``--html``), serve."""
+def _show(
+    result: Result | PathResult,
+    args: argparse.Namespace,
+    stopping: list[int] | None = None,
+    options: dict[str, Any] | None = None,
+) -> None:
+    """Write ``--html`` and, with ``--view`` (or for ``view`` without ``--html``), serve;
+    ``options`` go to the scene (``view``'s playback timing)."""
     if not (args.html or args.view):
         return
     from .. import viz
 
+    options = options or {}
     if args.html:
         try:
-            path = viz.write_html(result, args.html)
+            path = viz.write_html(result, args.html, **options)
         except OSError as exc:
             raise MobileIKError(f"{printable(args.html)}: cannot write the page: {exc.strerror}") from None
         print(f"wrote {printable(path)}", file=sys.stderr if getattr(args, "json", False) else sys.stdout)
     if args.view:
-        _serve(result, args.port, stopping if stopping is not None else [])
+        _serve(result, args.port, stopping if stopping is not None else [], options)
 
 
 @contextmanager
@@ -127,15 +142,18 @@ def _signals_as_flag() -> Iterator[list[int]]:
             signal.signal(sig, handler)
 
 
-def _serve(result: Result | PathResult, port: int | None, stopping: list[int]) -> None:
+def _serve(
+    result: Result | PathResult, port: int | None, stopping: list[int], options: dict[str, Any] | None = None
+) -> None:
     """Serve the result on 127.0.0.1 until Ctrl-C or SIGTERM (``stopping`` fills), then close."""
     from .. import viz
 
-    if stopping:
+    if stopping:  # stopped while the result was loaded or solved
+        print("viewer stopped before it started", file=sys.stderr, flush=True)
         return
     viewer = None
     try:
-        viewer = viz.serve(result, port=port)
+        viewer = viz.serve(result, port=port, **(options or {}))
         if not stopping:
             print(f"viewer: {viewer.url}  (Ctrl-C to stop)", file=sys.stderr, flush=True)
         while not stopping and viewer.wait(0.2):
@@ -151,11 +169,37 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
     args.view = not args.html
     if not args.view:
-        _show(load_any_result(args.file), args)
+        _check_page(args.html, args.file)
+        result = load_any_result(args.file)
+        _show(result, args, options=_playback(args, result))
         return EXIT_OK
     with _signals_as_flag() as stopping:
-        _show(load_any_result(args.file), args, stopping)
-    return EXIT_OK
+        result = load_any_result(args.file)
+        _show(result, args, stopping, _playback(args, result))
+    return _stopped_status(stopping, EXIT_OK)
+
+
+def _stopped_status(stopping: list[int], status: int) -> int:
+    """The exit status of a live viewer: 128 + the first stop signal (130 after Ctrl-C, 143
+    after SIGTERM, as every command's; its line is ``viewer stopped``), else ``status``."""
+    return 128 + stopping[0] if stopping else status
+
+
+def _playback(args: argparse.Namespace, result: Result | PathResult) -> dict[str, Any]:
+    """``view --duration``, ``--time-law``: the scene's playback timing (checked, one line)."""
+    from ..results import Result
+    from ..timing import duration
+
+    options: dict[str, Any] = {}
+    if args.duration is not None:
+        options["duration"] = duration(args.duration, "--duration")
+    if args.time_law is not None:
+        if not isinstance(result, Result):
+            raise ProblemError(
+                "a path result plays its samples evenly", key="--time-law", value=args.time_law
+            )
+        options["time_law"] = args.time_law
+    return options
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
@@ -180,7 +224,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from .. import plots
     from ..files import load_any_result
 
-    out = _check_output(args.output, "figure")
+    out = _check_output(args.output, "figure", args.file)
     result = load_any_result(args.file)
     try:
         plots.save(result, out)
@@ -204,7 +248,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         import pyarrow  # noqa: F401
     problem, settings = load_problem(args.file)
     if args.out:  # refused before solving, not after
-        _check_output(args.out, "results")
+        _check_output(args.out, "results", args.file, args.targets, args.starts)
     targets = read_rows(args.targets, ("x", "y", "z"))
     starts = None if args.starts is None else read_rows(args.starts, problem.platform.state)
     if starts is not None and len(starts) != len(targets) and 1 not in (len(starts), len(targets)):
@@ -294,7 +338,7 @@ def _cmd_reach(args: argparse.Namespace) -> int:
         import matplotlib  # noqa: F401
     problem, settings = load_problem(args.file)
     if args.out:  # refused before solving, not after
-        _check_output(args.out, "map")
+        _check_output(args.out, "map", args.file)
     with _progress_bar(grid.nx * grid.ny, args.quiet) as progress:
         try:
             found = reachability(
@@ -332,5 +376,16 @@ def _cmd_list(args: argparse.Namespace) -> int:
 def _cmd_export(args: argparse.Namespace) -> int:
     from ..export import export_file
 
-    _say(export_file(args.file, args.out, samples=args.samples, check=not args.no_check))
+    _check_output(args.out, "motion", args.file)
+    line = export_file(
+        args.file,
+        args.out,
+        samples=args.samples,
+        check=not args.no_check,
+        duration=args.duration,
+        time_law=args.time_law,
+        fit_limits=args.fit_limits,
+        format=args.format,
+    )
+    _say(line)
     return EXIT_OK
