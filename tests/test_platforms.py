@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 import mobile_ik as mi
-from mobile_ik import _calls, _kernel, platforms
+from mobile_ik import _calls, platforms
+from mobile_ik._rhs import call_rhs
 
 
 @numba.njit
@@ -43,7 +44,7 @@ def test_the_compiled_mount_is_the_pose_and_its_jacobian(name: str) -> None:
 
 @numba.njit
 def _call(address, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
-    _kernel._call_rhs(address, t, y, prm, dy, work)
+    call_rhs(address, t, y, prm, dy, work)
 
 
 def _rhs_parameters(plat: mi.Platform, basis: mi.FourierBasis, lam: np.ndarray) -> np.ndarray:
