@@ -19,11 +19,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._values import fields_equal
+from .collisions import joints_along
 from .errors import ResultFileError
 from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate, simulate_states
 from .limits import Violation, sampled_extremes, violations
 from .motion import Motion, motion
-from .obstacles import MARGIN, Clearance, centres, clearance
+from .obstacles import MARGIN, Clearance
 from .persistence import format_module
 from .settings import REPEATABLE_DRIFT, SolverSettings, Status
 from .validate import is_finite_number
@@ -58,9 +60,18 @@ class Search:
     reason: str
 
 
-@dataclass(frozen=True)
+#: The array fields of a :class:`Result`, read-only once it is built.
+_RESULT_ARRAYS = ("error_history", "lam", "x", "q_final", "drift_history", "iterates", "iterate_index")
+
+
+@dataclass(frozen=True, eq=False)
 class Result:
     """The outcome of :func:`mobile_ik.solve`; the fields of the last good iterate.
+
+    A value: its arrays are read-only, and two results are equal when every field is (arrays
+    entry by entry, NaN equal to NaN; ``seconds`` too, so two solves of one problem are equal
+    only where they took the same time, a result and the file it was saved to and read back
+    where the file keeps every field).  Not hashable.
 
     Attributes:
         status: how the solve ended.
@@ -129,6 +140,17 @@ class Result:
     clearance: Clearance | None = None
     verified_clearance: Clearance | None = None
 
+    def __post_init__(self) -> None:
+        for name in _RESULT_ARRAYS:
+            array = getattr(self, name)
+            if array is not None:
+                array.setflags(write=False)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Result):
+            return NotImplemented
+        return fields_equal(self, other)
+
     @property
     def converged(self) -> bool:
         """Whether the tolerance was reached."""
@@ -156,12 +178,22 @@ class Result:
             return np.arange(self.iterates.shape[0], dtype=np.int64)
         return self.iterate_index
 
-    def motion(self, samples: int = 101, *, check: bool = True) -> Motion:
-        """The motion to execute: ``t``, ``q(t)``, ``u(t)``, ``x(t)`` and the tool pose at
-        ``samples`` evenly spaced times on ``[0, T]`` (:func:`mobile_ik.motion.motion`; the
-        joints move linearly in time from ``x0`` to ``x``).  With ``check``, a result whose
-        re-integrated task error exceeds 1e-9 is refused (:class:`~mobile_ik.motion.NotVerifiedError`)."""
-        return motion(self, samples, check=check)
+    def motion(
+        self,
+        samples: int = 101,
+        *,
+        check: bool = True,
+        duration: float | None = None,
+        time_law: str = "linear",
+        fit_limits: bool = False,
+    ) -> Motion:
+        """The motion to execute: ``t``, ``q(t)``, ``u(t)``, ``x(t)``, their rates, the wheel
+        commands and the tool pose at ``samples`` evenly spaced times on ``[0, D]``
+        (:func:`mobile_ik.motion.motion`).  ``duration`` D in seconds (default: the horizon T),
+        ``time_law`` ``"linear"`` or ``"rest"`` (at rest at both ends), ``fit_limits``: the least D
+        that keeps every limit.  With ``check``, a result whose re-integrated task error
+        exceeds 1e-9 is refused (:class:`~mobile_ik.motion.NotVerifiedError`)."""
+        return motion(self, samples, check=check, duration=duration, time_law=time_law, fit_limits=fit_limits)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (format ``mobile_ik.result/2``, see :mod:`mobile_ik.files.result_json`)."""
@@ -225,7 +257,8 @@ def _recheck(
     problem = result.problem
     horizon = problem.basis.horizon
     times = np.linspace(0.0, horizon, VERIFY_STATE_SAMPLES)
-    dense = np.linspace(0.0, horizon, VERIFY_CLEARANCE_SAMPLES) if problem.obstacles else times
+    checked = bool(problem.obstacles) or problem.collides
+    dense = np.linspace(0.0, horizon, VERIFY_CLEARANCE_SAMPLES) if checked else times
     grid = np.union1d(times, dense)
     _, states = simulate_states(problem, result.z, grid, tolerance=tolerance)
     qs = states[np.searchsorted(grid, times)]
@@ -238,9 +271,9 @@ def _recheck(
             problem.arm, problem.platform, result.x, sampled_extremes(times, qs), problem.state_bounds()
         )
     gap = None
-    if problem.obstacles:
-        centred = centres(problem.platform, states[np.searchsorted(grid, dense)])
-        gap = clearance(problem.obstacles, problem.footprint, dense, centred)
+    if checked:
+        along = joints_along(problem.x0, result.x, dense)
+        gap = problem.clearance_of(dense, states[np.searchsorted(grid, dense)], along)
     return error, task.position_error(positions[0]), task.orientation_error(rotations[0]), found, gap
 
 

@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -419,10 +420,15 @@ def test_verify_says_failed_for_a_tampered_result(tmp_path: Path, fig2_result: m
     assert main(["verify", str(_tampered(tmp_path, fig2_result, 1e-3))]) == 1
     line = capsys.readouterr().out.splitlines()[-1]
     assert line.startswith("verification: FAILED (reported error ") and ", re-integrated " in line, line
-    assert main(["verify", str(_tampered(tmp_path, fig2_result, 1e-3)), "--json"]) == 1
+    tampered = _tampered(tmp_path, fig2_result, 1e-3)
+    assert main(["verify", str(tampered), "--json"]) == 1
     captured = capsys.readouterr()
-    json.loads(captured.out)
+    record = json.loads(captured.out)
     assert captured.err.startswith("verification: FAILED")
+    # the record is the tampered result re-checked: its reported numbers kept, its error the check's
+    assert record["lambda"][0] == fig2_result.lam[0] + 1e-3 and record["error"] == fig2_result.error
+    assert record["verified_error"] == mi.verify(mi.Result.load(tampered)).verified_error
+    assert 5e-4 < record["verified_error"] < 2e-3  # a change of 1e-3 in v's constant term, T = 1 s
 
 
 def test_the_verification_rule(fig2_result: mi.Result) -> None:
@@ -548,3 +554,32 @@ def test_ctrl_c_and_sigterm_end_with_one_line_and_128_plus_the_signal(tmp_path: 
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
+
+
+def _ctrl_c_until_it_ends(proc: subprocess.Popen[str], every: float) -> tuple[str, str]:
+    """Ctrl-C sent to ``proc``'s process group every ``every`` s from the line it prints on
+    stderr until it ends, as a user pressing Ctrl-C again and again: its stdout and stderr."""
+    line = proc.stderr.readline()  # type: ignore[union-attr]
+    while proc.poll() is None:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGINT)
+        time.sleep(every)
+    out, err = proc.communicate(timeout=60)
+    return out, line + err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("every", [0.002, 0.01, 0.05])
+def test_ctrl_c_again_and_again_is_still_one_line_and_130(tmp_path: Path, every: float) -> None:
+    """Before: a second Ctrl-C 10–200 ms after the first, arriving as the command returned,
+    printed a KeyboardInterrupt traceback and the process died by SIGINT (5 of 12 tries).  Now
+    the stop signals are ignored once the command has returned, however many come."""
+    proc = _signalled(["solve", str(_long_problem(tmp_path)), "--quiet"], 2.5, signal.SIGINT, True)
+    try:
+        out, err = _ctrl_c_until_it_ends(proc, every)
+    finally:
+        proc.timer.cancel()  # type: ignore[attr-defined]
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert (proc.returncode, err, out) == (130, "mobile-ik: interrupted\n", "")

@@ -19,6 +19,7 @@ from ..kinematics import Evaluation
 from ..settings import Status
 from ._run import Run, largest_magnitude
 from ._steps import damped_least_squares
+from .base import Algorithm
 
 if TYPE_CHECKING:
     from . import SolverSettings
@@ -69,7 +70,7 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     radius = _INITIAL_RADIUS
     history = [err]
     for _ in range(4 * settings.max_iterations):
-        if err < settings.tolerance or run.iterations - first >= settings.max_iterations:
+        if settings.reached(err) or run.iterations - first >= settings.max_iterations:
             break
         if mu > _MAX_DAMPING * max(scale, 1.0):
             return Status.STALLED, (
@@ -113,7 +114,7 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         else:
             mu, nu = mu * nu, 2.0 * nu
             radius = 0.5 * min(radius, length)
-    if err < settings.tolerance:
+    if settings.reached(err):
         return Status.CONVERGED, f"converged in {run.iterations} iterations"
     return Status.MAX_ITERATIONS, f"error {err:.3g} after {run.iterations - first} iterations"
 
@@ -133,3 +134,10 @@ def _scale(normal: FloatArray) -> float:
 def _trial(run: Run, z: FloatArray) -> tuple[Evaluation, FloatArray, FloatArray] | None:
     ev = run.attempt(z)
     return None if ev is None else (ev, *run.task(ev))
+
+
+#: ``pseudoinverse``: no option of its own; it steps by the task alone, within the joint limits,
+#: clear of the obstacles.
+ALGORITHM = Algorithm(
+    "pseudoinverse", pseudoinverse, uses_map=False, bounded=True, avoids=True, prepare=prepare
+)

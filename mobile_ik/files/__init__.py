@@ -9,6 +9,8 @@ module                 format
 :mod:`.reach_json`     the reachability map (``mobile_ik.reach/1``)
 :mod:`.rows`           the batch files: targets and starts (CSV, ``.npy``) in, JSON lines and
                        Parquet out
+:mod:`.motions`        a motion file by its suffix: :mod:`.motion_csv`, :mod:`.motion_json`
+                       (``mobile_ik.motion/1``), :mod:`.ros2_yaml` (ROS 2 messages)
 ``_common``            shared: file size limits, the bounded JSON reader, the whole-file
                        writer, typed field access, the unknown-key error
 =====================  ================================================================
@@ -20,7 +22,7 @@ are checked on every load, so that no file makes a command allocate or run witho
 This module only re-exports.
 """
 
-from ._common import FILE_CAPS, FILE_LIMITS, unknown_key
+from ._common import FILE_CAPS, unknown_key
 from .path import (
     PATH_FORMAT,
     PATH_KEYS,
@@ -57,7 +59,6 @@ from .result_json import (
 
 __all__ = [
     "FILE_CAPS",
-    "FILE_LIMITS",
     "PATH_FORMAT",
     "PATH_KEYS",
     "PATH_RESULT_KEYS",
