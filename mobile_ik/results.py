@@ -244,21 +244,22 @@ def verified_errors(
 ) -> tuple[float, float, float | None, tuple[Violation, ...]]:
     """The task error, position error, orientation error and the limit violations,
     re-integrated independently (SciPy DOP853) and the tool placed by Pinocchio."""
-    return _recheck(result, tolerance=tolerance)[:4]
+    return _recheck(result, accuracy=tolerance)[:4]
 
 
 def _recheck(
-    result: Result, *, tolerance: float
+    result: Result, *, accuracy: float
 ) -> tuple[float, float, float | None, tuple[Violation, ...], Clearance | None]:
     """:func:`verified_errors` and, where the problem has obstacles, the clearance of the motion
     at :data:`VERIFY_CLEARANCE_SAMPLES` instants, from one independent integration sampled at
-    both grids' times (the integrator's steps do not depend on the samples)."""
+    both grids' times (the integrator's steps do not depend on the samples) at ``rtol = atol =
+    accuracy`` (the public functions' ``tolerance``; a solve's ``tolerance`` is its task error's)."""
     problem = result.problem
     horizon = problem.basis.horizon
     times = np.linspace(0.0, horizon, VERIFY_STATE_SAMPLES)
     dense = np.linspace(0.0, horizon, VERIFY_CLEARANCE_SAMPLES) if problem.obstacles else times
     grid = np.union1d(times, dense)
-    _, states = simulate_states(problem, result.z, grid, tolerance=tolerance)
+    _, states = simulate_states(problem, result.z, grid, tolerance=accuracy)
     qs = states[np.searchsorted(grid, times)]
     rotations, positions = problem.manipulator.tool_poses(qs[-1:], result.x)
     task = problem.task
@@ -347,7 +348,7 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
     found, checked = result.limits, None
     try:  # a blow-up is a NaN error, not floating-point warnings (a result file's λ of 1e308)
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            error, position, orientation, found, checked = _recheck(result, tolerance=tolerance)
+            error, position, orientation, found, checked = _recheck(result, accuracy=tolerance)
     except IntegrationError:
         error = position = nan
     status, message = outside_bounds(result.status, result.message, result.limits_mode, found)

@@ -88,16 +88,16 @@ def newton(run: Run, settings: SolverSettings, *, impatient: bool = False) -> tu
             if radius < _SMALLEST_RADIUS * (1.0 + float(np.abs(ev.z).max())):
                 return Status.STALLED, _stalled(run, "no step decreases ‖F‖")
             continue
-        gain = (phi - found[2]) / predicted
-        if gain > 0.75 and clipped:
+        ratio = (phi - found[2]) / predicted  # the gain ratio ρ (γ is the paper's gain)
+        if ratio > 0.75 and clipped:
             radius *= 2.0
-        elif gain < 0.25:
+        elif ratio < 0.25:
             radius = 0.25 * length
         ev, F, phi_new = found
         newton_step = None
         run.accept(ev, F[: run.level.size])
         # slow progress counts only where the radius did not cut the step short
-        slow = slow + 1 if phi_new > _SLOW * phi and not (clipped and gain > 0.25) else 0
+        slow = slow + 1 if phi_new > _SLOW * phi and not (clipped and ratio > 0.25) else 0
         hesitant = phi_new > (1.0 - _IMPATIENT_SHARE) * phi
         phi = phi_new
         if run.evaluation is not ev:  # re-evaluated at a tighter tolerance (Run.accept)
