@@ -55,7 +55,7 @@ def _check_arrays(*arrays):  # type: ignore[no-untyped-def]
 
 
 @intrinsic
-def _call_address(typingctx, address, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
+def call_address(typingctx, address, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
     """Call the C function at ``address`` with :data:`RHS_SIGNATURE` on the arrays' data."""
     if not isinstance(address, types.Integer):
         return None
@@ -73,7 +73,7 @@ def _call_address(typingctx, address, t, y, prm, dy, work):  # type: ignore[no-u
 
 
 @intrinsic
-def _call_mount(typingctx, address, q, prm, out):  # type: ignore[no-untyped-def]
+def call_mount(typingctx, address, q, prm, out):  # type: ignore[no-untyped-def]
     """Call the C function at ``address`` with :data:`MOUNT_SIGNATURE` on the arrays' data."""
     if not isinstance(address, types.Integer):
         return None

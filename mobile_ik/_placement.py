@@ -9,7 +9,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from ._calls import _call_mount
+from ._calls import call_mount
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -68,7 +68,7 @@ def finish(mount, state, platform_prm, offset, rotation, local, jac, n, s, out):
     C, D = out[12:at_D].reshape((6, n)), out[at_D:at_J].reshape((6, p))
     J = out[at_J : at_J + rows * (s + p)].reshape((rows, s + p))
     frame = np.empty(3 + 3 * n)
-    _call_mount(mount, state, platform_prm, frame)
+    call_mount(mount, state, platform_prm, frame)
     place(frame[:3], frame[3:].reshape((3, n)), offset, rotation, local, jac, R, y, C, D)
     for i in range(rows):
         for c in range(s):
@@ -110,6 +110,6 @@ def finish_many(mount, states, platform_prm, offset, rotations, locals_, R, y): 
     C = np.empty((6, n))
     none = np.empty((6, 0))
     for k in range(states.shape[0]):
-        _call_mount(mount, states[k], platform_prm, frame)
+        call_mount(mount, states[k], platform_prm, frame)
         pose, pose_jacobian = frame[:3], frame[3:].reshape((3, n))
         place(pose, pose_jacobian, offset, rotations[k], locals_[k], none, R[k], y[k], C, none)

@@ -9,7 +9,7 @@ import numpy as np
 from numba import types
 from numba.extending import overload
 
-from ._calls import _call_address
+from ._calls import call_address
 from ._penalty import _penalty
 
 __all__ = ["call_rhs", "controlled_states"]
@@ -25,14 +25,14 @@ def _call_rhs_overload(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def
     if isinstance(rhs, types.Array):  # a penalised right-hand side (:func:`penalised`)
 
         def penalised(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
-            _call_address(np.int64(rhs[0]), t, y, prm, dy, work)
+            call_address(np.int64(rhs[0]), t, y, prm, dy, work)
             _penalty(rhs, y, dy)
 
         return penalised
     if isinstance(rhs, types.Integer):
 
         def by_address(rhs, t, y, prm, dy, work):  # type: ignore[no-untyped-def]
-            _call_address(rhs, t, y, prm, dy, work)
+            call_address(rhs, t, y, prm, dy, work)
 
         return by_address
 

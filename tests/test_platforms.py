@@ -21,7 +21,7 @@ from mobile_ik._rhs import call_rhs
 
 @numba.njit
 def _call_mount(address, q, prm, out):  # type: ignore[no-untyped-def]
-    _calls._call_mount(address, q, prm, out)
+    _calls.call_mount(address, q, prm, out)
 
 
 @pytest.mark.parametrize("name", ["car", "unicycle"])
