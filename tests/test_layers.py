@@ -59,13 +59,25 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "timing",
         ),
     ),
-    ("kinematics", ("manipulator", "kinematics", "maps", "engine", "_sampled", "motion")),
+    (
+        "kinematics",
+        (
+            "manipulator",
+            "kinematics",
+            "maps",
+            "engine",
+            "_sampled",
+            "motion",
+            "collisions",
+            "collision_penalty",
+        ),
+    ),
     ("problem", ("problem",)),
     ("result", ("results",)),
     ("solving", ("algorithms",)),
     ("drivers", ("paths", "batch", "reach")),
     ("formats", ("files",)),
-    ("showing", ("export", "ros2", "plots", "viz")),
+    ("showing", ("export", "plots", "viz")),
     ("api", ("",)),  # the package itself: its names resolve lazily, on first use
     ("entry", ("cli", "__main__")),
 )
