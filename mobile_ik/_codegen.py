@@ -52,14 +52,12 @@ def pose_jacobian(q, prm):
 {pose_jac_body}
 
 
-@numba.cfunc(MOUNT_SIGNATURE, cache=True, error_model="numpy")
-def mount(q, prm, out):
+def _mount(q, prm, out):
     \"\"\"pose(q) in out[0:3], then pose_jacobian(q) row by row in out[3:3 + 3 N].\"\"\"
 {mount_body}
 
 
-@numba.cfunc(RHS_SIGNATURE, cache=True, error_model="numpy")
-def rhs(t, y, prm_all, dy, work):
+def _rhs(t, y, prm_all, dy, work):
     \"\"\"q' = G(q) u and S' = A S + G P (eq. 4) at time t; y = (q, S row-major).
 
     prm_all = (omega, s, harmonics[M], parameters[NP], lambda[s]); work[0:s] gets P(t).
@@ -72,12 +70,23 @@ def rhs(t, y, prm_all, dy, work):
 {input_body}
 
 
-@numba.cfunc(RHS_SIGNATURE, cache=True, error_model="numpy")
-def rhs_states(t, y, prm_all, dy, work):
+def _rhs_states(t, y, prm_all, dy, work):
     \"\"\"q' = G(q) u alone at time t (y = q): rhs without the sensitivity, for an evaluation of
     the task error alone; the same parameters, work[0:s] gets P(t).\"\"\"
 {clock}
 {states_body}
+
+#: The compiled functions, each compiled (or loaded from numba's cache) on first use by the
+#: module's ``__getattr__``: a module whose plain-Python functions alone are used loads none.
+_SIGNATURES = {{"mount": MOUNT_SIGNATURE, "rhs": RHS_SIGNATURE, "rhs_states": RHS_SIGNATURE}}
+
+
+def __getattr__(name):
+    if name not in _SIGNATURES:
+        raise AttributeError(f"module {{__name__!r}} has no attribute {{name!r}}")
+    compiled = numba.cfunc(_SIGNATURES[name], cache=True, error_model="numpy")(globals()["_" + name])
+    globals()[name] = compiled
+    return compiled
 """
 
 
@@ -115,14 +124,12 @@ from mobile_ik._kernel import MOUNT_SIGNATURE, RHS_SIGNATURE
 HARMONICS = {harmonics}
 
 
-@numba.cfunc(MOUNT_SIGNATURE, cache=True, error_model="numpy")
-def mount(q, prm, out):
+def _mount(q, prm, out):
     \"\"\"The generic module's mount: pose(q) in out[0:3], then its Jacobian row by row.\"\"\"
 {mount_body}
 
 
-@numba.cfunc(RHS_SIGNATURE, cache=True, error_model="numpy")
-def rhs(t, y, prm_all, dy, work):
+def _rhs(t, y, prm_all, dy, work):
     \"\"\"The generic kernel's rhs for harmonics {harmonics} (s = {s}), its loops unrolled.
 
     The same operations in the same order, so the same values (up to the sign of a zero);
@@ -132,12 +139,23 @@ def rhs(t, y, prm_all, dy, work):
 {body}
 
 
-@numba.cfunc(RHS_SIGNATURE, cache=True, error_model="numpy")
-def rhs_states(t, y, prm_all, dy, work):
+def _rhs_states(t, y, prm_all, dy, work):
     \"\"\"q' = G(q) u alone (y = q): rhs without the sensitivity, for harmonics {harmonics};
     work is not used.  Parameters of other harmonics give q' = NaN.\"\"\"
 {clock}
 {states_body}
+
+#: The compiled functions, each compiled (or loaded from numba's cache) on first use by the
+#: module's ``__getattr__``: a module whose plain-Python functions alone are used loads none.
+_SIGNATURES = {{"mount": MOUNT_SIGNATURE, "rhs": RHS_SIGNATURE, "rhs_states": RHS_SIGNATURE}}
+
+
+def __getattr__(name):
+    if name not in _SIGNATURES:
+        raise AttributeError(f"module {{__name__!r}} has no attribute {{name!r}}")
+    compiled = numba.cfunc(_SIGNATURES[name], cache=True, error_model="numpy")(globals()["_" + name])
+    globals()[name] = compiled
+    return compiled
 """
 
 

@@ -62,7 +62,7 @@ def _adopt(name: str, cls: type[Platform]) -> type[Platform]:
 #: Registry of platform classes (entry-point group ``mobile_ik.platforms``).
 PLATFORMS: Registry[type[Platform]] = Registry("platform", "mobile_ik.platforms", adopt=_adopt)
 
-_GENERATOR_VERSION = "6"
+_GENERATOR_VERSION = "7"
 
 #: Coefficients ``s`` up to which :meth:`Platform.rhs_for` unrolls the right-hand side (its
 #: code grows as ``n s``; beyond this the generic kernel's loops are as fast).

@@ -373,7 +373,7 @@ def test_a_kernel_of_another_user_is_not_trusted(
         pytest.skip("giving a file to another user needs root (os.chown)")
     q = np.array([0.0, 0.0, 0.3])
     cls = _import_plugin(tmp_path, PLUGIN_WITH_HELPER.format(rate="1"))
-    cls().G(q)
+    assert cls().rhs.address  # compiled: numba's files written beside the module
     (path,) = kernel_cache.glob("helperunicycle_*.py")
     written = path.read_bytes()
     _planted_kernel(path, "7")
@@ -387,3 +387,16 @@ def test_a_kernel_of_another_user_is_not_trusted(
     private.clear()
     with pytest.warns(UserWarning, match="is not this user's own"):
         assert Path(_reloaded(cls)._generated.__file__).parent == private[0]
+
+
+def test_a_kernel_module_compiles_a_function_on_its_first_use(tmp_path: Path, kernel_cache: Path) -> None:
+    """The plain-Python functions load no compiled code; ``rhs`` compiles ``rhs`` alone."""
+    cls = _import_plugin(tmp_path, PLUGIN_WITH_HELPER.format(rate="1"))
+    plat = cls()
+    plat.G(np.zeros(3))
+    module = plat._generated
+    assert not {"mount", "rhs", "rhs_states"} & set(vars(module))
+    assert plat.rhs is module.rhs and plat.rhs.address
+    assert "rhs" in vars(module) and not {"mount", "rhs_states"} & set(vars(module))
+    with pytest.raises(AttributeError, match="has no attribute 'nothing'"):
+        module.nothing  # noqa: B018
