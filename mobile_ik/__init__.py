@@ -31,6 +31,7 @@ _HOMES = {
     "URDFError": "errors",
     "UnknownNameError": "errors",
     "load_problem": "files",
+    "export_motion": "export",
     "Evaluation": "kinematics",
     "IntegrationError": "kinematics",
     "Kinematics": "kinematics",
@@ -46,7 +47,11 @@ _HOMES = {
     "register_map": "maps",
     "Box": "obstacles",
     "Clearance": "obstacles",
+    "Cylinder": "obstacles",
     "Disc": "obstacles",
+    "Mesh": "obstacles",
+    "Sphere": "obstacles",
+    "register_obstacle": "obstacles",
     "PathResult": "paths",
     "PathSpec": "paths",
     "follow": "paths",
@@ -87,12 +92,13 @@ if TYPE_CHECKING:
     from .controls import FourierBasis
     from .engine import SingularError, extended_inverse, extended_jacobian
     from .errors import MobileIKError, ProblemError, ResultFileError, UnknownNameError, URDFError
+    from .export import export_motion
     from .files import load_problem
     from .kinematics import Evaluation, IntegrationError, Kinematics, simulate
     from .manipulator import MobileManipulator
     from .maps import MAPS, AugmentingMap, CouplingMap, Layout, make_map, register_map
     from .motion import Motion, NotVerifiedError
-    from .obstacles import Box, Clearance, Disc
+    from .obstacles import Box, Clearance, Cylinder, Disc, Mesh, Sphere, register_obstacle
     from .paths import PathResult, PathSpec, follow
     from .platforms import PLATFORMS, Platform, make_platform, register_platform
     from .problem import Problem
@@ -125,12 +131,14 @@ __all__ = [
     "Box",
     "Clearance",
     "CouplingMap",
+    "Cylinder",
     "Disc",
     "Evaluation",
     "FourierBasis",
     "IntegrationError",
     "Kinematics",
     "Layout",
+    "Mesh",
     "MobileIKError",
     "MobileManipulator",
     "Motion",
@@ -148,9 +156,11 @@ __all__ = [
     "Search",
     "SingularError",
     "SolverSettings",
+    "Sphere",
     "Status",
     "URDFError",
     "UnknownNameError",
+    "export_motion",
     "extended_inverse",
     "extended_jacobian",
     "follow",
@@ -159,6 +169,7 @@ __all__ = [
     "make_platform",
     "reachability",
     "register_map",
+    "register_obstacle",
     "register_platform",
     "simulate",
     "solve",

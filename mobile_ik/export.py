@@ -1,295 +1,146 @@
-"""Motion files: a :class:`~mobile_ik.motion.Motion` as CSV or JSON, written whole or not at all,
-and the ``mobile-ik export`` command.
+"""``mobile-ik export`` and :func:`export_motion`: the motion of a result or a path result written
+as CSV, JSON or ROS 2 YAML (docs/guide/export.md), whole or not at all.
 
-CSV: comment lines starting with ``#`` (the format, the problem, the sampling, how each group of
-columns was computed, the units, the check), then one header row of column names, then one row
-a sample::
-
-    t, <state names>, <control names>, <joint names>,
-    tool_x, tool_y, tool_z, tool_qx, tool_qy, tool_qz, tool_qw
-
-JSON, format ``mobile_ik.motion/1``: the same names as keys, grouped so that no two collide::
-
-    {"format": "mobile_ik.motion/1", "problem": ..., "samples": N, "horizon": T,
-     "interpolation": ..., "units": {...}, "error": ..., "columns": [...], "t": [...],
-     "states": {"<name>": [...]}, "controls": {...}, "joints": {...}, "tool": {"tool_x": [...]}}
-
-A path result gives one motion per sample: CSV rows with a leading ``sample`` column (the path
-sample's index), JSON format ``mobile_ik.motions/1`` with a list ``motions`` of the above.
-Numbers are written with ``repr`` (read back bit for bit).
+The formats are the file layer's (:mod:`mobile_ik.files.motions`: :mod:`~mobile_ik.files.motion_csv`,
+:mod:`~mobile_ik.files.motion_json`, :mod:`~mobile_ik.files.ros2_yaml`); their names are
+re-exported here, where they were first.
 """
 
 from __future__ import annotations
 
-import io
-import json
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-from numpy.typing import NDArray
-
-from ._io import atomic_writer
-from .errors import MobileIKError, ResultFileError, printable
-from .kinematics import VERIFY_TOLERANCE
-from .motion import CHECK_TOLERANCE, MAX_SAMPLES, TOOL_COLUMNS, Motion, NotVerifiedError, motion, path_motions
+from .errors import MobileIKError, ProblemError, ResultFileError, printable
+from .files.motion_csv import motion_csv
+from .files.motion_json import MOTION_FORMAT, MOTIONS_FORMAT, motion_dict, motion_json
+from .files.motions import FORMATS, load_motions, motion_path, save_motions
+from .kinematics import IntegrationError
+from .motion import MAX_SAMPLES, Motion, NotVerifiedError, motion, path_motion, path_motions
+from .timing import duration as checked_duration
+from .timing import time_law as check_time_law
 from .validate import whole_number
 
 __all__ = [
+    "FORMATS",
     "MOTIONS_FORMAT",
     "MOTION_FORMAT",
     "export_file",
+    "export_motion",
     "load_motions",
     "motion_csv",
     "motion_dict",
+    "motion_json",
     "save_motions",
 ]
 
-FloatArray = NDArray[np.float64]
 
-MOTION_FORMAT = "mobile_ik.motion/1"
-MOTIONS_FORMAT = "mobile_ik.motions/1"
-#: Output suffixes and their writers.
-SUFFIXES = (".csv", ".json")
+def export_motion(
+    result: Any,
+    out: str | Path,
+    samples: int = 101,
+    *,
+    check: bool = True,
+    duration: float | None = None,
+    time_law: str | None = None,
+    fit_limits: bool = False,
+    format: str | None = None,
+) -> Motion | list[Motion]:
+    """Write the motion of a :class:`~mobile_ik.Result` or a :class:`~mobile_ik.PathResult` to
+    ``out`` (CSV, JSON or ROS 2 YAML by ``format`` or the suffix), whole or not at all.
 
-UNITS = {
-    "t": "s",
-    "states": "the platform's (m for positions, rad for angles)",
-    "controls": "the platform's (per second: m/s, rad/s)",
-    "joints": "rad (revolute) or m (prismatic)",
-    "tool position": "m, world frame",
-    "tool orientation": "unit quaternion (x, y, z, w), world frame",
-}
+    A result gives its motion (:meth:`Result.motion`; ``time_law`` default ``"linear"``).  A path
+    result gives, with ``duration`` or ``fit_limits``, one motion over all its samples
+    (:func:`mobile_ik.motion.path_motion`; ``time_law`` default ``"rest"``), and otherwise one
+    motion per sample, at most :data:`MAX_SAMPLES` rows in all.
 
-
-def _header(motion: Motion, samples: int, paths: int | None) -> list[str]:
-    first = "mobile_ik motion, format " + (MOTION_FORMAT if paths is None else MOTIONS_FORMAT)
-    lines = [
-        first,
-        "problem: " + printable(motion.source).replace("\n", "\\n"),
-        f"samples: {samples} evenly spaced times on [0, T], T = {motion.horizon!r} s"
-        + ("" if paths is None else f"; {paths} path samples (column 'sample'), each from t = 0"),
-        "q(t): platform states, independent integration (SciPy DOP853, rtol = atol = "
-        f"{VERIFY_TOLERANCE:g}) of q' = G(q) u",
-        "u(t): controls u = P(t) lambda (the Fourier basis)",
-        f"x(t): arm joints, {motion.interpolation}; x0 at t = 0, the solution at t = T",
-        "tool: Pinocchio's forward kinematics at each sample's q and x",
-        "units: " + "; ".join(f"{k} {v}" for k, v in UNITS.items()),
-        f"groups: t 1, states {len(motion.state_names)}, controls {len(motion.control_names)}, "
-        f"joints {len(motion.joint_names)}, tool {len(TOOL_COLUMNS)}",
-        f"task error at T: {motion.error!r} (checked <= {CHECK_TOLERANCE:g} unless exported unchecked)",
-    ]
-    return ["# " + line for line in lines]
-
-
-def _row(values: FloatArray) -> str:
-    return ",".join(repr(float(v)) for v in values)
-
-
-def motion_csv(motions: Motion | Sequence[Motion]) -> str:
-    """CSV text of a motion, or of a path's motions (a leading ``sample`` column)."""
-    many = not isinstance(motions, Motion)
-    items: list[Motion] = [motions] if isinstance(motions, Motion) else list(motions)
-    first = items[0]
-    out = io.StringIO()
-    for line in _header(first, first.samples, len(items) if many else None):
-        out.write(line + "\n")
-    out.write(",".join((["sample"] if many else []) + _csv_names(first)) + "\n")
-    for k, item in enumerate(items):
-        prefix = f"{k}," if many else ""
-        for row in item.table():
-            out.write(prefix + _row(row) + "\n")
-    return out.getvalue()
-
-
-def _csv_names(motion: Motion) -> list[str]:
-    """The column names, a name that two groups share qualified by its group (``joint.x``)."""
-    groups = (
-        ("", ("t",)),
-        ("state.", motion.state_names),
-        ("control.", motion.control_names),
-        ("joint.", motion.joint_names),
-        ("", TOOL_COLUMNS),
-    )
-    names = [n for _, group in groups for n in group]
-    return [f"{prefix}{n}" if names.count(n) > 1 else n for prefix, group in groups for n in group]
-
-
-def motion_dict(motion: Motion) -> dict[str, Any]:
-    """A JSON-ready dict of a motion (format :data:`MOTION_FORMAT`)."""
-    return {
-        "format": MOTION_FORMAT,
-        "problem": motion.source,
-        "samples": motion.samples,
-        "horizon": motion.horizon,
-        "interpolation": motion.interpolation,
-        "units": UNITS,
-        "error": motion.error,
-        "columns": _csv_names(motion),
-        "t": motion.t.tolist(),
-        "states": {n: motion.q[:, i].tolist() for i, n in enumerate(motion.state_names)},
-        "controls": {n: motion.u[:, i].tolist() for i, n in enumerate(motion.control_names)},
-        "joints": {n: motion.x[:, i].tolist() for i, n in enumerate(motion.joint_names)},
-        "tool": {
-            n: column.tolist()
-            for n, column in zip(TOOL_COLUMNS, np.column_stack([motion.position, motion.quaternion]).T)
-        },
-    }
-
-
-def motion_json(motions: Motion | Sequence[Motion]) -> str:
-    """JSON text of a motion (``mobile_ik.motion/1``) or of a path's (``mobile_ik.motions/1``)."""
-    if isinstance(motions, Motion):
-        data: dict[str, Any] = motion_dict(motions)
-    else:
-        data = {"format": MOTIONS_FORMAT, "motions": [motion_dict(m) for m in motions]}
-    return json.dumps(data, allow_nan=False) + "\n"
-
-
-def save_motions(motions: Motion | Sequence[Motion], path: str | Path) -> None:
-    """Write a motion (or a path's motions) as CSV or JSON by the suffix, whole or not at all.
+    Returns:
+        What was written.
 
     Raises:
-        MobileIKError: a suffix other than ``.csv`` or ``.json``, or a path that cannot be
-            written (one line naming it); nothing is written.
+        ProblemError: bad ``samples``, ``duration``, ``time_law``, limits (key named).
+        NotVerifiedError: ``check`` and the result does not verify.
+        MobileIKError: a bad ``out`` or ``format``; nothing is written.
     """
-    path = _motion_path(path)
-    try:
-        text = motion_csv(motions) if path.suffix.lower() == ".csv" else motion_json(motions)
-    except ValueError as exc:  # a non-finite number in an unchecked motion
-        raise MobileIKError(f"{printable(path)}: cannot write the motion: {exc}") from None
-    try:
-        with atomic_writer(path) as fh:
-            fh.write(text.encode("utf-8"))
-    except OSError as exc:
-        raise MobileIKError(f"{printable(path)}: cannot write the motion: {exc.strerror}") from None
+    from .results import Result
 
-
-def _motion_path(path: str | Path) -> Path:
-    """``path`` as a Path if it ends in .csv or .json; a one-line error otherwise."""
-    path = Path(path)
-    if path.suffix.lower() not in SUFFIXES:
-        raise MobileIKError(
-            f"{printable(path)}: a motion file ends in .csv or .json, not '{printable(path.suffix)}'"
+    motion_path(out, format)
+    written: Motion | list[Motion]
+    if isinstance(result, Result):
+        law = "linear" if time_law is None else time_law
+        written = motion(result, samples, check=check, duration=duration, time_law=law, fit_limits=fit_limits)
+    elif duration is not None or fit_limits:
+        law = "rest" if time_law is None else time_law
+        written = path_motion(
+            result, samples, check=check, duration=duration, time_law=law, fit_limits=fit_limits
         )
-    return path
+    else:
+        written = path_motions(result, samples, check=check, time_law=time_law or "linear")
+    save_motions(written, out, format=format)
+    return written
 
 
-def export_file(file: str | Path, out: str | Path, *, samples: int = 101, check: bool = True) -> str:
+def export_file(
+    file: str | Path,
+    out: str | Path,
+    *,
+    samples: int = 101,
+    check: bool = True,
+    duration: float | None = None,
+    time_law: str | None = None,
+    fit_limits: bool = False,
+    format: str | None = None,
+) -> str:
     """``mobile-ik export``: the motion of a result or path result file written to ``out``.
 
     Returns:
         One line saying what was written.
 
     Raises:
-        MobileIKError: bad ``samples`` or ``out``, an unreadable result, or (with ``check``)
-            one that does not verify: one line naming the file, key or value; nothing written.
+        MobileIKError: bad options or ``out``, an unreadable result, or (with ``check``) one
+            that does not verify: one line naming the file, option or value; nothing written.
     """
     from .files import load_any_result
     from .results import Result
 
-    out = _motion_path(out)
+    out, _ = motion_path(out, format)
     whole_number(samples, "--samples", minimum=2, at_most=MAX_SAMPLES)
+    if duration is not None:  # the options first: a bad one is refused before the file is read
+        checked_duration(duration, "--duration")
+    if time_law is not None:
+        check_time_law(time_law, "--time-law")
+    if fit_limits and duration is not None:
+        raise ProblemError("give --duration or --fit-limits, not both", key="--duration", value=duration)
     if not out.resolve().parent.is_dir():
         raise MobileIKError(f"{printable(out)}: cannot write the motion: its folder does not exist")
     result = load_any_result(file)
     try:
-        motions: Motion | list[Motion] = (
-            motion(result, samples, check=check)
-            if isinstance(result, Result)
-            else path_motions(result, samples, check=check)
+        written = export_motion(
+            result,
+            out,
+            samples,
+            check=check,
+            duration=duration,
+            time_law=time_law,
+            fit_limits=fit_limits,
+            format=format,
         )
-    except NotVerifiedError as exc:
+    except (NotVerifiedError, IntegrationError) as exc:  # a motion that cannot be integrated too
         raise ResultFileError(f"{printable(file)}: {exc}") from None
-    save_motions(motions, out)
-    what = "1 motion" if isinstance(motions, Motion) else f"{len(motions)} motions (one per path sample)"
-    return f"wrote {printable(out)}: {what} of {samples} samples"
+    except ProblemError as exc:  # an option's name, or a key of the result's problem
+        raise exc.rekeyed(lambda key: _OPTIONS.get(key, key), source=str(file)) from None
+    if isinstance(written, Motion):
+        what = "1 motion" if isinstance(result, Result) else "1 motion over all path samples"
+        timing = f"{written.time_law}, {written.duration:.6g} s"
+        fitted = f", fitted to {written.fitted}" if written.fitted else ""
+        return f"wrote {printable(out)}: {what} of {samples} samples ({timing}{fitted})"
+    return f"wrote {printable(out)}: {len(written)} motions (one per path sample) of {samples} samples"
 
 
-def load_motions(path: str | Path) -> Motion | list[Motion]:
-    """Read a motion file written by :func:`save_motions` (CSV or JSON, by the suffix).
-
-    Raises:
-        ResultFileError: one line naming the file and what is wrong.
-    """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ResultFileError(f"{printable(path)}: cannot read the motion file: {exc}") from None
-    try:
-        if path.suffix.lower() == ".csv":
-            return _from_csv(text)
-        data = json.loads(text)
-        if isinstance(data, dict) and data.get("format") == MOTIONS_FORMAT:
-            return [_from_dict(item) for item in data["motions"]]
-        return _from_dict(data)
-    except (KeyError, TypeError, ValueError, IndexError) as exc:
-        raise ResultFileError(f"{printable(path)}: not a mobile_ik motion file ({printable(exc)})") from None
-
-
-def _from_dict(data: dict[str, Any]) -> Motion:
-    if data.get("format") != MOTION_FORMAT:
-        raise ValueError(f"no format '{MOTION_FORMAT}'")
-
-    def group(key: str) -> tuple[tuple[str, ...], FloatArray]:
-        names = tuple(data[key])
-        columns = [np.asarray(data[key][n], dtype=float) for n in names]
-        return names, np.column_stack(columns) if columns else np.zeros((len(data["t"]), 0))
-
-    states, q = group("states")
-    controls, u = group("controls")
-    joints, x = group("joints")
-    _, tool = group("tool")
-    return Motion(
-        t=np.asarray(data["t"], dtype=float),
-        q=q,
-        u=u,
-        x=x,
-        position=tool[:, :3].copy(),
-        quaternion=tool[:, 3:].copy(),
-        state_names=states,
-        control_names=controls,
-        joint_names=joints,
-        error=float(data["error"]),
-        source=str(data["problem"]),
-        interpolation=str(data["interpolation"]),
-    )
-
-
-def _from_csv(text: str) -> Motion | list[Motion]:
-    comments = [line[2:] for line in text.splitlines() if line.startswith("#")]
-    meta = {k: v for k, _, v in (line.partition(": ") for line in comments)}
-    counts = [int(part.split()[-1]) for part in meta["groups"].split(", ")]
-    rows = [line for line in text.splitlines() if line and not line.startswith("#")]
-    names, body = rows[0].split(","), rows[1:]
-    table = np.array([[float(v) for v in row.split(",")] for row in body], dtype=float)
-    many = names[0] == "sample"
-    if many:
-        names, index, table = names[1:], table[:, 0].astype(int), table[:, 1:]
-    edges = np.cumsum([0, *counts])
-    if edges[-1] != len(names) or table.shape[1] != len(names):
-        raise ValueError("the columns do not match the header's groups")
-    plain = [n.split(".", 1)[1] if n.startswith(("state.", "control.", "joint.")) else n for n in names]
-
-    def one(part: FloatArray) -> Motion:
-        cols = [part[:, edges[i] : edges[i + 1]] for i in range(5)]
-        return Motion(
-            t=cols[0][:, 0].copy(),
-            q=cols[1].copy(),
-            u=cols[2].copy(),
-            x=cols[3].copy(),
-            position=cols[4][:, :3].copy(),
-            quaternion=cols[4][:, 3:].copy(),
-            state_names=tuple(plain[edges[1] : edges[2]]),
-            control_names=tuple(plain[edges[2] : edges[3]]),
-            joint_names=tuple(plain[edges[3] : edges[4]]),
-            error=float(meta["task error at T"].split()[0]),
-            source=meta["problem"],
-            interpolation=meta["x(t)"].split(", ", 1)[1].rsplit("; x0 at", 1)[0],
-        )
-
-    if not many:
-        return one(table)
-    return [one(table[index == k]) for k in range(int(index.max()) + 1)]
+#: The command-line options of :func:`export_file`'s keyword arguments (for messages).
+_OPTIONS = {
+    "samples": "--samples",
+    "duration": "--duration",
+    "time_law": "--time-law",
+    "fit_limits": "--fit-limits",
+}

@@ -45,6 +45,13 @@ __all__ = [
 #: better than 1e-11 on the paper's problems (README, "Accuracy").
 DEFAULT_RTOL = 1e-12
 DEFAULT_ATOL = 1e-12
+#: The ranges of the integrator's tolerances.  Its step control squares each state's error
+#: over ``atol + rtol |y|``: a state at 0 with ``atol`` below about 1e-154 overflows that
+#: square on round-off alone, and every step is rejected (Fig. 2 and 3 fail from 1e-160;
+#: they solve alike down to 1e-150), so ``atol`` ≥ 1e-100 keeps fifty orders of margin; an
+#: ``rtol`` below the double precision's 2.2e-16 asks what no step can give.  Above 1 neither
+#: bounds anything.
+INTEGRATOR_TOLERANCES = {"rtol": (1e-16, 1.0), "atol": (1e-100, 1.0)}
 #: A solution is repeatable when ``‖H(z) − H(z0)‖∞`` is at most this.
 REPEATABLE_DRIFT = 1e-9
 #: Largest ``max_iterations`` accepted (with the kept history, memory stays bounded).
@@ -161,6 +168,8 @@ class SolverSettings:
     """How to solve: algorithm, its options, stopping rule, integrator accuracy.
 
     Errors name the field (``"gamma"``); a problem file's ``[solver]`` table has the same keys.
+    Every field is stored as a plain Python value (``float``, ``int``, ``str``), whatever it was
+    given (a NumPy integer or float, say), so settings compare, print and save alike.
 
     Attributes:
         algorithm: a registered algorithm (:data:`ALGORITHMS`); default ``"auto"``.
@@ -171,7 +180,8 @@ class SolverSettings:
         search_starts: ``auto`` and ``level-search``: the starts the search of the start's
             invariant level may try, a whole number in 1 … :data:`MAX_STARTS`; None: their
             default :data:`DEFAULT_STARTS`.  Refused for the others.
-        tolerance: stop when ``|K(z) − y_d| < tolerance`` (Euclidean norm, metres).
+        tolerance: stop when ``|K(z) − y_d| < tolerance`` (Euclidean norm, metres; the pose
+            error for a pose task): :meth:`reached`, the one stop rule.
         max_iterations: bound on the iterations, at most :data:`MAX_ITERATIONS`; it bounds
             the work too (evaluations of ``K`` are capped at a fixed multiple of it).
         rtol: relative local-error tolerance of the platform integrator.
@@ -195,6 +205,7 @@ class SolverSettings:
                 key="algorithm",
                 value=self.algorithm,
             )
+        object.__setattr__(self, "algorithm", str(self.algorithm))  # plain Python values only
         for option in OPTIONS:
             if getattr(self, option) is not None and option not in takes:
                 users = ", ".join(name for name, its in algorithm_options().items() if option in its)
@@ -209,11 +220,27 @@ class SolverSettings:
             raise ProblemError(
                 f"must be one of {', '.join(PROJECTIONS)}", key="projection", value=self.projection
             )
+        if self.projection is not None:
+            object.__setattr__(self, "projection", str(self.projection))
         if self.search_starts is not None:
-            whole_number(self.search_starts, "search_starts", at_most=MAX_STARTS)
+            starts = whole_number(self.search_starts, "search_starts", at_most=MAX_STARTS)
+            object.__setattr__(self, "search_starts", starts)
         for name in ("tolerance", "rtol", "atol"):
             object.__setattr__(self, name, number(getattr(self, name), name, positive=True))
-        whole_number(self.max_iterations, "max_iterations", at_most=MAX_ITERATIONS)
+        for name, (low, high) in INTEGRATOR_TOLERANCES.items():
+            if not low <= getattr(self, name) <= high:
+                raise ProblemError(
+                    f"must be within [{low:g}, {high:g}] (the integrator's range)",
+                    key=name,
+                    value=getattr(self, name),
+                )
+        iterations = whole_number(self.max_iterations, "max_iterations", at_most=MAX_ITERATIONS)
+        object.__setattr__(self, "max_iterations", iterations)
+
+    def reached(self, error: float) -> bool:
+        """Whether a task error ``‖e‖`` ends the solve: the stop rule of every algorithm,
+        ``error < tolerance`` (NaN never does)."""
+        return error < self.tolerance
 
     @property
     def effective_gamma(self) -> float:
