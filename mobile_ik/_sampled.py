@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from .platforms import Platform
     from .problem import Problem
 
-__all__ = ["PathSamples"]
+__all__ = ["PathSamples", "end_states"]
 
 FloatArray = NDArray[np.float64]
 
@@ -107,22 +107,21 @@ class PathSamples:
 
     @classmethod
     def sweep(
-        cls, problem: Problem, targets: FloatArray, configurations: FloatArray, law: Timing
+        cls, problem: Problem, targets: FloatArray, configurations: FloatArray, ends: FloatArray, law: Timing
     ) -> PathSamples:
         """The sweep through the end configurations ``(q(T), x)`` of a path's ``K`` samples, in
         path order, at the path times of ``law`` (on ``0 … K − 1``, the sample index).
 
-        ``q(T)`` of each sample is the independent integration's; states and joints between
-        samples are an interpolating spline in the index (quintic from six samples, cubic from
-        four, else piecewise linear), their rates its derivatives.  The controls are the
-        least-squares ``u`` of ``G(q) u = q̇``: the end
-        states of a path are not in general a motion of a nonholonomic platform's vector
+        ``ends``, ``q(T)`` of each sample, are the independent integration's
+        (:func:`end_states`); states and joints between samples are an interpolating spline in
+        the index (quintic from six samples, cubic from four, else piecewise linear), their
+        rates its derivatives.  The controls are the least-squares ``u`` of ``G(q) u = q̇``: the
+        end states of a path are not in general a motion of a nonholonomic platform's vector
         fields, and the residual's peak is stated in :attr:`interpolation`.
         """
         from scipy.interpolate import make_interp_spline
 
         platform, basis = problem.platform, problem.basis
-        ends = np.array([_end_state(problem, z) for z in configurations]).reshape(-1, platform.n)
         knots = np.column_stack([ends, configurations[:, basis.size :]])
         rotations, positions = _tool_poses(problem, ends, configurations[:, basis.size :])
         errors = [
@@ -167,10 +166,11 @@ class PathSamples:
         )
 
 
-def _end_state(problem: Problem, z: FloatArray) -> FloatArray:
-    """``q(T)`` of the configuration ``z``, from the independent integration."""
-    _, q = simulate_states(problem, z, np.array([problem.basis.horizon]), tolerance=VERIFY_TOLERANCE)
-    return q[0]
+def end_states(problem: Problem, configurations: FloatArray) -> FloatArray:
+    """``q(T)`` of each configuration, (K, n), from the independent integration."""
+    horizon = np.array([problem.basis.horizon])
+    out = [simulate_states(problem, z, horizon, tolerance=VERIFY_TOLERANCE)[1][0] for z in configurations]
+    return np.array(out, dtype=float).reshape(-1, problem.platform.n)
 
 
 def _twist(platform: Platform, q: FloatArray, rates: FloatArray) -> FloatArray:

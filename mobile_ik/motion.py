@@ -34,14 +34,14 @@ not verify.  The files (CSV, JSON ``mobile_ik.motion/1``, ROS 2 YAML) are writte
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ._sampled import PathSamples
+from ._sampled import PathSamples, end_states
 from ._values import fields_equal
 from .errors import MobileIKError, ProblemError
 from .timing import Limit, least_duration, limits, timing
@@ -79,6 +79,10 @@ CHECK_TOLERANCE = 1e-9
 INTERPOLATION = "linear in time: x(t) = x0 + (t / T) (x - x0)"
 #: The same for a motion under a time law other than the path's own timing.
 INTERPOLATION_TIMED = "linear in path time: x(t) = x0 + (s(t) / T) (x - x0)"
+#: The fewest samples a duration is fitted on: the motion's samples and as many between each two
+#: (peaks between the samples of a coarse motion are kept too; 101 samples fitted alone went
+#: up to 4.4 % over a limit between them on random car problems, docs/design.md §1.12).
+FIT_SAMPLES = 2001
 #: The tool pose columns after the states, controls and joints.
 TOOL_COLUMNS = ("tool_x", "tool_y", "tool_z", "tool_qx", "tool_qy", "tool_qz", "tool_qw")
 #: The base twist's columns: the platform pose's velocity in its own axes (m/s, m/s, rad/s).
@@ -287,8 +291,11 @@ def motion_at(
     seconds, law, bounds = _timing_options(problem, duration, time_law, fit_limits)
     z = np.asarray(z, dtype=float)
     horizon = problem.basis.horizon
-    path = PathSamples.at(problem, z, timing(law, samples, horizon, horizon), start)
-    out = _fitted(path, seconds, bounds)
+
+    def build(count: int) -> PathSamples:
+        return PathSamples.at(problem, z, timing(law, count, horizon, horizon), start)
+
+    out = _fitted(build, samples, seconds, bounds)
     if check and not out.error <= CHECK_TOLERANCE:
         raise NotVerifiedError(out.error)
     return out
@@ -351,14 +358,19 @@ def _timed(path: PathSamples, seconds: float, *, fitted: str = "") -> Motion:
     )
 
 
-def _fitted(path: PathSamples, seconds: float, bounds: list[Limit]) -> Motion:
-    """The motion along ``path`` over ``seconds``, or, with ``bounds``, over the least duration
-    that keeps them: every velocity scales as 1/D, every acceleration as 1/D²."""
+def _fitted(build: Callable[[int], PathSamples], samples: int, seconds: float, bounds: list[Limit]) -> Motion:
+    """The motion of ``build(samples)`` over ``seconds``, or, with ``bounds``, over the least
+    duration that keeps them (every velocity scales as 1/D, every acceleration as 1/D²) at every
+    sample of a grid at least :data:`FIT_SAMPLES` fine that holds the motion's samples."""
+    path = build(samples)
     if not bounds:
         return _timed(path, seconds)
-    trial = _timed(path, path.horizon)
+    fine = (
+        path if samples >= FIT_SAMPLES else build((samples - 1) * -(-(FIT_SAMPLES - 1) // (samples - 1)) + 1)
+    )
+    trial = _timed(fine, fine.horizon)
     peaks = [(b, float(np.max(np.abs(getattr(trial, b.group)[:, b.column])))) for b in bounds]
-    least, binding = least_duration(peaks, path.horizon)
+    least, binding = least_duration(peaks, fine.horizon)
     return _timed(path, least, fitted=f"{binding.key} = {binding.value!r}")
 
 
@@ -388,12 +400,16 @@ def path_motion(
         raise ProblemError("a motion over a path's samples needs a duration or fit_limits", key="duration")
     seconds, law, bounds = _timing_options(problem, duration, time_law, fit_limits)
     horizon = float(len(path.statuses) - 1)
-    sweep = PathSamples.sweep(
-        problem, path.targets, path.configurations, timing(law, samples, horizon, horizon)
-    )
-    if check and not sweep.error <= CHECK_TOLERANCE:
-        raise NotVerifiedError(sweep.error)
-    return _fitted(sweep, seconds, bounds)
+    ends = end_states(problem, path.configurations)
+
+    def build(count: int) -> PathSamples:
+        law_at = timing(law, count, horizon, horizon)
+        return PathSamples.sweep(problem, path.targets, path.configurations, ends, law_at)
+
+    out = _fitted(build, samples, seconds, bounds)
+    if check and not out.error <= CHECK_TOLERANCE:
+        raise NotVerifiedError(out.error)
+    return out
 
 
 def path_motions(

@@ -1,6 +1,6 @@
 """Motion files with time laws (mobile_ik.export, files.motions, files.ros2_yaml): the rate groups
-read back bit for bit, old files still load, the ROS 2 YAML parsed back equals the motion, a path exports as one
-motion, names cannot forge a CSV row, a path export is bounded, bad options refused."""
+read back bit for bit, old files still load, the ROS 2 YAML parsed back equals the motion, a path
+exports as one motion, names cannot forge a CSV row, a path export is bounded, bad options refused."""
 
 from __future__ import annotations
 

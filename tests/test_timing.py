@@ -149,10 +149,25 @@ def test_the_fitted_duration_keeps_every_limit_and_is_tight(limited: mi.Result, 
     assert "platform.max_speed" in keys and "arm.max_acceleration.x2" in keys
     assert all(peak <= bound for _, peak, bound in _peaks(fitted, problem))
     assert fitted.fitted.startswith("platform.max_speed")  # 1.5 m/s binds on this example
-    speed = np.max(np.abs(fitted.u[:, 0]))
-    assert speed == pytest.approx(1.5, rel=1e-11)
+    speed = np.max(np.abs(fitted.u[:, 0]))  # met between the samples, on the fitting's finer grid
+    assert speed <= 1.5 and speed == pytest.approx(1.5, rel=1e-3)
+    exact = limited.motion(2001, time_law=law, fit_limits=True)  # its grid is the fitting's
+    assert (
+        np.max(np.abs(exact.u[:, 0])) == pytest.approx(1.5, rel=1e-11) and exact.duration == fitted.duration
+    )
     shorter = limited.motion(101, time_law=law, duration=fitted.duration / 1.02)
     assert any(peak > bound for _, peak, bound in _peaks(shorter, problem))
+    between = limited.motion(4001, time_law=law, duration=fitted.duration)  # between the samples too
+    assert all(peak <= bound * (1 + 1e-4) for _, peak, bound in _peaks(between, problem))
+
+
+def test_a_coarse_export_keeps_its_limits_between_its_samples(limited: mi.Result) -> None:
+    coarse = limited.motion(5, time_law="rest", fit_limits=True)
+    fine = limited.motion(2001, time_law="rest", fit_limits=True)
+    assert coarse.duration == fine.duration  # fitted on the same fine grid, which holds the 5 samples
+    assert np.max(np.abs(coarse.u[:, 0])) < 1.5 * 0.8  # the 5 samples miss the peak ...
+    between = limited.motion(2001, time_law="rest", duration=coarse.duration)
+    assert np.max(np.abs(between.u[:, 0])) == pytest.approx(1.5, rel=1e-11)  # ... which is kept
 
 
 def test_an_acceleration_bound_scales_as_the_square(limited: mi.Result) -> None:
@@ -167,11 +182,11 @@ def test_an_acceleration_bound_scales_as_the_square(limited: mi.Result) -> None:
         map_options={"joints": ["x2", "x1"]},
         max_acceleration={"x1": 1e-3},
     )
-    fitted = motion_at(problem, limited.z, 101, time_law="rest", fit_limits=True)
+    fitted = motion_at(problem, limited.z, 2001, time_law="rest", fit_limits=True)
     assert fitted.fitted.startswith("arm.max_acceleration.x1")
     peak = np.max(np.abs(fitted.joint_accelerations[:, 0]))
     assert peak == pytest.approx(1e-3, rel=1e-11)
-    shorter = motion_at(problem, limited.z, 101, time_law="rest", duration=fitted.duration / 1.02)
+    shorter = motion_at(problem, limited.z, 2001, time_law="rest", duration=fitted.duration / 1.02)
     assert np.max(np.abs(shorter.joint_accelerations[:, 0])) == pytest.approx(1e-3 * 1.02**2, rel=1e-9)
 
 
