@@ -183,7 +183,17 @@ class Platform:
 
     def check_drive(self) -> None:
         """Refuse an incomplete wheel model (raise :class:`ProblemError` naming the key); by
-        default every key of :attr:`wheel_keys` or none of them must be given."""
+        default every key of :attr:`wheel_keys` or none of them must be given.
+
+        Raises:
+            TypeError: a rate limit that names no control or state of the platform (the plugin's
+                declaration is wrong, whatever the problem).
+        """
+        for key, (group, name) in self.rate_limits.items():
+            names = {"controls": self.controls, "state_rates": self.state}.get(group, ())
+            if name not in names:
+                where = f"{type(self).__qualname__}.rate_limits[{key!r}]"
+                raise TypeError(f"{where} names no control or state rate: {(group, name)}")
         given = [key for key in self.wheel_keys if key in self.drive]
         if given and len(given) < len(self.wheel_keys):
             missing = next(key for key in self.wheel_keys if key not in self.drive)

@@ -311,3 +311,13 @@ def test_a_platform_without_wheels_takes_no_wheel_keys() -> None:
         Sled(wheel_radius=0.1)
     assert caught.value.key == "wheel_radius"
     assert Sled().wheels(np.zeros((2, 1)), np.zeros((2, 1))) == {}
+
+
+def test_a_rate_limit_must_name_a_control_or_a_state() -> None:
+    class Skid(mi.Platform):
+        state = ("x",)
+        controls = ("v",)
+        rate_limits = {"max_speed": ("controls", "speed")}
+
+    with pytest.raises(TypeError, match="names no control or state rate"):
+        Skid()
