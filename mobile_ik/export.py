@@ -15,6 +15,7 @@ from .errors import MobileIKError, ProblemError, ResultFileError, printable
 from .files.motion_csv import motion_csv
 from .files.motion_json import MOTION_FORMAT, MOTIONS_FORMAT, motion_dict, motion_json
 from .files.motions import FORMATS, load_motions, motion_path, save_motions
+from .kinematics import IntegrationError
 from .motion import MAX_SAMPLES, Motion, NotVerifiedError, motion, path_motion, path_motions
 from .timing import duration as checked_duration
 from .timing import time_law as check_time_law
@@ -124,7 +125,7 @@ def export_file(
             fit_limits=fit_limits,
             format=format,
         )
-    except NotVerifiedError as exc:
+    except (NotVerifiedError, IntegrationError) as exc:  # a motion that cannot be integrated too
         raise ResultFileError(f"{printable(file)}: {exc}") from None
     except ProblemError as exc:  # an option's name, or a key of the result's problem
         raise exc.rekeyed(lambda key: _OPTIONS.get(key, key), source=str(file)) from None

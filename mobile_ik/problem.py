@@ -20,18 +20,30 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .arm import Arm
+from .collision_penalty import BodyPenalty
+from .collisions import CollisionScene, has_collision_geometry, srdf_pairs
 from .controls import FourierBasis
 from .errors import ProblemError, UnknownNameError, rekeying
 from .kinematics import DEFAULT_ATOL, DEFAULT_RTOL, Kinematics
 from .limits import MODES
 from .manipulator import MobileManipulator
 from .maps import AugmentingMap, Layout, check_shape, make_map, map_spec
-from .obstacles import MARGIN, Obstacle, centres, clearance, default_radius, footprint_radius, packed
+from .obstacles import (
+    FOOTPRINT,
+    MARGIN,
+    Clearance,
+    Obstacle,
+    centres,
+    clearance,
+    default_radius,
+    footprint_radius,
+    packed,
+)
 from .obstacles import obstacles as checked_obstacles
 from .platforms import Platform, make_platform
 from .tasks import Task, target_rotation
+from .validate import flag, number, vector
 from .validate import harmonics as valid_harmonics
-from .validate import number, vector
 
 __all__ = ["MAX_MAGNITUDE", "SIZE_CAPS", "Problem"]
 
@@ -80,6 +92,14 @@ class Problem:
             the platform's own (:attr:`footprint`).
         bounds: bounds on platform states given with the problem (``platform_options["bounds"]``),
             ``(state, lower, upper)`` each, beside the platform's own (:meth:`state_bounds`).
+        body: the platform's body as a box ``(length, width, height)`` standing on the floor
+            about the reference point (``platform_options["body"]``); None: the box part
+            ``body`` of the plugin's drawing (:mod:`mobile_ik.collisions`).
+        collisions: whether the arm's links and the platform's body are checked against the
+            obstacles in space and one another; None: where the URDF has collision geometry
+            and the problem has an obstacle in space (:attr:`collides`).
+        disable_collisions: pairs of bodies (link names, ``"platform"``) never checked (an
+            SRDF's ``disable_collisions``).
         max_acceleration: bounds on the arm's joint accelerations (``[arm] max_acceleration``),
             ``(joint, bound)`` each, rad/s² or m/s², > 0: what a motion fitted to its limits keeps
             (:mod:`mobile_ik.timing`).
@@ -101,6 +121,9 @@ class Problem:
     obstacles: tuple[Obstacle, ...] = ()
     radius: float | None = None
     bounds: tuple[tuple[str, float, float], ...] = ()
+    body: tuple[float, float, float] | None = None
+    collisions: bool | None = None
+    disable_collisions: tuple[tuple[str, str], ...] = ()
     max_acceleration: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
@@ -134,6 +157,9 @@ class Problem:
         package_dirs: Sequence[str | Path] | None = None,
         limits: str | None = None,
         obstacles: Sequence[Obstacle | Mapping[str, Any]] | None = None,
+        collisions: bool | None = None,
+        srdf: str | Path | None = None,
+        disable_collisions: Sequence[Sequence[str]] | None = None,
         max_acceleration: float | Mapping[str, float] | None = None,
         source: str = "<python>",
     ) -> Problem:
@@ -145,6 +171,10 @@ class Problem:
         ``"check"`` or ``"ignore"`` (None: the algorithm's default, :mod:`mobile_ik.limits`).
         ``obstacles`` are :class:`~mobile_ik.Disc` and :class:`~mobile_ik.Box` objects (or their
         tables); ``platform_options`` may also give the footprint's ``radius`` and ``bounds`` on
+        the platform's states, ``{"x": (lower, upper), …}`` (:mod:`mobile_ik.obstacles`), and
+        its ``body`` ``(length, width, height)``; ``collisions``, ``srdf`` (a file whose
+        ``disable_collisions`` pairs are added to ``disable_collisions``) say how the arm's
+        links are checked (:mod:`mobile_ik.collisions`).
         the platform's states, ``{"x": (lower, upper), …}`` (:mod:`mobile_ik.obstacles`), and the
         rate limits and wheel dimensions the platform declares (:attr:`Platform.drive_keys`).
         ``max_acceleration`` bounds the arm's joint accelerations: one number for every joint or
@@ -156,11 +186,16 @@ class Problem:
         options = dict(platform_options or {})
         radius = options.pop("radius", None)
         bounds = options.pop("bounds", None)
+        body = options.pop("body", None)
         plat = _platform(platform, options if platform_options is not None else None)
         radius_ = None if radius is None else footprint_radius(radius, "platform_options.radius")
         bounds_ = _bounds(plat, bounds)
         obstacles_ = checked_obstacles(obstacles)
         arm = _arm(urdf, tip, lock, package_dirs)
+        body_ = None if body is None else _body(body)
+        pairs = _disabled(arm, disable_collisions, srdf)
+        if collisions is not None:
+            collisions = flag(collisions, "collisions")
         basis = _basis(harmonics, horizon)
         if basis.m != plat.m:
             raise ProblemError(
@@ -190,19 +225,39 @@ class Problem:
             obstacles=obstacles_,
             radius=radius_,
             bounds=bounds_,
+            body=body_,
+            collisions=collisions,
+            disable_collisions=pairs,
             max_acceleration=_accelerations(arm, max_acceleration),
             **checked,
         )
         problem._check_domain()
         problem._check_start_clear()
+        problem._check_start_within_bounds()
         return problem
 
+    def _check_start_within_bounds(self) -> None:
+        """Refuse a start outside the problem's own :attr:`bounds` (naming the state and ``q0``),
+        as a start inside an obstacle is: no motion from it keeps the state within them at t = 0."""
+        for name, low, high in self.bounds:
+            value = float(self.q0[self.platform.state.index(name)])
+            if not low <= value <= high:
+                raise ProblemError(
+                    f"the start's {name} = {value:g} is outside its bounds [{low:g}, {high:g}]",
+                    key="q0",
+                    value=self.q0.tolist(),
+                )
+
     def _check_start_clear(self) -> None:
-        """Refuse a start whose footprint is inside an obstacle (naming it and ``q0``)."""
-        if not self.obstacles:
+        """Refuse a start whose footprint, platform body or arm is inside an obstacle, or whose
+        arm is in collision with itself or the platform's body (naming both bodies, and ``q0``
+        or ``x0``)."""
+        if not self.obstacles and not self.collides:
             return
-        start = clearance(self.obstacles, self.footprint, np.zeros(1), centres(self.platform, self.q0[None]))
-        if not start.clear:
+        start = self.clearance_of(np.zeros(1), self.q0[None], self.x0[None])
+        if start is None or start.clear:
+            return
+        if start.body == FOOTPRINT:
             k = start.obstacle
             raise ProblemError(
                 f"the start's footprint (radius {self.footprint:g}) is inside obstacle {k} "
@@ -210,6 +265,35 @@ class Problem:
                 key="q0",
                 value=self.q0.tolist(),
             )
+        key, value = ("q0", self.q0) if start.body == "platform" and start.other is None else ("x0", self.x0)
+        raise ProblemError(
+            f"the start is in collision: {start.describe(self.obstacles)}", key=key, value=value.tolist()
+        )
+
+    @cached_property
+    def collides(self) -> bool:
+        """Whether the arm's links and the platform's body are checked (:attr:`collisions`; by
+        default where the URDF has collision geometry and an obstacle stands in space)."""
+        if self.collisions is not None:
+            return self.collisions
+        return any(shape.spatial for shape in self.obstacles) and has_collision_geometry(self.arm.text)
+
+    @cached_property
+    def collision_scene(self) -> CollisionScene:
+        """The robot's bodies and the obstacles in space, built on first use (coal loaded then)."""
+        return CollisionScene(self)
+
+    def clearance_of(self, times: FloatArray, qs: FloatArray, xs: FloatArray) -> Clearance | None:
+        """The least clearance of the motion sampled at ``times``: platform states ``qs``
+        (k × n), joints ``xs`` (k × p): the footprint's and, where :attr:`collides`, every
+        checked body's (:mod:`mobile_ik.collisions`); None where nothing is checked."""
+        found = []
+        if self.obstacles:
+            found.append(clearance(self.obstacles, self.footprint, times, centres(self.platform, qs)))
+        if self.collides:
+            found.append(self.collision_scene.nearest(times, qs, xs))
+        present = [c for c in found if c is not None]
+        return min(present, key=lambda c: c.distance) if present else None
 
     @cached_property
     def footprint(self) -> float:
@@ -268,11 +352,20 @@ class Problem:
         bounded: bool = False,
     ) -> Kinematics:
         """The kinematics of this problem at the given integrator accuracy; ``avoid``: with the
-        penalty integral of the obstacles, and ``bounded`` of the state bounds too (what a solve
+        penalty integral of the obstacles (and, where :attr:`collides`, the whole-body penalty of
+        :mod:`mobile_ik.collision_penalty`), and ``bounded`` of the state bounds too (what a solve
         that keeps clear of them needs, docs/design.md §1.11)."""
         penalty = self.penalty(bounded) if avoid else None
+        bodies = BodyPenalty(self.collision_scene) if avoid and self.collides else None
         return Kinematics(
-            self.manipulator, self.basis, self.q0, task=self.task, rtol=rtol, atol=atol, penalty=penalty
+            self.manipulator,
+            self.basis,
+            self.q0,
+            task=self.task,
+            rtol=rtol,
+            atol=atol,
+            penalty=penalty,
+            bodies=bodies,
         )
 
     def penalty(self, bounded: bool) -> tuple[FloatArray, FloatArray] | None:
@@ -285,9 +378,9 @@ class Problem:
             for name, (low, high) in self.state_bounds().items():
                 margin = BOUND_MARGIN * (high - low) if math.isfinite(high - low) else 0.0
                 rows.append((float(state.index(name)), low + margin, high - margin))
-        if not self.obstacles and not rows:
+        shapes = packed(self.obstacles, self.footprint + MARGIN)
+        if not len(shapes) and not rows and not self.collides:
             return None
-        shapes = packed(self.obstacles, self.footprint + MARGIN) if self.obstacles else np.zeros((0, 6))
         return shapes, np.array(rows, dtype=float).reshape(-1, 3)
 
     def replace(self, **changes: Any) -> Problem:
@@ -302,7 +395,14 @@ class Problem:
             problem._check_domain()
         if "q0" in changes:
             problem._check_start_clear()
-        for shared in ("manipulator", "layout", "footprint"):  # built once (a batch replaces per target)
+            problem._check_start_within_bounds()
+        for shared in (
+            "manipulator",
+            "layout",
+            "footprint",
+            "collides",
+            "collision_scene",
+        ):  # built once (a batch replaces per target)
             if shared in self.__dict__:
                 problem.__dict__[shared] = self.__dict__[shared]
         return problem
@@ -328,6 +428,9 @@ class Problem:
             self.obstacles,
             self.radius,
             self.bounds,
+            self.body,
+            self.collisions,
+            self.disable_collisions,
             self.max_acceleration,
         )
 
@@ -454,3 +557,36 @@ def _vectors(platform: Platform, arm: Arm, basis: FourierBasis, **given: Any) ->
         "target": (3, ""),
     }
     return {key: vector(value, key, *shapes[key], bound=MAX_MAGNITUDE) for key, value in given.items()}
+
+
+def _body(value: Any) -> tuple[float, float, float]:
+    """The platform body's ``(length, width, height)``: three numbers > 0 (metres)."""
+    size = vector(value, "platform_options.body", 3, " (length, width, height)", bound=1e3)
+    if not np.all(size > 0):
+        raise ProblemError(
+            "each of length, width, height must be > 0", key="platform_options.body", value=size.tolist()
+        )
+    return (float(size[0]), float(size[1]), float(size[2]))
+
+
+def _disabled(
+    arm: Arm, pairs: Sequence[Sequence[str]] | None, srdf: str | Path | None
+) -> tuple[tuple[str, str], ...]:
+    """The body pairs never checked: ``pairs`` (each two link names or ``platform``) and the
+    ``disable_collisions`` of the SRDF file ``srdf``."""
+    links = [f.name for f in arm.model.frames if f.name != "universe"]
+    out: list[tuple[str, str]] = []
+    if pairs is not None:
+        if isinstance(pairs, (str, bytes)) or not isinstance(pairs, Sequence):
+            raise ProblemError("must be a list of [link, link] pairs", key="disable_collisions", value=pairs)
+        for i, pair in enumerate(pairs):
+            key = f"disable_collisions[{i}]"
+            if isinstance(pair, (str, bytes)) or not isinstance(pair, Sequence) or len(pair) != 2:
+                raise ProblemError("must be a pair [link, link]", key=key, value=pair)
+            for name in pair:
+                if name != "platform" and name not in links:
+                    raise ProblemError(f"no link '{name}' in the URDF", key=key, value=list(pair))
+            out.append((str(pair[0]), str(pair[1])))
+    if srdf is not None:
+        out.extend(srdf_pairs(Path(srdf), links))
+    return tuple(dict.fromkeys(out))
