@@ -422,11 +422,11 @@ def test_verify_prints_the_clearances(
     )
     code = main(["verify", str(tmp_path / "r.json")])
     lines = capsys.readouterr().out.splitlines()
-    assert code == 0  # a blocked result that reports its error truthfully verifies
+    assert code == 1  # a blocked result re-checks as such, but is no solution (issue 30)
     assert lines[0] == "status:         blocked (the footprint enters obstacle 2)"
     assert "verified:       not run" in lines
     assert any(line.startswith("clearance:      clearance 0.0123 m from obstacle 1") for line in lines)
-    assert lines[-1].startswith("verification: OK")
+    assert lines[-1].startswith("verification: not a solution: the result is blocked")
 
 
 def test_a_summary_without_obstacles_has_no_clearance_lines(

@@ -181,7 +181,7 @@ def test_the_command_line_verify_refutes_a_file_claiming_a_clear_motion(tmp_path
     honest = mi.solve(problem, algorithm="newton")
     assert honest.status is mi.Status.BLOCKED
     honest.save(tmp_path / "h.json")
-    assert cli.main(["verify", str(tmp_path / "h.json")]) == 0  # it reports its error truthfully
+    assert cli.main(["verify", str(tmp_path / "h.json")]) == 1  # truthful, but no solution (issue 30)
 
 
 def test_where_every_pseudo_inverse_stalls_inside_auto_tries_other_controls() -> None:

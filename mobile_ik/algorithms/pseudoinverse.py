@@ -72,16 +72,10 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         if err < settings.tolerance or run.iterations - first >= settings.max_iterations:
             break
         if mu > _MAX_DAMPING * max(scale, 1.0):
-            return Status.STALLED, (
-                f"no damped step decreases the error {err:.3g} (a singular configuration: "
-                f"J Jᵀ has eigenvalues {np.array2string(np.linalg.eigvalsh(normal), precision=3)})"
-            )
+            return Status.STALLED, _stalled(f"no damped step decreases the error {err:.3g}", run, ev, normal)
         if len(history) > _SLOW_STEPS and err > (1.0 - _SLOW_SHARE) * history[-1 - _SLOW_STEPS]:
-            return Status.STALLED, (
-                f"the error {err:.3g} decreased by less than {100 * _SLOW_SHARE:g} % in "
-                f"{_SLOW_STEPS} iterations (near a singular configuration: J Jᵀ has eigenvalues "
-                f"{np.array2string(np.linalg.eigvalsh(normal), precision=3)})"
-            )
+            slow = f"by less than {100 * _SLOW_SHARE:g} % in {_SLOW_STEPS} iterations"
+            return Status.STALLED, _stalled(f"the error {err:.3g} decreased {slow}", run, ev, normal)
         d, solved, length, clipped, predicted = damped_least_squares(
             LAPACK["dposv"], normal, J, e, ev.z, lower, upper, mu, radius
         )
@@ -133,3 +127,25 @@ def _scale(normal: FloatArray) -> float:
 def _trial(run: Run, z: FloatArray) -> tuple[Evaluation, FloatArray, FloatArray] | None:
     ev = run.attempt(z)
     return None if ev is None else (ev, *run.task(ev))
+
+
+def _stalled(why: str, run: Run, ev: Evaluation, normal: FloatArray) -> str:
+    """The message of a stall: what stopped, at which error, the singular configuration it
+    stopped at, and what it means for the user.  The damped least squares stop where ``Jᵀ e``
+    vanishes with ``e ≠ 0``: the tool is as near the target as the arm gets from there (an arm
+    stretched towards a target beyond its reach), at the task error ``‖e‖`` the result reports.
+    Where a penalty is driven too (obstacles, state bounds), the error of ``why`` is task and
+    penalty together, and what stands in the way may be an obstacle or a bound."""
+    eigenvalues = np.array2string(np.linalg.eigvalsh(normal), precision=3)
+    task = math.sqrt(float(ev.e @ ev.e))
+    if run.kin.penalty is not None:
+        return (
+            f"{why} (task and penalty together; task error {task:.3g}) near a "
+            f"singular configuration (J Jᵀ has eigenvalues {eigenvalues}): an obstacle or a state "
+            "bound stands in the way, or the target is out of reach from this start"
+        )
+    return (
+        f"{why} near a singular configuration (J Jᵀ has eigenvalues {eigenvalues}): "
+        f"the target looks out of reach from this start, the tool stopping at task error {task:.3g}; "
+        "move the target nearer the arm's reach, or start the platform or the arm nearer it (q0, x0)"
+    )

@@ -172,16 +172,35 @@ def _cmd_verify(args: argparse.Namespace) -> int:
 
     loaded = Result.load(args.file)
     result = verify(loaded)
-    ok = verification_agrees(result, loaded.status)
-    verified = "not run" if result.verified_error is None else f"{result.verified_error:.6g}"
-    reported = f"reported error {result.error:.6g}, re-integrated {verified}"
-    line = f"verification: {'OK' if ok else 'FAILED'} ({reported})"
+    line, ok = _verification_line(result, verification_agrees(result, loaded.status))
     if args.json:
         _say(result.to_json())
         print(line, file=sys.stderr)
     else:
         _say(_summary(result) + "\n" + line)
     return EXIT_OK if ok else EXIT_NOT_CONVERGED
+
+
+def _verification_line(result: Result, agrees: bool) -> tuple[str, bool]:
+    """``verify``'s last line, and whether the result is a confirmed solution (exit 0).
+
+    ``OK`` only for a converged result the re-integration confirms; a result that did not
+    converge (``blocked``, ``stalled``, …) whose numbers re-check is said to be confirmed as
+    what it is, not a solution (exit 1, as for ``solve``); any other is ``FAILED``.
+    """
+    verified = "not run" if result.verified_error is None else f"{result.verified_error:.6g}"
+    checked = f"reported error {result.error:.6g}, re-integrated {verified}"
+    if result.problem.obstacles and result.verified_clearance is not None:
+        checked += f", clearance re-checked at {result.verified_clearance.samples} instants"
+    if not agrees:
+        return f"verification: FAILED ({checked})", False
+    if not result.converged:
+        status = result.status.value
+        return (
+            f"verification: not a solution: the result is {status}, and re-checks as such ({checked})",
+            False,
+        )
+    return f"verification: OK ({checked})", True
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
