@@ -74,3 +74,44 @@ def test_verify_of_a_blocked_result_is_no_ok(blocked_file: Path, capsys: Any) ->
     )
     assert main(["verify", str(blocked_file), "--json"]) == 1
     assert capsys.readouterr().err.startswith("verification: not a solution: the result is blocked")
+
+
+def _readme() -> str:
+    return (ROOT / "README.md").read_text()
+
+
+@pytest.mark.slow
+def test_the_readme_python_snippet_runs_and_passes_the_file_settings(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: Any
+) -> None:
+    """Before: the snippet solved paper_fig3.toml with ``auto`` while its ``[solver]`` says
+    ``discrete``; now it passes the loaded settings (and shows ``auto`` beside, said so)."""
+    text = _readme()
+    snippet = text[text.index("```python\n") + 10 :]
+    snippet = snippet[: snippet.index("```")]
+    assert "mi.solve(problem, settings)" in snippet
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "examples").symlink_to(EXAMPLES)
+    exec(compile(snippet, "README.md", "exec"), {})  # the README's own code
+    out = capsys.readouterr().out.splitlines()
+    problem, settings = mi.load_problem(EXAMPLES / "paper_fig3.toml")
+    assert settings.algorithm == "discrete"
+    direct = mi.solve(problem, settings)
+    assert out[0].split()[:2] == [str(direct.status), str(direct.iterations)]
+    assert mi.Result.load(tmp_path / "fig3.json").settings.algorithm == "discrete"
+
+
+@pytest.mark.slow
+def test_the_readme_obstacle_line_works_as_written(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Before: "``mobile-ik solve examples/obstacles.toml``, then ``mobile-ik plot``": the solve
+    wrote no result file and ``plot`` needs one (and ``-o``)."""
+    text = " ".join(_readme().split())
+    found = re.search(
+        r"`(mobile-ik solve examples/obstacles\.toml[^`]*)`, then `(mobile-ik plot[^`]*)`", text
+    )
+    assert found, "the README's obstacle line"
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "examples").symlink_to(EXAMPLES)
+    for command in found.groups():
+        assert main(command.split()[1:]) == 0, command
+    assert (tmp_path / "obstacles.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
