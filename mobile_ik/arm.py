@@ -197,9 +197,11 @@ def _frozen(
             continue
         if mimic.leader not in lock:
             raise URDFError(
+                # the leader, not the mimic: locked alone, the mimic would leave its leader moving
+                # on its own, which the URDF says it never does
                 f"joint {quoted(name)} mimics {quoted(mimic.leader)}; a moving mimic joint is not "
-                f"supported (lock {quoted(name)} or {quoted(mimic.leader)} in [arm] lock, or remove "
-                "the mimic tag)",
+                f"supported (lock {quoted(mimic.leader)} in [arm] lock, and {quoted(name)} follows it; "
+                "or remove the mimic tag)",
                 key="urdf",
                 value=str(path),
             )

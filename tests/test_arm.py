@@ -105,8 +105,8 @@ def _two_joint_urdf(second: str, extra: str = "") -> str:
     [
         (
             _two_joint_urdf("revolute", '<mimic joint="j1" multiplier="2"/>'),
-            "joint 'j2' mimics 'j1'; a moving mimic joint is not supported (lock 'j2' or 'j1' in [arm] lock, "
-            "or remove the mimic tag)",
+            "joint 'j2' mimics 'j1'; a moving mimic joint is not supported (lock 'j1' in [arm] lock, "
+            "and 'j2' follows it; or remove the mimic tag)",
         ),
         (_two_joint_urdf("planar"), "joint 'j2' is of type planar; planar joints are not supported"),
         (_two_joint_urdf("floating"), "joint 'j2' is of type floating; floating joints are not supported"),

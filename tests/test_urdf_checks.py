@@ -210,7 +210,7 @@ def test_a_moving_mimic_joint_is_refused_saying_what_to_lock(tmp_path: Path) -> 
             mi.Arm(tmp_path / "gripper.urdf", "tool", lock=lock, text=_gripper())
         assert (
             "joint 'finger2' mimics 'finger1'; a moving mimic joint is not supported "
-            "(lock 'finger2' or 'finger1' in [arm] lock, or remove the mimic tag)"
+            "(lock 'finger1' in [arm] lock, and 'finger2' follows it; or remove the mimic tag)"
         ) in str(info.value)
         assert info.value.key == "urdf"
 
