@@ -18,6 +18,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from .errors import URDFError, printable, quoted
+from .mesh_files import mesh_digests as digests_of
 from .urdf_checks import Mimic, check_tree, read_urdf, validate_once
 from .validate import number
 
@@ -250,6 +251,10 @@ class Arm:
         mesh_dirs: those of ``package_dirs`` meshes may be read from (default: all).  A
             result file's loader grants only the folders below the result file's own: a
             result names folders, and must not make a page read a file from elsewhere.
+        mesh_digests: the SHA-256 digests of its meshes a result recorded (by mesh file name;
+            :func:`mobile_ik.mesh_files.mesh_digests`): its meshes are then read from the
+            folders it names only where their bytes match.  None (an arm of the user's own):
+            :attr:`mesh_digests` are those of its files, taken when first asked.
 
     Raises:
         URDFError: with ``key`` ``"urdf"`` or ``"tip"`` (relative to a problem's ``[arm]``
@@ -267,8 +272,12 @@ class Arm:
         lock: Mapping[str, float] | None = None,
         package_dirs: Sequence[str | Path] = (),
         mesh_dirs: Sequence[str | Path] | None = None,
+        mesh_digests: Mapping[str, str] | None = None,
     ) -> None:
         self.path = Path(urdf)
+        self._mesh_digests = None if mesh_digests is None else dict(mesh_digests)
+        #: whether :attr:`mesh_digests` are a result's record (not this arm's own files)
+        self.recorded_digests = mesh_digests is not None
         self.package_dirs = tuple(Path(folder) for folder in package_dirs)
         #: the package folders meshes may be read from (:mod:`mobile_ik.viz.meshes`)
         self.mesh_dirs = self.package_dirs if mesh_dirs is None else tuple(Path(d) for d in mesh_dirs)
@@ -314,6 +323,14 @@ class Arm:
                 key="urdf",
                 value=str(self.path),
             )
+
+    @property
+    def mesh_digests(self) -> dict[str, str]:
+        """The SHA-256 digests of the meshes the URDF names, by mesh file name: as a result
+        recorded them, or those of this arm's own files (taken once, when first asked)."""
+        if self._mesh_digests is None:
+            self._mesh_digests = digests_of(self.path, self.text, self.package_dirs)
+        return dict(self._mesh_digests)
 
     def __getstate__(self) -> dict[str, Any]:
         """What a pickle holds: everything but the per-thread Pinocchio ``Data`` (made anew)."""

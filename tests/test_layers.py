@@ -34,6 +34,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "_penalty",
             "_kernel",
             "_placement",
+            "mesh_files",
             "arm",
             "tasks",
             "limits",

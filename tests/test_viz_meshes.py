@@ -237,3 +237,85 @@ def test_a_result_file_names_no_folder_meshes_are_read_from(
         warnings.simplefilter("error", viz.VizWarning)
         recorder, _ = _recorded(loaded, package_dirs=["/"])
     assert any(MARKER.encode() in m for m in recorder.messages())
+
+
+# -- a result's own meshes: recorded digests, and --package-dir (issue 30, item 7) -----------------
+
+
+def _result_of_a_ros_package(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Path, Path]:
+    """A result solved from a problem whose meshes come from a package folder ``ros/``, saved in
+    ``results/``, away from it: the result file and the mesh."""
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    _ros_package(tmp_path)
+    text = (EXAMPLES / "rrr_car.toml").read_text()
+    text = text.replace(
+        'urdf = "../urdf/rrr.urdf"', 'urdf = "ros/my_arm/urdf/rrr.urdf"\npackage_dirs = ["ros"]'
+    )
+    (tmp_path / "p.toml").write_text(text)
+    (tmp_path / "results").mkdir()
+    result_file = tmp_path / "results" / "r.json"
+    mi.solve(*mi.load_problem(tmp_path / "p.toml")).save(result_file)
+    return result_file, tmp_path / "ros" / "my_arm" / "meshes" / "rrr_shoulder.stl"
+
+
+def test_a_result_records_the_digests_of_its_meshes_and_view_reads_them_when_they_match(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: Any
+) -> None:
+    """Before: ``view result.json`` left out every mesh of a package folder outside the result's
+    folder.  Now the result records each mesh's SHA-256 when it is written, and a mesh is read
+    from the folders the result names only when its bytes still have that digest."""
+    import hashlib
+
+    from mobile_ik.cli import main
+
+    result_file, mesh = _result_of_a_ros_package(tmp_path, monkeypatch)
+    data = json.loads(result_file.read_text())
+    digests = data["problem"]["mesh_digests"]
+    assert digests == {
+        "package://my_arm/meshes/rrr_shoulder.stl": hashlib.sha256(mesh.read_bytes()).hexdigest()
+    }
+    loaded = mi.Result.load(result_file)
+    assert loaded.problem.arm.recorded_digests and loaded.problem.arm.mesh_digests == digests
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", viz.VizWarning)
+        _, summary = _recorded(loaded)
+    assert f"{BASE}/motion/mount/arm/turret_1/shape" in summary.objects
+    loaded.save(tmp_path / "again.json")  # saved again: the record, not new digests
+    assert json.loads((tmp_path / "again.json").read_text())["problem"]["mesh_digests"] == digests
+    original = mesh.read_bytes()
+    mesh.write_bytes(original + b"\n")  # the bytes changed since: not read
+    with pytest.warns(viz.VizWarning, match="with the digest the result recorded") as caught:
+        _, summary = _recorded(mi.Result.load(result_file))
+    assert not any(o.endswith("turret_1/shape") for o in summary.objects)
+    assert len(caught) == 1
+    # --package-dir: the user's own folder is read from, digests or none (an older result)
+    mesh.write_bytes(original)
+    result_file.write_text(
+        json.dumps({**data, "problem": {k: v for k, v in data["problem"].items() if k != "mesh_digests"}})
+    )
+    with pytest.warns(viz.VizWarning, match="rrr_shoulder"):
+        _recorded(mi.Result.load(result_file))  # without the digests or the folder: left out
+    page = tmp_path / "page.html"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", viz.VizWarning)
+        code = main(["view", str(result_file), "--html", str(page), "--package-dir", str(tmp_path / "ros")])
+    assert code == 0
+    assert original[:64] in _page_payloads(page.read_text())  # the mesh embedded
+    assert refused_line(
+        capsys, main, ["view", str(result_file), "--html", str(page), "--package-dir", str(mesh)]
+    )
+    data["problem"]["mesh_digests"] = {"package://my_arm/meshes/rrr_shoulder.stl": "0" * 63}
+    result_file.write_text(json.dumps(data))
+    with pytest.raises(mi.ResultFileError, match=r"mesh_digests.*must be a SHA-256 digest"):
+        mi.Result.load(result_file)
+    del data["problem"]["mesh_digests"]  # a result written before them still loads
+    result_file.write_text(json.dumps(data))
+    assert not mi.Result.load(result_file).problem.arm.mesh_digests
+
+
+def refused_line(capsys: Any, main: Any, argv: list[str]) -> str:
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--package-dir" in err and "not a folder" in err, err
+    return err

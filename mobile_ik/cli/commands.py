@@ -97,14 +97,15 @@ def _show(result: Result | PathResult, args: argparse.Namespace, stopping: list[
         return
     from .. import viz
 
+    folders = _package_dirs(getattr(args, "package_dir", []))
     if args.html:
         try:
-            path = viz.write_html(result, args.html)
+            path = viz.write_html(result, args.html, package_dirs=folders)
         except OSError as exc:
             raise MobileIKError(f"{printable(args.html)}: cannot write the page: {exc.strerror}") from None
         print(f"wrote {printable(path)}", file=sys.stderr if getattr(args, "json", False) else sys.stdout)
     if args.view:
-        _serve(result, args.port, stopping if stopping is not None else [])
+        _serve(result, args.port, stopping if stopping is not None else [], folders)
 
 
 @contextmanager
@@ -128,7 +129,17 @@ def _signals_as_flag() -> Iterator[list[int]]:
             signal.signal(sig, handler)
 
 
-def _serve(result: Result | PathResult, port: int | None, stopping: list[int]) -> None:
+def _package_dirs(given: list[str]) -> list[Path]:
+    """``--package-dir`` folders: each must be a folder (one line naming it otherwise)."""
+    for folder in given:
+        if not Path(folder).is_dir():
+            raise MobileIKError(f"--package-dir '{printable(folder)}': not a folder")
+    return [Path(folder) for folder in given]
+
+
+def _serve(
+    result: Result | PathResult, port: int | None, stopping: list[int], folders: list[Path] | None = None
+) -> None:
     """Serve the result on 127.0.0.1 until Ctrl-C or SIGTERM (``stopping`` fills), then close."""
     from .. import viz
 
@@ -137,7 +148,7 @@ def _serve(result: Result | PathResult, port: int | None, stopping: list[int]) -
         return
     viewer = None
     try:
-        viewer = viz.serve(result, port=port)
+        viewer = viz.serve(result, port=port, package_dirs=folders or [])
         if not stopping:
             print(f"viewer: {viewer.url}  (Ctrl-C to stop)", file=sys.stderr, flush=True)
         while not stopping and viewer.wait(0.2):

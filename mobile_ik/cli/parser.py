@@ -46,6 +46,13 @@ def build_parser() -> argparse.ArgumentParser:
     p_view.add_argument("file", help="result or path result file (JSON)")
     p_view.add_argument("--html", metavar="OUT.html", help="write a standalone HTML playback instead")
     p_view.add_argument("--port", type=int, help="port of the live viewer (default: 7000 or the next free)")
+    p_view.add_argument(
+        "--package-dir",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="a folder the result's meshes may be read from (package://NAME/… as DIR/NAME/…); repeatable",
+    )
     p_view.set_defaults(run=commands._cmd_view)
     p_verify = sub.add_parser(
         "verify", parents=[common], help="re-check a saved result by an independent integration"

@@ -12,6 +12,7 @@ and the URDF text (:func:`problem_json`, :func:`result_problem`).
 from __future__ import annotations
 
 import difflib
+import re
 import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -20,7 +21,8 @@ from typing import Any
 
 from .._io import read_bytes
 from ..arm import Arm
-from ..errors import ProblemError
+from ..errors import ProblemError, printable
+from ..mesh_files import MAX_DIGESTS
 from ..problem import Problem
 from ..settings import OPTIONS, SETTINGS_FIELDS, SolverSettings
 from ._common import FILE_CAPS, parse_text, unknown_key
@@ -172,7 +174,12 @@ def problem_from_tables(
     return problem, settings
 
 
-def _arm(arguments: dict[str, Any], text: str, mesh_dirs: list[Path] | None = None) -> Arm:
+def _arm(
+    arguments: dict[str, Any],
+    text: str,
+    mesh_dirs: list[Path] | None = None,
+    digests: Mapping[str, str] | None = None,
+) -> Arm:
     """The arm of a problem's arguments from the URDF text it carries (its arm keys taken out)."""
     return Arm(
         arguments["urdf"],
@@ -181,7 +188,31 @@ def _arm(arguments: dict[str, Any], text: str, mesh_dirs: list[Path] | None = No
         lock=arguments.pop("lock", None),
         package_dirs=arguments.pop("package_dirs", ()),
         mesh_dirs=mesh_dirs,
+        mesh_digests=digests,
     )
+
+
+_SHA256 = re.compile(r"[0-9a-f]{64}")
+
+
+def _digests(value: Any) -> dict[str, str]:
+    """A result's ``problem.mesh_digests``: mesh file name → SHA-256 digest (64 hex digits);
+    absent in a result written before them (none then, and no mesh is vouched for)."""
+    if value is None:
+        return {}
+    if not isinstance(value, dict) or len(value) > MAX_DIGESTS:
+        raise ProblemError(
+            f"must be a table of at most {MAX_DIGESTS} mesh file names and their SHA-256 digests",
+            key="problem.mesh_digests",
+        )
+    for name, digest in value.items():
+        if not isinstance(digest, str) or not _SHA256.fullmatch(digest):
+            raise ProblemError(
+                "must be a SHA-256 digest (64 hexadecimal digits)",
+                key=f"problem.mesh_digests[{printable(repr(name), 120)}]",
+                value=digest,
+            )
+    return dict(value)
 
 
 def _below(folder: Path | None, dirs: list[Path]) -> list[Path]:
@@ -345,6 +376,9 @@ def problem_json(problem: Problem) -> dict[str, Any]:
     if problem.map_spec is None:
         tables["map"] = None
     tables["urdf_text"] = problem.arm.text
+    digests = problem.arm.mesh_digests  # what a result's meshes are read again by (viz.meshes)
+    if digests:
+        tables["mesh_digests"] = digests
     return tables
 
 
@@ -358,6 +392,7 @@ def result_problem(
     text = tables.pop("urdf_text", None)
     if not isinstance(text, str):
         raise ProblemError("must be the URDF text", key="problem.urdf_text")
+    digests = _digests(tables.pop("mesh_digests", None))
     if "path" in tables:  # a result holds one problem, not the path it may have been a sample of
         raise ProblemError("unknown table in a result's problem", key="problem.path")
     if tables.get("map") in (None, {}):  # a map that declared no spec
@@ -376,7 +411,7 @@ def result_problem(
         if no_map:
             arguments["map"] = None
         mesh_dirs = _below(folder, arguments.get("package_dirs", []))
-        arguments["urdf"] = _arm(arguments, text, mesh_dirs)
+        arguments["urdf"] = _arm(arguments, text, mesh_dirs, digests)
         problem = Problem.create(**arguments, source=where)
     except ProblemError as exc:
         raise exc.rekeyed(file_key, under="problem") from None

@@ -19,91 +19,14 @@ that no file from elsewhere ends up in a page or on a socket.
 
 from __future__ import annotations
 
-import os
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from urllib.parse import unquote
 
 from ..errors import printable
+from ..mesh_files import MeshRoots
 
 __all__ = ["MeshRoots", "ResolvedVisuals", "resolve_visuals"]
-
-
-@dataclass(frozen=True)
-class MeshRoots:
-    """The folders meshes may be read from.
-
-    Attributes:
-        urdf_folder: the URDF's folder (resolved), or ``None`` when the URDF is not on disk as drawn.
-        packages: folders holding packages (resolved), in search order.
-        withheld: some package folders a result file names are not read from (outside its folder).
-    """
-
-    urdf_folder: Path | None
-    packages: tuple[Path, ...]
-    withheld: bool = False
-
-    @classmethod
-    def of(
-        cls, urdf: Path, text: str, package_dirs: Sequence[Path] = (), *, withheld: bool = False
-    ) -> MeshRoots:
-        """The roots of the URDF at ``urdf`` with contents ``text``."""
-        try:  # the size first: a result may name any file as its URDF's
-            data = text.encode("utf-8")
-            own = urdf.is_file() and urdf.stat().st_size == len(data) and urdf.read_bytes() == data
-        except (OSError, UnicodeEncodeError):
-            own = False
-        folder = Path(os.path.abspath(urdf)).parent.resolve() if own else None
-        dirs = [Path(d) for d in package_dirs]
-        for entry in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep):
-            if entry:
-                dirs.append(Path(entry))
-        for entry in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-            if entry:
-                dirs.append(Path(entry) / "share")
-        packages = tuple(dict.fromkeys(d.resolve() for d in dirs if d.is_dir()))
-        return cls(folder, packages, withheld)
-
-    def allows(self, path: Path) -> bool:
-        """Whether the resolved ``path`` lies under one of the roots."""
-        roots = (*self.packages, *([self.urdf_folder] if self.urdf_folder else []))
-        return any(path.is_relative_to(root) for root in roots)
-
-    def locate(self, name: str) -> Path | str:
-        """The resolved file of the mesh file name ``name``, or why it is not drawn."""
-        if name.startswith("package://"):
-            package, _, rest = name[len("package://") :].partition("/")
-            if not package or not rest:
-                return "is not of the form package://NAME/path"
-            candidates = [root / package / rest for root in self.packages]
-            candidates += [root / rest for root in self.packages if root.name == package]
-            where = "in the package folders (package_dirs, ROS_PACKAGE_PATH, AMENT_PREFIX_PATH)"
-        elif "://" in name and not name.startswith("file://"):
-            return "is not a local file"
-        else:
-            path = Path(unquote(name[len("file://") :]) if name.startswith("file://") else name)
-            if not path.is_absolute() and self.urdf_folder is None:
-                return "is relative to a URDF folder that does not hold this URDF"
-            candidates = [path if path.is_absolute() else (self.urdf_folder or Path()) / path]
-            where = "at that path"
-        outside = False
-        for candidate in candidates:
-            real = candidate.resolve()
-            if not real.is_file():
-                continue
-            if self.allows(real):
-                return real
-            outside = True
-        withheld = (
-            "; the result file's package folders outside the result file's folder are not read from"
-            if self.withheld
-            else ""
-        )
-        if outside:
-            return f"is refused: it lies outside the URDF's folder and the package folders{withheld}"
-        return f"is not found {where}{withheld}"
 
 
 @dataclass(frozen=True)

@@ -167,7 +167,11 @@ def _writer(vis: Any, model: _Model) -> _SceneWriter:
     source = model.arm  # a result file's folders count below its own folder only (Arm.mesh_dirs)
     withheld = len(source.mesh_dirs) < len(source.package_dirs)
     dirs = (*model.package_dirs, *source.mesh_dirs)
-    arm = arm_look(source, MeshRoots.of(source.path, source.text, dirs, withheld=withheld))
+    vouched = source.mesh_digests if source.recorded_digests else None  # a result's own meshes
+    roots = MeshRoots.of(
+        source.path, source.text, dirs, withheld=withheld, vouched=vouched, recorded=source.package_dirs
+    )
+    arm = arm_look(source, roots)
     for why in arm.warnings:
         warnings.warn(why, VizWarning, stacklevel=3)
     return _SceneWriter(vis[ROOT], model, PlatformLook(model.platform), arm)
