@@ -671,3 +671,32 @@ def test_the_batch_files_old_names_still_resolve_and_warn() -> None:
         assert reach.REACH_FORMAT == reach_json.REACH_FORMAT
     with pytest.raises(AttributeError):
         batch.no_such_name  # noqa: B018
+
+
+@pytest.mark.parametrize(
+    ("cores", "load", "inputs", "workers"),
+    [
+        (2, 0.1, 4000, 2),  # idle: a worker a core
+        (2, 1.0, 4000, 1),  # one core busy: the pool would share it
+        (2, 13.0, 4000, 1),  # this machine while the measurement ran: serial
+        (8, 2.6, 4000, 5),
+        (8, 0.0, 100, 1),  # a small batch: the workers' start would not pay
+        (1, 0.0, 4000, 1),
+    ],
+)
+def test_the_default_worker_count_is_the_idle_cores(
+    monkeypatch: pytest.MonkeyPatch, cores: int, load: float, inputs: int, workers: int
+) -> None:
+    """Before: ``os.cpu_count()`` whatever the machine's load; 2 workers on this loaded 2-core
+    machine were slower than 1 (107–112 against 135–142 solves/s in the audit)."""
+    monkeypatch.setattr(os, "sched_getaffinity", lambda _pid: set(range(cores)), raising=False)
+    monkeypatch.setattr(os, "getloadavg", lambda: (load, load, load))
+    assert batch.default_workers(inputs) == workers
+
+
+def test_a_small_batch_by_default_starts_no_worker(
+    monkeypatch: pytest.MonkeyPatch, fig2_auto: mi.Problem
+) -> None:
+    forbid(monkeypatch, "mobile_ik.batch.api._run_local", "a pool was started")
+    results = mi.solve_many(fig2_auto, targets(3))
+    assert [r.status for r in results] == [mi.solve(fig2_auto.replace(target=t)).status for t in targets(3)]

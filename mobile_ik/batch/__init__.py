@@ -39,7 +39,7 @@ from typing import Any
 
 from ..persistence import format_module
 from ._work import CHUNKS_PER_WORKER, MAX_CHUNK, BatchProgress, WorkerLostError, WorkerLostWarning
-from .api import solve_many
+from .api import MIN_PARALLEL_INPUTS, default_workers, solve_many
 from .cluster import CONNECT_TIMEOUT, MAX_DASK_CHUNK
 from .local import POOL_IDLE_SECONDS, shutdown_workers
 
@@ -48,10 +48,12 @@ __all__ = [
     "CONNECT_TIMEOUT",
     "MAX_CHUNK",
     "MAX_DASK_CHUNK",
+    "MIN_PARALLEL_INPUTS",
     "POOL_IDLE_SECONDS",
     "BatchProgress",
     "WorkerLostError",
     "WorkerLostWarning",
+    "default_workers",
     "shutdown_workers",
     "solve_many",
 ]

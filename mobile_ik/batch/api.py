@@ -43,7 +43,8 @@ def solve_many(
         starts: initial platform states ``q0``, shape (k, n); default: the problem's.  With
             both, the same number of rows, or one of them a single row (used for every input).
         settings: solver settings for every solve (default :class:`SolverSettings`).
-        workers: local worker processes; None: ``os.cpu_count()``; 1: serial, in this process.
+        workers: local worker processes; None: :func:`default_workers` (the idle cores, serial
+            for a small batch); 1: serial, in this process.
         scheduler: a Dask scheduler address (``"tcp://host:port"``) or a
             ``dask.distributed.Client``: run the chunks on that cluster (``workers`` is
             then ignored).  Dask is imported only then.
@@ -63,7 +64,7 @@ def solve_many(
     settings = settings or SolverSettings()
     for base in {_structure(p): p for p in problems}.values():
         settings_for(base, settings)  # refused here, not in every worker
-    count = whole_number(workers if workers is not None else (os.cpu_count() or 1), "workers")
+    count = whole_number(workers if workers is not None else default_workers(len(problems)), "workers")
     if scheduler is None and (count == 1 or len(problems) <= 1):
         return _serial(problems, settings, check, progress)
     bases, items = _items(problems)
@@ -151,3 +152,28 @@ def _serial(
         if progress is not None:
             progress(done, len(problems))
     return out
+
+
+#: Inputs below which a batch is solved serially by default: starting the worker processes
+#: costs about a second (each imports the package and loads the kernels), some hundreds of
+#: solves' worth.
+MIN_PARALLEL_INPUTS = 256
+
+
+def default_workers(inputs: int) -> int:
+    """The local worker processes a batch of ``inputs`` runs on when none are asked for: one a
+    core that is idle (the cores this process may run on, less the 1-minute load average,
+    rounded), at least one; serial below :data:`MIN_PARALLEL_INPUTS` inputs.
+
+    On a machine whose cores are busy, worker processes only share them with the rest and pay
+    their start: on this project's 2-core machine, loaded by other work, 2 workers made
+    ``mobile-ik batch`` slower than 1 (docs/guide/batch.md has the figures).
+    """
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if inputs < MIN_PARALLEL_INPUTS or cores <= 1:
+        return 1
+    try:
+        busy = os.getloadavg()[0]
+    except OSError:  # not available here
+        busy = 0.0
+    return max(1, min(cores, round(cores - busy)))

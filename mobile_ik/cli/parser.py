@@ -75,7 +75,11 @@ def build_parser() -> argparse.ArgumentParser:
     p_batch.add_argument(
         "--out", metavar="RESULTS.jsonl|.parquet", help="write the results here (default: stdout, JSON Lines)"
     )
-    p_batch.add_argument("--workers", type=int, help="local worker processes (default: all cores; 1: serial)")
+    p_batch.add_argument(
+        "--workers",
+        type=int,
+        help="local worker processes (default: the idle cores, serial below 256 inputs; 1: serial)",
+    )
     p_batch.add_argument("--scheduler", metavar="ADDRESS", help="solve on a Dask cluster (tcp://host:port)")
     p_batch.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p_batch.add_argument(
@@ -96,7 +100,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_reach.add_argument("--out", metavar="MAP.png|.svg|.pdf|.json", help="write the heat map (or its data)")
     p_reach.add_argument("--json", action="store_true", help="print the map's data as JSON")
-    p_reach.add_argument("--workers", type=int, help="local worker processes (default: all cores; 1: serial)")
+    p_reach.add_argument(
+        "--workers",
+        type=int,
+        help="local worker processes (default: the idle cores, serial below 256 inputs; 1: serial)",
+    )
     p_reach.add_argument("--scheduler", metavar="ADDRESS", help="solve on a Dask cluster (tcp://host:port)")
     p_reach.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p_reach.set_defaults(run=commands._cmd_reach)
