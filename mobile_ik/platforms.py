@@ -21,10 +21,11 @@ its variational system (docs/design.md §1.1, §3), and caches the generated mod
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
-import importlib.util
 import inspect
 import os
+import stat
 import sys
 import threading
 import types
@@ -36,10 +37,10 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _codegen
+from . import _codegen, _compiling
 from ._codegen import generate_source
-from ._io import atomic_writer
-from .errors import ProblemError
+from ._io import atomic_writer, owner_only
+from .errors import ProblemError, printable
 from .registry import Registry
 from .validate import harmonics as valid_harmonics
 from .validate import is_number, number
@@ -111,26 +112,52 @@ class Platform:
     state: ClassVar[tuple[str, ...]] = ()
     controls: ClassVar[tuple[str, ...]] = ()
     parameters: ClassVar[Mapping[str, float]] = {}
+    #: The rate limits the platform offers as keys (``[platform] max_speed``): key → (group,
+    #: name), the control (``"controls"``) or state rate (``"state_rates"``) whose absolute value
+    #: it bounds, in that quantity's units per second (docs/design.md §1.12); none by default.
+    rate_limits: ClassVar[Mapping[str, tuple[str, str]]] = {}
+    #: The keys of the platform's wheel model (:meth:`wheels`), such as ``("wheel_radius",
+    #: "track")``, metres; none: the platform has no wheel commands beyond its controls.
+    wheel_keys: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, **parameters: float) -> None:
         values = dict(self.parameters)
+        drive: dict[str, float] = {}
         label = self.name or type(self).__qualname__
         for key, value in parameters.items():
-            if key not in self.parameters:
-                known = ", ".join(self.parameters) or "none"
-                raise ProblemError(
-                    f"unknown parameter of platform '{label}' (parameters: {known})",
-                    key=key,
-                    value=value,
-                )
+            if key not in self.parameters and key not in self.drive_keys():
+                reason = f"unknown key of platform '{label}' ({self._keys()})"
+                raise ProblemError(reason, key=key, value=value)
             if not is_number(value):  # a bool is an int to Python, and "1" converts with float()
                 raise ProblemError(
                     f"a parameter of platform '{label}' must be a number", key=key, value=value
                 )
-            values[key] = number(value, key)
+            if key in self.parameters:
+                values[key] = number(value, key)
+            else:  # a limit of zero would stop the motion; a wheel of no size has no speed
+                drive[key] = number(value, key, positive=True)
         self.values: dict[str, float] = values
+        #: the rate limits and wheel dimensions given (:attr:`rate_limits`, :attr:`wheel_keys`)
+        self.drive: dict[str, float] = drive
         self._prm = np.array([values[k] for k in self.parameters], dtype=float)
         self.check()
+        self.check_drive()
+
+    @classmethod
+    def drive_keys(cls) -> tuple[str, ...]:
+        """The keys of :attr:`rate_limits` and :attr:`wheel_keys`: what a platform takes beside its
+        :attr:`parameters` (they do not enter its vector fields)."""
+        return (*cls.rate_limits, *cls.wheel_keys)
+
+    @classmethod
+    def _keys(cls) -> str:
+        """What the platform takes, for a message: parameters, rate limits, wheel keys."""
+        groups = (
+            ("parameters", cls.parameters),
+            ("rate limits", cls.rate_limits),
+            ("wheels", cls.wheel_keys),
+        )
+        return "; ".join(f"{what}: {', '.join(keys) or 'none'}" for what, keys in groups)
 
     # -- what a plugin writes -------------------------------------------------------------
     def check(self) -> None:
@@ -143,6 +170,30 @@ class Platform:
     def pose(self, q: Sequence[Any], p: Any) -> tuple[Any, Any, Any]:
         """Planar pose ``(x, y, heading)`` of the arm mount, as SymPy expressions."""
         raise NotImplementedError
+
+    def wheels(self, q: FloatArray, u: FloatArray) -> dict[str, FloatArray]:
+        """Wheel commands at states ``q`` (N, n) under controls ``u`` (N, m), by name, each (N,),
+        from :attr:`drive` (the keys :attr:`wheel_keys` name); optional, default none.
+
+        The plugin states each command's units in its docstring (rad/s for a wheel's rotation,
+        m/s for a speed, rad for a steering angle).  Called with the motion's controls, already
+        scaled by its time law.
+        """
+        return {}
+
+    def check_drive(self) -> None:
+        """Refuse an incomplete wheel model (raise :class:`ProblemError` naming the key); by
+        default every key of :attr:`wheel_keys` or none of them must be given."""
+        given = [key for key in self.wheel_keys if key in self.drive]
+        if given and len(given) < len(self.wheel_keys):
+            missing = next(key for key in self.wheel_keys if key not in self.drive)
+            label = self.name or type(self).__qualname__
+            raise ProblemError(
+                f"the wheel model of platform '{label}' needs {' and '.join(self.wheel_keys)}; "
+                f"'{missing}' is missing",
+                key=given[0],
+                value=self.drive[given[0]],
+            )
 
     def state_bounds(self) -> Mapping[str, tuple[float, float]]:
         """Bounds ``(lower, upper)`` on states, by state name, that the trajectory ``q(t)``
@@ -242,7 +293,7 @@ class Platform:
         return {k: v for k, v in self.__dict__.items() if not isinstance(v, types.ModuleType)}
 
     def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.values.items())
+        args = ", ".join(f"{k}={v!r}" for k, v in {**self.values, **self.drive}.items())
         return f"{type(self).__name__}({args})"
 
 
@@ -315,14 +366,93 @@ def _with_digest(source: str) -> str:
     return _DIGEST_LINE.format(digest=hashlib.sha256(source.encode()).hexdigest()) + source
 
 
-def _is_intact(path: Path) -> bool:
-    """Whether ``path`` is a generated kernel whose first line matches the rest."""
+def _intact_text(path: Path) -> str | None:
+    """The text of ``path`` if it is a generated kernel whose first line matches the rest."""
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError):
-        return False
+        return None
     first, _, rest = text.partition("\n")
-    return _with_digest(rest) == text and first.startswith("# mobile_ik kernel;")
+    return text if _with_digest(rest) == text and first.startswith("# mobile_ik kernel;") else None
+
+
+#: The folder of this process's kernels when the cache folder cannot be trusted (made once).
+_PRIVATE: list[Path] = []
+
+
+def _kernel_folder() -> Path:
+    """:func:`cache_dir`, created ``0o700``, if it is this user's own and no one else may write
+    it; else this process's private folder (:func:`_private_folder`)."""
+    folder = cache_dir()
+    try:
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    except OSError:
+        return _private_folder(f"the kernel cache {printable(str(folder))} cannot be made")
+    if not owner_only(folder, folder=True):
+        return _private_folder(
+            f"the kernel cache {printable(str(folder))} is not this user's own or others may write it"
+        )
+    return folder
+
+
+def _private_folder(why: str) -> Path:
+    """A folder of this process's own (``0o700``, removed at exit), said once in one warning."""
+    if not _PRIVATE:
+        import atexit
+        import shutil
+        import tempfile
+        import warnings
+
+        _PRIVATE.append(Path(tempfile.mkdtemp(prefix="mobile_ik-kernels-")))
+        atexit.register(shutil.rmtree, _PRIVATE[0], ignore_errors=True)
+        warnings.warn(
+            f"{why}: not used; kernels are generated in {_PRIVATE[0]} for this process", stacklevel=2
+        )
+    return _PRIVATE[0]
+
+
+def _trusted(path: Path) -> bool:
+    """Whether this user alone may have written the kernel ``path`` and numba's files of it
+    (``__pycache__/STEM.*.nbi``, ``.nbc``: what numba loads, pickles among them)."""
+    if os.path.lexists(path) and not owner_only(path):
+        return False
+    numba_folder = path.parent / "__pycache__"
+    if not os.path.lexists(numba_folder):
+        return True
+    return owner_only(numba_folder, folder=True) and all(owner_only(file) for file in _numba_files(path))
+
+
+def _numba_files(path: Path) -> list[Path]:
+    """numba's cache files of the kernel ``path`` (``__pycache__/STEM.*.nbi``, ``.nbc``)."""
+    folder = path.parent / "__pycache__"
+    return [*folder.glob(f"{path.stem}.*.nbi"), *folder.glob(f"{path.stem}.*.nbc")]
+
+
+def _keep_private(path: Path) -> None:
+    """No group or other write permission on the kernel ``path`` and numba's files of it (which
+    a umask of 002 would give them), so that the next process trusts them (:func:`_trusted`)."""
+    for file in (path, *_numba_files(path)):
+        try:
+            mode = os.lstat(file).st_mode
+            if mode & 0o022:
+                os.chmod(file, stat.S_IMODE(mode) & ~0o022)
+        except OSError:  # gone, or not this user's: the next load distrusts it
+            pass
+
+
+def _exec_source(module_name: str, path: Path, text: str) -> types.ModuleType:
+    """The module of ``text`` (the verified text of ``path``), compiled from that text: no
+    bytecode file is read or written (a ``__pycache__/*.pyc`` beside it is never looked at)."""
+    code = compile(text, str(path), "exec", dont_inherit=True)
+    module = types.ModuleType(module_name)
+    module.__file__ = str(path)
+    sys.modules[module_name] = module
+    try:
+        exec(code, module.__dict__)
+    except BaseException:
+        del sys.modules[module_name]
+        raise
+    return module
 
 
 _MODULES: dict[type, types.ModuleType] = {}
@@ -348,24 +478,32 @@ def _unrolled_module(cls: type[Platform], harmonics: tuple[int, ...]) -> types.M
 
 
 def _load_module(cls: type[Platform], harmonics: tuple[int, ...] | None = None) -> types.ModuleType:
-    folder = cache_dir()
+    """The kernel module of ``cls`` (unrolled for ``harmonics``): the cache's text when intact and
+    trusted (:func:`_trusted`), else generated and written; compiled from the text it checked."""
     source = None
     fingerprint = _class_fingerprint(cls)
     if fingerprint is None:  # no source to key on: the generated text is the key
         source = generate_source(cls, harmonics)
         fingerprint = _digest(source)
     suffix = "" if harmonics is None else "_h" + "-".join(map(str, harmonics))
-    path = folder / f"{cls.__name__.lower()}_{fingerprint}{suffix}.py"
-    if not _is_intact(path):  # missing, corrupted or edited by hand
+    path = _kernel_folder() / f"{cls.__name__.lower()}_{fingerprint}{suffix}.py"
+    if not _trusted(path):
+        path = (
+            _private_folder(
+                f"the kernel {printable(str(path))} is not this user's own or others may write it"
+            )
+            / path.name
+        )
+    text = _intact_text(path)
+    if text is None:  # missing, corrupted or edited by hand
+        _compiling.announce()
         if source is None:
             source = generate_source(cls, harmonics)
-        folder.mkdir(parents=True, exist_ok=True)
+        text = _with_digest(source)
         with atomic_writer(path) as fh:
-            fh.write(_with_digest(source).encode("utf-8"))
-    module_name = f"mobile_ik_generated.{path.stem}"
-    spec = importlib.util.spec_from_file_location(module_name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[module_name] = module
-    spec.loader.exec_module(module)
+            fh.write(text.encode("utf-8"))
+    with contextlib.suppress(OSError):  # numba's folder, before numba makes it with the umask's mode
+        (path.parent / "__pycache__").mkdir(mode=0o700, exist_ok=True)
+    module = _exec_source(f"mobile_ik_generated.{path.stem}", path, text)
+    _keep_private(path)
     return module

@@ -93,12 +93,15 @@ def test_running_out_of_iterations_keeps_the_last_iterate(fig3) -> None:
 
 def test_wild_gain_ends_with_a_status_not_an_exception(fig2) -> None:
     problem, settings = fig2
-    for gamma in (1.0, 1.9, 3.0):
+    expected = {1.0: mi.Status.ZERO_JOINT, 1.9: mi.Status.DIVERGED, 3.0: mi.Status.DIVERGED}
+    for gamma, status in expected.items():
         r = mi.solve(problem, settings, gamma=gamma, max_iterations=300)
-        assert isinstance(r.status, mi.Status)
-        assert np.all(np.isfinite(r.z)) and np.isfinite(r.error)
-        if r.status is mi.Status.CONVERGED:
-            assert r.error < 1e-10
+        assert r.status is status, (gamma, r.status, r.message)
+        assert np.all(np.isfinite(r.z)) and np.isfinite(r.error) and r.error > 1.0
+        assert (
+            "reached w(x) = 0" if status is mi.Status.ZERO_JOINT else "the controls ran away"
+        ) in r.message
+        np.testing.assert_array_equal(r.z, r.iterates[-1])  # the last good iterate is returned
 
 
 def test_singular_extended_jacobian_is_reported() -> None:
@@ -311,11 +314,10 @@ def test_options_an_algorithm_does_not_take_are_refused(fig2) -> None:
 
 
 def test_the_gain_in_use_is_gamma_or_its_default() -> None:
-    """One setting, one name: ``effective_gamma``; the former ``gain`` warns and agrees."""
+    """One setting, one name: ``effective_gamma``."""
     assert mi.SolverSettings(algorithm="discrete").effective_gamma == DEFAULT_GAMMA
     assert mi.SolverSettings(algorithm="discrete", gamma=0.7).effective_gamma == 0.7
-    with pytest.warns(DeprecationWarning, match="effective_gamma"):
-        assert mi.SolverSettings(algorithm="reduced", gamma=0.3).gain == 0.3
+    assert not hasattr(mi.SolverSettings(algorithm="reduced", gamma=0.3), "gain")
 
 
 def test_a_map_without_a_capability_is_refused_up_front() -> None:
@@ -474,3 +476,41 @@ def test_a_runaway_solve_ends_at_the_work_bound(monkeypatch: pytest.MonkeyPatch)
     # the bound holds for every phase of auto too
     monkeypatch.setattr(run_module, "WORK_BOUND", 20_000)
     assert mi.solve(problem).status is mi.Status.WORK_BOUND
+
+
+def test_an_algorithm_is_one_declaration(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A new algorithm is one :class:`Algorithm` registered: the settings take its name and its
+    declared options (and refuse the others), ``solve`` runs its entry, and the list of
+    algorithms names it last; here a copy of ``newton`` under another name, bit for bit newton."""
+    from mobile_ik import algorithms
+    from mobile_ik.algorithms import ALGORITHM_REGISTRY, Algorithm, newton
+
+    copy = Algorithm("newton-copy", newton.newton, options=frozenset({"search_starts"}), bounded=True)
+    monkeypatch.setitem(ALGORITHM_REGISTRY._items, copy.name, copy)
+    assert algorithms.ALGORITHMS[-1] == "newton-copy" and algorithms.ALGORITHMS[0] == "auto"
+    assert mi.SolverSettings(algorithm="newton-copy", search_starts=3).search_starts == 3
+    with pytest.raises(
+        mi.ProblemError, match=r"takes no gamma \(it is an option of discrete, continuous, reduced\)"
+    ):
+        mi.SolverSettings(algorithm="newton-copy", gamma=0.3)
+    problem = car_problem(harmonics=(0, 0), lam=[0.7, -0.2])
+    mine, theirs = mi.solve(problem, algorithm="newton-copy"), mi.solve(problem, algorithm="newton")
+    assert mine.settings.algorithm == "newton-copy" and mine.status == theirs.status
+    np.testing.assert_array_equal(np.r_[mine.lam, mine.x], np.r_[theirs.lam, theirs.x])
+    with pytest.raises(ValueError, match="declares unknown options"):
+        Algorithm("bad", newton.newton, options=frozenset({"speed"}))
+    with pytest.raises(mi.RegistryError, match="already registered"):
+        algorithms.register_algorithm(Algorithm("newton", newton.newton))
+
+
+def test_the_stop_rule_is_the_settings_own() -> None:
+    """One stop rule, ``SolverSettings.reached``: an error strictly below the tolerance (NaN
+    never); every algorithm that converges ends on an iterate it accepts."""
+    settings = mi.SolverSettings(tolerance=1e-6)
+    assert settings.reached(np.nextafter(1e-6, 0.0)) and not settings.reached(1e-6)
+    assert not settings.reached(float("nan")) and not settings.reached(float("inf"))
+    problem = car_problem(harmonics=(0, 0), lam=[0.7, -0.2])
+    for name in ("auto", "newton", "pseudoinverse"):
+        result = mi.solve(problem, algorithm=name, tolerance=1e-6)
+        assert result.converged and settings.reached(result.error), name
+        assert not settings.reached(result.error_history[-2]), name  # it stopped at the first

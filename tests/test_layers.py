@@ -22,7 +22,21 @@ PACKAGE = Path(__file__).resolve().parent.parent / "mobile_ik"
 #: The layers, bottom to top (``docs/design.md`` §2.1). A name stands for the module and, if
 #: it is a package, its submodules.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("leaves", ("errors", "validate", "_io", "registry", "settings", "persistence", "_lapack", "_scipy")),
+    (
+        "leaves",
+        (
+            "errors",
+            "validate",
+            "_io",
+            "registry",
+            "settings",
+            "persistence",
+            "_compiling",
+            "_lapack",
+            "_scipy",
+            "_values",
+        ),
+    ),
     (
         "model",
         (
@@ -32,6 +46,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "urdf_checks",
             "_calls",
             "_penalty",
+            "_rhs",
+            "_dop853",
             "_kernel",
             "_placement",
             "mesh_files",
@@ -41,9 +57,22 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "visuals",
             "obstacles",
             "linalg",
+            "timing",
         ),
     ),
-    ("kinematics", ("manipulator", "kinematics", "maps", "engine", "motion")),
+    (
+        "kinematics",
+        (
+            "manipulator",
+            "kinematics",
+            "maps",
+            "engine",
+            "_sampled",
+            "motion",
+            "collisions",
+            "collision_penalty",
+        ),
+    ),
     ("problem", ("problem",)),
     ("result", ("results",)),
     ("solving", ("algorithms",)),

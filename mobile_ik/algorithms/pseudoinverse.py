@@ -19,6 +19,7 @@ from ..kinematics import Evaluation
 from ..settings import Status
 from ._run import Run, largest_magnitude
 from ._steps import damped_least_squares
+from .base import Algorithm
 
 if TYPE_CHECKING:
     from . import SolverSettings
@@ -69,7 +70,7 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     radius = _INITIAL_RADIUS
     history = [err]
     for _ in range(4 * settings.max_iterations):
-        if err < settings.tolerance or run.iterations - first >= settings.max_iterations:
+        if settings.reached(err) or run.iterations - first >= settings.max_iterations:
             break
         if mu > _MAX_DAMPING * max(scale, 1.0):
             return Status.STALLED, _stalled(f"no damped step decreases the error {err:.3g}", run, ev, normal)
@@ -107,7 +108,7 @@ def pseudoinverse(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         else:
             mu, nu = mu * nu, 2.0 * nu
             radius = 0.5 * min(radius, length)
-    if err < settings.tolerance:
+    if settings.reached(err):
         return Status.CONVERGED, f"converged in {run.iterations} iterations"
     return Status.MAX_ITERATIONS, f"error {err:.3g} after {run.iterations - first} iterations"
 
@@ -149,3 +150,10 @@ def _stalled(why: str, run: Run, ev: Evaluation, normal: FloatArray) -> str:
         f"the target looks out of reach from this start, the tool stopping at task error {task:.3g}; "
         "move the target nearer the arm's reach, or start the platform or the arm nearer it (q0, x0)"
     )
+
+
+#: ``pseudoinverse``: no option of its own; it steps by the task alone, within the joint limits,
+#: clear of the obstacles.
+ALGORITHM = Algorithm(
+    "pseudoinverse", pseudoinverse, uses_map=False, bounded=True, avoids=True, prepare=prepare
+)
