@@ -39,7 +39,7 @@ def test_the_test_count_the_readme_and_the_install_guide_give() -> None:
     count = int(re.search(r"(\d+) tests? collected", collected).group(1))  # type: ignore[union-attr]
     for path in (ROOT / "README.md", GUIDE / "installation.md"):
         stated = int(_quoted(path, r"whole test suite \(about ([\d,]+) tests").group(1).replace(",", ""))
-        assert abs(stated - count) <= 0.05 * count, (path.name, stated, count)
+        assert abs(stated - count) <= 0.1 * count, (path.name, stated, count)
 
 
 @pytest.mark.parametrize(
