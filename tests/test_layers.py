@@ -50,6 +50,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "_dop853",
             "_kernel",
             "_placement",
+            "mesh_files",
             "arm",
             "tasks",
             "limits",

@@ -55,6 +55,13 @@ def build_parser() -> argparse.ArgumentParser:
     p_view.add_argument(
         "--time-law", choices=("linear", "rest"), help="the time law of the motion clip, as export's"
     )
+    p_view.add_argument(
+        "--package-dir",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="a folder the result's meshes may be read from (package://NAME/… as DIR/NAME/…); repeatable",
+    )
     p_view.set_defaults(run=commands._cmd_view)
     p_verify = sub.add_parser(
         "verify", parents=[common], help="re-check a saved result by an independent integration"
@@ -77,7 +84,11 @@ def build_parser() -> argparse.ArgumentParser:
     p_batch.add_argument(
         "--out", metavar="RESULTS.jsonl|.parquet", help="write the results here (default: stdout, JSON Lines)"
     )
-    p_batch.add_argument("--workers", type=int, help="local worker processes (default: all cores; 1: serial)")
+    p_batch.add_argument(
+        "--workers",
+        type=int,
+        help="local worker processes (default: the idle cores, serial below 256 inputs; 1: serial)",
+    )
     p_batch.add_argument("--scheduler", metavar="ADDRESS", help="solve on a Dask cluster (tcp://host:port)")
     p_batch.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p_batch.add_argument(
@@ -98,7 +109,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_reach.add_argument("--out", metavar="MAP.png|.svg|.pdf|.json", help="write the heat map (or its data)")
     p_reach.add_argument("--json", action="store_true", help="print the map's data as JSON")
-    p_reach.add_argument("--workers", type=int, help="local worker processes (default: all cores; 1: serial)")
+    p_reach.add_argument(
+        "--workers",
+        type=int,
+        help="local worker processes (default: the idle cores, serial below 256 inputs; 1: serial)",
+    )
     p_reach.add_argument("--scheduler", metavar="ADDRESS", help="solve on a Dask cluster (tcp://host:port)")
     p_reach.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p_reach.set_defaults(run=commands._cmd_reach)
