@@ -46,11 +46,14 @@ class BodyPenalty:
     """The whole-body penalty of a problem's collision scene (see the module).
 
     Args:
-        scene: the problem's :class:`~mobile_ik.collisions.CollisionScene`.
+        scene: the problem's :class:`~mobile_ik.collisions.CollisionScene` (shared by the
+            problem's :meth:`~mobile_ik.Problem.replace` copies: the start is not its own).
+        x0: the problem's joints at ``t = 0``.
     """
 
-    def __init__(self, scene: CollisionScene) -> None:
+    def __init__(self, scene: CollisionScene, x0: FloatArray) -> None:
         self.scene = scene
+        self.x0 = np.asarray(x0, dtype=float)
         problem = scene.problem
         self.horizon = problem.basis.horizon
         self.times = np.linspace(0.0, self.horizon, SAMPLES)
@@ -62,7 +65,7 @@ class BodyPenalty:
         states = kin.sample_sensitivities(z[:s], self.times)
         n = states.shape[1] // (1 + s)
         qs, sens = states[:, :n], states[:, n:].reshape(-1, n, s)
-        xs = joints_along(scene.problem.x0, z[s:], self.times)
+        xs = joints_along(self.x0, z[s:], self.times)
         poses, centres, steps = scene.motion(qs, xs)
         with np.errstate(over="ignore", invalid="ignore"):
             value, gradient = self._sum(scene, poses, centres, steps, _Rates(self, qs, xs, sens, s))

@@ -343,7 +343,7 @@ class Problem:
         :mod:`mobile_ik.collision_penalty`), and ``bounded`` of the state bounds too (what a solve
         that keeps clear of them needs, docs/design.md §1.11)."""
         penalty = self.penalty(bounded) if avoid else None
-        bodies = BodyPenalty(self.collision_scene) if avoid and self.collides else None
+        bodies = BodyPenalty(self.collision_scene, self.x0) if avoid and self.collides else None
         return Kinematics(
             self.manipulator,
             self.basis,

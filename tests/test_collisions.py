@@ -314,3 +314,16 @@ def test_the_plot_draws_each_bodys_clearance_over_the_motion() -> None:
     assert set(series) <= {gid.split(":", 1)[1] for gid in lines}
     for name, distance in series.items():
         np.testing.assert_allclose(lines[f"body-clearance:{name}"].get_ydata(), distance, rtol=0, atol=1e-12)
+
+
+def test_a_replaced_start_is_the_penalty_s_own() -> None:
+    """Problem.replace shares the collision scene; the whole-body penalty moves the joints from
+    the replaced x0, as a problem built afresh does."""
+    sphere = [mi.Sphere((1.0, 0.1, 1.2), 0.4)]
+    x0 = [0.4, 0.6, 1.4]
+    shared, fresh = problem(sphere).replace(x0=x0), problem(sphere, x0=x0)
+    z = fresh.z0.copy()
+    z[0] = 1.5
+    a, b = shared.kinematics(avoid=True).evaluate(z), fresh.kinematics(avoid=True).evaluate(z)
+    assert a.penalty > 0 and a.penalty == b.penalty
+    np.testing.assert_array_equal(a.penalty_gradient, b.penalty_gradient)
