@@ -91,9 +91,9 @@ class BodyPenalty:
                     continue
                 value += self.weight * depth * depth
                 if np.isfinite(normal).all() and np.isfinite(p1).all() and np.isfinite(p2).all():
-                    rate = -(normal @ rates.of(pair.body, p1, int(k)))  # ∂d = n·(∂p₂ − ∂p₁)
+                    rate = -rates.along(pair.body, p1, normal, int(k))  # ∂d = n·(∂p₂ − ∂p₁)
                     if isinstance(pair.other_pose, int):  # another body of the robot
-                        rate += normal @ rates.of(pair.other_pose, p2, int(k))
+                        rate += rates.along(pair.other_pose, p2, normal, int(k))
                     gradient -= 2.0 * self.weight * depth * rate  # (coal gives no normal at a touch)
         return value, gradient
 
@@ -128,21 +128,23 @@ class _Rates:
             )
         return self._joints[k, joint]
 
-    def of(self, body: int, point: FloatArray, k: int) -> FloatArray:
-        """``∂p/∂z`` (3 × (s + p)) of the world point ``point`` fixed on ``body`` at sample ``k``."""
+    def along(self, body: int, point: FloatArray, normal: FloatArray, k: int) -> FloatArray:
+        """``n·∂p/∂z`` (s + p) of the world point ``point`` fixed on ``body`` at sample ``k``:
+        the platform's share ``n·∂p/∂(px, py, θ) · ∂pose/∂q · S(t_k)``, the joints'
+        ``(t_k/T) a·(v + ω × r) = (t_k/T)(a·v + (r × a)·ω)`` with ``a = Rᵀn`` in the base's axes."""
         s, scene = self.s, self.owner.scene
         pose, moving, base = self._sample(k)
-        out = np.zeros((3, s + scene.problem.arm.p))
+        out = np.zeros(s + scene.problem.arm.p)
         dx, dy = point[0] - pose[0], point[1] - pose[1]
-        out[0, :s] = moving[0] - dy * moving[2]  # ∂p/∂(px, py, θ) · ∂pose/∂q · S(t_k)
-        out[1, :s] = moving[1] + dx * moving[2]
+        out[:s] = (
+            normal[0] * moving[0] + normal[1] * moving[1] + (normal[1] * dx - normal[0] * dy) * moving[2]
+        )
         joint = scene.bodies[body].joint
         if joint > 0:
             jac, origin = self._joint(k, joint)
-            r = base[:3, :3].T @ (point - base[:3, 3]) - origin
-            w = jac[3:]
-            linear = jac[:3] + np.array(
-                [w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2], w[0] * r[1] - w[1] * r[0]]
-            )
-            out[:, s:] = (self.owner.times[k] / self.owner.horizon) * (base[:3, :3] @ linear)
+            rotation = base[:3, :3]
+            r = rotation.T @ (point - base[:3, 3]) - origin
+            a = rotation.T @ normal
+            turn = (r[1] * a[2] - r[2] * a[1], r[2] * a[0] - r[0] * a[2], r[0] * a[1] - r[1] * a[0])
+            out[s:] = (self.owner.times[k] / self.owner.horizon) * (a @ jac[:3] + np.asarray(turn) @ jac[3:])
         return out

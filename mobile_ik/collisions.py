@@ -31,6 +31,7 @@ coal and the geometry are loaded only for a problem that checks collisions
 
 from __future__ import annotations
 
+import functools
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
@@ -381,6 +382,17 @@ def _distance(g1: Any, m1: FloatArray, g2: Any, m2: FloatArray) -> float:
     return _witness(g1, m1, g2, m2)[0]
 
 
+@functools.cache
+def _request() -> Any:
+    """coal's distance request at :data:`TOLERANCE` (read only by ``coal.distance``)."""
+    import coal
+
+    request = coal.DistanceRequest()
+    request.gjk_tolerance = request.epa_tolerance = TOLERANCE
+    request.gjk_max_iterations = request.epa_max_iterations = 1000
+    return request
+
+
 def _witness(
     g1: Any, m1: FloatArray, g2: Any, m2: FloatArray
 ) -> tuple[float, FloatArray, FloatArray, FloatArray]:
@@ -388,9 +400,7 @@ def _witness(
     geometries at world placements (4 × 4)."""
     import coal
 
-    request, result = coal.DistanceRequest(), coal.DistanceResult()
-    request.gjk_tolerance = request.epa_tolerance = TOLERANCE
-    request.gjk_max_iterations = request.epa_max_iterations = 1000
+    request, result = _request(), coal.DistanceResult()
     t1 = coal.Transform3s(np.ascontiguousarray(m1[:3, :3]), np.ascontiguousarray(m1[:3, 3]))
     t2 = coal.Transform3s(np.ascontiguousarray(m2[:3, :3]), np.ascontiguousarray(m2[:3, 3]))
     distance = float(coal.distance(g1, t1, g2, t2, request, result))
