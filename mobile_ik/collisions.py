@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -179,7 +180,9 @@ class CollisionScene:
         ]
         self.spheres = [_obstacle_sphere(problem.obstacles[j]) for j, _, _ in self.obstacles]
         self.pairs = _self_pairs(self.model, self.bodies, set(map(frozenset, problem.disable_collisions)))
-        self._data, self._at = self.model.createData(), b""
+        self._local = (
+            threading.local()
+        )  # each thread's Pinocchio data (Kinematics.evaluate may run in several)
 
     # -- placements ---------------------------------------------------------------------------
     def placements(self, qs: FloatArray, xs: FloatArray) -> FloatArray:
@@ -283,11 +286,14 @@ class CollisionScene:
         """Pinocchio's data with the joint Jacobians at ``x`` (the last one kept)."""
         import pinocchio as pin
 
+        local = self._local
+        if not hasattr(local, "data"):
+            local.data, local.at = self.model.createData(), b""
         key = np.asarray(x, dtype=float).tobytes()
-        if self._at != key:
-            pin.computeJointJacobians(self.model, self._data, self.problem.arm.configuration(x))
-            self._at = key
-        return self._data
+        if local.at != key:
+            pin.computeJointJacobians(self.model, local.data, self.problem.arm.configuration(x))
+            local.at = key
+        return local.data
 
     def _bound(self, o: int, points: FloatArray) -> FloatArray:
         """A lower bound of the distance from the points to obstacle ``o``: its closed form where

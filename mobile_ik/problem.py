@@ -420,6 +420,11 @@ class Problem:
             self.max_acceleration,
         )
 
+    def __getstate__(self) -> dict[str, Any]:
+        """What a pickle holds (a batch's worker gets the problem): all but the collision scene,
+        built again on first use (coal's geometry and per-thread data do not travel)."""
+        return {k: v for k, v in self.__dict__.items() if k != "collision_scene"}
+
     def _identity(self) -> tuple[Any, ...]:
         return (*self.structure(), *(a.tobytes() for a in (self.q0, self.x0, self.lambda0, self.target)))
 

@@ -327,3 +327,15 @@ def test_a_replaced_start_is_the_penalty_s_own() -> None:
     a, b = shared.kinematics(avoid=True).evaluate(z), fresh.kinematics(avoid=True).evaluate(z)
     assert a.penalty > 0 and a.penalty == b.penalty
     np.testing.assert_array_equal(a.penalty_gradient, b.penalty_gradient)
+
+
+def test_a_problem_with_its_scene_pickles_and_checks_the_same() -> None:
+    import pickle
+
+    p = problem([mi.Sphere((1.5, 1.6, 1.0), 0.3)])
+    times = np.linspace(0.0, 1.0, 11)
+    qs, xs = np.tile(p.q0, (11, 1)), np.tile(p.x0, (11, 1))
+    before = p.clearance_of(times, qs, xs)
+    back = pickle.loads(pickle.dumps(p))
+    assert back == p and "collision_scene" not in back.__dict__
+    assert back.clearance_of(times, qs, xs) == before
