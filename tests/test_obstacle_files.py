@@ -156,7 +156,10 @@ BAD_PROBLEMS = [
     (_obstacle(0, radius=0.0), "key 'obstacles[0].radius', value 0.0: must be > 0"),
     (_obstacle(0, radius=float("nan")), "key 'obstacles[0].radius', value nan: must be finite"),
     (_obstacle(0, radius=float("inf")), "key 'obstacles[0].radius', value inf: must be finite"),
-    (_obstacle(2, kind="cone"), "key 'obstacles[2].kind', value 'cone': must be one of disc, box"),
+    (
+        _obstacle(2, kind="cone"),
+        "key 'obstacles[2].kind', value 'cone': must be one of box, cylinder, disc, mesh, sphere",
+    ),
     (
         _obstacle(2, max=[5.0, 0.6]),
         "key 'obstacles[2].max', value [5.0, 0.6]: must exceed min = [5.0, -0.6] in x and y",

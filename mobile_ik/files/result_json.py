@@ -212,12 +212,10 @@ def clearance_from_dict(value: Any, problem: Problem, key: str = "clearance") ->
     if value is None:
         return None
     fields = [f.name for f in dataclasses.fields(Clearance)]
-    required = set(fields) - {
-        "body",
-        "other",
-    }  # results written before whole-body collisions: the footprint's
-    if not isinstance(value, dict) or not required <= set(value) or not set(value) <= set(fields):
-        raise ProblemError(f"must be null or a table with the keys {', '.join(fields)}", key=key, value=value)
+    required = [name for name in fields if name not in ("body", "other")]  # without them: the footprint's
+    if not isinstance(value, dict) or not set(required) <= set(value) or not set(value) <= set(fields):
+        reason = f"must be null or a table with the keys {', '.join(required)}"
+        raise ProblemError(reason, key=key, value=value)
     count = len(problem.obstacles)
     if not count and not problem.collides:
         raise ProblemError("must be null: the problem has no obstacles", key=key, value=value)

@@ -179,8 +179,9 @@ class Clearance:
             "time": self.time,
             "point": list(self.point),
             "samples": self.samples,
-            "body": self.body,
         }
+        if self.body != FOOTPRINT:  # the footprint's is the table results always had
+            out["body"] = self.body
         if self.other is not None:
             out["other"] = self.other
         return out
@@ -195,7 +196,8 @@ class Clearance:
             name = f"obstacle {self.obstacle}" + (f" ({shape})" if shape is not None else "")
         if self.distance < 0.0:
             return f"the {_body(self.body)} enters {name} by {-self.distance:.3g} m {where}"
-        return f"clearance {self.distance:.3g} m of the {_body(self.body)} from {name} {where}"
+        whose = "" if self.body == FOOTPRINT else f" of the {_body(self.body)}"
+        return f"clearance {self.distance:.3g} m{whose} from {name} {where}"
 
 
 def _body(name: str) -> str:
