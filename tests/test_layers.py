@@ -46,6 +46,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "urdf_checks",
             "_calls",
             "_penalty",
+            "_rhs",
+            "_dop853",
             "_kernel",
             "_placement",
             "arm",
@@ -75,7 +77,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("solving", ("algorithms",)),
     ("drivers", ("paths", "batch", "reach")),
     ("formats", ("files",)),
-    ("showing", ("export", "ros2", "plots", "viz")),
+    ("showing", ("export", "plots", "viz")),
     ("api", ("",)),  # the package itself: its names resolve lazily, on first use
     ("entry", ("cli", "__main__")),
 )
