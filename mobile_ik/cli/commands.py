@@ -23,7 +23,7 @@ if TYPE_CHECKING:
 
 def _cmd_solve(args: argparse.Namespace) -> int:
     if args.view:  # the viewer must stop on the first Ctrl-C, even one during the start-up
-        with _signals_as_flag() as stopping:
+        with _signals_as_flag(args) as stopping:
             status = _solve(args, stopping)
         return _stopped_status(stopping, status)
     return _solve(args, None)
@@ -125,14 +125,19 @@ def _show(
 
 
 @contextmanager
-def _signals_as_flag() -> Iterator[list[int]]:
+def _signals_as_flag(args: argparse.Namespace) -> Iterator[list[int]]:
     """Ctrl-C and SIGTERM only append to the yielded list while the block runs.
 
     Raised as KeyboardInterrupt during an import, the first Ctrl-C would be swallowed by
     trimesh's ``except BaseException`` around its optional imports (loading a result or a
-    problem imports it), and the viewer would never stop.
+    problem imports it), and the viewer would never stop.  The list starts with the stop
+    signals the entry point already recorded (``args.stop_signals``): one that came during an
+    import just before, whose retry (SIGALRM) is then cancelled — raised inside the block,
+    trimesh swallowed it too, and the viewer kept running (2 of 2 under a loaded full suite).
     """
-    stopping: list[int] = []
+    stopping: list[int] = list(getattr(args, "stop_signals", []))
+    if stopping and hasattr(signal, "setitimer"):
+        signal.setitimer(signal.ITIMER_REAL, 0)
 
     def stop(signum: int, _frame: object) -> None:
         stopping.append(signum)
@@ -184,7 +189,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
         result = load_any_result(args.file)
         _show(result, args, options=_playback(args, result))
         return EXIT_OK
-    with _signals_as_flag() as stopping:
+    with _signals_as_flag(args) as stopping:
         result = load_any_result(args.file)
         _show(result, args, stopping, _playback(args, result))
     return _stopped_status(stopping, EXIT_OK)

@@ -188,6 +188,7 @@ def _run(args: argparse.Namespace, caught: list[int] | None = None) -> int:
     ``caught``: the stop signals received meanwhile (:func:`_interrupts`).
     """
     caught = [] if caught is None else caught
+    args.stop_signals = caught  # a live viewer starts from them (commands._signals_as_flag)
     try:
         status = int(args.run(args))
     except BaseException as exc:
