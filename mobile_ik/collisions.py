@@ -31,7 +31,9 @@ coal and the geometry are loaded only for a problem that checks collisions
 
 from __future__ import annotations
 
+import functools
 import math
+import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -178,7 +180,9 @@ class CollisionScene:
         ]
         self.spheres = [_obstacle_sphere(problem.obstacles[j]) for j, _, _ in self.obstacles]
         self.pairs = _self_pairs(self.model, self.bodies, set(map(frozenset, problem.disable_collisions)))
-        self._data, self._at = self.model.createData(), b""
+        self._local = (
+            threading.local()
+        )  # each thread's Pinocchio data (Kinematics.evaluate may run in several)
 
     # -- placements ---------------------------------------------------------------------------
     def placements(self, qs: FloatArray, xs: FloatArray) -> FloatArray:
@@ -282,11 +286,14 @@ class CollisionScene:
         """Pinocchio's data with the joint Jacobians at ``x`` (the last one kept)."""
         import pinocchio as pin
 
+        local = self._local
+        if not hasattr(local, "data"):
+            local.data, local.at = self.model.createData(), b""
         key = np.asarray(x, dtype=float).tobytes()
-        if self._at != key:
-            pin.computeJointJacobians(self.model, self._data, self.problem.arm.configuration(x))
-            self._at = key
-        return self._data
+        if local.at != key:
+            pin.computeJointJacobians(self.model, local.data, self.problem.arm.configuration(x))
+            local.at = key
+        return local.data
 
     def _bound(self, o: int, points: FloatArray) -> FloatArray:
         """A lower bound of the distance from the points to obstacle ``o``: its closed form where
@@ -381,6 +388,17 @@ def _distance(g1: Any, m1: FloatArray, g2: Any, m2: FloatArray) -> float:
     return _witness(g1, m1, g2, m2)[0]
 
 
+@functools.cache
+def _request() -> Any:
+    """coal's distance request at :data:`TOLERANCE` (read only by ``coal.distance``)."""
+    import coal
+
+    request = coal.DistanceRequest()
+    request.gjk_tolerance = request.epa_tolerance = TOLERANCE
+    request.gjk_max_iterations = request.epa_max_iterations = 1000
+    return request
+
+
 def _witness(
     g1: Any, m1: FloatArray, g2: Any, m2: FloatArray
 ) -> tuple[float, FloatArray, FloatArray, FloatArray]:
@@ -388,9 +406,7 @@ def _witness(
     geometries at world placements (4 × 4)."""
     import coal
 
-    request, result = coal.DistanceRequest(), coal.DistanceResult()
-    request.gjk_tolerance = request.epa_tolerance = TOLERANCE
-    request.gjk_max_iterations = request.epa_max_iterations = 1000
+    request, result = _request(), coal.DistanceResult()
     t1 = coal.Transform3s(np.ascontiguousarray(m1[:3, :3]), np.ascontiguousarray(m1[:3, 3]))
     t2 = coal.Transform3s(np.ascontiguousarray(m2[:3, :3]), np.ascontiguousarray(m2[:3, 3]))
     distance = float(coal.distance(g1, t1, g2, t2, request, result))

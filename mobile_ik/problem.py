@@ -356,7 +356,7 @@ class Problem:
         :mod:`mobile_ik.collision_penalty`), and ``bounded`` of the state bounds too (what a solve
         that keeps clear of them needs, docs/design.md §1.11)."""
         penalty = self.penalty(bounded) if avoid else None
-        bodies = BodyPenalty(self.collision_scene) if avoid and self.collides else None
+        bodies = BodyPenalty(self.collision_scene, self.x0) if avoid and self.collides else None
         return Kinematics(
             self.manipulator,
             self.basis,
@@ -433,6 +433,11 @@ class Problem:
             self.disable_collisions,
             self.max_acceleration,
         )
+
+    def __getstate__(self) -> dict[str, Any]:
+        """What a pickle holds (a batch's worker gets the problem): all but the collision scene,
+        built again on first use (coal's geometry and per-thread data do not travel)."""
+        return {k: v for k, v in self.__dict__.items() if k != "collision_scene"}
 
     def _identity(self) -> tuple[Any, ...]:
         return (*self.structure(), *(a.tobytes() for a in (self.q0, self.x0, self.lambda0, self.target)))
