@@ -1,6 +1,6 @@
 """Calling a platform's compiled functions by their addresses from compiled code: the C
 signatures of the right-hand side and the mount pose, and the intrinsics that call them on
-arrays' data (docs/design.md §4.1); the compiled code's floating-point licences."""
+arrays' data (docs/design.md §4.1)."""
 
 from __future__ import annotations
 
@@ -30,9 +30,10 @@ MOUNT_SIGNATURE = types.void(
     types.CPointer(types.float64),
 )
 
-#: Floating-point licences of the compiled code: fused multiply-add, reassociation of
-#: sums and the sign of zero.  No ``nnan``/``ninf``: the finiteness checks must hold.
-_FASTMATH = {"contract", "reassoc", "nsz"}
+# The compiled code takes no floating-point licences (no ``fastmath``: no fused multiply-add,
+# no reassociation, the sign of zero kept): with them LLVM rounds a function by where it is
+# compiled into (inlined into another, compiled fresh or loaded from numba's cache), so one
+# integration gave other bits in another process (docs/design.md §4.1).
 
 
 # -- calling the right-hand side ----------------------------------------------------------

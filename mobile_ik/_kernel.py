@@ -23,7 +23,6 @@ import numba
 import numpy as np
 
 from . import _dop853
-from ._calls import _FASTMATH
 from ._calls import MOUNT_SIGNATURE as MOUNT_SIGNATURE  # the generated modules import them from here
 from ._calls import RHS_SIGNATURE as RHS_SIGNATURE
 from ._rhs import call_rhs, controlled_states
@@ -72,7 +71,7 @@ NOT_FINITE = 3
 # -- the integrator -----------------------------------------------------------------------
 
 
-@numba.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+@numba.njit(cache=True, error_model="numpy")
 def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
     """Integrate ``ẏ = rhs(t, y)`` from 0 to ``t_end`` with adaptive DOP853 (see
     :func:`integrate_tracked`, which also records the extremes of leading components)."""
@@ -81,7 +80,7 @@ def integrate(rhs, y0, t_end, prm, work, rtol, atol, max_steps):
     )
 
 
-@numba.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+@numba.njit(cache=True, error_model="numpy")
 def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes, stops, at_stops):
     """Integrate ``ẏ = rhs(t, y)`` from 0 to ``t_end`` with adaptive DOP853.
 
@@ -219,7 +218,7 @@ def integrate_tracked(rhs, y0, t_end, prm, work, rtol, atol, max_steps, extremes
     return y, OK, steps
 
 
-@numba.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+@numba.njit(cache=True, error_model="numpy")
 def integrate_many(rhs, y0, t_end, prm, lam_at, lams, work, rtol, atol, max_steps):  # type: ignore[no-untyped-def]
     """:func:`integrate` from ``y0`` once per row of ``lams``, each written into ``prm`` from
     ``lam_at`` on: a screening of many points in one compiled call (a call from Python costs

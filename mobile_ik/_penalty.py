@@ -9,7 +9,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from ._calls import _FASTMATH, _call_mount_within
+from ._calls import _call_mount_within
 
 #: The head of a penalised right-hand side (:func:`penalised`): the platform's right-hand side and
 #: mount pose (addresses), the states n, the obstacles, the bounds, the platform's parameters.
@@ -34,7 +34,7 @@ def penalised(rhs: int, mount: int, platform_prm: Any, shapes: Any, bounds: Any,
     return np.ascontiguousarray(np.concatenate([np.asarray(part, dtype=float) for part in parts]))
 
 
-@numba.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+@numba.njit(cache=True, error_model="numpy")
 def _penalty(packed, y, dy):  # type: ignore[no-untyped-def]
     """The rates of the penalty integral and its sensitivity (docs/design.md §1.11), after the
     platform's right-hand side has written ``(q̇, vec Ṡ)``: with the state

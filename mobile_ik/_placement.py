@@ -57,8 +57,7 @@ def finish(mount, state, platform_prm, offset, rotation, local, jac, n, s, out):
     0: none).  All written into ``out``, one array, row by row: ``(R, y, C, D, J)``
     (:func:`parts` cuts it).
 
-    It is a call of its own, not fused with the integration: the integrator is compiled with
-    reassociation allowed, and compiled into another function it could round differently.
+    It is a call of its own, not fused with the integration (docs/design.md §4.1).
     """
     p = jac.shape[1]
     at_D = 12 + 6 * n

@@ -167,29 +167,31 @@ def test_the_stages_are_the_generators_output_of_scipys_tableau() -> None:
         _codegen.dop853_source(dop.A[:n, :n], dop.B, dop.C[:n], np.ones_like(dop.E5), dop.E3)
 
 
-#: Evaluations of the hand-unrolled integrator (before its stages were generated): per example
-#: and start (z0, then z0 + 0.05 N(0, 1) twice, seed 1), its steps, the first 16 hex digits of
-#: the SHA-256 of every array of the evaluation, and the first task error entry.
+#: Evaluations pinned bit for bit: per example and start (z0, then z0 + 0.05 N(0, 1) twice,
+#: seed 1), the steps, the first 16 hex digits of the SHA-256 of every array of the evaluation,
+#: and the first task error entry.  The generated stages first gave the hand-unrolled
+#: integrator's numbers (under fastmath); re-pinned when the kernel dropped fastmath (IEEE
+#: arithmetic, docs/design.md §4.1): the same steps, the entries moved by rounding (≤ 9e-15).
 HAND_UNROLLED = {
     "paper_fig2.toml": [
-        (6, "7d86410ab208ad19", "-0x1.fe8647cf93223p+2"),
-        (6, "b9d5095c926463f6", "-0x1.fdaa6eead9dbcp+2"),
-        (5, "2910a840866364b3", "-0x1.fd8565ee1d1b7p+2"),
+        (6, "394198333fba4506", "-0x1.fe8647cf93223p+2"),
+        (6, "afcff66eceb3780e", "-0x1.fdaa6eead9dbap+2"),
+        (5, "a155026ad80e0a84", "-0x1.fd8565ee1d1b9p+2"),
     ],
     "paper_fig3.toml": [
-        (24, "1fc411d133cdbb79", "-0x1.fe8647cf93224p+2"),
-        (24, "73a13fbd935d49e4", "-0x1.fe15fc70fe64bp+2"),
-        (24, "874d6c98f6a2f25b", "-0x1.fcd1f4785307ap+2"),
+        (24, "5dddc3d8b8062d31", "-0x1.fe8647cf93228p+2"),
+        (24, "760b3da6b0d39934", "-0x1.fe15fc70fe647p+2"),
+        (24, "27b81eace86cf7bb", "-0x1.fcd1f47853084p+2"),
     ],
     "obstacles.toml": [
-        (25, "e7946a6d5e346ecc", "-0x1.7ce97529b10abp+2"),
-        (25, "7f29e08d58643ef2", "-0x1.7bbbbf2967d67p+2"),
-        (25, "23ce27ea48bd7363", "-0x1.7a91163ff27b4p+2"),
+        (25, "01b63d2df066ee05", "-0x1.7ce97529b10acp+2"),
+        (25, "961b6f260460f299", "-0x1.7bbbbf2967d67p+2"),
+        (25, "6584bf1c96badca7", "-0x1.7a91163ff27b3p+2"),
     ],
     "ur5_car_pose.toml": [
-        (19, "6399c647643b6d10", "0x1.cd83837ce904fp-1"),
-        (19, "3c07f7e1d02fd770", "0x1.bd8ed0b6d9893p-1"),
-        (19, "9aed564ba2fb4ee3", "0x1.e813365e4807dp-1"),
+        (19, "4a9d4424b3b5c7b7", "0x1.cd83837ce904ep-1"),
+        (19, "576b95ec05491208", "0x1.bd8ed0b6d9892p-1"),
+        (19, "d0e82f67fbeec0cf", "0x1.e813365e4807cp-1"),
     ],
 }
 

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 import mobile_ik as mi
 
-from .conftest import RTR, X0, car_problem
+from .conftest import ROOT, RTR, X0, car_problem
 
 
 def test_straight_drive_and_constant_turn_closed_forms() -> None:
@@ -148,6 +151,44 @@ def test_residuals_of_many_points_are_each_rows_residual(orientation: list[float
         assert res is not None and res.steps == one.steps
         for field in ("z", "y", "e", "q_final"):
             assert getattr(res, field).tobytes() == getattr(one, field).tobytes(), field
+
+
+#: In a fresh process: optionally an unrelated ``cfunc`` compiled first, then the screening of
+#: 12 rows against each row's own residual; prints whether they agree and a digest of the bits.
+_SCREENING = """
+import hashlib, sys
+import numba
+import numpy as np
+from mobile_ik import _kernel
+if sys.argv[1] == "cfunc":
+    @numba.cfunc(_kernel.RHS_SIGNATURE)
+    def unrelated(t, y, prm, dy, work):
+        dy[0] = -prm[0] * y[0]
+from tests.conftest import RTR, car_problem
+problem = car_problem(harmonics=(2, 1), mount=[0.1, -0.05, 0.2], mount_rpy=[0.3, -0.2, 0.9], urdf=RTR)
+kin = problem.kinematics(rtol=1e-6, atol=1e-6)
+rng = np.random.default_rng(5)
+zs = np.column_stack([rng.normal(scale=2.0, size=(12, kin.s)), problem.x0 + rng.normal(size=(12, kin.p))])
+many, ones = kin.residuals(zs), [kin.residual(z) for z in zs]
+bits = [b"".join(r.y.tobytes() + r.q_final.tobytes() + r.e.tobytes() for r in rs) for rs in (many, ones)]
+print(bits[0] == bits[1], hashlib.sha256(bits[1]).hexdigest())
+"""
+
+
+def test_the_screening_repeats_bit_for_bit_whatever_was_compiled_before() -> None:
+    """``residuals`` equals ``residual`` row by row, and both give the same bits, in a process
+    whose kernels may be compiled afresh or loaded from numba's cache, and in one that compiled
+    an unrelated ``cfunc`` first: the kernel's arithmetic is IEEE (no fastmath), so its rounding
+    does not depend on where it was compiled into (docs/design.md §4.1)."""
+    answers = []
+    for first in ("nothing", "cfunc", "cfunc"):
+        done = subprocess.run(
+            [sys.executable, "-c", _SCREENING, first], cwd=ROOT, capture_output=True, text=True, timeout=300
+        )
+        assert done.returncode == 0, done.stderr[-2000:]
+        answers.append(done.stdout.split())
+    assert [agree for agree, _ in answers] == ["True"] * 3, answers
+    assert len({digest for _, digest in answers}) == 1, answers
 
 
 def test_evaluation_is_read_only() -> None:
