@@ -187,11 +187,23 @@ def _probe(address: str) -> None:
             a Dask scheduler's.
     """
     import asyncio
+    import socket
+    import time
 
     from distributed.comm import connect
 
+    # A plain connection first: Dask's connect retries a refused port until its timeout, which
+    # would leave "nothing listens there" indistinguishable from "a server that never answers".
+    began = time.monotonic()
+    host, _, port = address.removeprefix("tcp://").rpartition(":")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT).close()
+    except OSError as exc:
+        raise _unreachable(address, exc) from None
+    left = max(CONNECT_TIMEOUT - (time.monotonic() - began), 0.1)
+
     async def identity() -> Any:
-        comm = await connect(address, timeout=CONNECT_TIMEOUT)
+        comm = await connect(address, timeout=left)
         try:
             await comm.write({"op": "identity", "reply": True})
             return await comm.read()
@@ -199,7 +211,7 @@ def _probe(address: str) -> None:
             comm.abort()
 
     try:
-        reply = asyncio.run(asyncio.wait_for(identity(), CONNECT_TIMEOUT))
+        reply = asyncio.run(asyncio.wait_for(identity(), left))
     except TimeoutError:
         raise MobileIKError(
             f"Dask scheduler '{printable(address)}': no Dask scheduler answered within "
