@@ -471,7 +471,9 @@ def test_the_compiled_pose_error_and_its_jacobian_are_pinocchios() -> None:
 def test_the_compiled_descent_gives_the_python_answers_on_real_arms(monkeypatch) -> None:
     """On pose problems of the real arms (UR5, the Panda with one joint held, Gen3), level-search
     with the compiled descent and with the Python one return the same status, repeatability and
-    solution (to 1e-8); each solution lies on the level to 1e-9 and verifies."""
+    solution (to 1e-8; a continuous joint's angle modulo 2π, the same configuration: the two
+    descents round differently, and one ended a turn away on the Gen3's continuous joint_3); each
+    solution lies on the level to 1e-9 and verifies."""
     import real_arms
 
     cases = real_arms.random_problems(9, 2026)
@@ -481,7 +483,11 @@ def test_the_compiled_descent_gives_the_python_answers_on_real_arms(monkeypatch)
     found = 0
     for case, a, b in zip(cases, compiled, python):
         assert a.status == b.status and a.repeatable == b.repeatable
-        np.testing.assert_allclose(a.z, b.z, atol=1e-8, rtol=0)
+        turning = np.concatenate([np.zeros(case.problem.basis.size, dtype=bool), case.problem.arm.continuous])
+        gap = a.z - b.z
+        gap[turning] = np.remainder(gap[turning] + np.pi, 2 * np.pi) - np.pi
+        np.testing.assert_allclose(gap, 0.0, atol=1e-8, rtol=0)
+        np.testing.assert_allclose(a.q_final, b.q_final, atol=1e-8, rtol=0)
         if a.converged:
             found += 1
             assert drift(case.problem, a.z) <= 1e-9
