@@ -269,6 +269,21 @@ class CollisionScene:
         second = poses[k, pair.other_pose] if isinstance(pair.other_pose, int) else pair.other_pose
         return _witness(self.bodies[pair.body].geometry, poses[k, pair.body], pair.geometry, second)
 
+    def witnesses(self, q: FloatArray, x: FloatArray, clearance: Clearance) -> FloatArray | None:
+        """coal's witness points (2 × 3, world frame: on the body, on the obstacle or the other
+        body) of the pair ``clearance`` names, at platform state ``q`` and joints ``x`` (of a
+        link with several collision elements, the nearest's); None where no checked pair matches."""
+        poses, centres, steps = self.motion(q[None, :], x[None, :])
+        found: tuple[float, FloatArray] | None = None
+        for pair in self.pairs_of(poses, centres, steps):
+            name = self.bodies[pair.body].name
+            if (name, pair.obstacle, pair.other) != (clearance.body, clearance.obstacle, clearance.other):
+                continue
+            distance, first, second, _ = self.witness(pair, poses, 0)
+            if found is None or distance < found[0]:
+                found = (distance, np.vstack([first, second]))
+        return None if found is None else found[1]
+
     def joint_jacobian(self, x: FloatArray, joint: int) -> FloatArray:
         """Pinocchio's Jacobian (6 × p) of ``joint`` at joints ``x``, in the arm base's axes."""
         import pinocchio as pin

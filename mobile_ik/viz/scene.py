@@ -11,7 +11,9 @@ of the same length:
 
 A problem with obstacles also has them on the floor (``obstacles/<k>``), the platform's
 footprint moving with its reference point in the motion clip (``motion/footprint``) and the
-outline of the region it sweeps (``motion/footprint_outline``): see :mod:`.floor`.
+outline of the region it sweeps (``motion/footprint_outline``): see :mod:`.floor`; and a
+marker at the motion's closest approach to them (``closest/<body>-obstacle<k>``), shown from
+that instant of the motion clip on: see :mod:`.closest`.
 
 The camera is framed on the motion: see :func:`_frame`.
 """
@@ -35,6 +37,7 @@ from ..timing import time_law as check_time_law
 from ..timing import timing
 from ..visuals import PlatformLook, VisualPart, rotation_x
 from ._meshcat import quiet_meshcat
+from .closest import CLOSEST_COLOUR, MARKER_RADIUS, approach
 from .errors import ViewerError, VizWarning
 from .floor import (
     FOOTPRINT_COLOUR,
@@ -237,7 +240,7 @@ class _SceneWriter:
                     self.animate(f, "motion/footprint", footprint_pose(mount))
         self.pose_platform("motion/platform", self.look.poses(qs[0]))
         self.transform("motion/mount", model.base_transform(qs[0]))
-        framed = [ys, ground, target[None, :], floor]
+        framed = [ys, ground, target[None, :], floor, self.closest(anim, timed.s, timed.t)]
         for q in (qs[0], qs[-1]):  # the platform parts and the arm's shapes at the start and at the end
             framed.append(np.array([pose[:3, 3] for pose in self.look.poses(q).values()]))
             base = model.base_transform(q)
@@ -306,6 +309,28 @@ class _SceneWriter:
                 f"iterates {skipped} cannot be integrated and are left out of the iterations clip"
             )
         return frames
+
+    def closest(self, anim: Any, path_times: FloatArray, clip_times: FloatArray) -> FloatArray:
+        """The marker of the closest approach (:mod:`.closest`), shown in the motion clip from the
+        clip time of its path time on; returns the points the camera frames (none without it)."""
+        found = approach(self.model)
+        if found is None:
+            return np.zeros((0, 3))
+        group = f"closest/{found.name}"
+        self.sphere(f"{group}/point", MARKER_RADIUS, CLOSEST_COLOUR, translation=found.point)
+        framed = [found.point[None, :]]
+        if found.witnesses is not None:
+            self.line(f"{group}/witness", found.witnesses, CLOSEST_COLOUR)
+            for end, at in zip(("witness_body", "witness_other"), found.witnesses):
+                self.sphere(f"{group}/{end}", MARKER_RADIUS / 2.0, CLOSEST_COLOUR, translation=at)
+            framed.append(found.witnesses)
+        when = float(np.interp(found.clearance.time, path_times, clip_times))
+        self.root[group].set_property("visible", True)  # shown where the clip does not play
+        for at, shown in ((0.0, when <= 0.0), (when, True)):
+            with anim.at_frame(self.root, at) as f:
+                f[group].set_property("visible", "boolean", shown)
+        self.animated.add(group)
+        return np.vstack(framed)
 
     def floor(self, group: str, mount: FloatArray) -> FloatArray:
         """The obstacles and ``<group>/footprint`` at the mount pose ``mount`` (:mod:`.floor`),
