@@ -97,3 +97,12 @@ def test_approach_name_of_a_self_collision() -> None:
     assert approach_name(touching) == "forearm-column"
     near = mi.obstacles.Clearance(0.2, 3, 0.5, (0.0, 0.0), 11, body="platform")
     assert approach_name(near) == "platform-obstacle3"
+
+
+def test_a_verified_result_marks_the_verified_clearance(obstacles_result: mi.Result) -> None:
+    verified = mi.verify(obstacles_result)
+    checked = verified.verified_clearance
+    assert checked is not None and checked.samples > obstacles_result.clearance.samples  # type: ignore[union-attr]
+    recorder, _ = _recorded(verified)
+    marker = recorder.node(f"{BASE}/closest/footprint-obstacle{checked.obstacle}/point").transform
+    np.testing.assert_allclose(marker[:3, 3], [*checked.point, 0.0], rtol=0, atol=1e-12)  # type: ignore[index]
