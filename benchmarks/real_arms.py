@@ -26,7 +26,6 @@ Nothing is asserted on wall-clock times.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -140,18 +139,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.count < 1 or args.reference_starts < 0 or args.full_starts < 0:
         parser.error("--count must be at least 1, --reference-starts and --full-starts at least 0")
-    names = (
-        DEFAULT_ALGORITHMS
-        if args.algorithms is None
-        else tuple(a.strip() for a in args.algorithms.split(","))
-    )
-    unknown = [a for a in names if a not in mi.ALGORITHMS]
-    if unknown:
-        parser.error(f"--algorithms: unknown {', '.join(unknown)}; available: {', '.join(mi.ALGORITHMS)}")
+    names = rb.chosen_algorithms(parser, args.algorithms, DEFAULT_ALGORITHMS)
     everything = [_one_seed(args, names, seed) for seed in args.seeds or [args.seed]]
-    if args.json is not None:
-        data = everything[0] if len(everything) == 1 else {"seeds": everything}
-        args.json.write_text(json.dumps(rb._json_safe(data), indent=1) + "\n")
+    rb.write_seeds(args.json, everything)
     return 0
 
 

@@ -666,6 +666,24 @@ def to_json(
     }
 
 
+def chosen_algorithms(
+    parser: argparse.ArgumentParser, text: str | None, default: tuple[str, ...]
+) -> tuple[str, ...]:
+    """``--algorithms``: the comma-separated names, or ``default``; an unknown one is the parser's error."""
+    names = default if text is None else tuple(a.strip() for a in text.split(",") if a.strip())
+    unknown = [a for a in names if a not in mi.ALGORITHMS]
+    if unknown:
+        parser.error(f"--algorithms: unknown {', '.join(unknown)}; available: {', '.join(mi.ALGORITHMS)}")
+    return names
+
+
+def write_seeds(path: Path | None, everything: list[Any]) -> None:
+    """``--json``: one seed's figures as they are, several under ``seeds``."""
+    if path is not None:
+        data = everything[0] if len(everything) == 1 else {"seeds": everything}
+        path.write_text(json.dumps(_json_safe(data), indent=1) + "\n")
+
+
 def _json_safe(value: Any) -> Any:
     """NaN and infinities as null (strict JSON)."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -745,17 +763,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--reference-starts and --full-starts must be at least 0")
     if args.repeat < 1:
         parser.error(f"--repeat: must be at least 1, got {args.repeat}")
-    algorithms = (
-        None if args.algorithms is None else [a.strip() for a in args.algorithms.split(",") if a.strip()]
-    )
-    names = tuple(mi.ALGORITHMS) if algorithms is None else tuple(algorithms)
-    unknown = [a for a in names if a not in mi.ALGORITHMS]
-    if unknown:
-        parser.error(f"--algorithms: unknown {', '.join(unknown)}; available: {', '.join(mi.ALGORITHMS)}")
+    names = chosen_algorithms(parser, args.algorithms, tuple(mi.ALGORITHMS))
     everything = [_one_seed(args, names, seed) for seed in args.seeds or [args.seed]]
-    if args.json is not None:
-        data = everything[0] if len(everything) == 1 else {"seeds": everything}
-        args.json.write_text(json.dumps(_json_safe(data), indent=1) + "\n")
+    write_seeds(args.json, everything)
     return 0
 
 

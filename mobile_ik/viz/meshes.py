@@ -1,20 +1,7 @@
-"""Where an arm's visual meshes may come from: the URDF's own folder and the declared package folders.
-
-A mesh file name in a URDF (``meshes/x.stl``, ``/abs/x.stl``, ``file:///abs/x.stl``,
-``package://NAME/x.stl``) is resolved, symbolic links and ``..`` included, and accepted
-only when the file lies under one of the *roots*:
-
-* the URDF's folder, when the file there is the URDF being drawn (a result names its URDF's
-  path but carries the text: a path naming another file grants no folder);
-* the package folders a caller passes (``package_dirs``), the ``ROS_PACKAGE_PATH`` entries and
-  ``<prefix>/share`` of each ``AMENT_PREFIX_PATH`` entry;
-* the arm's :attr:`~mobile_ik.Arm.mesh_dirs`: the package folders of the user's own problem,
-  and of a result file only those below the result file's folder (a result that names ``/``
-  grants nothing: the meshes it names there are left out, with a warning naming each).
-
-``package://NAME/rest`` is looked up as ``<root>/NAME/rest`` in each package folder (and as
-``<root>/rest`` for a root that is the package ``NAME`` itself).  Anything else is refused, so
-that no file from elsewhere ends up in a page or on a socket.
+"""The arm's visual meshes for a scene: every ``<visual>`` mesh of a URDF pointed at the file that
+:class:`~mobile_ik.mesh_files.MeshRoots` accepts for it (the rules of where a mesh may come from
+are that module's), or the visual left out with a note naming its mesh; so that no file from
+elsewhere ends up in a page or on a socket.
 """
 
 from __future__ import annotations
