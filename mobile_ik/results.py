@@ -51,6 +51,9 @@ class Search:
             where none was found.
         reason: one line: what was found and why the search ended, or
             ``"no solution on the start's level found in N starts"``.
+        origin: where a batch continued the answer from the solution of another of its inputs
+            on the shared level (:mod:`mobile_ik.batch`), that input's number; None: found by
+            this solve from ``z0``.
     """
 
     starts: int
@@ -58,6 +61,7 @@ class Search:
     budget: int
     distance: float | None
     reason: str
+    origin: int | None = None
 
 
 #: The array fields of a :class:`Result`, read-only once it is built.

@@ -11,13 +11,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..algorithms import settings_for, solve
+from ..algorithms import settings_for
 from ..errors import ProblemError
 from ..problem import Problem
-from ..results import Result, verify
+from ..results import Result
 from ..settings import SolverSettings
 from ..validate import whole_number
-from ._work import BatchProgress, WorkerLostError, _items, _structure
+from ._continuation import BLOCK, continues
+from ._work import BatchEach, BatchProgress, WorkerLostError, _items, _Sink, _solved, _structure
 from .cluster import _run_dask
 from .local import _run_local
 
@@ -34,8 +35,10 @@ def solve_many(
     scheduler: Any = None,
     progress: BatchProgress | None = None,
     check: bool = False,
+    continuation: bool | None = None,
+    each: BatchEach | None = None,
 ) -> list[Result]:
-    """Solve many problems; the results in input order, equal bit for bit to serial solves.
+    """Solve many problems; the results in input order, the same bits for any ``workers`` and on Dask.
 
     Args:
         problem: one problem, or a list of problems (then no ``targets`` nor ``starts``).
@@ -49,14 +52,24 @@ def solve_many(
             ``dask.distributed.Client``: run the chunks on that cluster (``workers`` is
             then ignored).  Dask is imported only then.
         progress: called as ``progress(done, total)`` after each chunk.
+        each: called as ``each(index, result)`` with every result in input order, as soon as
+            it and all before it are solved (to stream them out).
         check: re-check each result by :func:`mobile_ik.verify` where it was solved.
+        continuation: solve the targets of one problem and start from their neighbours'
+            solutions on the shared level, the full solve only where that fails
+            (:mod:`._continuation`; each continued result's ``search.origin`` names its
+            neighbour); None, the default: wherever it applies (one problem, a shared start,
+            ``auto`` or ``level-search``, no obstacles, collision checks nor enforced state
+            bounds); False: every input solved on its own, as :func:`mobile_ik.solve` would;
+            True: refused where it does not apply.
 
     Returns:
         One :class:`Result` per input, in input order.
 
     Raises:
         ProblemError: a bad ``targets`` or ``starts`` row (key ``targets[i]``,
-            ``starts[i]``), bad ``workers``, or what :func:`mobile_ik.solve` raises.
+            ``starts[i]``), bad ``workers`` or ``continuation``, or what :func:`mobile_ik.solve`
+            raises.
         WorkerLostError: a chunk killed its worker process twice (see the module docstring).
         MobileIKError: the Dask scheduler cannot be reached.
     """
@@ -64,21 +77,20 @@ def solve_many(
     settings = settings or SolverSettings()
     for base in {_structure(p): p for p in problems}.values():
         settings_for(base, settings)  # refused here, not in every worker
+    continued = continues(problems, settings, continuation, isinstance(problem, Problem))
     count = whole_number(workers if workers is not None else default_workers(len(problems)), "workers")
+    sink = _Sink(problems, settings, progress, each)
     if scheduler is None and (count == 1 or len(problems) <= 1):
-        return _serial(problems, settings, check, progress)
+        _serial(problems, settings, check, continued, sink)
+        return sink.results  # type: ignore[return-value]
     bases, items = _items(problems)
     if scheduler is not None:
-        payloads, lost = _run_dask(scheduler, bases, items, settings, check, progress)
+        lost = _run_dask(scheduler, bases, items, settings, check, continued, sink)
     else:
-        payloads, lost = _run_local(count, bases, items, settings, check, progress)
-    results = [
-        None if payload is None else Result(**payload, problem=p, settings=settings)
-        for payload, p in zip(payloads, problems)
-    ]
+        lost = _run_local(count, bases, items, settings, check, continued, sink)
     if lost:
-        raise WorkerLostError(lost, results)
-    return results  # type: ignore[return-value]
+        raise WorkerLostError(lost, sink.results)
+    return sink.results  # type: ignore[return-value]
 
 
 def _inputs(problem: Problem | Sequence[Problem], targets: Any, starts: Any) -> list[Problem]:
@@ -143,15 +155,14 @@ def _rows(value: Any, key: str, width: int) -> FloatArray | None:
 
 
 def _serial(
-    problems: list[Problem], settings: SolverSettings, check: bool, progress: BatchProgress | None
-) -> list[Result]:
-    out = []
-    for done, p in enumerate(problems, 1):
-        result = solve(p, settings)
-        out.append(verify(result) if check else result)
-        if progress is not None:
-            progress(done, len(problems))
-    return out
+    problems: list[Problem], settings: SolverSettings, check: bool, continued: bool, sink: _Sink
+) -> None:
+    """The results in this process, handed to ``sink``: an input at a time, or a continuation
+    block at a time."""
+    step = BLOCK if continued else 1
+    for start in range(0, len(problems), step):
+        part = problems[start : start + step]
+        sink.add(start, _solved(part, range(start, start + len(part)), settings, check, continued))
 
 
 #: Inputs below which a batch is solved serially by default: starting the worker processes

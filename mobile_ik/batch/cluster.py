@@ -12,14 +12,13 @@ from ..errors import MobileIKError, ProblemError, printable
 from ..problem import Problem
 from ..settings import SolverSettings
 from ._work import (
-    BatchProgress,
     WorkerLostWarning,
     _chunks,
     _inputs_of,
     _Item,
-    _Payload,
     _ranges,
-    _solve_item,
+    _Sink,
+    _solve_chunk,
 )
 
 #: The largest chunk of a Dask task: each costs milliseconds of scheduling, transfer and, in
@@ -31,13 +30,15 @@ MAX_DASK_CHUNK = 256
 CONNECT_TIMEOUT = 5.0
 
 
-def _run_dask_chunk(bases: list[Problem], settings: SolverSettings, check: bool, items: bytes) -> bytes:
+def _run_dask_chunk(
+    bases: list[Problem], settings: SolverSettings, check: bool, continued: bool, items: bytes
+) -> bytes:
     """Solve one chunk on a Dask worker (the bases are the broadcast ones, held by the worker).
 
     The chunk's inputs and its payloads travel pickled, one ``bytes`` object each way: Dask
     would serialise each of their small arrays as a frame of its own (30 % of the batch's time).
     """
-    payloads = [_solve_item(bases[item[0]], item, settings, check) for item in pickle.loads(items)]
+    payloads = _solve_chunk(bases, pickle.loads(items), settings, check, continued)
     return pickle.dumps(payloads, protocol=pickle.HIGHEST_PROTOCOL)
 
 
@@ -47,27 +48,27 @@ def _run_dask(
     items: list[_Item],
     settings: SolverSettings,
     check: bool,
-    progress: BatchProgress | None,
-) -> tuple[list[_Payload | None], list[int]]:
-    """The chunks on a Dask cluster: the payloads in input order (None where lost), the lost inputs."""
+    continued: bool,
+    sink: _Sink,
+) -> list[int]:
+    """The chunks on a Dask cluster, each handed to ``sink`` as it finishes: the lost inputs."""
     from distributed import Client, as_completed
 
     own = not isinstance(scheduler, Client)
     client = _connect(scheduler) if own else scheduler
     try:
         width = max(1, len(client.scheduler_info().get("workers", {})))
-        chunks = _chunks(items, width, MAX_DASK_CHUNK)
+        chunks = _chunks(items, width, MAX_DASK_CHUNK, continued)
         # a key of its own (hash=False): with the default, content-hashed key, a batch after an
         # equal one could scatter its bases while the scheduler was still releasing the earlier
         # batch's copy under the same key, and that release cancelled the new batch's tasks
         shared = client.scatter(bases, broadcast=True, hash=False)
-        out: list[_Payload | None] = [None] * len(items)
         attempts = [0] * len(chunks)
         failed: list[int] = []
 
         def submit(c: int) -> Any:
             inputs = pickle.dumps(chunks[c], protocol=pickle.HIGHEST_PROTOCOL)
-            future = client.submit(_run_dask_chunk, shared, settings, check, inputs, pure=False)
+            future = client.submit(_run_dask_chunk, shared, settings, check, continued, inputs, pure=False)
             futures[future] = c
             return future
 
@@ -75,7 +76,6 @@ def _run_dask(
         # the client's loop given: a client of our own is nobody's default (without it,
         # as_completed looked for a default client: "No clients found" on a real cluster)
         running = as_completed([submit(c) for c in range(len(chunks))], loop=client.loop)
-        done = 0
         for future in running:
             c = futures.pop(future)
             try:
@@ -97,12 +97,8 @@ def _run_dask(
                         running.add(submit(c))
                     continue
                 raise
-            for item, payload in zip(chunks[c], payloads):
-                out[item[1]] = payload
-            done += len(payloads)
-            if progress is not None:
-                progress(done, len(items))
-        return out, sorted(i for c in failed for i in _inputs_of(chunks[c]))
+            sink.chunk(chunks[c], payloads)
+        return sorted(i for c in failed for i in _inputs_of(chunks[c]))
     finally:
         if own:
             client.close()

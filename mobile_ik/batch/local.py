@@ -18,14 +18,14 @@ from typing import Any, NamedTuple
 from ..problem import Problem
 from ..settings import SolverSettings
 from ._work import (
-    BatchProgress,
     WorkerLostWarning,
     _chunks,
     _inputs_of,
     _Item,
     _Payload,
     _ranges,
-    _solve_item,
+    _Sink,
+    _solve_chunk,
 )
 
 #: Seconds the local worker processes of a call stay up, unused, for the next call.
@@ -44,12 +44,14 @@ _bases: list[Problem] = []
 
 class _Job(NamedTuple):
     """What every chunk of one local batch carries: the batch's token, its bases pickled once
-    (a worker unpickles them at its first chunk of the batch), the settings and the test hook."""
+    (a worker unpickles them at its first chunk of the batch), the settings, whether to verify
+    and to continue (:mod:`._continuation`), and the test hook."""
 
     token: str
     bases: bytes
     settings: SolverSettings
     check: bool
+    continued: bool
     hook: Callable[[list[int]], None] | None
 
 
@@ -119,7 +121,7 @@ def _run_chunk(job: _Job, number: int, items: list[_Item]) -> list[_Payload]:
     _started.put((job.token, number))  # SimpleQueue: written before the solves start
     if job.hook is not None:
         job.hook([item[1] for item in items])
-    return [_solve_item(_bases[item[0]], item, job.settings, job.check) for item in items]
+    return _solve_chunk(_bases, items, job.settings, job.check, job.continued)
 
 
 def _run_local(
@@ -128,20 +130,20 @@ def _run_local(
     items: list[_Item],
     settings: SolverSettings,
     check: bool,
-    progress: BatchProgress | None,
-) -> tuple[list[_Payload | None], list[int]]:
-    """The chunks on local process pools; a chunk whose worker died is retried once, alone.
+    continued: bool,
+    sink: _Sink,
+) -> list[int]:
+    """The chunks on local process pools, each handed to ``sink`` as it finishes; a chunk whose
+    worker died is retried once, alone.
 
     The first round runs on the kept pool of ``workers`` processes (:class:`_Pool`), the
     retries each on a fresh one-process pool.
 
     Returns:
-        The payloads in input order (None where lost) and the lost inputs.
+        The lost inputs.
     """
-    chunks = _chunks(items, workers)
-    job = _Job(uuid.uuid4().hex, pickle.dumps(bases), settings, check, _chunk_hook)
-    out: list[_Payload | None] = [None] * len(items)
-    done = [0]
+    chunks = _chunks(items, workers, continued=continued)
+    job = _Job(uuid.uuid4().hex, pickle.dumps(bases), settings, check, continued, _chunk_hook)
     attempts = [0] * len(chunks)
     normal, alone, failed = list(range(len(chunks))), list[int](), list[int]()
     while normal or alone:
@@ -149,7 +151,7 @@ def _run_local(
             batch, width, normal, kept = normal, min(workers, len(normal)), [], True
         else:  # one suspect at a time: if the pool breaks, that chunk did it
             batch, width, alone, kept = alone[:1], 1, alone[1:], False
-        began, waiting = _pool_round(width, kept, job, batch, chunks, out, done, progress)
+        began, waiting = _pool_round(width, kept, job, batch, chunks, sink)
         if not began:  # died before any chunk began (in the initializer): all suspected
             began, waiting = waiting, []
         normal.extend(waiting)
@@ -165,7 +167,7 @@ def _run_local(
                 WorkerLostWarning,
                 stacklevel=4,
             )
-    return out, sorted(i for c in failed for i in _inputs_of(chunks[c]))
+    return sorted(i for c in failed for i in _inputs_of(chunks[c]))
 
 
 def _pool_round(
@@ -174,11 +176,10 @@ def _pool_round(
     job: _Job,
     batch: list[int],
     chunks: list[list[_Item]],
-    out: list[_Payload | None],
-    done: list[int],
-    progress: BatchProgress | None,
+    sink: _Sink,
 ) -> tuple[list[int], list[int]]:
-    """Run ``batch`` (chunk numbers) on a pool of ``width`` processes, filling ``out``: the kept
+    """Run ``batch`` (chunk numbers) on a pool of ``width`` processes, handing each finished chunk
+    to ``sink``: the kept
     pool (``kept``, :func:`_take_pool`) or a fresh one.
 
     Returns:
@@ -207,12 +208,8 @@ def _pool_round(
                 except BrokenProcessPool:
                     broken = True
                     continue
-                for item, payload in zip(chunks[c], payloads):
-                    out[item[1]] = payload
                 finished.add(c)
-                done[0] += len(payloads)
-                if progress is not None:
-                    progress(done[0], len(out))
+                sink.chunk(chunks[c], payloads)
     except BaseException as exc:  # Ctrl-C, SIGTERM: the workers are stopped, not waited for
         if pool is not None:
             pool.close(now=not isinstance(exc, Exception))

@@ -24,8 +24,9 @@ FloatArray = NDArray[np.float64]
 #: Largest files read (bytes): a problem file (1 MiB), a result or path result file (64 MiB;
 #: one carries at most 100,001-entry histories, 2,048 iterates or 10,000 samples and its URDF
 #: text, a few MiB for the shipped arms; JSON costs up to about 25 times its size in memory
-#: once parsed).  A result larger than the read limit is not written.
-FILE_CAPS = {"problem_bytes": 1 << 20, "result_bytes": 64 << 20}
+#: once parsed).  A result larger than the read limit is not written.  A batch file is parsed a
+#: line at a time: a million lean records are about a GiB.
+FILE_CAPS = {"problem_bytes": 1 << 20, "result_bytes": 64 << 20, "batch_bytes": 1 << 30}
 
 
 def unknown_key(key: str, known: Sequence[str], where: str = "") -> ProblemError:

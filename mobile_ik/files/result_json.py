@@ -181,7 +181,9 @@ def _search(value: Any) -> Search | None:
 
     if value is None:
         return None
-    if not isinstance(value, dict) or set(value) != {f.name for f in dataclasses.fields(Search)}:
+    names = {f.name for f in dataclasses.fields(Search)}
+    # results written before batches continued answers have no origin
+    if not isinstance(value, dict) or not names - {"origin"} <= set(value) <= names:
         keys = ", ".join(f.name for f in dataclasses.fields(Search))
         raise ProblemError(f"must be null or a table with the keys {keys}", key="search")
     reader = Reader(value)
@@ -189,12 +191,15 @@ def _search(value: Any) -> Search | None:
         whole_number(value[key], f"search.{key}", minimum=0, at_most=MAX_STARTS)
         for key in ("starts", "solutions", "budget")
     ]
+    origin = value.get("origin")
+    if origin is not None:
+        origin = whole_number(origin, "search.origin", minimum=0)
     if not isinstance(value["reason"], str) or len(value["reason"]) > 1000:
         raise ProblemError("must be a line of text", key="search.reason")
     distance = reader.optional_real("distance")
     if distance is not None and not (math.isfinite(distance) and distance >= 0.0):
         raise ProblemError("must be null or a number ≥ 0", key="search.distance", value=distance)
-    return Search(numbers[0], numbers[1], numbers[2], distance, value["reason"])
+    return Search(numbers[0], numbers[1], numbers[2], distance, value["reason"], origin)
 
 
 #: The most instants a clearance may say it checked (the solver's and verify's samples are far fewer).
