@@ -217,11 +217,14 @@ def reachability(
     workers: int | None = None,
     scheduler: Any = None,
     progress: BatchProgress | None = None,
+    continuation: bool | None = None,
 ) -> ReachabilityMap:
     """Solve ``problem`` from its start for every target of ``grid``.
 
-    Each grid point is the target of one solve from the problem's ``z0`` (its own target is
-    not used), by :func:`mobile_ik.solve_many`: the results are those of
+    The grid's points are the targets of :func:`mobile_ik.solve_many` from the problem's start
+    (its own target is not used), by default by continuation on the start's level where it
+    applies (:mod:`mobile_ik.batch`: each point from a solved neighbour's solution, the full
+    solve where that fails); with ``continuation=False`` each point's result is that of
     ``mi.solve(problem.replace(target=point), settings)``, bit for bit.
 
     Args:
@@ -232,6 +235,7 @@ def reachability(
         scheduler: a Dask scheduler address or ``dask.distributed.Client`` (see
             :func:`mobile_ik.solve_many`).
         progress: called as ``progress(done, total)`` as the solves finish.
+        continuation: as :func:`mobile_ik.solve_many`'s.
 
     Returns:
         The :class:`ReachabilityMap`.
@@ -247,7 +251,13 @@ def reachability(
     check_total_iterations(grid.nx * grid.ny, "grid points", settings, problem.source)
     began = time.perf_counter()
     results = solve_many(
-        problem, grid.targets(), settings=settings, workers=workers, scheduler=scheduler, progress=progress
+        problem,
+        grid.targets(),
+        settings=settings,
+        workers=workers,
+        scheduler=scheduler,
+        progress=progress,
+        continuation=continuation,
     )
     seconds = time.perf_counter() - began
     shape = (grid.ny, grid.nx)

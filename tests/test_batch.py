@@ -9,6 +9,7 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -151,7 +152,7 @@ def test_a_killed_worker_is_reported_and_its_chunk_retried(
     batch.shutdown_workers()  # workers started from now on see the marker's variable
     monkeypatch.setattr(batch.local, "_chunk_hook", kill_once)
     with pytest.warns(batch.WorkerLostWarning, match=rf"died while solving inputs .*{KILLED_INPUT}"):
-        results = mi.solve_many(fig2_auto, targets(6), workers=2)
+        results = mi.solve_many(fig2_auto, targets(6), workers=2, continuation=False)
     assert (tmp_path / "killed").exists()  # the worker did die
     assert_same_bits(results, serial12[:6])
 
@@ -162,7 +163,7 @@ def test_a_chunk_that_kills_twice_names_its_inputs_and_keeps_the_rest(
 ) -> None:
     monkeypatch.setattr(batch.local, "_chunk_hook", kill_always)
     with pytest.warns(batch.WorkerLostWarning), pytest.raises(batch.WorkerLostError) as caught:
-        mi.solve_many(fig2_auto, targets(6), workers=2)
+        mi.solve_many(fig2_auto, targets(6), workers=2, continuation=False)
     error = caught.value
     assert KILLED_INPUT in error.inputs and f"inputs {KILLED_INPUT}" in str(error).replace("–", " ")
     kept = [i for i in range(6) if i not in error.inputs]
@@ -203,13 +204,20 @@ def write_csv(path: Path, rows: list[list[object]], header: str = "x,y,z") -> Pa
     return path
 
 
-def test_cli_batch_writes_solve_json_objects_in_input_order(
+def lean(text: str) -> list[dict[str, Any]]:
+    """The records of a lean batch file's text, its header checked."""
+    lines = [json.loads(line) for line in text.splitlines()]
+    assert lines[0]["format"] == "mobile_ik.batch/1" and lines[0]["inputs"] == len(lines) - 1
+    return lines[1:]
+
+
+def test_cli_batch_full_writes_solve_json_objects_in_input_order(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     rows = targets(3).tolist()
     csv = write_csv(tmp_path / "t.csv", rows)
     out = tmp_path / "results.jsonl"
-    code = main(["batch", str(FIG2), "--targets", str(csv), "--out", str(out), "--workers", "1"])
+    code = main(["batch", str(FIG2), "--targets", str(csv), "--out", str(out), "--workers", "1", "--full"])
     captured = capsys.readouterr()
     assert captured.out == ""
     lines = out.read_text().splitlines()
@@ -236,14 +244,14 @@ def test_cli_batch_exit_status_and_stdout(tmp_path: Path, capsys: pytest.Capture
     good = write_csv(tmp_path / "good.csv", [[0.0, 0.0, 1.0], [0.01, 0.0, 1.0]], header="")
     assert main(["batch", str(FIG2), "--targets", str(good), "--workers", "1", "--quiet"]) == 0
     captured = capsys.readouterr()
-    assert [json.loads(line)["status"] for line in captured.out.splitlines()] == ["converged"] * 2
+    assert [r["status"] for r in lean(captured.out)] == ["converged"] * 2
     assert "failures by status" not in captured.err
     far = tmp_path / "far.npy"
     # 5 m away in one period of constant controls: the discrete scheme's controls run away
     np.save(far, np.array([[0.0, 0.0, 1.0], [5.0, 0.0, 1.0]]))
     assert main(["batch", str(FIG2), "--targets", str(far), "--workers", "1"]) == 1
     captured = capsys.readouterr()
-    assert [json.loads(line)["status"] for line in captured.out.splitlines()] == ["converged", "diverged"]
+    assert [r["status"] for r in lean(captured.out)] == ["converged", "diverged"]
     assert "failures by status: diverged 1" in captured.err
 
 
@@ -253,13 +261,13 @@ def test_cli_batch_verifies_every_record_unless_told_not_to(
     good = write_csv(tmp_path / "good.csv", [[0.0, 0.0, 1.0], [0.01, 0.0, 1.0]], header="")
     assert main(["batch", str(FIG2), "--targets", str(good), "--workers", "1", "--quiet"]) == 0
     captured = capsys.readouterr()
-    checked = [json.loads(line) for line in captured.out.splitlines()]
+    checked = lean(captured.out)
     assert all(r["verified_error"] is not None and r["verified_error"] <= 1e-9 for r in checked)
     assert "every result re-checked by an independent integration" in captured.err
     args = ["batch", str(FIG2), "--targets", str(good), "--workers", "1", "--quiet", "--no-verify"]
     assert main(args) == 0
     captured = capsys.readouterr()
-    unchecked = [json.loads(line) for line in captured.out.splitlines()]
+    unchecked = lean(captured.out)
     assert [r["verified_error"] for r in unchecked] == [None, None]
     assert [r["lambda"] for r in unchecked] == [r["lambda"] for r in checked]  # the same solves
     assert "results not re-checked (--no-verify)" in captured.err
@@ -271,8 +279,7 @@ def test_cli_batch_starts_broadcast_a_single_target(
     one = write_csv(tmp_path / "one.csv", [[0.0, 0.0, 1.0]])
     starts = write_csv(tmp_path / "s.csv", [[-9.0, 0, 0, 0], [-9.0, 0.01, 0, 0]], header="x,y,theta,phi")
     main(["batch", str(FIG2), "--targets", str(one), "--starts", str(starts), "--workers", "1"])
-    lines = capsys.readouterr().out.splitlines()
-    assert [json.loads(line)["problem"]["platform"]["q0"] for line in lines] == [
+    assert [r["q0"] for r in lean(capsys.readouterr().out)] == [
         [-9.0, 0.0, 0.0, 0.0],
         [-9.0, 0.01, 0.0, 0.0],
     ]
@@ -345,7 +352,8 @@ def test_cli_batch_parquet_is_the_json_lines_as_a_table(
     t = write_csv(tmp_path / "t.csv", rows)
     jsonl, parquet = tmp_path / "r.jsonl", tmp_path / "r.parquet"
     for out in (jsonl, parquet):
-        assert main(["batch", str(FIG2), "--targets", str(t), "--out", str(out), "--workers", "1"]) == 1
+        args = ["batch", str(FIG2), "--targets", str(t), "--out", str(out), "--workers", "1", "--full"]
+        assert main(args) == 1
     capsys.readouterr()
     records = [row_files.flat_record(json.loads(line)) for line in jsonl.read_text().splitlines()]
     table = pq.read_table(parquet)
@@ -643,7 +651,7 @@ def test_cli_batch_on_a_real_dask_cluster_by_address(
     err = capsys.readouterr().err
     assert code in (0, 1), err
     assert "internal error" not in err and "batch: " in err
-    records = [json.loads(line) for line in out.read_text().splitlines()]
+    records = lean(out.read_text())
     serial = mi.solve_many(mi.load_problem(FIG2)[0], rows, settings=mi.load_problem(FIG2)[1], workers=1)
     assert [r["iterations"] for r in records] == [r.iterations for r in serial]
     assert [r["lambda"] for r in records] == [r.lam.tolist() for r in serial]

@@ -97,7 +97,8 @@ def test_each_point_is_the_solve_of_its_target(fig2_map: mi.ReachabilityMap) -> 
 
 def test_a_repeatable_map() -> None:
     problem, _ = mi.load_problem(EXAMPLES / "paper_fig3.toml")
-    found = mi.reachability(problem, "-0.01:0.01:2, -0.01:0.01:1, 1", mi.SolverSettings(), workers=1)
+    grid = "-0.01:0.01:2, -0.01:0.01:1, 1"
+    found = mi.reachability(problem, grid, mi.SolverSettings(), workers=1, continuation=False)
     for j, x in enumerate(found.xs):
         solo = mi.solve(problem.replace(target=[x, -0.01, 1.0]))
         assert (found.status[0, j], found.iterations[0, j]) == (solo.status.value, solo.iterations)

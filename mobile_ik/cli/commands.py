@@ -4,6 +4,7 @@ they use when they run (``mobile-ik --version`` loads no numerical library)."""
 from __future__ import annotations
 
 import argparse
+import json
 import signal
 import sys
 import time
@@ -270,12 +271,15 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
-    """``batch``: one result per input, in input order, as JSON Lines (each ``solve --json``'s
-    object) or, for ``--out *.parquet``, one Parquet table (:func:`mobile_ik.files.rows.write_parquet`)."""
+    """``batch``: one record per input, in input order, streamed as the solves finish: lean JSON
+    Lines (a header with the problem, then a lean record an input,
+    :mod:`mobile_ik.files.batch_records`), whole results with ``--full`` (each ``solve --json``'s
+    object), or for ``--out *.parquet`` one Parquet table (:func:`mobile_ik.files.rows.write_parquet`)."""
     from .. import load_problem, solve_many
-    from .._io import atomic_writer
+    from ..batch.record import BatchRecord
     from ..files import file_key
-    from ..files.rows import jsonl_text, read_rows, write_parquet
+    from ..files.batch_records import batch_header, record_to_dict
+    from ..files.rows import read_rows, write_parquet
 
     _check_workers(args.workers)
     parquet = bool(args.out) and Path(args.out).suffix.lower() == ".parquet"
@@ -291,40 +295,70 @@ def _cmd_batch(args: argparse.Namespace) -> int:
             f"{printable(args.starts)}: {len(starts)} start rows for {len(targets)} target rows in "
             f"{printable(args.targets)}; give as many, or a single row"
         )
+    total = max(len(targets), 0 if starts is None else len(starts))
+    # the header's problem: the first input's
+    first = problem.replace(target=targets[0], **({} if starts is None else {"q0": starts[0]}))
+    records: list[dict[str, Any]] = []  # Parquet's, written whole at the end
     began = time.perf_counter()
-    with _progress_bar(max(len(targets), 0 if starts is None else len(starts)), args.quiet) as progress:
+    with _batch_output(args.out if not parquet else None) as write:
+
+        def each(i: int, result: Result) -> None:
+            record = result.to_dict() if args.full else record_to_dict(BatchRecord.of(result, i))
+            if parquet:
+                records.append(record)
+                return
+            if i == 0 and not args.full:  # with the first record: nothing is printed before one is ready
+                write(json.dumps(batch_header(first, settings, total), allow_nan=False))
+            write(json.dumps(record, allow_nan=False))
+
+        with _progress_bar(total, args.quiet) as progress:
+            try:
+                results = solve_many(
+                    problem,
+                    targets,
+                    starts,
+                    settings,
+                    workers=args.workers,
+                    scheduler=args.scheduler,
+                    progress=progress,
+                    check=not args.no_verify,
+                    continuation=False if args.no_continuation else None,
+                    each=each,
+                )
+            except ProblemError as exc:  # the solve names arguments; the files have keys
+                for name, given in (("targets", args.targets), ("starts", args.starts)):
+                    if exc.key.startswith(f"{name}["):  # a row of that file: named by its file
+                        raise exc.rekeyed(source=given) from None
+                raise exc.rekeyed(file_key) from None
+    if parquet:
+        header = None if args.full else batch_header(first, settings, total)
         try:
-            results = solve_many(
-                problem,
-                targets,
-                starts,
-                settings,
-                workers=args.workers,
-                scheduler=args.scheduler,
-                progress=progress,
-                check=not args.no_verify,
-            )
-        except ProblemError as exc:  # the solve names arguments; the files have keys
-            for name, given in (("targets", args.targets), ("starts", args.starts)):
-                if exc.key.startswith(f"{name}["):  # a row of that file: named by its file
-                    raise exc.rekeyed(source=given) from None
-            raise exc.rekeyed(file_key) from None
+            write_parquet(records, args.out, header=header)
+        except OSError as exc:
+            raise MobileIKError(f"{printable(args.out)}: cannot write the results: {exc.strerror}") from None
     wall = time.perf_counter() - began
-    records = [r.to_dict() for r in results]
-    try:
-        if parquet:
-            write_parquet(records, args.out)
-        else:
-            text = jsonl_text(records)
-            if args.out:
-                with atomic_writer(args.out) as fh:
-                    fh.write(text.encode())
-            else:
-                _say(text.removesuffix("\n"))
-    except OSError as exc:
-        raise MobileIKError(f"{printable(args.out)}: cannot write the results: {exc.strerror}") from None
     print(_batch_summary(results, wall, verified=not args.no_verify), file=sys.stderr)
     return EXIT_OK if all(r.converged for r in results) else EXIT_NOT_CONVERGED
+
+
+@contextmanager
+def _batch_output(out: str | None) -> Iterator[Callable[[str], None]]:
+    """``write(line)``: a line to ``out`` (whole or not at all: a temporary file renamed when the
+    block ends), or to stdout as it comes where ``out`` is None."""
+    from .._io import atomic_writer
+
+    if out is None:
+        yield _say
+        return
+    try:
+        with atomic_writer(out) as fh:
+
+            def write(line: str) -> None:
+                fh.write(line.encode() + b"\n")
+
+            yield write
+    except OSError as exc:
+        raise MobileIKError(f"{printable(out)}: cannot write the results: {exc.strerror}") from None
 
 
 def _check_workers(workers: int | None) -> None:
@@ -377,7 +411,13 @@ def _cmd_reach(args: argparse.Namespace) -> int:
     with _progress_bar(grid.nx * grid.ny, args.quiet) as progress:
         try:
             found = reachability(
-                problem, grid, settings, workers=args.workers, scheduler=args.scheduler, progress=progress
+                problem,
+                grid,
+                settings,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                progress=progress,
+                continuation=False if args.no_continuation else None,
             )
         except ProblemError as exc:  # the solve names arguments; the file has keys
             raise exc.rekeyed(file_key) from None

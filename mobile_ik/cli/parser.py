@@ -8,6 +8,12 @@ import argparse
 from .. import __version__
 from . import commands
 
+#: The help of ``--no-continuation``.
+CONTINUATION_HELP = (
+    "solve every target on its own; by default the targets are solved from their neighbours' "
+    "solutions on the shared level, the full solve only where that fails (docs/guide/batch.md)"
+)
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``mobile-ik``."""
@@ -97,6 +103,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="do not re-check each result by an independent integration (by default every one is; "
         "the records' verified errors are then null and the summary says so)",
     )
+    p_batch.add_argument(
+        "--full",
+        action="store_true",
+        help="write each input's whole result (its problem, histories and iterates), as `solve --json` "
+        "does; by default a header holds the problem once and each record what a user needs of its input",
+    )
+    p_batch.add_argument("--no-continuation", action="store_true", help=CONTINUATION_HELP)
     p_batch.set_defaults(run=commands._cmd_batch)
     p_reach = sub.add_parser(
         "reach",
@@ -116,6 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_reach.add_argument("--scheduler", metavar="ADDRESS", help="solve on a Dask cluster (tcp://host:port)")
     p_reach.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p_reach.add_argument("--no-continuation", action="store_true", help=CONTINUATION_HELP)
     p_reach.set_defaults(run=commands._cmd_reach)
     p_export = sub.add_parser(
         "export",

@@ -224,8 +224,12 @@ def jsonl_text(records: Sequence[dict[str, Any]]) -> str:
     return "".join(json.dumps(record, allow_nan=False) + "\n" for record in records)
 
 
-def write_parquet(records: Sequence[dict[str, Any]], path: str | Path) -> None:
-    """Write JSON records (``Result.to_dict()``) as one Parquet table, whole or not at all.
+def write_parquet(
+    records: Sequence[dict[str, Any]], path: str | Path, *, header: dict[str, Any] | None = None
+) -> None:
+    """Write JSON records (``Result.to_dict()``, or lean batch records) as one Parquet table,
+    whole or not at all; ``header``: a lean batch file's header (the problem and the settings
+    once), kept as JSON in the table's metadata under ``mobile_ik.batch``.
 
     One row per record, in order; one column per key of :func:`flat_record` (first seen
     first; a record without the key has null there): numbers, text and flags as such, ``null``
@@ -247,5 +251,7 @@ def write_parquet(records: Sequence[dict[str, Any]], path: str | Path) -> None:
         except (pa.ArrowInvalid, pa.ArrowTypeError):  # mixed types: the JSON text of each
             columns[name] = pa.array([None if v is None else json.dumps(v) for v in values], pa.string())
     table = pa.table(columns)
+    if header is not None:
+        table = table.replace_schema_metadata({b"mobile_ik.batch": json.dumps(header, allow_nan=False)})
     with atomic_writer(path) as fh:
         pq.write_table(table, fh)

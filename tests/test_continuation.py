@@ -1,0 +1,200 @@
+"""Continuation on the shared level (:mod:`mobile_ik.batch._continuation`): continued answers lie
+on the level and verify, the same bits for any worker count and on Dask, a failed neighbour never
+skips a target, and the repeatable count is at least that of solving one by one."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mobile_ik as mi
+from mobile_ik.batch import _continuation
+from mobile_ik.batch.record import BatchRecord
+from mobile_ik.cli import main
+from mobile_ik.files import batch_records
+
+from .conftest import EXAMPLES
+
+FIG2 = EXAMPLES / "paper_fig2.toml"
+#: Targets near Fig. 2's start, where its level holds a solution for every one (a target 9 m
+#: away, Fig. 2's own, has none the search finds).
+CENTRE = np.array([-8.7, 0.2, 1.2])
+
+
+def near(count: int, seed: int = 1, radius: float = 1.0) -> np.ndarray:
+    return CENTRE + np.random.default_rng(seed).uniform(-radius, radius, size=(count, 3))
+
+
+@pytest.fixture(scope="module")
+def fig2() -> mi.Problem:
+    problem, _ = mi.load_problem(FIG2)
+    return problem.replace(target=CENTRE)
+
+
+@pytest.fixture(scope="module")
+def continued(fig2: mi.Problem) -> list[mi.Result]:
+    return mi.solve_many(fig2, near(40), workers=1, check=True)
+
+
+def level_drift(problem: mi.Problem, result: mi.Result) -> float:
+    """``‖H(z) − H(z0)‖∞`` evaluated here, by the map itself."""
+    hmap = problem.map
+    assert hmap is not None
+    return float(np.abs(hmap.value(result.z) - hmap.value(problem.z0)).max())
+
+
+def test_continued_answers_lie_on_the_level_and_verify(fig2: mi.Problem, continued: list[mi.Result]) -> None:
+    targets = near(40)
+    by_continuation = [
+        i for i, r in enumerate(continued) if r.search is not None and r.search.origin is not None
+    ]
+    assert len(by_continuation) >= 25  # most targets: a neighbour's solution is a near start
+    tolerance = mi.SolverSettings().tolerance
+    for i in by_continuation:
+        r = continued[i]
+        origin = r.search.origin  # type: ignore[union-attr]
+        assert r.converged and r.repeatable
+        assert level_drift(fig2, r) <= 1e-9
+        assert r.verified_error is not None and r.verified_error <= 10 * tolerance
+        assert np.array_equal(r.problem.target, targets[i]) and r.problem.z0.tolist() == fig2.z0.tolist()
+        assert r.settings == mi.SolverSettings()  # the batch's settings, not the continuation's Newton
+        assert f"continued from input {origin}'s solution" in r.message
+        # the neighbour: solved before it in its block, on the level
+        neighbour = continued[origin]  # type: ignore[index]
+        assert neighbour.converged and neighbour.repeatable
+        assert origin // _continuation.BLOCK == i // _continuation.BLOCK  # type: ignore[operator]
+    for i, r in enumerate(continued):
+        if i not in by_continuation:  # solved from z0: the one-by-one solve, bit for bit
+            alone = mi.solve(fig2.replace(target=targets[i]))
+            assert r.iterations == alone.iterations and np.array_equal(r.z, alone.z)
+
+
+def test_the_repeatable_count_is_at_least_one_by_ones(fig2: mi.Problem, continued: list[mi.Result]) -> None:
+    alone = mi.solve_many(fig2, near(40), workers=1, continuation=False)
+    for r, solo in zip(alone, near(40)):  # continuation=False is the one-by-one solve
+        assert np.array_equal(r.z, mi.solve(fig2.replace(target=solo)).z)
+    counted = sum(r.converged and r.repeatable for r in continued)
+    assert counted >= sum(r.converged and r.repeatable for r in alone)
+    assert counted == 40
+
+
+def test_a_target_whose_neighbour_failed_is_solved_on_its_own(fig2: mi.Problem) -> None:
+    """Fig. 2's own target (0, 0, 1) has no solution on its level the search finds: the first
+    input's answer is off the level, so the next one, beside it, has no neighbour to continue
+    from; a target far from the rest gets its own solve where its continuation fails."""
+    targets = np.array([[0.0, 0.0, 1.0], [0.01, 0.0, 1.0], *near(3), [-8.7, 0.2, 4.5]])
+    results = mi.solve_many(fig2, targets, workers=1)
+    assert not results[0].repeatable and not results[1].repeatable
+    for i in (0, 1):
+        alone = mi.solve(fig2.replace(target=targets[i]))
+        assert results[i].search is not None and results[i].search.origin is None  # type: ignore[union-attr]
+        assert results[i].iterations == alone.iterations and np.array_equal(results[i].z, alone.z)
+    origins = [r.search.origin for r in results[2:5]]  # type: ignore[union-attr]
+    assert origins.count(None) == 1  # the first of them taken had nobody to continue from
+    last = results[5]  # 3.3 m above the others: beyond the arm, continued or not
+    alone = mi.solve(fig2.replace(target=targets[5]))
+    assert last.status is alone.status
+    if last.search is None or last.search.origin is None:
+        assert last.iterations == alone.iterations and np.array_equal(last.z, alone.z)
+
+
+@pytest.mark.slow
+def test_the_same_bits_for_one_and_two_workers_and_on_dask(fig2: mi.Problem) -> None:
+    """Two blocks (128 + 12 inputs): two chunks on two workers."""
+    targets = near(140, seed=2)
+    serial = mi.solve_many(fig2, targets, workers=1)
+    assert sum(r.search is not None and r.search.origin is not None for r in serial) > 100
+    assert any(r.search.origin >= 128 for r in serial[128:] if r.search and r.search.origin is not None)
+    pooled = mi.solve_many(fig2, targets, workers=2)
+    streamed: list[int] = []
+    distributed = pytest.importorskip("distributed")
+    with (
+        distributed.LocalCluster(
+            n_workers=2, processes=False, dashboard_address=None, host="127.0.0.1", protocol="tcp"
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        on_dask = mi.solve_many(fig2, targets, scheduler=client, each=lambda i, _r: streamed.append(i))
+    assert streamed == list(range(140))  # handed out in input order
+    for got in (pooled, on_dask):
+        for a, b in zip(got, serial):
+            assert a == dataclasses.replace(b, seconds=a.seconds)  # every field but the time
+
+
+def test_continuation_settings_are_checked(fig2: mi.Problem) -> None:
+    with pytest.raises(mi.ProblemError, match="key 'continuation', value 'yes': must be true or false"):
+        mi.solve_many(fig2, near(2), workers=1, continuation="yes")  # type: ignore[arg-type]
+    with pytest.raises(mi.ProblemError, match="key 'continuation'.*does not search the start's level"):
+        mi.solve_many(
+            fig2, near(2), settings=mi.SolverSettings(algorithm="pseudoinverse"), workers=1, continuation=True
+        )
+    with pytest.raises(mi.ProblemError, match="key 'continuation'.*a list of problems"):
+        mi.solve_many([fig2, fig2], workers=1, continuation=True)
+    starts = np.array([[-9.0, 0.0, 0.0, 0.0], [-9.0, 0.1, 0.0, 0.0]])
+    with pytest.raises(mi.ProblemError, match="key 'continuation'.*do not share their start"):
+        mi.solve_many(fig2, near(2), starts, workers=1, continuation=True)
+    pseudo = mi.solve_many(fig2, near(2), settings=mi.SolverSettings(algorithm="pseudoinverse"), workers=1)
+    assert all(r.search is None for r in pseudo)  # not applied where it does not apply
+
+
+def test_spanning_order_takes_the_nearest_next() -> None:
+    points = np.array([[0.0, 0, 0], [3.0, 0, 0], [1.0, 0, 0], [2.5, 0, 0], [1.0, 0.1, 0]])
+    assert _continuation.spanning_order(points) == [0, 2, 4, 3, 1]
+
+
+# -- lean records ---------------------------------------------------------------------------
+
+
+def test_lean_records_round_trip_and_full_files_load(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rows = near(6, seed=3)
+    t = tmp_path / "t.csv"
+    t.write_text("x,y,z\n" + "\n".join(",".join(repr(v) for v in row) for row in rows.tolist()) + "\n")
+    lean, full = tmp_path / "lean.jsonl", tmp_path / "full.jsonl"
+    problem = FIG2.read_text().replace('algorithm = "discrete"\ngamma = 0.4', 'algorithm = "auto"')
+    (tmp_path / "p.toml").write_text(problem.replace("../urdf", str(EXAMPLES.parent / "urdf")))
+    for out, extra in ((lean, []), (full, ["--full"])):
+        args = ["batch", str(tmp_path / "p.toml"), "--targets", str(t), "--out", str(out), "--workers", "1"]
+        assert main([*args, "--quiet", *extra]) == 0
+    capsys.readouterr()
+    lines = lean.read_text().splitlines()
+    header = json.loads(lines[0])
+    assert header["format"] == "mobile_ik.batch/1" and header["inputs"] == 6
+    assert header["problem"]["task"]["target"] == rows[0].tolist()
+    records = [json.loads(line) for line in lines[1:]]
+    assert set(records[0]) == set(batch_records.RECORD_KEYS)
+    assert "iterates" not in records[0] and "problem" not in records[0]
+    longest = max(len(line) for line in lines[1:])  # the problem and iterates are in the header only
+    assert 4 * longest < min(len(line) for line in full.read_text().splitlines())
+    loaded, old = batch_records.load_batch(lean), batch_records.load_batch(full)
+    assert len(loaded) == len(old) == 6
+    for i, (a, b) in enumerate(zip(loaded, old)):
+        assert a.input == b.input == i
+        assert np.array_equal(a.problem.target, rows[i]) and np.array_equal(a.z, b.z)
+        assert batch_records.record_to_dict(a) == {**batch_records.record_to_dict(b), "seconds": a.seconds}
+        assert a.verified_error is not None and a.verified_error <= 1e-9
+        again = batch_records.record_from_dict(batch_records.record_to_dict(a), a.problem, a.settings)
+        assert again == a  # the exact inverse
+    found = [r for r in loaded if r.search is not None and r.search.origin is not None]
+    assert found and all(r.found_by == f"continuation from input {r.search.origin}" for r in found)  # type: ignore[union-attr]
+
+
+def test_a_bad_lean_file_is_one_line(tmp_path: Path, fig2: mi.Problem) -> None:
+    results = mi.solve_many(fig2, near(2), workers=1, continuation=False)
+    path = tmp_path / "b.jsonl"
+    header = batch_records.batch_header(results[0].problem, results[0].settings, 2)
+    record = batch_records.record_to_dict(BatchRecord.of(results[1], 1))
+    path.write_text(json.dumps(header) + "\n" + json.dumps({**record, "lambda": [1.0]}) + "\n")
+    with pytest.raises(mi.ResultFileError, match=r"b.jsonl, line 2: key 'lambda'"):
+        batch_records.load_batch(path)
+    path.write_text(json.dumps(header) + "\n" + json.dumps(record) + "\n")
+    with pytest.raises(mi.ResultFileError, match="the header says 2 inputs; the file holds 1 records"):
+        batch_records.load_batch(path)
+    path.write_text(json.dumps(header) + "\n{not json\n")
+    with pytest.raises(mi.ResultFileError, match="line 2 is not JSON"):
+        batch_records.load_batch(path)
