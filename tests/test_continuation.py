@@ -128,14 +128,14 @@ def test_the_same_bits_for_one_and_two_workers_and_on_dask(fig2: mi.Problem) -> 
 def test_continuation_settings_are_checked(fig2: mi.Problem) -> None:
     with pytest.raises(mi.ProblemError, match="key 'continuation', value 'yes': must be true or false"):
         mi.solve_many(fig2, near(2), workers=1, continuation="yes")  # type: ignore[arg-type]
-    with pytest.raises(mi.ProblemError, match="key 'continuation'.*does not search the start's level"):
+    with pytest.raises(mi.ProblemError, match=r"key 'continuation'.*does not search the start's level"):
         mi.solve_many(
             fig2, near(2), settings=mi.SolverSettings(algorithm="pseudoinverse"), workers=1, continuation=True
         )
-    with pytest.raises(mi.ProblemError, match="key 'continuation'.*a list of problems"):
+    with pytest.raises(mi.ProblemError, match=r"key 'continuation'.*a list of problems"):
         mi.solve_many([fig2, fig2], workers=1, continuation=True)
     starts = np.array([[-9.0, 0.0, 0.0, 0.0], [-9.0, 0.1, 0.0, 0.0]])
-    with pytest.raises(mi.ProblemError, match="key 'continuation'.*do not share their start"):
+    with pytest.raises(mi.ProblemError, match=r"key 'continuation'.*do not share their start"):
         mi.solve_many(fig2, near(2), starts, workers=1, continuation=True)
     pseudo = mi.solve_many(fig2, near(2), settings=mi.SolverSettings(algorithm="pseudoinverse"), workers=1)
     assert all(r.search is None for r in pseudo)  # not applied where it does not apply
