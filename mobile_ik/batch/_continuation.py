@@ -48,8 +48,9 @@ FloatArray = NDArray[np.float64]
 #: Inputs per block of the continuation, in input order (fixed: the records must not depend on
 #: how many workers share the batch).
 BLOCK = 128
-#: Newton iterations a continuation may take before its target is solved from ``z0`` instead.
-ITERATIONS = 12
+#: Newton iterations a continuation may take before its target is solved from ``z0`` instead
+#: (the continued answers on Fig. 2's level took 3–6; a failed continuation costs them all).
+ITERATIONS = 6
 
 
 def continues(problems: Sequence[Problem], settings: SolverSettings, asked: Any, single: bool) -> bool:
