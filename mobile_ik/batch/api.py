@@ -78,7 +78,8 @@ def solve_many(
     for base in {_structure(p): p for p in problems}.values():
         settings_for(base, settings)  # refused here, not in every worker
     continued = continues(problems, settings, continuation, isinstance(problem, Problem))
-    count = whole_number(workers if workers is not None else default_workers(len(problems)), "workers")
+    chosen = workers if workers is not None else default_workers(len(problems), continued=continued)
+    count = whole_number(chosen, "workers")
     sink = _Sink(problems, settings, progress, each)
     if scheduler is None and (count == 1 or len(problems) <= 1):
         _serial(problems, settings, check, continued, sink)
@@ -169,19 +170,24 @@ def _serial(
 #: costs about a second (each imports the package and loads the kernels), some hundreds of
 #: solves' worth.
 MIN_PARALLEL_INPUTS = 256
+#: The same for a batch solved by continuation, whose solves cost a few milliseconds in all: a
+#: worker's start costs 2.5 s of CPU and each input about 0.9 ms more than serially (its result
+#: pickled back), so 2 workers gain on 1 beyond about 1,100 inputs (docs/guide/batch.md).
+MIN_PARALLEL_CONTINUED = 2048
 
 
-def default_workers(inputs: int) -> int:
+def default_workers(inputs: int, *, continued: bool = False) -> int:
     """The local worker processes a batch of ``inputs`` runs on when none are asked for: one a
     core that is idle (the cores this process may run on, less the 1-minute load average,
-    rounded), at least one; serial below :data:`MIN_PARALLEL_INPUTS` inputs.
+    rounded), at least one; serial below :data:`MIN_PARALLEL_INPUTS` inputs
+    (:data:`MIN_PARALLEL_CONTINUED` for a batch solved by continuation, ``continued``).
 
     On a machine whose cores are busy, worker processes only share them with the rest and pay
     their start: on this project's 2-core machine, loaded by other work, 2 workers made
     ``mobile-ik batch`` slower than 1 (docs/guide/batch.md has the figures).
     """
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    if inputs < MIN_PARALLEL_INPUTS or cores <= 1:
+    if inputs < (MIN_PARALLEL_CONTINUED if continued else MIN_PARALLEL_INPUTS) or cores <= 1:
         return 1
     try:
         busy = os.getloadavg()[0]
