@@ -377,6 +377,14 @@ def test_cli_batch_parquet_is_the_json_lines_as_a_table(
         }
     assert table.column("status").to_pylist()[-1] != "converged"
     assert table.column("problem.task.target").to_pylist() == rows
+    lean_table = tmp_path / "lean.parquet"  # lean: the header in the metadata, a row per input
+    assert main(["batch", str(FIG2), "--targets", str(t), "--out", str(lean_table), "--workers", "1"]) == 1
+    capsys.readouterr()
+    table = pq.read_table(lean_table)
+    header = json.loads(table.schema.metadata[b"mobile_ik.batch"])
+    assert header["format"] == "mobile_ik.batch/1" and header["inputs"] == 3
+    assert table.column("target").to_pylist() == rows and table.column("input").to_pylist() == [0, 1, 2]
+    assert "problem.task.target" not in table.column_names and "iterates" not in table.column_names
 
 
 def test_parquet_is_written_whole_or_not_at_all(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -20,7 +20,7 @@ bit for bit for any number of workers and on a Dask cluster.
 A continued answer's :class:`~mobile_ik.results.Search` names the input it was continued from
 (``origin``).  Where the level holds several roots for a target, the continuation follows its
 neighbour's root, the solve from ``z0`` the one its search finds nearest to ``z0``: they may
-differ (docs/design.md §2.4).
+differ (docs/design.md §1.13).
 """
 
 from __future__ import annotations
