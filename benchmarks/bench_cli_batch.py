@@ -138,6 +138,22 @@ def reach(problem: Path, out: Path, continuation: bool) -> tuple[float, float, i
     return wall, data["seconds"], data["points"], data["repeatable_count"]
 
 
+def warm_reach(problem: Path, runs: int = 3) -> list[tuple[float, float]]:
+    """The reach map solved in this process after a warm-up, with and without continuation in
+    turn: the CPU seconds of each pair (``time.process_time``: the machine may be shared)."""
+    loaded, settings = mi.load_problem(problem)
+    mi.solve(loaded, settings)  # loads the compiled code
+    pairs = []
+    for _ in range(runs):
+        times = []
+        for continuation in (True, False):
+            began = time.process_time()
+            mi.reachability(loaded, REACH_GRID, settings, workers=1, continuation=continuation)
+            times.append(time.process_time() - began)
+        pairs.append((times[0], times[1]))
+    return pairs
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--count", type=int, default=4000)
@@ -189,6 +205,14 @@ def main() -> None:
                 f"independent solves: solves {solves_i:.2f} s, process {wall_i:.2f} s, {rep_i} repeatable\n"
                 f"ratio: solves {solves_i / solves_c:.1f}x, process {wall_i / wall_c:.1f}x; "
                 f"load {load():.2f} at the end"
+            )
+            warm = warm_reach(fig3)
+            print(
+                "in this process, warm (the first solve's loading of compiled code left out), "
+                "serial, CPU seconds, the same map interleaved three times: continuation "
+                f"{', '.join(f'{c:.2f}' for c, _ in warm)}; independent "
+                f"{', '.join(f'{i:.2f}' for _, i in warm)}; ratio median "
+                f"{float(np.median([i / c for c, i in warm])):.1f}x"
             )
 
 
