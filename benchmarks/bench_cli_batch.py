@@ -1,6 +1,6 @@
 """The ``mobile-ik batch`` and ``mobile-ik reach`` commands as a user runs them: whole processes.
 
-Run as ``python benchmarks/bench_cli_batch.py [--count N] [--batches level,empty]
+Run as ``python benchmarks/bench_cli_batch.py [--count N] [--batches level,fig2]
 [--algorithms auto,pseudoinverse] [--workers 1,default] [--verify yes,no] [--reach] [--check K]``
 (defaults: 4,000 targets, both batches, both algorithms, 1 worker and the default count, verified
 and ``--no-verify``, the reach map, 200 targets checked one by one).
@@ -13,8 +13,10 @@ The problem is ``examples/paper_fig2.toml`` (car, RTR arm, constant controls, st
   start's level holds a repeatable solution for every target: before timing, ``--check`` of
   them are solved one by one (``mi.solve``, continuation off) and the count that is repeatable
   is printed (200 of 200 when this was written);
-- ``empty``: uniform over a 4 m square about the paper's target, ``x, y`` in ``[−2, 2]`` m at
-  ``z = 1`` m, 7–11 m from the start, where the level holds no solution the search finds.
+- ``fig2``: uniform over a 4 m square about the paper's target, ``x, y`` in ``[−2, 2]`` m at
+  ``z = 1`` m, 7–11 m from the start, where the level holds a solution the search finds for
+  about half of the targets (121 of the first 256 one by one, 2026-12-24) and none for the
+  paper's own target.
 
 Each run is a fresh ``mobile-ik batch FILE --targets T.csv --out R.jsonl --quiet [--workers 1]
 [--no-verify]`` process, timed from its start to its exit, so process start-up, the workers' start
@@ -73,7 +75,7 @@ def problem_file(folder: Path, algorithm: str, source: Path = FIG2) -> Path:
 
 
 def batch_targets(kind: str, count: int, seed: int) -> np.ndarray:
-    """The targets of the ``level`` or ``empty`` batch (module docstring)."""
+    """The targets of the ``level`` or ``fig2`` batch (module docstring)."""
     rng = np.random.default_rng(seed)
     if kind == "level":
         return LEVEL_CENTRE + rng.uniform(-LEVEL_RADIUS, LEVEL_RADIUS, (count, 3))
@@ -158,7 +160,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--count", type=int, default=4000)
     parser.add_argument("--seed", type=int, default=2026)
-    parser.add_argument("--batches", default="level,empty")
+    parser.add_argument("--batches", default="level,fig2")
     parser.add_argument("--algorithms", default="auto,pseudoinverse")
     parser.add_argument("--workers", default="1,default")
     parser.add_argument("--verify", default="yes,no")
@@ -175,7 +177,7 @@ def main() -> None:
             print(f"level batch: {found} of {len(rows)} targets repeatable, solved one by one")
         print(
             f"\nmobile-ik batch, {args.count} targets (level: ±1 m about {LEVEL_CENTRE.tolist()}; "
-            "empty: 7–11 m from the Fig. 2 start)\n"
+            "fig2: 7–11 m from the Fig. 2 start)\n"
             "| batch | algorithm | workers | verified | wall s | solves/s | converged | repeatable | "
             "continued | verified ≤ 1e-9 | median ms | p90 ms | p99 ms | max ms | load before/after |\n"
             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
