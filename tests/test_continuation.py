@@ -86,7 +86,7 @@ def test_a_target_whose_neighbour_failed_is_solved_on_its_own(fig2: mi.Problem) 
     """Fig. 2's own target (0, 0, 1) has no solution on its level the search finds: the first
     input's answer is off the level, so the next one, beside it, has no neighbour to continue
     from; a target far from the rest gets its own solve where its continuation fails."""
-    targets = np.array([[0.0, 0.0, 1.0], [0.01, 0.0, 1.0], *near(3), [-8.7, 0.2, 4.5]])
+    targets = np.array([[0.0, 0.0, 1.0], [0.01, 0.0, 1.0], *near(3, radius=0.2), [-8.7, 0.2, 4.5]])
     results = mi.solve_many(fig2, targets, workers=1)
     assert not results[0].repeatable and not results[1].repeatable
     for i in (0, 1):
@@ -95,6 +95,9 @@ def test_a_target_whose_neighbour_failed_is_solved_on_its_own(fig2: mi.Problem) 
         assert results[i].iterations == alone.iterations and np.array_equal(results[i].z, alone.z)
     origins = [r.search.origin for r in results[2:5]]  # type: ignore[union-attr]
     assert origins.count(None) == 1  # the first of them taken had nobody to continue from
+    first = results[2 + origins.index(None)]
+    alone = mi.solve(fig2.replace(target=targets[2 + origins.index(None)]))
+    assert first.iterations == alone.iterations and np.array_equal(first.z, alone.z)
     last = results[5]  # 3.3 m above the others: beyond the arm, continued or not
     alone = mi.solve(fig2.replace(target=targets[5]))
     assert last.status is alone.status
@@ -182,6 +185,15 @@ def test_lean_records_round_trip_and_full_files_load(
         assert again == a  # the exact inverse
     found = [r for r in loaded if r.search is not None and r.search.origin is not None]
     assert found and all(r.found_by == f"continuation from input {r.search.origin}" for r in found)  # type: ignore[union-attr]
+    alone = tmp_path / "alone.jsonl"
+    args = ["batch", str(tmp_path / "p.toml"), "--targets", str(t), "--out", str(alone), "--workers", "1"]
+    assert main([*args, "--quiet", "--no-verify", "--no-continuation"]) == 0
+    capsys.readouterr()
+    solo = batch_records.load_batch(alone)
+    assert [r.found_by for r in solo] == ["solve from z0"] * 6
+    problem_, settings = mi.load_problem(tmp_path / "p.toml")
+    for r, row in zip(solo, rows):  # each the one-by-one solve
+        assert np.array_equal(r.z, mi.solve(problem_.replace(target=row), settings).z)
 
 
 def test_a_bad_lean_file_is_one_line(tmp_path: Path, fig2: mi.Problem) -> None:

@@ -106,6 +106,17 @@ def test_a_repeatable_map() -> None:
     assert found.repeatable.any()  # Newton from z0 keeps the manifold near Fig. 3's target
 
 
+def test_a_map_by_continuation_keeps_the_level_and_the_repeatable_count() -> None:
+    problem, _ = mi.load_problem(EXAMPLES / "paper_fig3.toml")
+    grid = "-0.3:0.3:4, -0.3:0.3:3, 1"
+    settings = mi.SolverSettings()
+    alone = mi.reachability(problem, grid, settings, workers=1, continuation=False)
+    found = mi.reachability(problem, grid, settings, workers=1)
+    assert found.repeatable.sum() >= alone.repeatable.sum() and found.repeatable.sum() == 12
+    assert (found.final_drift[found.repeatable] <= 1e-9).all() and found.success.all()
+    assert (found.iterations <= alone.iterations).sum() >= 9  # most from a neighbour, in a few steps
+
+
 def test_the_data_dict(fig2_map: mi.ReachabilityMap) -> None:
     data = fig2_map.to_dict()
     assert data["format"] == "mobile_ik.reach/1"
