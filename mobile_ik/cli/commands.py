@@ -18,7 +18,9 @@ from ._common import EXIT_NOT_CONVERGED, EXIT_OK, _check_output, _check_page, _s
 from .reports import ProgressLine, _batch_summary, _path_summary, _reach_summary, _summary
 
 if TYPE_CHECKING:
+    from ..batch.api import FloatArray
     from ..paths import PathResult
+    from ..problem import Problem
     from ..results import Result
 
 
@@ -279,7 +281,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     from ..batch.record import BatchRecord
     from ..files import file_key
     from ..files.batch_records import batch_header, record_to_dict
-    from ..files.rows import read_rows, write_parquet
+    from ..files.rows import write_parquet
 
     _check_workers(args.workers)
     parquet = bool(args.out) and Path(args.out).suffix.lower() == ".parquet"
@@ -288,13 +290,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     problem, settings = load_problem(args.file)
     if args.out:  # refused before solving, not after
         _check_output(args.out, "results", args.file, args.targets, args.starts)
-    targets = read_rows(args.targets, ("x", "y", "z"))
-    starts = None if args.starts is None else read_rows(args.starts, problem.platform.state)
-    if starts is not None and len(starts) != len(targets) and 1 not in (len(starts), len(targets)):
-        raise MobileIKError(
-            f"{printable(args.starts)}: {len(starts)} start rows for {len(targets)} target rows in "
-            f"{printable(args.targets)}; give as many, or a single row"
-        )
+    targets, starts = _batch_rows(args, problem)
     total = max(len(targets), 0 if starts is None else len(starts))
     # the header's problem: the first input's
     first = problem.replace(target=targets[0], **({} if starts is None else {"q0": starts[0]}))
@@ -341,24 +337,55 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     return EXIT_OK if all(r.converged for r in results) else EXIT_NOT_CONVERGED
 
 
+def _batch_rows(args: argparse.Namespace, problem: Problem) -> tuple[FloatArray, FloatArray | None]:
+    """The targets and starts files' rows (one of them may be a single row)."""
+    from ..files.rows import read_rows
+
+    targets = read_rows(args.targets, ("x", "y", "z"))
+    starts = None if args.starts is None else read_rows(args.starts, problem.platform.state)
+    if starts is not None and len(starts) != len(targets) and 1 not in (len(starts), len(targets)):
+        raise MobileIKError(
+            f"{printable(args.starts)}: {len(starts)} start rows for {len(targets)} target rows in "
+            f"{printable(args.targets)}; give as many, or a single row"
+        )
+    return targets, starts
+
+
 @contextmanager
 def _batch_output(out: str | None) -> Iterator[Callable[[str], None]]:
     """``write(line)``: a line to ``out`` (whole or not at all: a temporary file renamed when the
-    block ends), or to stdout as it comes where ``out`` is None."""
+    block ends normally), or to stdout as it comes where ``out`` is None.  A failure to write is
+    one line naming ``out``; an error of the block itself passes through (the file discarded)."""
     from .._io import atomic_writer
 
     if out is None:
         yield _say
         return
+
+    def failed(exc: OSError) -> MobileIKError:
+        return MobileIKError(f"{printable(out)}: cannot write the results: {exc.strerror}")
+
+    writer = atomic_writer(out)
     try:
-        with atomic_writer(out) as fh:
-
-            def write(line: str) -> None:
-                fh.write(line.encode() + b"\n")
-
-            yield write
+        fh = writer.__enter__()
     except OSError as exc:
-        raise MobileIKError(f"{printable(out)}: cannot write the results: {exc.strerror}") from None
+        raise failed(exc) from None
+
+    def write(line: str) -> None:
+        try:
+            fh.write(line.encode() + b"\n")
+        except OSError as exc:
+            raise failed(exc) from None
+
+    try:
+        yield write
+    except BaseException:
+        writer.__exit__(*sys.exc_info())
+        raise
+    try:
+        writer.__exit__(None, None, None)
+    except OSError as exc:
+        raise failed(exc) from None
 
 
 def _check_workers(workers: int | None) -> None:
