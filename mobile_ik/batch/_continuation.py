@@ -125,6 +125,13 @@ def solve_block(problems: Sequence[Problem], inputs: Sequence[int], settings: So
         if bounded
         else None
     )
+    newton = SolverSettings(
+        algorithm="newton",
+        tolerance=settings.tolerance,
+        max_iterations=min(settings.max_iterations, ITERATIONS),
+        rtol=settings.rtol,
+        atol=settings.atol,
+    )
     results: list[Result | None] = [None] * len(problems)
     on_level: list[int] = []  # the positions whose answers lie on the level, in the order solved
     for k in spanning_order(targets):
@@ -133,7 +140,7 @@ def solve_block(problems: Sequence[Problem], inputs: Sequence[int], settings: So
             near = on_level[int(np.argmin(_squared(targets[on_level], targets[k])))]
             neighbour = results[near]
             assert neighbour is not None
-            result = _continued(problems[k], neighbour, inputs[near], settings, level, margins)
+            result = _continued(problems[k], neighbour, inputs[near], settings, newton, level, margins)
         if result is None:
             result = solve(problems[k], settings)
         if result.converged and result.repeatable:
@@ -147,20 +154,15 @@ def _continued(
     neighbour: Result,
     origin: int,
     settings: SolverSettings,
+    newton: SolverSettings,
     level: FloatArray,
     margins: Kinematics | None,
 ) -> Result | None:
-    """Newton from ``neighbour``'s solution to ``problem``'s target at ``level``: the result, as
-    if of ``problem`` and ``settings``, where it converged on the level (and its motion keeps out
-    of the state bounds' margins: no penalty by ``margins``, where given); else None."""
+    """Newton (settings ``newton``) from ``neighbour``'s solution to ``problem``'s target at
+    ``level``: the result, as if of ``problem`` and ``settings``, where it converged on the level
+    (and its motion keeps out of the state bounds' margins: no penalty by ``margins``, where
+    given); else None."""
     moved = problem.replace(x0=neighbour.x, lambda0=neighbour.lam)
-    newton = SolverSettings(
-        algorithm="newton",
-        tolerance=settings.tolerance,
-        max_iterations=min(settings.max_iterations, ITERATIONS),
-        rtol=settings.rtol,
-        atol=settings.atol,
-    )
     found = solve(moved, newton, level=level)
     if not (found.converged and found.repeatable):
         return None

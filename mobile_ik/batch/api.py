@@ -158,13 +158,16 @@ def _rows(value: Any, key: str, width: int) -> FloatArray | None:
 def _serial(
     problems: list[Problem], settings: SolverSettings, check: bool, continued: bool, sink: _Sink
 ) -> None:
-    """The results in this process, handed to ``sink``: an input at a time, or a continuation
-    block at a time."""
-    step = BLOCK if continued else 1
+    """The results in this process, handed to ``sink`` a chunk at a time: a continuation block, or
+    :data:`SERIAL_CHUNK` inputs (verified together)."""
+    step = BLOCK if continued else SERIAL_CHUNK
     for start in range(0, len(problems), step):
         part = problems[start : start + step]
         sink.add(start, _solved(part, range(start, start + len(part)), settings, check, continued))
 
+
+#: Inputs a serial batch solves (and verifies) at a time, between its ``progress`` calls.
+SERIAL_CHUNK = 16
 
 #: Inputs below which a batch is solved serially by default: starting the worker processes
 #: costs about a second (each imports the package and loads the kernels), some hundreds of
