@@ -162,8 +162,10 @@ def _continued(
     ``level``: the result, as if of ``problem`` and ``settings``, where it converged on the level
     (and its motion keeps out of the state bounds' margins: no penalty by ``margins``, where
     given); else None."""
-    moved = problem.replace(x0=neighbour.x, lambda0=neighbour.lam)
-    found = solve(moved, newton, level=level)
+    try:
+        found = solve(problem.replace(x0=neighbour.x, lambda0=neighbour.lam), newton, level=level)
+    except ProblemError:  # a start the solve refuses (it is the neighbour's answer): solved from z0
+        return None
     if not (found.converged and found.repeatable):
         return None
     if margins is not None and _penalised(margins, found.z):
