@@ -164,7 +164,8 @@ def test_lean_records_round_trip_and_full_files_load(
     for out, extra in ((lean, []), (full, ["--full"])):
         args = ["batch", str(tmp_path / "p.toml"), "--targets", str(t), "--out", str(out), "--workers", "1"]
         assert main([*args, "--quiet", *extra]) == 0
-    capsys.readouterr()
+    err = capsys.readouterr().err
+    assert "repeatable: 6; found by continuation from a neighbour on the start's level: " in err
     lines = lean.read_text().splitlines()
     header = json.loads(lines[0])
     assert header["format"] == "mobile_ik.batch/1" and header["inputs"] == 6

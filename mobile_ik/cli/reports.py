@@ -202,6 +202,11 @@ def _batch_summary(results: list[Result], wall: float, *, verified: bool = True)
         if verified
         else "results not re-checked (--no-verify): their verified errors are null",
     ]
+    repeatable = sum(r.converged and r.repeatable for r in results)
+    continued = sum(r.search is not None and r.search.origin is not None for r in results)
+    lines.append(
+        f"repeatable: {repeatable}; found by continuation from a neighbour on the start's level: {continued}"
+    )
     if failures:
         lines.append("failures by status: " + ", ".join(f"{k} {n}" for k, n in failures.most_common()))
     return "\n".join(lines)
