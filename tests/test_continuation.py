@@ -175,12 +175,21 @@ def test_lean_records_round_trip_and_full_files_load(
     assert "iterates" not in records[0] and "problem" not in records[0]
     longest = max(len(line) for line in lines[1:])  # the problem and iterates are in the header only
     assert 4 * longest < min(len(line) for line in full.read_text().splitlines())
+    # a file written before lean records and continuation: whole results, no search origin
+    older = [json.loads(line) for line in full.read_text().splitlines()]
+    for record in older:
+        if record["search"] is not None:
+            del record["search"]["origin"]
+    full.write_text("".join(json.dumps(record) + "\n" for record in older))
     loaded, old = batch_records.load_batch(lean), batch_records.load_batch(full)
     assert len(loaded) == len(old) == 6
     for i, (a, b) in enumerate(zip(loaded, old)):
         assert a.input == b.input == i
         assert np.array_equal(a.problem.target, rows[i]) and np.array_equal(a.z, b.z)
-        assert batch_records.record_to_dict(a) == {**batch_records.record_to_dict(b), "seconds": a.seconds}
+        want = batch_records.record_to_dict(b)
+        if a.search is not None and a.search.origin is not None:  # the old file lost it
+            want["search"]["origin"], want["found_by"] = a.search.origin, a.found_by
+        assert batch_records.record_to_dict(a) == {**want, "seconds": a.seconds}
         assert a.verified_error is not None and a.verified_error <= 1e-9
         again = batch_records.record_from_dict(batch_records.record_to_dict(a), a.problem, a.settings)
         assert again == a  # the exact inverse
