@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _contacts
 from .collisions import CollisionScene, joints_along
 from .kinematics import IntegrationError
 from .obstacles import MARGIN
@@ -66,35 +67,83 @@ class BodyPenalty:
         n = states.shape[1] // (1 + s)
         qs, sens = states[:, :n], states[:, n:].reshape(-1, n, s)
         xs = joints_along(self.x0, z[s:], self.times)
-        poses, centres, steps = scene.motion(qs, xs)
+        rates = _Rates(self, qs, xs, sens, s)
         with np.errstate(over="ignore", invalid="ignore"):
-            value, gradient = self._sum(scene, poses, centres, steps, _Rates(self, qs, xs, sens, s))
+            if scene.compiled is None:
+                poses, centres, steps = scene.motion(qs, xs)
+                value, gradient = self._sum(scene, scene.pairs_of(poses, centres, steps), poses, rates)
+            else:
+                value, gradient = self._compiled(scene, states, xs, rates)
         if not (np.isfinite(value) and np.isfinite(gradient).all()):  # controls that ran away
             raise IntegrationError("the whole-body penalty is not finite: the motion ran away")
         return value, gradient
 
-    def _sum(
-        self, scene: CollisionScene, poses: FloatArray, centres: FloatArray, steps: FloatArray, rates: _Rates
+    def _compiled(
+        self, scene: CollisionScene, states: FloatArray, xs: FloatArray, rates: _Rates
     ) -> tuple[float, FloatArray]:
-        """The penalty and its gradient over the checked pairs (see the module)."""
+        """The penalty and its gradient by the compiled contact work (:mod:`mobile_ik._contacts`):
+        its primitive pairs in one call, then by coal the samples it hands back (overlapping
+        cores) and the pairs it does not take (meshes)."""
+        compiled = scene.compiled
+        assert compiled is not None
+        poses, frames, mounts = scene.placed(states, xs)
+        gradient = np.zeros(rates.s + scene.problem.arm.p)
+        fallback = np.empty((len(compiled.pairs) * len(self.times), 2), dtype=np.int64)
+        value, flagged = _contacts.penalty(
+            poses,
+            frames,
+            mounts,
+            states,
+            self.times / self.horizon,
+            compiled.chain,
+            compiled.bodies[0],
+            compiled.shapes,
+            compiled.centres,
+            compiled.radii,
+            compiled.obstacles,
+            compiled.obstacle_R,
+            compiled.obstacle_t,
+            compiled.pairs,
+            REACH,
+            self.weight,
+            gradient,
+            fallback,
+        )
+        for m, k in fallback[:flagged]:
+            value += self._contact(scene, scene.compiled_pair(int(m)), poses, int(k), rates, gradient)
+        if compiled.python:
+            poses_, centres, steps = scene.motion(rates.qs, xs)
+            extra, rate = self._sum(scene, scene.pairs_of(poses_, centres, steps, uncompiled=True), poses_, rates)
+            value, gradient = value + extra, gradient + rate
+        return float(value), gradient
+
+    def _contact(
+        self, scene: CollisionScene, pair: Any, poses: FloatArray, k: int, rates: _Rates, gradient: FloatArray
+    ) -> float:
+        """coal's share of one pair at sample ``k``: its penalty, its gradient added to ``gradient``."""
+        distance, p1, p2, normal = scene.witness(pair, poses, k)
+        depth = REACH - distance
+        if not depth > 0.0:
+            return 0.0
+        if np.isfinite(normal).all() and np.isfinite(p1).all() and np.isfinite(p2).all():
+            rate = -rates.along(pair.body, p1, normal, k)  # ∂d = n·(∂p₂ − ∂p₁)
+            if isinstance(pair.other_pose, int):  # another body of the robot
+                rate += rates.along(pair.other_pose, p2, normal, k)
+            gradient -= 2.0 * self.weight * depth * rate  # (coal gives no normal at a touch)
+        return float(self.weight * depth * depth)
+
+    def _sum(self, scene: CollisionScene, pairs: Any, poses: FloatArray, rates: _Rates) -> tuple[float, FloatArray]:
+        """The penalty and its gradient over the given pairs, by coal (see the module)."""
         value, gradient = 0.0, np.zeros(rates.s + scene.problem.arm.p)
-        for pair in scene.pairs_of(poses, centres, steps):
+        for pair in pairs:
             low = pair.bound.copy()
             along = np.concatenate([[0.0], np.cumsum(pair.step)])  # how far the pair has moved
             for k in np.flatnonzero(low < REACH):
                 if not low[k] < REACH:  # an exact distance nearby rules it out (1-Lipschitz)
                     continue
-                distance, p1, p2, normal = scene.witness(pair, poses, int(k))
+                distance = scene.witness(pair, poses, int(k))[0]
                 np.maximum(low, distance - np.abs(along - along[k]), out=low)
-                depth = REACH - distance
-                if not depth > 0.0:
-                    continue
-                value += self.weight * depth * depth
-                if np.isfinite(normal).all() and np.isfinite(p1).all() and np.isfinite(p2).all():
-                    rate = -rates.along(pair.body, p1, normal, int(k))  # ∂d = n·(∂p₂ − ∂p₁)
-                    if isinstance(pair.other_pose, int):  # another body of the robot
-                        rate += rates.along(pair.other_pose, p2, normal, int(k))
-                    gradient -= 2.0 * self.weight * depth * rate  # (coal gives no normal at a touch)
+                value += self._contact(scene, pair, poses, int(k), rates, gradient)
         return value, gradient
 
 

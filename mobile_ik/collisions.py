@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _contacts
 from .errors import ProblemError
 from .obstacles import Clearance, Obstacle
 from .visuals import PlatformLook, planar_transform
@@ -51,8 +52,10 @@ __all__ = [
     "PLATFORM",
     "Body",
     "CollisionScene",
+    "Compiled",
     "has_collision_geometry",
     "joints_along",
+    "primitive",
     "srdf_pairs",
 ]
 
@@ -180,6 +183,7 @@ class CollisionScene:
         ]
         self.spheres = [_obstacle_sphere(problem.obstacles[j]) for j, _, _ in self.obstacles]
         self.pairs = _self_pairs(self.model, self.bodies, set(map(frozenset, problem.disable_collisions)))
+        self.compiled = _compile(self)
         self._local = (
             threading.local()
         )  # each thread's Pinocchio data (Kinematics.evaluate may run in several)
@@ -187,7 +191,44 @@ class CollisionScene:
     # -- placements ---------------------------------------------------------------------------
     def placements(self, qs: FloatArray, xs: FloatArray) -> FloatArray:
         """The bodies' world placements at platform states ``qs`` (k × n) and joints ``xs``
-        (k × p): k × bodies × 4 × 4."""
+        (k × p): k × bodies × 4 × 4 (compiled, :meth:`placed`, where the scene is; else
+        Pinocchio's)."""
+        if self.compiled is not None:
+            return self.placed(qs, xs)[0]
+        return self._pinocchio_placements(qs, xs)
+
+    def placed(self, states: FloatArray, xs: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The compiled placement (:func:`mobile_ik._contacts.place`) at platform states
+        ``states[:, :n]`` and joints ``xs``: the bodies' poses (k × bodies × 4 × 4), the joints'
+        world frames (k × joints × 3 × 4) and the mount poses with their Jacobians (k × (3 + 3n))."""
+        compiled = self.compiled
+        assert compiled is not None
+        states = np.ascontiguousarray(states, dtype=float)
+        xs = np.ascontiguousarray(xs, dtype=float)
+        k, n = len(states), self.problem.platform.n
+        poses = np.empty((k, len(self.bodies), 4, 4))
+        frames = np.empty((k, compiled.chain[0].size, 3, 4))
+        mounts = np.empty((k, 3 + 3 * n))
+        given = compiled.no_poses
+        if compiled.height < 0.0:  # the drawing's body part, posed by the plugin's look
+            given = np.ascontiguousarray([self._platform_pose(q) for q in states[:, :n]])
+        _contacts.place(
+            compiled.mount,
+            compiled.prm,
+            states,
+            xs,
+            compiled.offset,
+            compiled.rotation,
+            compiled.chain,
+            compiled.bodies,
+            (compiled.height, given),
+            frames,
+            mounts,
+            poses,
+        )
+        return poses, frames, mounts
+
+    def _pinocchio_placements(self, qs: FloatArray, xs: FloatArray) -> FloatArray:
         import pinocchio as pin
 
         problem, model = self.problem, self.model
@@ -220,14 +261,21 @@ class CollisionScene:
         centres += poses[:, :, :3, 3]
         return poses, centres, _steps(poses, centres, np.array([b.radius for b in self.bodies]))
 
-    def pairs_of(self, poses: FloatArray, centres: FloatArray, steps: FloatArray) -> list[_Pair]:
+    def pairs_of(
+        self, poses: FloatArray, centres: FloatArray, steps: FloatArray, *, uncompiled: bool = False
+    ) -> list[_Pair]:
         """The checked pairs over a sampled motion (:meth:`motion`), each with a lower bound of its
-        distance at every sample and its sweep allowance."""
+        distance at every sample and its sweep allowance; ``uncompiled``: only those the compiled
+        penalty does not take (:attr:`Compiled.python`)."""
         pairs = []
         for b, body in enumerate(self.bodies):
             for o, (j, geometry, placement) in enumerate(self.obstacles):
+                if uncompiled and o not in self.compiled.python:  # type: ignore[union-attr]
+                    continue
                 bound = self._bound(o, centres[:, b]) - body.radius
                 pairs.append(_Pair.of(b, geometry, placement, j, None, bound, steps[:, b]))
+        if uncompiled:
+            return pairs
         for a, b in self.pairs:
             bound = np.linalg.norm(centres[:, a] - centres[:, b], axis=1)
             bound -= self.bodies[a].radius + self.bodies[b].radius
@@ -260,6 +308,19 @@ class CollisionScene:
                 if name is not None:
                     out[name] = np.minimum(out[name], found) if name in out else found
         return out
+
+    def compiled_pair(self, m: int) -> _Pair:
+        """The compiled penalty's pair ``m`` (a row of :attr:`Compiled.pairs`), without bounds."""
+        compiled = self.compiled
+        assert compiled is not None
+        a, other = (int(v) for v in compiled.pairs[m])
+        none = np.zeros(0)
+        if other >= 0:
+            o = compiled.obstacles_of[other]
+            j, geometry, placement = self.obstacles[o]
+            return _Pair(a, geometry, placement, j, None, none, none, none)
+        b = -other - 1
+        return _Pair(a, self.bodies[b].geometry, b, -1, self.bodies[b].name, none, none, none)
 
     def witness(
         self, pair: _Pair, poses: FloatArray, k: int
@@ -396,6 +457,142 @@ class _Pair:
             allowance[:-1] = step
             allowance[1:] = np.maximum(allowance[1:], step)
         return cls(body, geometry, other_pose, obstacle, other, bound, step, allowance / 2.0)
+
+
+@dataclass(frozen=True)
+class Compiled:
+    """The scene as the compiled contact work takes it (:mod:`mobile_ik._contacts`).
+
+    Attributes:
+        mount: the platform's compiled mount pose (its address) and ``prm`` its parameters.
+        offset: the mount offset; ``rotation`` the mount rotation (3 × 3).
+        chain: the arm's joints (:func:`_chain`).
+        bodies: each body's joint (−1: the platform's body), rotation and translation in it.
+        height: the platform's body's centre over the floor (−1: posed by the plugin's look).
+        shapes: each body's primitive row (:mod:`mobile_ik._contacts`); ``centres``, ``radii``
+            its bounding sphere in its own frame.
+        obstacles: the primitive obstacles' rows, ``obstacle_R``, ``obstacle_t`` their
+            placements; ``obstacles_of`` their indices into :attr:`CollisionScene.obstacles`.
+        python: the indices into :attr:`CollisionScene.obstacles` of those coal alone measures.
+        pairs: the compiled pairs, rows ``(body, other)`` (``other ≥ 0``: a compiled obstacle;
+            ``< 0``: the body ``−other − 1``).
+    """
+
+    mount: int
+    prm: FloatArray
+    offset: FloatArray
+    rotation: FloatArray
+    chain: tuple[Any, ...]
+    bodies: tuple[Any, ...]
+    height: float
+    shapes: FloatArray
+    centres: FloatArray
+    radii: FloatArray
+    obstacles: FloatArray
+    obstacle_R: FloatArray
+    obstacle_t: FloatArray
+    obstacles_of: tuple[int, ...]
+    python: frozenset[int]
+    pairs: NDArray[np.int64]
+    no_poses: FloatArray
+
+
+def primitive(geometry: Any) -> tuple[float, float, float, float] | None:
+    """The compiled shape row of a coal geometry (a sphere, capsule, box or cylinder), or None."""
+    import coal
+
+    if isinstance(geometry, coal.Sphere):
+        return (_contacts.SPHERE, float(geometry.radius), 0.0, 0.0)
+    if isinstance(geometry, coal.Capsule):
+        return (_contacts.CAPSULE, float(geometry.radius), float(geometry.halfLength), 0.0)
+    if isinstance(geometry, coal.Box):
+        return (_contacts.BOX, *(float(v) for v in geometry.halfSide))  # type: ignore[return-value]
+    if isinstance(geometry, coal.Cylinder):
+        return (_contacts.CYLINDER, float(geometry.radius), float(geometry.halfLength), 0.0)
+    return None
+
+
+#: Pinocchio's joint models the compiled chain takes: revolute and prismatic about an axis.
+_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+
+
+def _chain(model: Any) -> tuple[Any, ...] | None:
+    """``(kinds, axes, rotations, translations, parents, columns)`` of the model's joints (as
+    :mod:`mobile_ik.algorithms._chain` reads them), None where a joint is of another kind."""
+    kinds, axes = [], []
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        name = joint.shortname().removeprefix("JointModel")
+        if name in ("RevoluteUnaligned", "PrismaticUnaligned"):
+            axis = tuple(float(a) for a in joint.extract().axis)
+        elif len(name) == 2 and name[0] in "RP" and name[1] in _AXES:
+            axis = _AXES[name[1]]
+        elif name[:3] == "RUB" and name[3:] in _AXES:
+            axis = _AXES[name[3:]]
+        else:
+            return None
+        if joint.nv != 1:
+            return None
+        kinds.append(_contacts.PRISMATIC if name[0] == "P" else _contacts.REVOLUTE)
+        axes.append(axis)
+    k = len(kinds)
+    placements = [model.jointPlacements[j] for j in range(1, model.njoints)]
+    return (
+        np.array(kinds, dtype=np.int64),
+        np.array(axes, dtype=float).reshape(k, 3),
+        np.array([np.asarray(m.rotation) for m in placements], dtype=float).reshape(k, 3, 3),
+        np.array([np.asarray(m.translation) for m in placements], dtype=float).reshape(k, 3),
+        np.array([model.parents[j] for j in range(1, model.njoints)], dtype=np.int64),
+        np.array([model.joints[j].idx_v for j in range(1, model.njoints)], dtype=np.int64),
+    )
+
+
+def _compile(scene: CollisionScene) -> Compiled | None:
+    """The scene for the compiled contact work, None where a body is not a primitive or a joint
+    not revolute or prismatic (then coal and Pinocchio alone: the same figures, slower)."""
+    shapes = [primitive(body.geometry) for body in scene.bodies]
+    chain = _chain(scene.model)
+    if chain is None or any(shape is None for shape in shapes):
+        return None
+    problem = scene.problem
+    rows, rotations, translations, of, python = [], [], [], [], set()
+    for o, (_, geometry, placement) in enumerate(scene.obstacles):
+        row = primitive(geometry)
+        if row is None:
+            python.add(o)
+            continue
+        rows.append(row)
+        rotations.append(placement[:3, :3])
+        translations.append(placement[:3, 3])
+        of.append(o)
+    pairs = [(b, c) for b in range(len(scene.bodies)) for c in range(len(rows))]
+    pairs += [(a, -b - 1) for a, b in scene.pairs]
+    manipulator = problem.manipulator
+    rotation = np.eye(3) if manipulator.mount_rotation is None else manipulator.mount_rotation
+    arm = scene.bodies[: scene.links]
+    return Compiled(
+        int(problem.platform.kernels_for(problem.basis.harmonics)[1].address),
+        np.array(problem.platform.parameter_vector, dtype=float),
+        np.array(manipulator.mount, dtype=float),
+        np.ascontiguousarray(rotation, dtype=float),
+        chain,
+        (
+            np.array([b.joint for b in arm] + [-1], dtype=np.int64),
+            np.ascontiguousarray([b.local[:3, :3] for b in scene.bodies], dtype=float),
+            np.ascontiguousarray([b.local[:3, 3] for b in scene.bodies], dtype=float),
+        ),
+        -1.0 if scene.look is not None else problem.body[2] / 2.0,
+        np.array(shapes, dtype=float),
+        np.array([b.centre for b in scene.bodies], dtype=float),
+        np.array([b.radius for b in scene.bodies], dtype=float),
+        np.array(rows, dtype=float).reshape(-1, 4),
+        np.ascontiguousarray(rotations, dtype=float).reshape(-1, 3, 3),
+        np.ascontiguousarray(translations, dtype=float).reshape(-1, 3),
+        tuple(of),
+        frozenset(python),
+        np.array(pairs, dtype=np.int64).reshape(-1, 2),
+        np.zeros((0, 4, 4)),
+    )
 
 
 def _distance(g1: Any, m1: FloatArray, g2: Any, m2: FloatArray) -> float:

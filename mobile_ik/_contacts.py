@@ -1,0 +1,561 @@
+"""The whole-body penalty's contact work compiled (docs/design.md §1.11, "Compiled contacts"):
+the arm's joints placed along the motion, the distances of convex primitives by GJK, and the
+penalty's value and gradient, in one compiled call per evaluation.
+
+Shapes are rows ``(kind, a, b, c)`` in their own frame: :data:`SPHERE` ``(r, 0, 0)``,
+:data:`CAPSULE` ``(r, half length along z, 0)``, :data:`BOX` ``(half sides x, y, z)``,
+:data:`CYLINDER` ``(r, half height along z, 0)``.  A sphere and a capsule are a point and a
+segment (their *core*) swept by their radius, so their signed distance is the cores' less the
+radii, exact however deep they overlap while the cores are apart.  GJK (Gilbert, Johnson and
+Keerthi 1988; the sub-simplex step is Ericson's closest point of a triangle and a tetrahedron,
+*Real-Time Collision Detection*, 2005, §5.1.5-6) finds the cores' distance and witness points:
+exact for two polytopes (finitely many steps), converged to a relative 1e-14 for the curved ones
+(against coal on 20,000 random pairs: within 4e-15 m).  Where the cores overlap (a penetration
+depth, which coal's EPA gives) or GJK stops without converging (a step that gains nothing, seen
+for about 5 % of random pairs with a cylinder), the pair and sample are handed back to coal
+(:mod:`mobile_ik.collision_penalty`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ._calls import call_mount
+
+__all__ = ["BOX", "CAPSULE", "CYLINDER", "SPHERE", "distance", "penalty", "place"]
+
+#: The primitive kinds of a shape row.
+SPHERE, CAPSULE, BOX, CYLINDER = 0, 1, 2, 3
+#: The chain's joint kinds (as :mod:`mobile_ik.algorithms._chain` reads Pinocchio's models).
+REVOLUTE, PRISMATIC = 0, 1
+#: GJK's iterations and its stop: ``|v|² − v·w ≤ TOLERANCE |v|²`` (``v`` the nearest point of
+#: the simplex, ``w`` the support point towards it).
+ITERATIONS = 128
+TOLERANCE = 1e-14
+#: What :func:`distance` returns: converged; not converged (for coal); the cores overlap and the
+#: depth is the separating axes' (:func:`_axes`).
+APART, UNCONVERGED, AXES = 0, 2, 3
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _support(shape, R, t, dx, dy, dz, out):  # type: ignore[no-untyped-def]
+    """The core's point farthest along the world direction ``d``, world frame, into ``out``."""
+    lx = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
+    ly = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
+    lz = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
+    kind = shape[0]
+    px = py = pz = 0.0
+    if kind == CAPSULE:
+        pz = shape[2] if lz >= 0.0 else -shape[2]
+    elif kind == BOX:
+        px = shape[1] if lx >= 0.0 else -shape[1]
+        py = shape[2] if ly >= 0.0 else -shape[2]
+        pz = shape[3] if lz >= 0.0 else -shape[3]
+    elif kind == CYLINDER:
+        rho = math.sqrt(lx * lx + ly * ly)
+        if rho > 0.0:
+            px, py = shape[1] * lx / rho, shape[1] * ly / rho
+        pz = shape[2] if lz >= 0.0 else -shape[2]
+    for i in range(3):
+        out[i] = R[i, 0] * px + R[i, 1] * py + R[i, 2] * pz + t[i]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _swept(shape):  # type: ignore[no-untyped-def]
+    """The radius a shape's core is swept by (a sphere's, a capsule's; 0 for the others)."""
+    return shape[1] if shape[0] == SPHERE or shape[0] == CAPSULE else 0.0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _dot(a, b):  # type: ignore[no-untyped-def]
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _triangle(W, i, j, k, weights, keep):  # type: ignore[no-untyped-def]
+    """The point of triangle ``W[i] W[j] W[k]`` nearest the origin (Ericson §5.1.5): its weights
+    over the three (``weights``) and which of them it needs (``keep``); returns its |·|²."""
+    a, b, c = W[i], W[j], W[k]
+    ab0, ab1, ab2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    ac0, ac1, ac2 = c[0] - a[0], c[1] - a[1], c[2] - a[2]
+    d1 = -(ab0 * a[0] + ab1 * a[1] + ab2 * a[2])
+    d2 = -(ac0 * a[0] + ac1 * a[1] + ac2 * a[2])
+    u = v = 0.0
+    region = 0
+    if d1 <= 0.0 and d2 <= 0.0:
+        region = 1  # vertex a
+    else:
+        d3 = -(ab0 * b[0] + ab1 * b[1] + ab2 * b[2])
+        d4 = -(ac0 * b[0] + ac1 * b[1] + ac2 * b[2])
+        d5 = -(ab0 * c[0] + ab1 * c[1] + ab2 * c[2])
+        d6 = -(ac0 * c[0] + ac1 * c[1] + ac2 * c[2])
+        vc = d1 * d4 - d3 * d2
+        vb = d5 * d2 - d1 * d6
+        va = d3 * d6 - d5 * d4
+        if d3 >= 0.0 and d4 <= d3:
+            region = 2  # vertex b
+        elif vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+            region, u = 4, d1 / (d1 - d3)  # edge ab
+        elif d6 >= 0.0 and d5 <= d6:
+            region = 3  # vertex c
+        elif vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+            region, v = 5, d2 / (d2 - d6)  # edge ac
+        elif va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
+            region, v = 6, (d4 - d3) / ((d4 - d3) + (d5 - d6))  # edge bc
+        else:
+            total = va + vb + vc
+            region, u, v = 7, vb / total, vc / total  # the face
+    weights[0] = weights[1] = weights[2] = 0.0
+    keep[0] = keep[1] = keep[2] = False
+    if region == 1:
+        weights[0], keep[0] = 1.0, True
+    elif region == 2:
+        weights[1], keep[1] = 1.0, True
+    elif region == 3:
+        weights[2], keep[2] = 1.0, True
+    elif region == 4:
+        weights[0], weights[1], keep[0], keep[1] = 1.0 - u, u, True, True
+    elif region == 5:
+        weights[0], weights[2], keep[0], keep[2] = 1.0 - v, v, True, True
+    elif region == 6:
+        weights[1], weights[2], keep[1], keep[2] = 1.0 - v, v, True, True
+    else:
+        weights[0], weights[1], weights[2] = 1.0 - u - v, u, v
+        keep[0] = keep[1] = keep[2] = True
+    total = 0.0
+    for r in range(3):
+        x = weights[0] * a[r] + weights[1] * b[r] + weights[2] * c[r]
+        total += x * x
+    return total
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _outside(W, i, j, k, opposite):  # type: ignore[no-untyped-def]
+    """Whether the origin lies on the other side of the plane of ``W[i] W[j] W[k]`` from
+    ``W[opposite]`` (or the tetrahedron is flat there)."""
+    a, b, c, d = W[i], W[j], W[k], W[opposite]
+    ab0, ab1, ab2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    ac0, ac1, ac2 = c[0] - a[0], c[1] - a[1], c[2] - a[2]
+    n0, n1, n2 = ab1 * ac2 - ab2 * ac1, ab2 * ac0 - ab0 * ac2, ab0 * ac1 - ab1 * ac0
+    side_origin = -(n0 * a[0] + n1 * a[1] + n2 * a[2])
+    side_d = n0 * (d[0] - a[0]) + n1 * (d[1] - a[1]) + n2 * (d[2] - a[2])
+    return side_origin * side_d <= 0.0 or abs(side_d) <= 1e-30
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _reduce(W, A, B, count, lam):  # type: ignore[no-untyped-def]
+    """Reduce the simplex ``W`` (supports ``A − B``) to the vertices its point nearest the
+    origin needs, their weights in ``lam``; returns the new count (0: the origin is inside)."""
+    weights, keep = np.empty(3), np.empty(3, dtype=np.bool_)
+    kept = np.empty(4, dtype=np.int64)
+    use = np.zeros(4)
+    if count == 1:
+        lam[0] = 1.0
+        return 1
+    if count == 2:
+        a, b = W[0], W[1]
+        e0, e1, e2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+        length = e0 * e0 + e1 * e1 + e2 * e2
+        u = -(e0 * a[0] + e1 * a[1] + e2 * a[2]) / length if length > 0.0 else 0.0
+        if u <= 0.0:
+            lam[0] = 1.0
+            return 1
+        if u >= 1.0:
+            W[0], A[0], B[0] = W[1], A[1], B[1]
+            lam[0] = 1.0
+            return 1
+        lam[0], lam[1] = 1.0 - u, u
+        return 2
+    if count == 3:
+        _triangle(W, 0, 1, 2, weights, keep)
+        for r in range(3):
+            use[r] = weights[r] if keep[r] else -1.0
+    else:
+        best = math.inf
+        faces = ((0, 1, 2, 3), (0, 2, 3, 1), (0, 3, 1, 2), (1, 3, 2, 0))
+        inside = True
+        for f in range(4):
+            i, j, k, opposite = faces[f]
+            if not _outside(W, i, j, k, opposite):
+                continue
+            inside = False
+            found = _triangle(W, i, j, k, weights, keep)
+            if found < best:
+                best = found
+                use[:] = -1.0
+                use[i] = weights[0] if keep[0] else -1.0
+                use[j] = weights[1] if keep[1] else -1.0
+                use[k] = weights[2] if keep[2] else -1.0
+        if inside:
+            return 0
+    n = 0
+    for r in range(count):
+        if use[r] >= 0.0:
+            kept[n] = r
+            n += 1
+    for r in range(n):
+        lam[r] = use[kept[r]]
+        W[r], A[r], B[r] = W[kept[r]], A[kept[r]], B[kept[r]]
+    return n
+
+
+@numba.njit(cache=True, error_model="numpy")
+def distance(shape1, R1, t1, shape2, R2, t2, out):  # type: ignore[no-untyped-def]
+    """The signed distance of two primitives at world placements (rotation, translation) into
+    ``out = (d, p1 (3), p2 (3), n (3))``: ``p1``, ``p2`` the witness points on each, ``n`` the
+    unit normal from the first to the second (see the module);
+    returns :data:`APART`, :data:`AXES` (the cores overlap: the separating axes' depth,
+    :func:`_axes`) or :data:`UNCONVERGED` (nothing written)."""
+    W, A, B = np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3))
+    lam = np.empty(4)
+    a, b = np.empty(3), np.empty(3)
+    v = np.empty(3)
+    dx, dy, dz = t2[0] - t1[0], t2[1] - t1[1], t2[2] - t1[2]
+    if dx == 0.0 and dy == 0.0 and dz == 0.0:
+        dx = 1.0
+    _support(shape1, R1, t1, dx, dy, dz, a)
+    _support(shape2, R2, t2, -dx, -dy, -dz, b)
+    for r in range(3):
+        A[0, r], B[0, r], W[0, r] = a[r], b[r], a[r] - b[r]
+        v[r] = W[0, r]
+    count, lam[0] = 1, 1.0
+    status = UNCONVERGED
+    for _ in range(ITERATIONS):
+        vv = _dot(v, v)
+        _support(shape1, R1, t1, -v[0], -v[1], -v[2], a)
+        _support(shape2, R2, t2, v[0], v[1], v[2], b)
+        w0, w1, w2 = a[0] - b[0], a[1] - b[1], a[2] - b[2]
+        if vv - (v[0] * w0 + v[1] * w1 + v[2] * w2) <= TOLERANCE * vv:
+            status = APART
+            break
+        repeated = False
+        for r in range(count):
+            if W[r, 0] == w0 and W[r, 1] == w1 and W[r, 2] == w2:
+                repeated = True
+        if repeated:
+            status = APART
+            break
+        for r in range(3):
+            A[count, r], B[count, r] = a[r], b[r]
+        W[count, 0], W[count, 1], W[count, 2] = w0, w1, w2
+        count = _reduce(W, A, B, count + 1, lam)
+        if count == 0:
+            return _axes(shape1, R1, t1, shape2, R2, t2, out)
+        for r in range(3):
+            v[r] = 0.0
+            for i in range(count):
+                v[r] += lam[i] * W[i, r]
+        if _dot(v, v) >= vv:  # no progress: seen short of the distance by 1e-6 (cylinders): coal's
+            return UNCONVERGED
+    core = math.sqrt(_dot(v, v))
+    if not core > 1e-12:
+        return _axes(shape1, R1, t1, shape2, R2, t2, out)
+    for r in range(3):
+        p1 = p2 = 0.0
+        for i in range(count):
+            p1 += lam[i] * A[i, r]
+            p2 += lam[i] * B[i, r]
+        n = -v[r] / core  # from the first to the second
+        out[1 + r] = p1 + _swept(shape1) * n
+        out[4 + r] = p2 - _swept(shape2) * n
+        out[7 + r] = n
+    out[0] = core - _swept(shape1) - _swept(shape2)
+    return status
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _width(shape1, R1, t1, shape2, R2, t2, u0, u1, u2, a, b):  # type: ignore[no-untyped-def]
+    """``u·(b − a) − r₁ − r₂`` with ``a`` the first core's support along ``u``, ``b`` the
+    second's along ``−u`` (written): the signed gap of the two along the unit axis ``u``."""
+    _support(shape1, R1, t1, u0, u1, u2, a)
+    _support(shape2, R2, t2, -u0, -u1, -u2, b)
+    return u0 * (b[0] - a[0]) + u1 * (b[1] - a[1]) + u2 * (b[2] - a[2]) - _swept(shape1) - _swept(shape2)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _radial(R, t, other, out):  # type: ignore[no-untyped-def]
+    """The direction from the axis (``R``'s third column through ``t``) to the point ``other``."""
+    along = (other[0] - t[0]) * R[0, 2] + (other[1] - t[1]) * R[1, 2] + (other[2] - t[2]) * R[2, 2]
+    for r in range(3):
+        out[r] = other[r] - t[r] - along * R[r, 2]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _axes(shape1, R1, t1, shape2, R2, t2, out):  # type: ignore[no-untyped-def]
+    """The signed distance of two overlapping cores as the separating-axis test gives it: the
+    most over candidate axes ``u`` of the gap along ``u`` (:func:`_width`), each a lower bound of
+    the signed distance (it is the most over every unit ``u``).  The candidates: each shape's
+    three axes, their nine cross products, the centres' difference and, for a cylinder, the
+    direction from its axis to the other's centre; they hold the deepest axis of two boxes, a
+    point or a segment in a box and a point in a cylinder (there exact), not in general of a
+    cylinder (there a lower bound: more penalty).  Writes ``out`` as :func:`distance` does, the
+    witness points the supports along the best axis; returns :data:`AXES`."""
+    candidates = np.empty((17, 3))
+    for i in range(3):
+        for r in range(3):
+            candidates[i, r] = R1[r, i]
+            candidates[3 + i, r] = R2[r, i]
+    for i in range(3):
+        for j in range(3):
+            c = 6 + 3 * i + j
+            candidates[c, 0] = R1[1, i] * R2[2, j] - R1[2, i] * R2[1, j]
+            candidates[c, 1] = R1[2, i] * R2[0, j] - R1[0, i] * R2[2, j]
+            candidates[c, 2] = R1[0, i] * R2[1, j] - R1[1, i] * R2[0, j]
+    for r in range(3):
+        candidates[15, r] = t2[r] - t1[r]
+        candidates[16, r] = 0.0
+    if shape1[0] == CYLINDER:  # from the cylinder's axis towards the other's centre
+        _radial(R1, t1, t2, candidates[16])
+    elif shape2[0] == CYLINDER:
+        _radial(R2, t2, t1, candidates[16])
+    a, b = np.empty(3), np.empty(3)
+    best, at = -math.inf, np.zeros(3)
+    for c in range(17):
+        length = math.sqrt(_dot(candidates[c], candidates[c]))
+        if not length > 1e-12:
+            continue
+        for sign in (1.0, -1.0):
+            u0, u1, u2 = sign * candidates[c, 0] / length, sign * candidates[c, 1] / length, sign * candidates[c, 2] / length
+            gap = _width(shape1, R1, t1, shape2, R2, t2, u0, u1, u2, a, b)
+            if gap > best:
+                best = gap
+                at[0], at[1], at[2] = u0, u1, u2
+    _width(shape1, R1, t1, shape2, R2, t2, at[0], at[1], at[2], a, b)
+    out[0] = best
+    for r in range(3):
+        out[1 + r] = a[r] + _swept(shape1) * at[r]
+        out[4 + r] = b[r] - _swept(shape2) * at[r]
+        out[7 + r] = at[r]
+    return AXES
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _turn(axis, angle, out):  # type: ignore[no-untyped-def]
+    """``out = Rot(axis, angle)`` (Rodrigues)."""
+    c, s = math.cos(angle), math.sin(angle)
+    a0, a1, a2 = axis[0], axis[1], axis[2]
+    t = 1.0 - c
+    out[0, 0], out[0, 1], out[0, 2] = c + t * a0 * a0, t * a0 * a1 - s * a2, t * a0 * a2 + s * a1
+    out[1, 0], out[1, 1], out[1, 2] = t * a0 * a1 + s * a2, c + t * a1 * a1, t * a1 * a2 - s * a0
+    out[2, 0], out[2, 1], out[2, 2] = t * a0 * a2 - s * a1, t * a1 * a2 + s * a0, c + t * a2 * a2
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _compose(R1, t1, R2, t2, R, t):  # type: ignore[no-untyped-def]
+    """``(R, t) = (R1, t1) ∘ (R2, t2)``."""
+    for i in range(3):
+        t[i] = R1[i, 0] * t2[0] + R1[i, 1] * t2[1] + R1[i, 2] * t2[2] + t1[i]
+        for j in range(3):
+            R[i, j] = R1[i, 0] * R2[0, j] + R1[i, 1] * R2[1, j] + R1[i, 2] * R2[2, j]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def place(  # type: ignore[no-untyped-def]
+    mount, prm, states, xs, offset, mount_rotation, chain, bodies, platform, frames, mounts, poses
+):
+    """The bodies' world placements at every sample: ``poses`` (k × bodies × 4 × 4), the
+    joints' world frames ``frames`` (k × joints × 3 × 4: rotation, origin) and the planar mount
+    pose with its Jacobian ``mounts`` (k × (3 + 3n): the pose, then ∂pose/∂q row-major), at the
+    platform states ``states[k, :n]`` and the joints ``xs[k]``.
+
+    ``chain`` = (kinds, axes, rotations, translations, parents, columns) of the arm's joints
+    (their placements in their parents, Pinocchio's order); ``bodies`` = (joint, rotation,
+    translation) of each link's body in its joint's frame (joint 0: the base); ``platform`` =
+    (height, given poses): the platform's body a box centred ``height`` over the planar mount
+    pose, or (height < 0) the given k × 4 × 4 poses.
+    """
+    kinds, axes, rotations, translations, parents, columns = chain
+    body_joint, body_R, body_t = bodies
+    height, given = platform
+    joints = kinds.size
+    base_R, base_t = np.empty((3, 3)), np.empty(3)
+    turn, R, t = np.eye(3), np.empty((3, 3)), np.empty(3)
+    zero = np.zeros(3)
+    for k in range(states.shape[0]):
+        frame = mounts[k]
+        call_mount(mount, states[k], prm, frame)
+        c, s = math.cos(frame[2]), math.sin(frame[2])
+        planar = np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
+        where = np.array((frame[0], frame[1], 0.0))
+        _compose(planar, where, mount_rotation, offset, base_R, base_t)  # the arm's base
+        for i in range(joints):
+            parent = parents[i]
+            if parent == 0:
+                _compose(base_R, base_t, rotations[i], translations[i], R, t)
+            else:
+                _compose(frames[k, parent - 1, :, :3], frames[k, parent - 1, :, 3], rotations[i], translations[i], R, t)
+            value = xs[k, columns[i]]
+            if kinds[i] == REVOLUTE:
+                _turn(axes[i], value, turn)
+                _compose(R, t, turn, zero, frames[k, i, :, :3], frames[k, i, :, 3])
+            else:
+                frames[k, i, :, :3] = R
+                for r in range(3):
+                    frames[k, i, r, 3] = t[r] + value * (R[r, 0] * axes[i, 0] + R[r, 1] * axes[i, 1] + R[r, 2] * axes[i, 2])
+        for b in range(body_joint.size):
+            j = body_joint[b]
+            out = poses[k, b]
+            if j < 0:  # the platform's body
+                if height >= 0.0:
+                    out[:3, :3] = planar
+                    out[0, 3], out[1, 3], out[2, 3] = frame[0], frame[1], height
+                else:
+                    out[:3, :] = given[k, :3, :]
+            elif j == 0:
+                _compose(base_R, base_t, body_R[b], body_t[b], R, t)
+                out[:3, :3], out[:3, 3] = R, t
+            else:
+                _compose(frames[k, j - 1, :, :3], frames[k, j - 1, :, 3], body_R[b], body_t[b], R, t)
+                out[:3, :3], out[:3, 3] = R, t
+            out[3, 0] = out[3, 1] = out[3, 2] = 0.0
+            out[3, 3] = 1.0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _point_distance(shape, R, t, p):  # type: ignore[no-untyped-def]
+    """The signed distance from the world point ``p`` to a primitive (closed forms)."""
+    u0 = R[0, 0] * (p[0] - t[0]) + R[1, 0] * (p[1] - t[1]) + R[2, 0] * (p[2] - t[2])
+    u1 = R[0, 1] * (p[0] - t[0]) + R[1, 1] * (p[1] - t[1]) + R[2, 1] * (p[2] - t[2])
+    u2 = R[0, 2] * (p[0] - t[0]) + R[1, 2] * (p[1] - t[1]) + R[2, 2] * (p[2] - t[2])
+    kind = shape[0]
+    if kind == SPHERE:
+        return math.sqrt(u0 * u0 + u1 * u1 + u2 * u2) - shape[1]
+    if kind == CAPSULE:
+        h = min(max(u2, -shape[2]), shape[2])
+        return math.sqrt(u0 * u0 + u1 * u1 + (u2 - h) * (u2 - h)) - shape[1]
+    if kind == BOX:
+        q0, q1, q2 = abs(u0) - shape[1], abs(u1) - shape[2], abs(u2) - shape[3]
+        o0, o1, o2 = max(q0, 0.0), max(q1, 0.0), max(q2, 0.0)
+        return math.sqrt(o0 * o0 + o1 * o1 + o2 * o2) + min(max(q0, max(q1, q2)), 0.0)
+    radial, axial = math.sqrt(u0 * u0 + u1 * u1) - shape[1], abs(u2) - shape[2]
+    o0, o1 = max(radial, 0.0), max(axial, 0.0)
+    return math.sqrt(o0 * o0 + o1 * o1) + min(max(radial, axial), 0.0)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _point_rate(k, b, p, g, factor, body_joint, chain, frames, mounts, states, gradient):  # type: ignore[no-untyped-def]
+    """Add ``g·∂p/∂z`` to ``gradient`` (s + p) for the world point ``p`` fixed on body ``b`` at
+    sample ``k``: the platform's share ``g·∂p/∂(px, py, θ) · ∂pose/∂q · S(t_k)`` and the
+    joints' ``factor · g·(a × (p − o))`` (revolute) or ``factor · g·a`` (prismatic) along the
+    chain from the body's joint to the base (``a`` the world axis, ``o`` the joint's origin)."""
+    kinds, axes, _, _, parents, columns = chain
+    n = (mounts.shape[1] - 3) // 3
+    s = (states.shape[1] - n) // n
+    mount = mounts[k]
+    gp0, gp1 = g[0], g[1]
+    gp2 = g[1] * (p[0] - mount[0]) - g[0] * (p[1] - mount[1])
+    for c in range(s):
+        total = 0.0
+        for i in range(n):
+            share = gp0 * mount[3 + i] + gp1 * mount[3 + n + i] + gp2 * mount[3 + 2 * n + i]
+            total += share * states[k, n + i * s + c]
+        gradient[c] += total
+    j = body_joint[b]
+    while j > 0:
+        i = j - 1
+        F = frames[k, i]
+        a0 = F[0, 0] * axes[i, 0] + F[0, 1] * axes[i, 1] + F[0, 2] * axes[i, 2]
+        a1 = F[1, 0] * axes[i, 0] + F[1, 1] * axes[i, 1] + F[1, 2] * axes[i, 2]
+        a2 = F[2, 0] * axes[i, 0] + F[2, 1] * axes[i, 1] + F[2, 2] * axes[i, 2]
+        if kinds[i] == REVOLUTE:
+            r0, r1, r2 = p[0] - F[0, 3], p[1] - F[1, 3], p[2] - F[2, 3]
+            a0, a1, a2 = a1 * r2 - a2 * r1, a2 * r0 - a0 * r2, a0 * r1 - a1 * r0
+        gradient[s + columns[i]] += factor * (g[0] * a0 + g[1] * a1 + g[2] * a2)
+        j = parents[i]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _steps(poses, centres, radii, steps):  # type: ignore[no-untyped-def]
+    """The most any point of each body moves from each sample to the next, ``|Δc| + r·Δφ``
+    ((k − 1) × bodies; :func:`mobile_ik.collisions._steps`'s bound)."""
+    for k in range(poses.shape[0] - 1):
+        for b in range(poses.shape[1]):
+            moved = 0.0
+            trace = 0.0
+            for i in range(3):
+                d = centres[k + 1, b, i] - centres[k, b, i]
+                moved += d * d
+                for j in range(3):
+                    trace += poses[k, b, j, i] * poses[k + 1, b, j, i]
+            cosine = min(max((trace - 1.0) / 2.0, -1.0), 1.0)
+            steps[k, b] = math.sqrt(moved) + radii[b] * math.acos(cosine)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def penalty(  # type: ignore[no-untyped-def]
+    poses, frames, mounts, states, factors, chain, body_joint, shapes, local_centres, radii,
+    obstacles, obstacle_R, obstacle_t, pairs, reach, weight, gradient, fallback
+):
+    """``Σ_k weight Σ_pairs max(0, reach − d)²`` over the placed bodies (:func:`place`), its
+    gradient added to ``gradient`` (s + p); returns ``(value, count)``: the ``count`` rows
+    ``(pair, sample)`` written to ``fallback`` are those for coal (see the module).
+
+    ``pairs`` rows ``(body, other)``: ``other ≥ 0`` an obstacle (``obstacles``, rows of shapes at
+    ``obstacle_R``, ``obstacle_t``), ``other < 0`` the body ``−other − 1``.  A sample of a pair is
+    skipped where a lower bound of its distance reaches ``reach``: the bounding centre's closed
+    form distance to the obstacle (or the centres' distance) less the bounding radii, and the
+    last exact distances less how far the pair has moved since (1-Lipschitz).
+    """
+    samples, count = poses.shape[0], poses.shape[1]
+    centres = np.empty((samples, count, 3))
+    for k in range(samples):
+        for b in range(count):
+            for i in range(3):
+                centres[k, b, i] = (
+                    poses[k, b, i, 0] * local_centres[b, 0]
+                    + poses[k, b, i, 1] * local_centres[b, 1]
+                    + poses[k, b, i, 2] * local_centres[b, 2]
+                    + poses[k, b, i, 3]
+                )
+    steps = np.zeros((max(samples - 1, 0), count))
+    _steps(poses, centres, radii, steps)
+    out = np.empty(10)
+    g = np.empty(3)
+    value = 0.0
+    flagged = 0
+    for m in range(pairs.shape[0]):
+        a, other = pairs[m, 0], pairs[m, 1]
+        b = -other - 1
+        along = 0.0
+        known = -math.inf  # the most of (an exact distance + how far the pair had moved then)
+        for k in range(samples):
+            if k > 0:
+                along += steps[k - 1, a] + (steps[k - 1, b] if other < 0 else 0.0)
+            if known - along >= reach:
+                continue
+            if other >= 0:
+                bound = _point_distance(obstacles[other], obstacle_R[other], obstacle_t[other], centres[k, a])
+                bound -= radii[a]
+            else:
+                d0 = centres[k, a, 0] - centres[k, b, 0]
+                d1 = centres[k, a, 1] - centres[k, b, 1]
+                d2 = centres[k, a, 2] - centres[k, b, 2]
+                bound = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - radii[a] - radii[b]
+            if bound >= reach:
+                continue
+            Ra, ta = poses[k, a, :3, :3], poses[k, a, :3, 3]
+            if other >= 0:
+                status = distance(shapes[a], Ra, ta, obstacles[other], obstacle_R[other], obstacle_t[other], out)
+            else:
+                status = distance(shapes[a], Ra, ta, shapes[b], poses[k, b, :3, :3], poses[k, b, :3, 3], out)
+            if status != APART and status != AXES:
+                fallback[flagged, 0], fallback[flagged, 1] = m, k
+                flagged += 1
+                continue
+            known = max(known, out[0] + along)
+            depth = reach - out[0]
+            if not depth > 0.0:
+                continue
+            value += weight * depth * depth
+            # ∂d = n·(∂p₂ − ∂p₁), n from p₁ to p₂: the gradient gains −2 weight depth ∂d
+            scale = -2.0 * weight * depth
+            n0, n1, n2 = out[7], out[8], out[9]
+            g[0], g[1], g[2] = -scale * n0, -scale * n1, -scale * n2
+            _point_rate(k, a, out[1:4], g, factors[k], body_joint, chain, frames, mounts, states, gradient)
+            if other < 0:
+                g[0], g[1], g[2] = scale * n0, scale * n1, scale * n2
+                _point_rate(k, b, out[4:7], g, factors[k], body_joint, chain, frames, mounts, states, gradient)
+    return value, flagged
