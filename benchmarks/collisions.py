@@ -1,16 +1,21 @@
 """Seeded whole-body collision benchmark (issue 28): tables, shelves and walls around random
 reachable targets, each scene built around a known clear motion.
 
-Run as ``python benchmarks/collisions.py [--scenes N] [--seed S ...] [--json OUT.json]``
-(defaults: 20 scenes, seeds 2026, 7 and 11).
+Run as ``python benchmarks/collisions.py [--scenes N] [--seed S ...] [--arms A ...] [--json OUT.json]``
+(defaults: 20 scenes, seeds 2026, 7 and 11, the RTR arm; ``--arms RTR UR5 Panda`` takes them in
+turn, but the UR5's and the Panda's scenes are not yet found in the draws allowed).
 
-A scene: a unicycle or a car (``length`` = 1) carrying the RTR arm with collision geometry equal
-to its visuals (``urdf/rtr_collision.urdf``) on a 0.6 × 0.4 × 0.3 m body (the arm mounted on top),
-footprint radius 0.35 m; a random start (x, y in ±3 m, heading in ±π) and joints and ``λ0`` drawn as
-``benchmarks/robustness.py`` draws them.  The target is the tool position ``K(z*)`` of a hidden
+A scene: a unicycle or a car (``length`` = 1) carrying an arm with collision geometry equal to
+its visuals — in turn the RTR arm (``urdf/rtr_collision.urdf``), the UR5 (``ur5_collision.urdf``)
+and the Panda (``panda_collision.urdf``, fingers locked at 0.02 m) — on a 0.6 × 0.4 × 0.3 m body
+(the arm mounted on top), footprint radius 0.35 m; a random start (x, y in ±3 m, heading in ±π) and
+``λ0`` drawn as ``benchmarks/robustness.py`` draws them, the joints as there for the RTR arm and
+uniform within the limits cut to ±π for the others (``benchmarks/real_arms.py``).  The target is the tool position ``K(z*)`` of a hidden
 configuration ``z*`` (the constant term of v* in ±[1.5, 4] m/s over T = 1 s) whose motion — the
 platform under ``λ*``, the joints linear in time from ``x0`` to ``x*`` — keeps the arm clear of
-itself and the platform's body (≥ 0.05 m), the target 0.5–1.6 m up.  Around it: a table (a top
+the platform's body (≥ 0.05 m) and itself (≥ 0.01 m: the UR5's and the Panda's housings are
+closer than 0.05 m by construction), the target 0.5–1.6 m up (0.5–1.2 m for the UR5 and
+the Panda).  Around it: a table (a top
 0.04 m thick whose upper face lies 0.08–0.3 m under the target, 0.6–1.2 × 0.5–1.0 m, the target
 over it, and four legs), and up to two floor-standing boxes (a wall or a shelf, 0.1–1 m a side,
 0.5–1.8 m tall) within 2.5 m of the target; each obstacle kept only where the known motion keeps
@@ -22,8 +27,7 @@ obstacles; each answer verified (:func:`mobile_ik.verify`).  *Solved clear*: con
 error ≤ 1e-9 and the verified clearance (2,001 instants, every body) ≥ 0.  *Refuted*: converged by
 the solve, not by the re-check (must be 0).  The footprint-only answers are re-checked against the
 whole body: a negative clearance is a *touch*.  Times are CPU seconds of the solve alone
-(``time.process_time``), with the verification apart.  The UR5 and Panda URDFs of ``urdf/`` carry
-no collision geometry: they are not part of it.
+(``time.process_time``), with the verification apart.
 """
 
 from __future__ import annotations
@@ -48,18 +52,60 @@ import robustness as rb  # the joints and coefficients are drawn as there
 
 ROOT = Path(__file__).resolve().parent.parent
 URDF = ROOT / "urdf" / "rtr_collision.urdf"
+#: name: (URDF, locked joints, the target's heights, SRDF, the joints' home (None: drawn as
+#: :mod:`robustness` draws them))
+ARMS: dict[str, tuple[Path, dict[str, float], tuple[float, float], Path | None, tuple[float, ...] | None]] = {
+    "RTR": (URDF, {}, (0.5, 1.6), None, None),
+    "UR5": (
+        ROOT / "urdf" / "ur5_collision.urdf",
+        {},
+        (0.5, 1.2),
+        ROOT / "urdf" / "ur5_collision.srdf",
+        (0.0, -1.2, 1.6, -1.9, -1.57, 0.0),
+    ),
+    "Panda": (
+        ROOT / "urdf" / "panda_collision.urdf",
+        {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02},
+        (0.5, 1.2),
+        ROOT / "urdf" / "panda_collision.srdf",
+        (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785),  # Franka's "ready" pose
+    ),
+}
+#: The real arms' joints: uniform within this of their home (rad), the first (the pan) in ±π.
+SPREAD = 0.9
 PLATFORMS = {"car": 4, "unicycle": 3}
 SEEDS = (2026, 7, 11)
 SCENES = 20
 MAX_DRAWS = 200
+#: The arms of a run by default: the UR5's and the Panda's scenes are not yet drawn in reasonable
+#: time (no known motion found in 2,000 draws of uniform joints: they fold into the body or themselves).
+DEFAULT_ARMS = ("RTR",)
+ARM_DRAWS = 2000  # the UR5's and the Panda's uniform joints: most draws fold into the body or themselves
 BODY = (0.6, 0.4, 0.3)
 FOOTPRINT = 0.35
-GAP = 0.05  # m, the known motion's least distance to every obstacle and to itself
+GAP = 0.05  # m, the known motion's least distance to every obstacle and the platform's body
+SELF_GAP = 0.01  # m, the known motion's least distance between the arm's own links
 CHECK_SAMPLES = 401
 SUCCESS_ERROR = 1e-9
 
 
-def _known_motion(rng: np.random.Generator, arm: mi.Arm) -> tuple[dict[str, Any], np.ndarray]:
+def _arm_joints(rng: np.random.Generator, arm: mi.Arm, home: tuple[float, ...] | None) -> np.ndarray:
+    """Joints as :mod:`robustness` draws them (no home) or within :data:`SPREAD` of the home
+    (the pan in ±π), cut to the limits."""
+    if home is None:
+        return rb._joints(rng, arm.p)
+    x = np.asarray(home) + rng.uniform(-SPREAD, SPREAD, size=arm.p)
+    x[0] = rng.uniform(-math.pi, math.pi)
+    return np.clip(x, arm.lower, arm.upper)
+
+
+def _known_motion(
+    rng: np.random.Generator,
+    arm: mi.Arm,
+    heights: tuple[float, float] = (0.5, 1.6),
+    srdf: Path | None = None,
+    home: tuple[float, ...] | None = None,
+) -> tuple[dict[str, Any], np.ndarray]:
     """A start and a hidden configuration whose motion is clear of itself: the arguments of
     :meth:`mobile_ik.Problem.create` (target ``K(z*)``) and ``z*``; raises for a redraw."""
     name = tuple(PLATFORMS)[int(rng.integers(len(PLATFORMS)))]
@@ -76,21 +122,22 @@ def _known_motion(rng: np.random.Generator, arm: mi.Arm) -> tuple[dict[str, Any]
         "platform_options": options,
         "q0": q0,
         "urdf": arm,
-        "x0": rb._joints(rng, arm.p),
+        "x0": _arm_joints(rng, arm, home),
         "harmonics": basis.harmonics,
         "lambda0": rb._coefficients(rng, basis, float(rng.choice([-1, 1]) * rng.uniform(1.0, 3.0)), 1.0),
         "mount": [0.0, 0.0, BODY[2]],
         "collisions": True,
+        **({"srdf": srdf} if srdf is not None else {}),
     }
     draft = mi.Problem.create(**arguments, target=np.zeros(3))
     lam = rb._coefficients(rng, basis, float(rng.choice([-1, 1]) * rng.uniform(1.5, 4.0)), 1.0)
-    z_star = np.concatenate([lam, rb._joints(rng, arm.p)])
+    z_star = np.concatenate([lam, _arm_joints(rng, arm, home)])
     target = draft.kinematics().evaluate(z_star).y
-    if not 0.5 <= target[2] <= 1.6:
+    if not heights[0] <= target[2] <= heights[1]:
         raise ValueError("target height")
     problem = mi.Problem.create(**arguments, target=target)
     found = _clearance(problem, z_star)
-    if found is None or found.distance < GAP:
+    if found is None or found.distance < (GAP if found.other == "platform" else SELF_GAP):
         raise ValueError("the hidden motion collides with itself")
     return {**arguments, "target": target}, z_star
 
@@ -102,11 +149,18 @@ def _clearance(problem: mi.Problem, z: np.ndarray) -> mi.Clearance | None:
     return problem.clearance_of(times, qs, joints_along(problem.x0, z[problem.basis.size :], times))
 
 
-def _table(rng: np.random.Generator, target: np.ndarray) -> list[mi.obstacles.ObstacleKind]:
-    """A table top under the target (0.08–0.3 m below it) and its four legs."""
+def _table(
+    rng: np.random.Generator, target: np.ndarray, near: np.ndarray | None = None
+) -> list[mi.obstacles.ObstacleKind]:
+    """A table top under the target (0.08–0.3 m below it) and its four legs; ``near`` (the
+    known motion's last mount position, for the short arms): the target 0.05–0.25 m inside the
+    table's edges on that side."""
     top = float(target[2] - rng.uniform(0.08, 0.3))
     size = rng.uniform((0.6, 0.5), (1.2, 1.0))
     lo = target[:2] - rng.uniform(0.1, 0.9, size=2) * size
+    if near is not None:
+        inside = rng.uniform(0.05, 0.25, size=2)
+        lo = np.where(near < target[:2], target[:2] - inside, target[:2] + inside - size)
     hi = lo + size
     legs = [(x, y) for x in (lo[0] + 0.05, hi[0] - 0.05) for y in (lo[1] + 0.05, hi[1] - 0.05)]
     return [
@@ -124,23 +178,35 @@ def _standing_box(rng: np.random.Generator, target: np.ndarray) -> mi.Box:
 
 
 def _accepts(arguments: dict[str, Any], z_star: np.ndarray, shapes: list[Any]) -> bool:
-    """Whether the known motion keeps ≥ :data:`GAP` from ``shapes`` (and the start is clear)."""
+    """Whether the known motion keeps ≥ :data:`GAP` from ``shapes`` (and the start is clear):
+    the robot's own pairs left out (they were checked by :func:`_known_motion`)."""
     try:
         problem = mi.Problem.create(**arguments, obstacles=shapes)
+        scene_ = problem.collision_scene
+        names = sorted({body.name for body in scene_.bodies})
+        alone = [(a, b) for i, a in enumerate(names) for b in names[i + 1 :]]
+        problem = mi.Problem.create(**arguments, obstacles=shapes, disable_collisions=alone)
     except mi.ProblemError:
         return False
     found = _clearance(problem, z_star)
     return found is not None and found.distance >= GAP
 
 
-def scene(rng: np.random.Generator, arm: mi.Arm) -> tuple[mi.Problem, dict[str, Any]]:
-    """One scene (see the module): its problem and its arguments (for the variants)."""
-    for _ in range(MAX_DRAWS):
+def scene(rng: np.random.Generator, arm: mi.Arm, name: str = "RTR") -> tuple[mi.Problem, dict[str, Any]]:
+    """One scene (see the module) for the arm ``name`` of :data:`ARMS`: its problem and its
+    arguments (for the variants)."""
+    _, _, heights, srdf, home = ARMS[name]
+    for _ in range(MAX_DRAWS if home is None else ARM_DRAWS):
         try:
-            arguments, z_star = _known_motion(rng, arm)
+            arguments, z_star = _known_motion(rng, arm, heights, srdf, home)
         except (ValueError, mi.ProblemError, mi.IntegrationError):
             continue
-        table = _table(rng, arguments["target"])
+        near = None
+        if home is not None:
+            problem = mi.Problem.create(**arguments)
+            q_end = mi.simulate(problem, z_star, np.array([0.0, problem.basis.horizon]))[1][-1]
+            near = np.asarray(problem.platform.mount_pose(q_end)[:2])
+        table = _table(rng, arguments["target"], near)
         if not _accepts(arguments, z_star, table):
             continue
         shapes = list(table)
@@ -149,7 +215,7 @@ def scene(rng: np.random.Generator, arm: mi.Arm) -> tuple[mi.Problem, dict[str, 
             if _accepts(arguments, z_star, [*shapes, candidate]):
                 shapes.append(candidate)
         return mi.Problem.create(**arguments, obstacles=shapes), arguments
-    raise RuntimeError(f"no scene in {MAX_DRAWS} draws")
+    raise RuntimeError("no scene in the draws allowed")
 
 
 def _solve(problem: mi.Problem) -> tuple[mi.Result, float]:
@@ -160,13 +226,14 @@ def _solve(problem: mi.Problem) -> tuple[mi.Result, float]:
     return mi.verify(result), seconds
 
 
-def run(seed: int, count: int) -> dict[str, Any]:
-    """The figures of ``count`` scenes of ``seed``."""
+def run(seed: int, count: int, arms: Sequence[str] = tuple(ARMS)) -> dict[str, Any]:
+    """The figures of ``count`` scenes of ``seed``, the arms in turn."""
     rng = np.random.default_rng(seed)
-    arm = mi.Arm(URDF, "tool")
+    loaded = {name: mi.Arm(ARMS[name][0], "tool", lock=ARMS[name][1] or None) for name in arms}
     rows = []
     for k in range(count):
-        problem, arguments = scene(rng, arm)
+        name = arms[k % len(arms)]
+        problem, arguments = scene(rng, loaded[name], name)
         whole, whole_s = _solve(problem)
         footprint, footprint_s = _solve(
             mi.Problem.create(**{**arguments, "collisions": False}, obstacles=problem.obstacles)
@@ -177,6 +244,7 @@ def run(seed: int, count: int) -> dict[str, Any]:
         rows.append(
             {
                 "scene": k,
+                "arm": name,
                 "obstacles": len(problem.obstacles),
                 "status": whole.status.value,
                 "clear": bool(
@@ -225,19 +293,34 @@ def report(run_: dict[str, Any]) -> list[str]:
         f"touch with the arm or the body; time {_spread([r['footprint_seconds'] for r in rows])}",
         f"  no obstacles: {sum(r['free_status'] == 'converged' for r in rows)} converged; "
         f"time {_spread([r['free_seconds'] for r in rows])}",
-        f"  median time ratio, whole body / no obstacles: "
-        f"{np.median([r['seconds'] for r in rows]) / np.median([r['free_seconds'] for r in rows]):.2f}",
+        f"  time, whole body / no obstacles: medians {_ratio(rows, 50):.2f}, p90s {_ratio(rows, 90):.2f}, "
+        f"maxima {_ratio(rows, 100):.2f}; scene by scene median "
+        f"{np.median([r['seconds'] / r['free_seconds'] for r in rows]):.2f}",
     ]
+    for name in sorted({r["arm"] for r in rows}):
+        mine = [r for r in rows if r["arm"] == name]
+        lines.append(
+            f"  {name}: {sum(r['clear'] for r in mine)}/{len(mine)} clear, refuted "
+            f"{sum(r['refuted'] for r in mine)}; time {_spread([r['seconds'] for r in mine])}; "
+            f"no obstacles {_spread([r['free_seconds'] for r in mine])}"
+        )
     return lines
+
+
+def _ratio(rows: Sequence[dict[str, Any]], percentile: float) -> float:
+    """The whole-body time's percentile over the obstacle-free time's."""
+    whole = np.percentile([r["seconds"] for r in rows], percentile)
+    return float(whole / np.percentile([r["free_seconds"] for r in rows], percentile))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=SCENES)
     parser.add_argument("--seed", type=int, nargs="+", default=list(SEEDS))
+    parser.add_argument("--arms", nargs="+", choices=tuple(ARMS), default=list(DEFAULT_ARMS))
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
-    runs = [run(seed, args.scenes) for seed in args.seed]
+    runs = [run(seed, args.scenes, args.arms) for seed in args.seed]
     for run_ in runs:
         print("\n".join(report(run_)))
     if args.json:
