@@ -11,8 +11,9 @@ Keerthi 1988; the sub-simplex step is Ericson's closest point of a triangle and 
 *Real-Time Collision Detection*, 2005, §5.1.5-6) finds the cores' distance and witness points:
 exact for two polytopes (finitely many steps), converged to a relative 1e-14 for the curved ones
 (against coal on 20,000 random pairs: within 4e-15 m).  Where the cores overlap (a penetration
-depth, which coal's EPA gives) or GJK stops without converging (a step that gains nothing, seen
-for about 5 % of random pairs with a cylinder), the pair and sample are handed back to coal
+depth, which coal's EPA gives) the separating axes give it (:func:`_axes`); where GJK stops
+without converging (a step that gains nothing in floating point while the gap still allows an
+error over :data:`SETTLED`), the pair and sample are handed back to coal
 (:mod:`mobile_ik.collision_penalty`).
 """
 
@@ -25,7 +26,7 @@ import numpy as np
 
 from ._calls import call_mount
 
-__all__ = ["BOX", "CAPSULE", "CYLINDER", "SPHERE", "distance", "penalty", "place"]
+__all__ = ["BOX", "CAPSULE", "CYLINDER", "SPHERE", "distance", "gjk", "penalty", "place"]
 
 #: The primitive kinds of a shape row.
 SPHERE, CAPSULE, BOX, CYLINDER = 0, 1, 2, 3
@@ -35,6 +36,9 @@ REVOLUTE, PRISMATIC = 0, 1
 #: the simplex, ``w`` the support point towards it).
 ITERATIONS = 128
 TOLERANCE = 1e-14
+#: Where a step gains nothing in floating point, the distance is taken when the gap bounds its
+#: error (``|v| − d ≤ gap / |v|``) by this (metres); else coal's.
+SETTLED = 1e-10
 #: What :func:`distance` returns: converged; not converged (for coal); the cores overlap and the
 #: depth is the separating axes' (:func:`_axes`).
 APART, UNCONVERGED, AXES = 0, 2, 3
@@ -75,9 +79,9 @@ def _dot(a, b):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _triangle(W, i, j, k, weights, keep):  # type: ignore[no-untyped-def]
+def _triangle(W, i, j, k, weights):  # type: ignore[no-untyped-def]
     """The point of triangle ``W[i] W[j] W[k]`` nearest the origin (Ericson §5.1.5): its weights
-    over the three (``weights``) and which of them it needs (``keep``); returns its |·|²."""
+    over the three (``weights``, −1 for a vertex it does not need); returns its |·|²."""
     a, b, c = W[i], W[j], W[k]
     ab0, ab1, ab2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
     ac0, ac1, ac2 = c[0] - a[0], c[1] - a[1], c[2] - a[2]
@@ -108,26 +112,24 @@ def _triangle(W, i, j, k, weights, keep):  # type: ignore[no-untyped-def]
         else:
             total = va + vb + vc
             region, u, v = 7, vb / total, vc / total  # the face
-    weights[0] = weights[1] = weights[2] = 0.0
-    keep[0] = keep[1] = keep[2] = False
+    weights[0] = weights[1] = weights[2] = -1.0
     if region == 1:
-        weights[0], keep[0] = 1.0, True
+        weights[0] = 1.0
     elif region == 2:
-        weights[1], keep[1] = 1.0, True
+        weights[1] = 1.0
     elif region == 3:
-        weights[2], keep[2] = 1.0, True
+        weights[2] = 1.0
     elif region == 4:
-        weights[0], weights[1], keep[0], keep[1] = 1.0 - u, u, True, True
+        weights[0], weights[1] = 1.0 - u, u
     elif region == 5:
-        weights[0], weights[2], keep[0], keep[2] = 1.0 - v, v, True, True
+        weights[0], weights[2] = 1.0 - v, v
     elif region == 6:
-        weights[1], weights[2], keep[1], keep[2] = 1.0 - v, v, True, True
+        weights[1], weights[2] = 1.0 - v, v
     else:
         weights[0], weights[1], weights[2] = 1.0 - u - v, u, v
-        keep[0] = keep[1] = keep[2] = True
     total = 0.0
     for r in range(3):
-        x = weights[0] * a[r] + weights[1] * b[r] + weights[2] * c[r]
+        x = max(weights[0], 0.0) * a[r] + max(weights[1], 0.0) * b[r] + max(weights[2], 0.0) * c[r]
         total += x * x
     return total
 
@@ -146,12 +148,11 @@ def _outside(W, i, j, k, opposite):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _reduce(W, A, B, count, lam):  # type: ignore[no-untyped-def]
+def _reduce(W, A, B, count, lam, scratch):  # type: ignore[no-untyped-def]
     """Reduce the simplex ``W`` (supports ``A − B``) to the vertices its point nearest the
-    origin needs, their weights in ``lam``; returns the new count (0: the origin is inside)."""
-    weights, keep = np.empty(3), np.empty(3, dtype=np.bool_)
-    kept = np.empty(4, dtype=np.int64)
-    use = np.zeros(4)
+    origin needs, their weights in ``lam``; returns the new count (0: the origin is inside).
+    ``scratch``: 7 floats of working space."""
+    weights, use = scratch[0:3], scratch[3:7]
     if count == 1:
         lam[0] = 1.0
         return 1
@@ -170,9 +171,9 @@ def _reduce(W, A, B, count, lam):  # type: ignore[no-untyped-def]
         lam[0], lam[1] = 1.0 - u, u
         return 2
     if count == 3:
-        _triangle(W, 0, 1, 2, weights, keep)
+        _triangle(W, 0, 1, 2, weights)
         for r in range(3):
-            use[r] = weights[r] if keep[r] else -1.0
+            use[r] = weights[r]
     else:
         best = math.inf
         faces = ((0, 1, 2, 3), (0, 2, 3, 1), (0, 3, 1, 2), (1, 3, 2, 0))
@@ -182,37 +183,41 @@ def _reduce(W, A, B, count, lam):  # type: ignore[no-untyped-def]
             if not _outside(W, i, j, k, opposite):
                 continue
             inside = False
-            found = _triangle(W, i, j, k, weights, keep)
+            found = _triangle(W, i, j, k, weights)
             if found < best:
                 best = found
-                use[:] = -1.0
-                use[i] = weights[0] if keep[0] else -1.0
-                use[j] = weights[1] if keep[1] else -1.0
-                use[k] = weights[2] if keep[2] else -1.0
+                use[opposite] = -1.0
+                use[i], use[j], use[k] = weights[0], weights[1], weights[2]
         if inside:
             return 0
     n = 0
     for r in range(count):
         if use[r] >= 0.0:
-            kept[n] = r
+            lam[n] = use[r]
+            for c in range(3):
+                W[n, c], A[n, c], B[n, c] = W[r, c], A[r, c], B[r, c]
             n += 1
-    for r in range(n):
-        lam[r] = use[kept[r]]
-        W[r], A[r], B[r] = W[kept[r]], A[kept[r]], B[kept[r]]
     return n
 
 
 @numba.njit(cache=True, error_model="numpy")
 def distance(shape1, R1, t1, shape2, R2, t2, out):  # type: ignore[no-untyped-def]
+    """:func:`gjk` with its own working space."""
+    return gjk(shape1, R1, t1, shape2, R2, t2, out, np.empty((27, 3)), np.empty(15))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def gjk(shape1, R1, t1, shape2, R2, t2, out, work, scalars):  # type: ignore[no-untyped-def]
     """The signed distance of two primitives at world placements (rotation, translation) into
     ``out = (d, p1 (3), p2 (3), n (3))``: ``p1``, ``p2`` the witness points on each, ``n`` the
     unit normal from the first to the second (see the module);
     returns :data:`APART`, :data:`AXES` (the cores overlap: the separating axes' depth,
-    :func:`_axes`) or :data:`UNCONVERGED` (nothing written)."""
-    W, A, B = np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3))
-    lam = np.empty(4)
-    a, b = np.empty(3), np.empty(3)
-    v = np.empty(3)
+    :func:`_axes`) or :data:`UNCONVERGED` (nothing written).  ``work`` (27 × 3) and ``scalars``
+    (15) are its working space (allocated once by the caller of many)."""
+    W, A, B = work[0:4], work[4:8], work[8:12]
+    kept, kept_A, kept_B = work[12:16], work[16:20], work[20:24]
+    a, b, v = work[24], work[25], work[26]
+    lam, kept_lam, scratch = scalars[0:4], scalars[4:8], scalars[8:15]
     dx, dy, dz = t2[0] - t1[0], t2[1] - t1[1], t2[2] - t1[2]
     if dx == 0.0 and dy == 0.0 and dz == 0.0:
         dx = 1.0
@@ -228,28 +233,48 @@ def distance(shape1, R1, t1, shape2, R2, t2, out):  # type: ignore[no-untyped-de
         _support(shape1, R1, t1, -v[0], -v[1], -v[2], a)
         _support(shape2, R2, t2, v[0], v[1], v[2], b)
         w0, w1, w2 = a[0] - b[0], a[1] - b[1], a[2] - b[2]
-        if vv - (v[0] * w0 + v[1] * w1 + v[2] * w2) <= TOLERANCE * vv:
+        gap = vv - (v[0] * w0 + v[1] * w1 + v[2] * w2)  # |v| − d ≤ gap / |v|
+        if gap <= TOLERANCE * vv:
             status = APART
             break
         repeated = False
         for r in range(count):
             if W[r, 0] == w0 and W[r, 1] == w1 and W[r, 2] == w2:
                 repeated = True
-        if repeated:
+        if repeated:  # no new support point: converged if the gap says so
+            if not gap <= SETTLED * math.sqrt(vv):
+                return UNCONVERGED
             status = APART
             break
+        last = count  # the simplex the gap was taken of, kept
+        for i in range(count):
+            kept_lam[i] = lam[i]
+            for r in range(3):
+                kept[i, r], kept_A[i, r], kept_B[i, r] = W[i, r], A[i, r], B[i, r]
         for r in range(3):
             A[count, r], B[count, r] = a[r], b[r]
         W[count, 0], W[count, 1], W[count, 2] = w0, w1, w2
-        count = _reduce(W, A, B, count + 1, lam)
+        count = _reduce(W, A, B, count + 1, lam, scratch)
         if count == 0:
             return _axes(shape1, R1, t1, shape2, R2, t2, out)
         for r in range(3):
             v[r] = 0.0
             for i in range(count):
                 v[r] += lam[i] * W[i, r]
-        if _dot(v, v) >= vv:  # no progress: seen short of the distance by 1e-6 (cylinders): coal's
-            return UNCONVERGED
+        if _dot(v, v) >= vv:  # no progress in floating point: the last simplex, if its gap says so
+            if not gap <= SETTLED * math.sqrt(vv):
+                return UNCONVERGED
+            count = last
+            for i in range(count):
+                lam[i] = kept_lam[i]
+                for r in range(3):
+                    W[i, r], A[i, r], B[i, r] = kept[i, r], kept_A[i, r], kept_B[i, r]
+            for r in range(3):
+                v[r] = 0.0
+                for i in range(count):
+                    v[r] += lam[i] * W[i, r]
+            status = APART
+            break
     core = math.sqrt(_dot(v, v))
     if not core > 1e-12:
         return _axes(shape1, R1, t1, shape2, R2, t2, out)
@@ -312,7 +337,7 @@ def _axes(shape1, R1, t1, shape2, R2, t2, out):  # type: ignore[no-untyped-def]
     elif shape2[0] == CYLINDER:
         _radial(R2, t2, t1, candidates[16])
     a, b = np.empty(3), np.empty(3)
-    best, at = -math.inf, np.zeros(3)
+    best, at, chosen = -math.inf, np.zeros(3), 0
     for c in range(17):
         length = math.sqrt(_dot(candidates[c], candidates[c]))
         if not length > 1e-12:
@@ -321,14 +346,37 @@ def _axes(shape1, R1, t1, shape2, R2, t2, out):  # type: ignore[no-untyped-def]
             u0, u1, u2 = sign * candidates[c, 0] / length, sign * candidates[c, 1] / length, sign * candidates[c, 2] / length
             gap = _width(shape1, R1, t1, shape2, R2, t2, u0, u1, u2, a, b)
             if gap > best:
-                best = gap
+                best, chosen = gap, c
                 at[0], at[1], at[2] = u0, u1, u2
     _width(shape1, R1, t1, shape2, R2, t2, at[0], at[1], at[2], a, b)
     out[0] = best
+    # the witness points on the axis' line, where the contact is: on the face's plane over the
+    # other's support (a face axis), the two edges' nearest points (a cross product), else over
+    # the first's support; so a point fixed on a body moves as the depth does (∂d = n·(∂p₂ − ∂p₁))
+    r1, r2 = _swept(shape1), _swept(shape2)
     for r in range(3):
-        out[1 + r] = a[r] + _swept(shape1) * at[r]
-        out[4 + r] = b[r] - _swept(shape2) * at[r]
+        out[1 + r] = a[r] + r1 * at[r]
+        out[4 + r] = b[r] - r2 * at[r]
         out[7 + r] = at[r]
+    if chosen < 3:
+        for r in range(3):
+            out[1 + r] = out[4 + r] - best * at[r]
+    elif 6 <= chosen < 15:
+        i, j = (chosen - 6) // 3, (chosen - 6) % 3
+        e1, e2 = R1[:, i], R2[:, j]
+        w0 = np.empty(3)
+        for r in range(3):
+            w0[r] = a[r] - b[r]
+        B_, D_, E_ = _dot(e1, e2), _dot(e1, w0), _dot(e2, w0)
+        denom = 1.0 - B_ * B_  # the axes are unit vectors
+        s_ = (B_ * E_ - D_) / denom
+        t_ = (E_ - B_ * D_) / denom
+        for r in range(3):
+            out[1 + r] = a[r] + s_ * e1[r] + r1 * at[r]
+            out[4 + r] = b[r] + t_ * e2[r] - r2 * at[r]
+    else:
+        for r in range(3):
+            out[4 + r] = out[1 + r] + best * at[r]
     return AXES
 
 
@@ -374,12 +422,13 @@ def place(  # type: ignore[no-untyped-def]
     base_R, base_t = np.empty((3, 3)), np.empty(3)
     turn, R, t = np.eye(3), np.empty((3, 3)), np.empty(3)
     zero = np.zeros(3)
+    planar, where = np.eye(3), np.zeros(3)
     for k in range(states.shape[0]):
         frame = mounts[k]
         call_mount(mount, states[k], prm, frame)
         c, s = math.cos(frame[2]), math.sin(frame[2])
-        planar = np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
-        where = np.array((frame[0], frame[1], 0.0))
+        planar[0, 0], planar[0, 1], planar[1, 0], planar[1, 1] = c, -s, s, c
+        where[0], where[1] = frame[0], frame[1]
         _compose(planar, where, mount_rotation, offset, base_R, base_t)  # the arm's base
         for i in range(joints):
             parent = parents[i]
@@ -497,7 +546,8 @@ def penalty(  # type: ignore[no-untyped-def]
     ``obstacle_R``, ``obstacle_t``), ``other < 0`` the body ``−other − 1``.  A sample of a pair is
     skipped where a lower bound of its distance reaches ``reach``: the bounding centre's closed
     form distance to the obstacle (or the centres' distance) less the bounding radii, and the
-    last exact distances less how far the pair has moved since (1-Lipschitz).
+    earlier exact distances and bounds less how far the pair has moved since (both are
+    1-Lipschitz in the pair's motion, whose steps bound it), so a far pair costs few samples.
     """
     samples, count = poses.shape[0], poses.shape[1]
     centres = np.empty((samples, count, 3))
@@ -514,6 +564,7 @@ def penalty(  # type: ignore[no-untyped-def]
     _steps(poses, centres, radii, steps)
     out = np.empty(10)
     g = np.empty(3)
+    work, scalars = np.empty((27, 3)), np.empty(15)
     value = 0.0
     flagged = 0
     for m in range(pairs.shape[0]):
@@ -534,13 +585,16 @@ def penalty(  # type: ignore[no-untyped-def]
                 d1 = centres[k, a, 1] - centres[k, b, 1]
                 d2 = centres[k, a, 2] - centres[k, b, 2]
                 bound = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - radii[a] - radii[b]
-            if bound >= reach:
+            if bound >= reach:  # the bound is 1-Lipschitz in the pair's motion too: later samples
+                known = max(known, bound + along)  # are ruled out until the pair has moved
                 continue
             Ra, ta = poses[k, a, :3, :3], poses[k, a, :3, 3]
             if other >= 0:
-                status = distance(shapes[a], Ra, ta, obstacles[other], obstacle_R[other], obstacle_t[other], out)
+                R2, t2 = obstacle_R[other], obstacle_t[other]
+                status = gjk(shapes[a], Ra, ta, obstacles[other], R2, t2, out, work, scalars)
             else:
-                status = distance(shapes[a], Ra, ta, shapes[b], poses[k, b, :3, :3], poses[k, b, :3, 3], out)
+                R2, t2 = poses[k, b, :3, :3], poses[k, b, :3, 3]
+                status = gjk(shapes[a], Ra, ta, shapes[b], R2, t2, out, work, scalars)
             if status != APART and status != AXES:
                 fallback[flagged, 0], fallback[flagged, 1] = m, k
                 flagged += 1
