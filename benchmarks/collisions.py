@@ -14,8 +14,8 @@ uniform within the limits cut to ±π for the others (``benchmarks/real_arms.py`
 configuration ``z*`` (the constant term of v* in ±[1.5, 4] m/s over T = 1 s) whose motion — the
 platform under ``λ*``, the joints linear in time from ``x0`` to ``x*`` — keeps the arm clear of
 the platform's body (≥ 0.05 m) and itself (≥ 0.01 m: the UR5's and the Panda's housings are
-closer than 0.05 m by construction), the target 0.5–1.6 m up (0.5–1.2 m for the UR5 and
-the Panda).  Around it: a table (a top
+closer than 0.05 m by construction), the target 0.5–1.6 m up (UR5 0.4–1.2 m, Panda
+0.5–1.2 m).  Around it: a table (a top
 0.04 m thick whose upper face lies 0.08–0.3 m under the target, 0.6–1.2 × 0.5–1.0 m, the target
 over it, and four legs), and up to two floor-standing boxes (a wall or a shelf, 0.1–1 m a side,
 0.5–1.8 m tall) within 2.5 m of the target; each obstacle kept only where the known motion keeps
@@ -59,7 +59,7 @@ ARMS: dict[str, tuple[Path, dict[str, float], tuple[float, float], Path | None, 
     "UR5": (
         ROOT / "urdf" / "ur5_collision.urdf",
         {},
-        (0.5, 1.2),
+        (0.4, 1.2),
         ROOT / "urdf" / "ur5_collision.srdf",
         (0.0, -1.2, 1.6, -1.9, -1.57, 0.0),
     ),
@@ -80,7 +80,8 @@ MAX_DRAWS = 200
 #: The arms of a run by default: the UR5's and the Panda's scenes are not yet drawn in reasonable
 #: time (no known motion found in 2,000 draws of uniform joints: they fold into the body or themselves).
 DEFAULT_ARMS = ("RTR",)
-ARM_DRAWS = 2000  # the UR5's and the Panda's uniform joints: most draws fold into the body or themselves
+ARM_DRAWS = 2000
+TABLE_DRAWS = 10  # tables drawn for one known motion of the UR5 or the Panda  # the UR5's and the Panda's uniform joints: most draws fold into the body or themselves
 BODY = (0.6, 0.4, 0.3)
 FOOTPRINT = 0.35
 GAP = 0.05  # m, the known motion's least distance to every obstacle and the platform's body
@@ -206,8 +207,11 @@ def scene(rng: np.random.Generator, arm: mi.Arm, name: str = "RTR") -> tuple[mi.
             problem = mi.Problem.create(**arguments)
             q_end = mi.simulate(problem, z_star, np.array([0.0, problem.basis.horizon]))[1][-1]
             near = np.asarray(problem.platform.mount_pose(q_end)[:2])
-        table = _table(rng, arguments["target"], near)
-        if not _accepts(arguments, z_star, table):
+        for _table_draw in range(1 if home is None else TABLE_DRAWS):
+            table = _table(rng, arguments["target"], near)
+            if _accepts(arguments, z_star, table):
+                break
+        else:
             continue
         shapes = list(table)
         for _box in range(int(rng.integers(0, 3))):
