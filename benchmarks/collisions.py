@@ -1,32 +1,33 @@
 """Seeded whole-body collision benchmark (issue 28): tables, shelves and walls around random
 reachable targets, each scene built around a known clear motion.
 
-Run as ``python benchmarks/collisions.py [--scenes N] [--seed S ...] [--arms A ...] [--json OUT.json]``
-(defaults: 20 scenes, seeds 2026, 7 and 11, the RTR arm; ``--arms RTR UR5 Panda`` takes them in
-turn, but the UR5's and the Panda's scenes are not yet found in the draws allowed).
+Run as ``python benchmarks/collisions.py [--scenes N] [--seed S ...] [--arms A ...] [--json
+OUT.json]`` (defaults: 20 scenes, seeds 2026, 7 and 11, the RTR arm; ``--arms RTR UR5 Panda`` takes
+them in turn, with the SRDFs of ``urdf/``; for the UR5 and the Panda, whose reach is short, the
+table's edges are drawn 0.05–0.25 m from the target on the side where the known motion ends).
 
-A scene: a unicycle or a car (``length`` = 1) carrying an arm with collision geometry equal to
-its visuals — in turn the RTR arm (``urdf/rtr_collision.urdf``), the UR5 (``ur5_collision.urdf``)
-and the Panda (``panda_collision.urdf``, fingers locked at 0.02 m) — on a 0.6 × 0.4 × 0.3 m body
-(the arm mounted on top), footprint radius 0.35 m; a random start (x, y in ±3 m, heading in ±π) and
+A scene: a unicycle or a car (``length`` = 1) carrying an arm with collision geometry equal to its
+visuals — in turn the RTR arm (``urdf/rtr_collision.urdf``), the UR5 (``ur5_collision.urdf``) and
+the Panda (``panda_collision.urdf``, fingers locked at 0.02 m) — on a 0.6 × 0.4 × 0.3 m body (the
+arm mounted on top), footprint radius 0.35 m; a random start (x, y in ±3 m, heading in ±π) and
 ``λ0`` drawn as ``benchmarks/robustness.py`` draws them, the joints as there for the RTR arm and
-uniform within the limits cut to ±π for the others (``benchmarks/real_arms.py``).  The target is the tool position ``K(z*)`` of a hidden
-configuration ``z*`` (the constant term of v* in ±[1.5, 4] m/s over T = 1 s) whose motion — the
-platform under ``λ*``, the joints linear in time from ``x0`` to ``x*`` — keeps the arm clear of
-the platform's body (≥ 0.05 m) and itself (≥ 0.01 m: the UR5's and the Panda's housings are
-closer than 0.05 m by construction), the target 0.5–1.6 m up (UR5 0.4–1.2 m, Panda
-0.5–1.2 m).  Around it: a table (a top
-0.04 m thick whose upper face lies 0.08–0.3 m under the target, 0.6–1.2 × 0.5–1.0 m, the target
-over it, and four legs), and up to two floor-standing boxes (a wall or a shelf, 0.1–1 m a side,
-0.5–1.8 m tall) within 2.5 m of the target; each obstacle kept only where the known motion keeps
-≥ 0.05 m from it (its links, its body and its footprint), so a clear solution exists.
+within ±0.9 rad of a home pose for the others (the pan in ±π; the Panda's home is Franka's "ready").
+The target is the tool position ``K(z*)`` of a hidden configuration ``z*`` (the constant term of v*
+in ±[1.5, 4] m/s over T = 1 s) whose motion — the platform under ``λ*``, the joints linear in time
+from ``x0`` to ``x*`` — keeps the arm clear of the platform's body (≥ 0.05 m) and itself (≥ 0.01 m:
+the UR5's and the Panda's housings are closer than 0.05 m by construction), the target 0.5–1.6 m up
+(UR5 0.4–1.2 m, Panda 0.5–1.2 m). Around it: a table (a top 0.04 m thick whose upper face lies
+0.08–0.3 m under the target, 0.6–1.2 × 0.5–1.0 m, the target over it, and four legs), and up to two
+floor-standing boxes (a wall or a shelf, 0.1–1 m a side, 0.5–1.8 m tall) within 2.5 m of the target;
+each obstacle kept only where the known motion keeps ≥ 0.05 m from it (its links, its body and its
+footprint), so a clear solution exists.
 
 Each scene is solved by ``auto`` at its defaults three ways: with whole-body collisions (the
 default), footprint only (``collisions = False``: what the library did before), and without
-obstacles; each answer verified (:func:`mobile_ik.verify`).  *Solved clear*: converged, verified
-error ≤ 1e-9 and the verified clearance (2,001 instants, every body) ≥ 0.  *Refuted*: converged by
-the solve, not by the re-check (must be 0).  The footprint-only answers are re-checked against the
-whole body: a negative clearance is a *touch*.  Times are CPU seconds of the solve alone
+obstacles; each answer verified (:func:`mobile_ik.verify`). *Solved clear*: converged, verified
+error ≤ 1e-9 and the verified clearance (2,001 instants, every body) ≥ 0. *Refuted*: converged by
+the solve, not by the re-check (must be 0). The footprint-only answers are re-checked against the
+whole body: a negative clearance is a *touch*. Times are CPU seconds of the solve alone
 (``time.process_time``), with the verification apart.
 """
 
@@ -77,11 +78,12 @@ PLATFORMS = {"car": 4, "unicycle": 3}
 SEEDS = (2026, 7, 11)
 SCENES = 20
 MAX_DRAWS = 200
-#: The arms of a run by default: the UR5's and the Panda's scenes are not yet drawn in reasonable
-#: time (no known motion found in 2,000 draws of uniform joints: they fold into the body or themselves).
+#: The arms of a run by default.
 DEFAULT_ARMS = ("RTR",)
+#: Draws of a known motion of the UR5 or the Panda (most fold into the body or themselves), and
+#: tables drawn for one of them.
 ARM_DRAWS = 2000
-TABLE_DRAWS = 10  # tables drawn for one known motion of the UR5 or the Panda  # the UR5's and the Panda's uniform joints: most draws fold into the body or themselves
+TABLE_DRAWS = 10
 BODY = (0.6, 0.4, 0.3)
 FOOTPRINT = 0.35
 GAP = 0.05  # m, the known motion's least distance to every obstacle and the platform's body

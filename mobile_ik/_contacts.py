@@ -343,7 +343,11 @@ def _axes(shape1, R1, t1, shape2, R2, t2, out):  # type: ignore[no-untyped-def]
         if not length > 1e-12:
             continue
         for sign in (1.0, -1.0):
-            u0, u1, u2 = sign * candidates[c, 0] / length, sign * candidates[c, 1] / length, sign * candidates[c, 2] / length
+            u0, u1, u2 = (
+                sign * candidates[c, 0] / length,
+                sign * candidates[c, 1] / length,
+                sign * candidates[c, 2] / length,
+            )
             gap = _width(shape1, R1, t1, shape2, R2, t2, u0, u1, u2, a, b)
             if gap > best:
                 best, chosen = gap, c
@@ -435,7 +439,14 @@ def place(  # type: ignore[no-untyped-def]
             if parent == 0:
                 _compose(base_R, base_t, rotations[i], translations[i], R, t)
             else:
-                _compose(frames[k, parent - 1, :, :3], frames[k, parent - 1, :, 3], rotations[i], translations[i], R, t)
+                _compose(
+                    frames[k, parent - 1, :, :3],
+                    frames[k, parent - 1, :, 3],
+                    rotations[i],
+                    translations[i],
+                    R,
+                    t,
+                )
             value = xs[k, columns[i]]
             if kinds[i] == REVOLUTE:
                 _turn(axes[i], value, turn)
@@ -443,7 +454,9 @@ def place(  # type: ignore[no-untyped-def]
             else:
                 frames[k, i, :, :3] = R
                 for r in range(3):
-                    frames[k, i, r, 3] = t[r] + value * (R[r, 0] * axes[i, 0] + R[r, 1] * axes[i, 1] + R[r, 2] * axes[i, 2])
+                    frames[k, i, r, 3] = t[r] + value * (
+                        R[r, 0] * axes[i, 0] + R[r, 1] * axes[i, 1] + R[r, 2] * axes[i, 2]
+                    )
         for b in range(body_joint.size):
             j = body_joint[b]
             out = poses[k, b]
@@ -535,18 +548,34 @@ def _steps(poses, centres, radii, steps):  # type: ignore[no-untyped-def]
 
 @numba.njit(cache=True, error_model="numpy")
 def penalty(  # type: ignore[no-untyped-def]
-    poses, frames, mounts, states, factors, chain, body_joint, shapes, local_centres, radii,
-    obstacles, obstacle_R, obstacle_t, pairs, reach, weight, gradient, fallback
+    poses,
+    frames,
+    mounts,
+    states,
+    factors,
+    chain,
+    body_joint,
+    shapes,
+    local_centres,
+    radii,
+    obstacles,
+    obstacle_rotations,
+    obstacle_translations,
+    pairs,
+    reach,
+    weight,
+    gradient,
+    fallback,
 ):
     """``Σ_k weight Σ_pairs max(0, reach − d)²`` over the placed bodies (:func:`place`), its
     gradient added to ``gradient`` (s + p); returns ``(value, count)``: the ``count`` rows
     ``(pair, sample)`` written to ``fallback`` are those for coal (see the module).
 
-    ``pairs`` rows ``(body, other)``: ``other ≥ 0`` an obstacle (``obstacles``, rows of shapes at
-    ``obstacle_R``, ``obstacle_t``), ``other < 0`` the body ``−other − 1``.  A sample of a pair is
-    skipped where a lower bound of its distance reaches ``reach``: the bounding centre's closed
-    form distance to the obstacle (or the centres' distance) less the bounding radii, and the
-    earlier exact distances and bounds less how far the pair has moved since (both are
+    ``pairs`` rows ``(body, other)``: ``other ≥ 0`` an obstacle (``obstacles``, rows of shapes
+    at ``obstacle_rotations``, ``obstacle_translations``), ``other < 0`` the body ``−other − 1``.
+    A sample of a pair is skipped where a lower bound of its distance reaches ``reach``: the
+    bounding centre's closed form distance to the obstacle (or the centres' distance) less the
+    bounding radii, and the earlier exact distances and bounds less how far the pair has moved since (both are
     1-Lipschitz in the pair's motion, whose steps bound it), so a far pair costs few samples.
     """
     samples, count = poses.shape[0], poses.shape[1]
@@ -578,7 +607,9 @@ def penalty(  # type: ignore[no-untyped-def]
             if known - along >= reach:
                 continue
             if other >= 0:
-                bound = _point_distance(obstacles[other], obstacle_R[other], obstacle_t[other], centres[k, a])
+                bound = _point_distance(
+                    obstacles[other], obstacle_rotations[other], obstacle_translations[other], centres[k, a]
+                )
                 bound -= radii[a]
             else:
                 d0 = centres[k, a, 0] - centres[k, b, 0]
@@ -590,7 +621,7 @@ def penalty(  # type: ignore[no-untyped-def]
                 continue
             Ra, ta = poses[k, a, :3, :3], poses[k, a, :3, 3]
             if other >= 0:
-                R2, t2 = obstacle_R[other], obstacle_t[other]
+                R2, t2 = obstacle_rotations[other], obstacle_translations[other]
                 status = gjk(shapes[a], Ra, ta, obstacles[other], R2, t2, out, work, scalars)
             else:
                 R2, t2 = poses[k, b, :3, :3], poses[k, b, :3, 3]
@@ -611,5 +642,7 @@ def penalty(  # type: ignore[no-untyped-def]
             _point_rate(k, a, out[1:4], g, factors[k], body_joint, chain, frames, mounts, states, gradient)
             if other < 0:
                 g[0], g[1], g[2] = scale * n0, scale * n1, scale * n2
-                _point_rate(k, b, out[4:7], g, factors[k], body_joint, chain, frames, mounts, states, gradient)
+                _point_rate(
+                    k, b, out[4:7], g, factors[k], body_joint, chain, frames, mounts, states, gradient
+                )
     return value, flagged

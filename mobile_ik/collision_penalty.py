@@ -101,8 +101,8 @@ class BodyPenalty:
             compiled.centres,
             compiled.radii,
             compiled.obstacles,
-            compiled.obstacle_R,
-            compiled.obstacle_t,
+            compiled.obstacle_rotations,
+            compiled.obstacle_translations,
             compiled.pairs,
             REACH,
             self.weight,
@@ -113,7 +113,9 @@ class BodyPenalty:
             value += self._contact(scene, scene.compiled_pair(int(m)), poses, int(k), rates, gradient)
         if compiled.python:
             poses_, centres, steps = scene.motion(rates.qs, xs)
-            extra, rate = self._sum(scene, scene.pairs_of(poses_, centres, steps, uncompiled=True), poses_, rates)
+            extra, rate = self._sum(
+                scene, scene.pairs_of(poses_, centres, steps, uncompiled=True), poses_, rates
+            )
             value, gradient = value + extra, gradient + rate
         return float(value), gradient
 
@@ -132,7 +134,9 @@ class BodyPenalty:
             gradient -= 2.0 * self.weight * depth * rate  # (coal gives no normal at a touch)
         return float(self.weight * depth * depth)
 
-    def _sum(self, scene: CollisionScene, pairs: Any, poses: FloatArray, rates: _Rates) -> tuple[float, FloatArray]:
+    def _sum(
+        self, scene: CollisionScene, pairs: Any, poses: FloatArray, rates: _Rates
+    ) -> tuple[float, FloatArray]:
         """The penalty and its gradient over the given pairs, by coal (see the module)."""
         value, gradient = 0.0, np.zeros(rates.s + scene.problem.arm.p)
         for pair in pairs:

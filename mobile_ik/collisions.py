@@ -471,7 +471,7 @@ class Compiled:
         height: the platform's body's centre over the floor (−1: posed by the plugin's look).
         shapes: each body's primitive row (:mod:`mobile_ik._contacts`); ``centres``, ``radii``
             its bounding sphere in its own frame.
-        obstacles: the primitive obstacles' rows, ``obstacle_R``, ``obstacle_t`` their
+        obstacles: the primitive obstacles' rows, ``obstacle_rotations``, ``obstacle_translations`` their
             placements; ``obstacles_of`` their indices into :attr:`CollisionScene.obstacles`.
         python: the indices into :attr:`CollisionScene.obstacles` of those coal alone measures.
         pairs: the compiled pairs, rows ``(body, other)`` (``other ≥ 0``: a compiled obstacle;
@@ -489,8 +489,8 @@ class Compiled:
     centres: FloatArray
     radii: FloatArray
     obstacles: FloatArray
-    obstacle_R: FloatArray
-    obstacle_t: FloatArray
+    obstacle_rotations: FloatArray
+    obstacle_translations: FloatArray
     obstacles_of: tuple[int, ...]
     python: frozenset[int]
     pairs: NDArray[np.int64]
@@ -555,8 +555,13 @@ def _compile(scene: CollisionScene) -> Compiled | None:
     if chain is None or any(shape is None for shape in shapes):
         return None
     problem = scene.problem
-    rows, rotations, translations, of, python = [], [], [], [], set()
+    rows: list[tuple[float, float, float, float]] = []
+    rotations: list[FloatArray] = []
+    translations: list[FloatArray] = []
+    of: list[int] = []
+    python: set[int] = set()
     for o, (_, geometry, placement) in enumerate(scene.obstacles):
+        placement = np.asarray(placement, dtype=float)
         row = primitive(geometry)
         if row is None:
             python.add(o)
