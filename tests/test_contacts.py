@@ -6,7 +6,6 @@ central differences."""
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import coal
 import numpy as np
@@ -17,8 +16,7 @@ import mobile_ik as mi
 from mobile_ik import _contacts
 from mobile_ik.collisions import _witness, primitive
 
-ROOT = Path(__file__).resolve().parents[1]
-RTR = str(ROOT / "urdf" / "rtr_collision.urdf")
+from .test_collisions import problem
 
 
 def shape(rng: np.random.Generator, kind: int) -> object:
@@ -133,24 +131,6 @@ def test_overlapping_polytopes_and_a_ball_in_a_cylinder_get_the_exact_depth() ->
         assert abs(out[0] - (max(radial, axial) - ball.radius)) < 1e-12
         checked += 1
     assert checked > 50
-
-
-def problem(obstacles: list[mi.obstacles.ObstacleKind], **changes: object) -> mi.Problem:
-    arguments: dict[str, object] = dict(
-        platform="unicycle",
-        q0=[0.0, 0.0, 0.0],
-        urdf=RTR,
-        x0=[math.pi / 2, 0.5, math.pi / 2],
-        harmonics=[1, 1],
-        lambda0=[1.0, 1.0, 1.0, -0.1, -0.1, -0.1],
-        target=[3.0, 0.0, 1.0],
-        map_options={"joints": ["x2", "x1"]},
-        mount=[0.0, 0.0, 0.3],
-        platform_options={"body": [0.6, 0.4, 0.3]},
-        obstacles=obstacles,
-    )
-    arguments.update(changes)
-    return mi.Problem.create(**arguments)  # type: ignore[arg-type]
 
 
 def test_the_compiled_placement_is_pinocchios() -> None:
