@@ -70,6 +70,7 @@ _HOMES = {
     "Status": "settings",
     "trajectory": "results",
     "verify": "results",
+    "verify_many": "results",
 }
 
 #: The module of each value type's file format (:mod:`mobile_ik.persistence`): the package, above
@@ -104,7 +105,7 @@ if TYPE_CHECKING:
     from .problem import Problem
     from .reach import ReachabilityMap, ReachGrid, reachability
     from .registry import RegistryError
-    from .results import Result, Search, trajectory, verify
+    from .results import Result, Search, trajectory, verify, verify_many
     from .settings import ALGORITHMS, SolverSettings, Status
 
 
@@ -176,4 +177,5 @@ __all__ = [
     "solve_many",
     "trajectory",
     "verify",
+    "verify_many",
 ]

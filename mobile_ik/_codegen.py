@@ -27,6 +27,7 @@ _TEMPLATE = """\
 import math
 
 import numba
+import numpy
 import numpy as np
 
 from mobile_ik._kernel import MOUNT_SIGNATURE, RHS_SIGNATURE
@@ -38,6 +39,12 @@ NP = {np_}
 
 def fields(q, prm):
 {fields_body}
+
+
+def fields_stacked(q, prm):
+    \"\"\"fields at many states at once: q of shape (N, ...) (a state's entries first), G of
+    shape (N, M, ...), by NumPy (the plain vector fields of mobile_ik.verify_many).\"\"\"
+{fields_stacked_body}
 
 
 def drift_jacobian(q, u, prm):
@@ -218,26 +225,47 @@ def derive(cls: type[Platform]) -> Derivation:
     return Derivation(n, m, q, u, psyms, G, A, P, P.jacobian(q))
 
 
-def _rename(d: Derivation, expr: Any, q_name: str, u_name: str) -> str:
-    """``expr`` as Python text, states, controls and parameters named as the generated code does."""
+def _rename(d: Derivation, expr: Any, q_name: str, u_name: str, stacked: bool = False) -> str:
+    """``expr`` as Python text, states, controls and parameters named as the generated code does
+    (``stacked``: NumPy's functions, ``numpy.cos``, that broadcast over arrays of states)."""
     import sympy as sp
+    from sympy.printing.numpy import NumPyPrinter
 
     mapping = {s_: sp.Symbol(q_name.format(i)) for i, s_ in enumerate(d.q)}
     mapping.update({s_: sp.Symbol(u_name.format(i)) for i, s_ in enumerate(d.u)})
     mapping.update({s_: sp.Symbol(f"prm[{i}]") for i, s_ in enumerate(d.psyms.values())})
+    if stacked:
+        return str(NumPyPrinter({"fully_qualified_modules": True}).doprint(expr.xreplace(mapping)))
     return sp.pycode(expr.xreplace(mapping), fully_qualified_modules=True)
 
 
 def _body(
-    d: Derivation, exprs: list[Any], assign: list[str], q_name: str = "q[{}]", u_name: str = "u[{}]"
+    d: Derivation,
+    exprs: list[Any],
+    assign: list[str],
+    q_name: str = "q[{}]",
+    u_name: str = "u[{}]",
+    stacked: bool = False,
 ) -> str:
     """Statements assigning ``exprs`` to ``assign``, common subexpressions first (``c_k``)."""
     import sympy as sp
 
     temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("c_"))
-    lines = [f"    {name} = {_rename(d, e, q_name, u_name)}" for name, e in temps]
-    lines += [f"    {t} = {_rename(d, e, q_name, u_name)}" for t, e in zip(assign, reduced)]
+    lines = [f"    {name} = {_rename(d, e, q_name, u_name, stacked)}" for name, e in temps]
+    lines += [f"    {t} = {_rename(d, e, q_name, u_name, stacked)}" for t, e in zip(assign, reduced)]
     return "\n".join(lines)
+
+
+def _stacked_fields(d: Derivation) -> str:
+    """The body of ``fields_stacked``: ``G`` at states ``q`` of shape (n, ...), by NumPy, into an
+    array (n, m, ...) of zeros where ``G`` is (a constant entry broadcasts by assignment)."""
+    rows, cols = d.G.shape
+    entries = [(i, j) for i in range(rows) for j in range(cols) if d.G[i, j] != 0]
+    head = "    out = np.zeros((N, M) + np.shape(q[0]))"
+    if not entries:
+        return head + "\n    return out"
+    code = _body(d, [d.G[i, j] for i, j in entries], [f"out[{i}, {j}]" for i, j in entries], stacked=True)
+    return f"{head}\n{code}\n    return out"
 
 
 def python_functions(d: Derivation) -> dict[str, str]:
@@ -260,6 +288,7 @@ def python_functions(d: Derivation) -> dict[str, str]:
     mount_code = _body(d, [*d.P, *d.PJ], [f"out[{k}]" for k in range(3 + 3 * d.n)])
     out = {
         "fields_body": matrix_function(d.G, "fields"),
+        "fields_stacked_body": _stacked_fields(d),
         "drift_body": matrix_function(d.A, "drift_jacobian"),
         "pose_body": pose_code,
         "pose_jac_body": matrix_function(d.PJ, "pose_jacobian"),

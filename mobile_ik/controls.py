@@ -101,6 +101,28 @@ class FourierBasis:
             return self._sums(self.row(float(t)) * lam)
         return np.array([self._sums(self.row(float(ti)) * lam) for ti in np.asarray(t)])
 
+    def controls_stacked(self, lams: FloatArray, times: FloatArray) -> FloatArray:
+        """``u_k = P(t_k) λ_k`` for many coefficient vectors, one a column of ``lams`` (s, M),
+        each at its own time ``times[k]`` (M,): shape (m, M), a column a vector, by NumPy.
+
+        The values of :meth:`controls` (the same products, summed in the same order; each
+        harmonic's sine and cosine computed once for all the controls that have it).
+        """
+        t = np.asarray(times, dtype=float)
+        trig: dict[float, tuple[FloatArray, FloatArray]] = {}
+        out = np.empty((self.m, t.size))
+        for i in range(self.m):
+            block = self.block(i)
+            u = np.zeros(t.size) + lams[block.start]  # 0 + λ0 · cos(0), as :meth:`_sums` adds
+            for c in range(block.start + 1, block.stop):
+                frequency = float(self._frequencies[c])
+                if frequency not in trig:
+                    phase = frequency * t
+                    trig[frequency] = (np.sin(phase), np.cos(phase))
+                u += trig[frequency][0 if self._sine[c] else 1] * lams[c]
+            out[i] = u
+        return out
+
     def _sums(self, terms: FloatArray) -> FloatArray:
         """The sum of ``terms`` over each control's coefficients, shape (m,)."""
         return np.bincount(self._owner, terms, minlength=self.m).astype(float)

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _kernel, _penalty, _placement
+from ._stacked import integrate_stacked
 from .controls import FourierBasis
 from .errors import MobileIKError
 from .manipulator import MobileManipulator
@@ -33,6 +34,7 @@ __all__ = [
     "MobileManipulator",
     "Residual",
     "simulate",
+    "simulate_stacked",
     "simulate_states",
 ]
 
@@ -548,6 +550,59 @@ def simulate_states(
         return t, _integrate(
             problem, DOP853(rhs, 0.0, problem.q0, horizon, rtol=tolerance, atol=tolerance), t
         )
+
+
+def simulate_stacked(
+    problems: Sequence[Problem],
+    zs: FloatArray,
+    times: FloatArray,
+    *,
+    tolerance: float = VERIFY_TOLERANCE,
+    columns: Sequence[int] | None = None,
+) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """:func:`simulate_states` of many problems of one platform (class and parameters) and one
+    control basis at once: their states stacked into one integration (:mod:`mobile_ik._stacked`,
+    SciPy's DOP853 per problem, in lock-step), the plain vector fields evaluated over the stack
+    (the platform's :meth:`~mobile_ik.Platform.G` of a stack of states; it must broadcast,
+    :attr:`~mobile_ik.Platform.G_broadcasts`).  Each problem's integration takes the steps
+    :func:`simulate_states` takes on it alone; one that fails (a blow-up, a step underflow, more
+    than :data:`SIMULATE_MAX_STEPS` steps) is NaN and leaves the others alone.
+
+    Args:
+        problems: the problems, each its ``q0``; their platform and basis are the first's.
+        zs: the configurations ``(λ, x)``, one row per problem.
+        times: sample times increasing in ``[0, T]``.
+        tolerance: rtol = atol of the integration.
+        columns: the states sampled at every time (default all); all are at the last time.
+
+    Returns:
+        ``(q(t), q(times[-1]), ok)``: shapes (N, len(times), len(columns)), (N, n) (NaN where
+        not ok) and (N,).
+    """
+    basis, platform = problems[0].basis, problems[0].platform
+    lams = np.ascontiguousarray(np.asarray(zs, dtype=float)[:, : basis.size].T)
+    y0 = np.array([problem.q0 for problem in problems], dtype=float).T
+
+    def field(t: FloatArray, q: FloatArray, index: NDArray[np.intp]) -> FloatArray:
+        """``G(q) u`` for the stacked states ``q`` (n, M), ``G`` (n, m, M) as a view."""
+        u = basis.controls_stacked(lams[:, index], t)
+        G = platform.G(q.T).transpose(1, 2, 0)
+        out = G[:, 0] * u[0]
+        for j in range(1, u.shape[0]):
+            out += G[:, j] * u[j]
+        return out
+
+    picked = None if columns is None else np.asarray(columns, dtype=np.intp)
+    states, last, ok = integrate_stacked(
+        field,
+        y0,
+        basis.horizon,
+        np.asarray(times, dtype=float),
+        tolerance=tolerance,
+        max_steps=SIMULATE_MAX_STEPS,
+        columns=picked,
+    )
+    return states, last, ok & np.isfinite(lams).all(axis=0)
 
 
 def _integrate(problem: Problem, solver: Any, t: FloatArray) -> FloatArray:

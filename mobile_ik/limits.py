@@ -100,10 +100,12 @@ def joint_violations(arm: Arm, x: FloatArray) -> list[Violation]:
 
 def sampled_extremes(times: FloatArray, qs: FloatArray) -> FloatArray:
     """The extremes of sampled states ``qs`` (k × n) at ``times``, in the integrator's form:
-    rows least value, when, greatest value, when (4 × n)."""
-    columns = np.arange(qs.shape[1])
-    low, high = np.argmin(qs, axis=0), np.argmax(qs, axis=0)
-    return np.array([qs[low, columns], times[low], qs[high, columns], times[high]])
+    rows least value, when, greatest value, when (4 × n); of a stack of them (N × k × n), one
+    such block each (N × 4 × n)."""
+    low, high = np.argmin(qs, axis=-2), np.argmax(qs, axis=-2)
+    least = np.take_along_axis(qs, low[..., None, :], axis=-2)[..., 0, :]
+    most = np.take_along_axis(qs, high[..., None, :], axis=-2)[..., 0, :]
+    return np.stack([least, times[low], most, times[high]], axis=-2)
 
 
 def extreme_violations(

@@ -119,6 +119,16 @@ class Platform:
     #: The keys of the platform's wheel model (:meth:`wheels`), such as ``("wheel_radius",
     #: "track")``, metres; none: the platform has no wheel commands beyond its controls.
     wheel_keys: ClassVar[tuple[str, ...]] = ()
+    #: Whether :meth:`G` takes a stack of states (N, n) and returns (N, n, m), as the generated
+    #: one does: :func:`mobile_ik.verify_many` then integrates many records at once.  A subclass
+    #: that overrides :meth:`G` without setting this is taken to take one state (its records
+    #: are verified one by one, as :func:`mobile_ik.verify` does).
+    G_broadcasts: ClassVar[bool] = True
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "G" in vars(cls) and "G_broadcasts" not in vars(cls):
+            cls.G_broadcasts = False
 
     def __init__(self, **parameters: float) -> None:
         values = dict(self.parameters)
@@ -283,7 +293,13 @@ class Platform:
         return self._prm
 
     def G(self, q: FloatArray) -> FloatArray:
-        """Vector fields ``G(q)``, shape (n, m)."""
+        """Vector fields ``G(q)``: shape (n, m) at one state ``q`` (n,); shape (N, n, m) at a
+        stack of states (N, n), by NumPy over the stack (the generated ``fields_stacked``; the
+        one-state value is the plain-Python ``fields``', unchanged).  A subclass that overrides
+        this method declares whether its own takes a stack (:attr:`G_broadcasts`)."""
+        q = np.asarray(q, dtype=float)
+        if q.ndim == 2:
+            return np.asarray(self._generated.fields_stacked(q.T, self._prm), dtype=float).transpose(2, 0, 1)
         return np.asarray(self._generated.fields(q, self._prm), dtype=float)
 
     def A(self, q: FloatArray, u: FloatArray) -> FloatArray:

@@ -11,7 +11,9 @@ importing it imports no format. :class:`~mobile_ik.settings.Status` is re-export
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -22,7 +24,7 @@ from numpy.typing import NDArray
 from ._values import fields_equal
 from .collisions import joints_along
 from .errors import ResultFileError
-from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate, simulate_states
+from .kinematics import VERIFY_TOLERANCE, IntegrationError, simulate, simulate_stacked, simulate_states
 from .limits import Violation, sampled_extremes, violations
 from .motion import Motion, motion
 from .obstacles import MARGIN, Clearance
@@ -33,7 +35,16 @@ from .validate import is_finite_number
 if TYPE_CHECKING:
     from .problem import Problem
 
-__all__ = ["VERIFY_TOLERANCE", "Result", "Search", "Status", "trajectory", "verification_agrees", "verify"]
+__all__ = [
+    "VERIFY_TOLERANCE",
+    "Result",
+    "Search",
+    "Status",
+    "trajectory",
+    "verification_agrees",
+    "verify",
+    "verify_many",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -255,26 +266,53 @@ def _recheck(
     at :data:`VERIFY_CLEARANCE_SAMPLES` instants, from one independent integration sampled at
     both grids' times (the integrator's steps do not depend on the samples) at ``rtol = atol =
     accuracy`` (the public functions' ``tolerance``; a solve's ``tolerance`` is its task error's)."""
-    problem = result.problem
+    grid = _grid(result.problem)
+    _, states = simulate_states(result.problem, result.z, grid, tolerance=accuracy)
+    return _checks(result, grid, states)
+
+
+def _checked(problem: Problem) -> bool:
+    """Whether :func:`verify` re-checks the clearance of ``problem``'s motion."""
+    return bool(problem.obstacles) or problem.collides
+
+
+def _grid(problem: Problem) -> FloatArray:
+    """The times :func:`verify` samples the independent integration at: the limits' grid and,
+    where the clearance is checked, the dense one."""
     horizon = problem.basis.horizon
     times = np.linspace(0.0, horizon, VERIFY_STATE_SAMPLES)
-    checked = bool(problem.obstacles) or problem.collides
-    dense = np.linspace(0.0, horizon, VERIFY_CLEARANCE_SAMPLES) if checked else times
-    grid = np.union1d(times, dense)
-    _, states = simulate_states(problem, result.z, grid, tolerance=accuracy)
+    if not _checked(problem):
+        return times
+    return np.union1d(times, np.linspace(0.0, horizon, VERIFY_CLEARANCE_SAMPLES))
+
+
+def _checks(
+    result: Result, grid: FloatArray, states: FloatArray
+) -> tuple[float, float, float | None, tuple[Violation, ...], Clearance | None]:
+    """What :func:`_recheck` finds from the states ``states`` of the independent integration
+    sampled at :func:`_grid`'s times: the tool placed at ``q(T)``, the limits, the clearance."""
+    times = np.linspace(0.0, result.problem.basis.horizon, VERIFY_STATE_SAMPLES)
     qs = states[np.searchsorted(grid, times)]
-    rotations, positions = problem.manipulator.tool_poses(qs[-1:], result.x)
+    return _judged(result, qs[-1], sampled_extremes(times, qs), functools.partial(_sampled, grid, states))
+
+
+def _judged(
+    result: Result, last: FloatArray, extremes: FloatArray, along: Callable[[FloatArray], FloatArray]
+) -> tuple[float, float, float | None, tuple[Violation, ...], Clearance | None]:
+    """:func:`_checks` from the state at ``T``, the extremes of the sampled states
+    (:func:`~mobile_ik.limits.sampled_extremes`; only the bounded states' are read) and
+    ``along(times)``, the states at the clearance's times (called where it is checked)."""
+    problem = result.problem
+    rotations, positions = problem.manipulator.tool_poses(last[None, :], result.x)
     task = problem.task
     error = float(np.linalg.norm(task.residual(rotations[0], positions[0])))
     found: tuple[Violation, ...] = ()
     if result.limits_mode != "ignore":
-        found = violations(
-            problem.arm, problem.platform, result.x, sampled_extremes(times, qs), problem.state_bounds()
-        )
+        found = violations(problem.arm, problem.platform, result.x, extremes, problem.state_bounds())
     gap = None
-    if checked:
-        along = joints_along(problem.x0, result.x, dense)
-        gap = problem.clearance_of(dense, states[np.searchsorted(grid, dense)], along)
+    if _checked(problem):
+        dense = np.linspace(0.0, problem.basis.horizon, VERIFY_CLEARANCE_SAMPLES)
+        gap = problem.clearance_of(dense, along(dense), joints_along(problem.x0, result.x, dense))
     return error, task.position_error(positions[0]), task.orientation_error(rotations[0]), found, gap
 
 
@@ -339,21 +377,38 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
     A configuration that cannot be integrated (non-finite, or a blow-up) verifies as NaN,
     without floating-point warnings.  Under ``limits = "enforce"`` a converged result whose
     re-checked motion leaves a state bound is returned with the status ``state_bound``
-    (:func:`outside_bounds`).
+    (:func:`outside_bounds`).  Many results: :func:`verify_many`, the same re-check at once.
     """
-    nan = float("nan")
-    orientation = None if result.problem.orientation is None else nan
     if not np.isfinite(result.z).all():
-        return replace(
-            result, verified_error=nan, verified_position_error=nan, verified_orientation_error=orientation
-        )
-    found, checked = result.limits, None
+        return _unverified(result)
     try:  # a blow-up is a NaN error, not floating-point warnings (a result file's λ of 1e308)
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            error, position, orientation, found, checked = _recheck(result, accuracy=tolerance)
+            found = _recheck(result, accuracy=tolerance)
     except IntegrationError:
-        error = position = nan
-    status, message = outside_bounds(result.status, result.message, result.limits_mode, found)
+        return _verified(result, None)
+    return _verified(result, found)
+
+
+def _unverified(result: Result) -> Result:
+    """A result whose ``z`` is not finite: NaN verified errors, nothing else re-checked."""
+    nan = float("nan")
+    orientation = None if result.problem.orientation is None else nan
+    return replace(
+        result, verified_error=nan, verified_position_error=nan, verified_orientation_error=orientation
+    )
+
+
+def _verified(
+    result: Result, found: tuple[float, float, float | None, tuple[Violation, ...], Clearance | None] | None
+) -> Result:
+    """``result`` with what :func:`_checks` ``found`` (None: the integration failed, NaN errors
+    and the solve's own limits), its status re-judged by the re-checked limits and clearance."""
+    if found is None:
+        nan = float("nan")
+        orientation = None if result.problem.orientation is None else nan
+        found = (nan, nan, orientation, result.limits, None)
+    error, position, orientation, limits, checked = found
+    status, message = outside_bounds(result.status, result.message, result.limits_mode, limits)
     status, message = obstructed(status, message, checked, result.problem, avoided=False)
     return replace(
         result,
@@ -362,9 +417,105 @@ def verify(result: Result, *, tolerance: float = VERIFY_TOLERANCE) -> Result:
         verified_error=error,
         verified_position_error=position,
         verified_orientation_error=orientation,
-        limits=found,
+        limits=limits,
         verified_clearance=checked,
     )
+
+
+#: Records :func:`verify_many` integrates at once at most (the samples of 1,024 records of 4
+#: states at 2,001 instants are 66 MB where the clearance is checked; the cost per record falls
+#: little beyond a few hundred).
+VERIFY_CHUNK = 1024
+
+
+def verify_many(results: Sequence[Result], *, tolerance: float = VERIFY_TOLERANCE) -> list[Result]:
+    """:func:`verify` of many results at once: element ``i`` is ``verify(results[i])`` (the same
+    statuses, limits and clearance; the errors equal to about 1e-15), at a fraction of the cost.
+
+    Results of any problems: those whose problems share a platform (class and parameters), a
+    control basis (harmonics, horizon) and whether the clearance is checked are integrated
+    together, :data:`VERIFY_CHUNK` at a time, in one integration of their stacked states
+    (:func:`mobile_ik.kinematics.simulate_stacked`: SciPy's DOP853, each record with its own
+    steps and step-size control, the plain vector fields evaluated over the stack by NumPy; no
+    part of the solver's compiled kernel).  The tool is placed, the limits and the clearance
+    re-checked per record as :func:`verify` does.  A record that cannot be integrated verifies
+    as NaN and leaves the others alone; one whose ``z`` is not finite, one alone in its group
+    and one whose platform's :meth:`~mobile_ik.Platform.G` takes one state only
+    (:attr:`~mobile_ik.Platform.G_broadcasts` false) are verified by :func:`verify` itself.
+    """
+    out: list[Result | None] = [None] * len(results)
+    for members in _groups(results):
+        if len(members) == 1 or not results[members[0]].problem.platform.G_broadcasts:
+            for i in members:
+                out[i] = verify(results[i], tolerance=tolerance)
+            continue
+        for start in range(0, len(members), VERIFY_CHUNK):
+            chunk = members[start : start + VERIFY_CHUNK]
+            for i, result in zip(chunk, _verify_stacked([results[i] for i in chunk], tolerance)):
+                out[i] = result
+    return [result for result in out if result is not None]
+
+
+def _groups(results: Sequence[Result]) -> list[list[int]]:
+    """The indices of ``results`` by what one stacked integration needs them to share; a
+    result whose ``z`` is not finite alone (:func:`verify` gives it NaN at once)."""
+    groups: dict[Any, list[int]] = {}
+    for i, result in enumerate(results):
+        problem = result.problem
+        platform, basis = problem.platform, problem.basis
+        if not np.isfinite(result.z).all():
+            key: Any = ("alone", i)
+        else:
+            key = (
+                type(platform),
+                tuple(platform.values.items()),
+                basis.harmonics,
+                basis.horizon,
+                _checked(problem),
+            )
+        groups.setdefault(key, []).append(i)
+    return list(groups.values())
+
+
+def _verify_stacked(results: list[Result], tolerance: float) -> list[Result]:
+    """:func:`verify` of ``results`` (one group of :func:`_groups`) by one stacked integration,
+    sampling at every time only the states the checks read (all where the clearance is checked,
+    else the bounded ones; the whole state at ``T`` for the tool), their extremes at once."""
+    problem = results[0].problem
+    grid, n = _grid(problem), problem.platform.n
+    times = np.linspace(0.0, problem.basis.horizon, VERIFY_STATE_SAMPLES)
+    columns = list(range(n)) if _checked(problem) else _bounded(results)
+    zs = np.array([result.z for result in results])
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        states, last, ok = simulate_stacked(
+            [result.problem for result in results], zs, grid, tolerance=tolerance, columns=columns
+        )
+        extremes = np.full((len(results), 4, n), np.nan)  # an unbounded state's are never read
+        extremes[:, :, columns] = sampled_extremes(times, states[:, np.searchsorted(grid, times)])
+        out = []
+        for k, result in enumerate(results):
+            found = None
+            if ok[k]:
+                along = functools.partial(_sampled, grid, states[k])
+                found = _judged(result, last[k], extremes[k], along)
+            out.append(_verified(result, found))
+        return out
+
+
+def _sampled(grid: FloatArray, states: FloatArray, times: FloatArray) -> FloatArray:
+    """The rows of ``states`` (sampled at ``grid``) at ``times``, which are among ``grid``."""
+    return states[np.searchsorted(grid, times)]
+
+
+def _bounded(results: Sequence[Result]) -> list[int]:
+    """The states with bounds (:meth:`~mobile_ik.Problem.state_bounds`) in any of ``results``
+    whose limits are checked: the only ones :func:`_checks` reads along the motion."""
+    names: set[str] = set()
+    for result in results:
+        if result.limits_mode != "ignore":
+            names.update(result.problem.state_bounds())
+    state = results[0].problem.platform.state
+    return sorted(state.index(name) for name in names)
 
 
 def verification_agrees(result: Result, claimed: Status | None = None) -> bool:

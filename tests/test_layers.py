@@ -48,6 +48,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "_penalty",
             "_rhs",
             "_dop853",
+            "_stacked",
             "_kernel",
             "_placement",
             "mesh_files",
