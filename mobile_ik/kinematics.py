@@ -554,7 +554,7 @@ def simulate_states(
 
 def simulate_stacked(
     problems: Sequence[Problem],
-    zs: FloatArray,
+    lams: FloatArray,
     times: FloatArray,
     *,
     tolerance: float = VERIFY_TOLERANCE,
@@ -570,7 +570,8 @@ def simulate_stacked(
 
     Args:
         problems: the problems, each its ``q0``; their platform and basis are the first's.
-        zs: the configurations ``(λ, x)``, one row per problem.
+        lams: the control coefficients λ of the configurations, one row per problem (the
+            joints do not move the platform: problems of several arms may share a stack).
         times: sample times increasing in ``[0, T]``.
         tolerance: rtol = atol of the integration.
         columns: the states sampled at every time (default all); all are at the last time.
@@ -580,12 +581,12 @@ def simulate_stacked(
         not ok) and (N,).
     """
     basis, platform = problems[0].basis, problems[0].platform
-    lams = np.ascontiguousarray(np.asarray(zs, dtype=float)[:, : basis.size].T)
+    coefficients = np.ascontiguousarray(np.asarray(lams, dtype=float).T)
     y0 = np.array([problem.q0 for problem in problems], dtype=float).T
 
     def field(t: FloatArray, q: FloatArray, index: NDArray[np.intp]) -> FloatArray:
         """``G(q) u`` for the stacked states ``q`` (n, M), ``G`` (n, m, M) as a view."""
-        u = basis.controls_stacked(lams[:, index], t)
+        u = basis.controls_stacked(coefficients[:, index], t)
         G = platform.G(q.T).transpose(1, 2, 0)
         out = G[:, 0] * u[0]
         for j in range(1, u.shape[0]):
@@ -602,7 +603,7 @@ def simulate_stacked(
         max_steps=SIMULATE_MAX_STEPS,
         columns=picked,
     )
-    return states, last, ok & np.isfinite(lams).all(axis=0)
+    return states, last, ok & np.isfinite(coefficients).all(axis=0)
 
 
 def _integrate(problem: Problem, solver: Any, t: FloatArray) -> FloatArray:

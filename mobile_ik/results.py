@@ -485,10 +485,10 @@ def _verify_stacked(results: list[Result], tolerance: float) -> list[Result]:
     grid, n = _grid(problem), problem.platform.n
     times = np.linspace(0.0, problem.basis.horizon, VERIFY_STATE_SAMPLES)
     columns = list(range(n)) if _checked(problem) else _bounded(results)
-    zs = np.array([result.z for result in results])
+    lams = np.array([result.lam for result in results])
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         states, last, ok = simulate_stacked(
-            [result.problem for result in results], zs, grid, tolerance=tolerance, columns=columns
+            [result.problem for result in results], lams, grid, tolerance=tolerance, columns=columns
         )
         extremes = np.full((len(results), 4, n), np.nan)  # an unbounded state's are never read
         extremes[:, :, columns] = sampled_extremes(times, states[:, np.searchsorted(grid, times)])
