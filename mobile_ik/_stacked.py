@@ -230,7 +230,7 @@ class _Run:
         F[0] = delta
         F[1] = h * K[0] - delta
         F[2] = 2 * delta - h * (K[_STAGES] + K[0])
-        F[3:] = h * np.dot(_D, K.reshape(K.shape[0], -1)).reshape(_D.shape[0], *K.shape[1:])
+        F[3:] = h * np.array([_combine(row, K) for row in _D])
         start = self.next[k]
         counts = end - start
         column = np.repeat(np.arange(k.size), counts)
@@ -259,8 +259,13 @@ def _dense(F: FloatArray, y_old: FloatArray, x: FloatArray) -> FloatArray:
 
 
 def _combine(weights: FloatArray, K: FloatArray) -> FloatArray:
-    """``Σ_j weights[j] K[j]`` over the stages, shape of one stage (SciPy's ``K.T @ a``)."""
-    return np.dot(weights, K.reshape(K.shape[0], -1)).reshape(K.shape[1:])
+    """``Σ_j weights[j] K[j]`` over the stages, shape of one stage (SciPy's ``K.T @ a``), its
+    non-zero terms added in order, entry by entry: a column's value does not depend on the
+    others in the stack (a BLAS product's blocking would make it depend on their number)."""
+    out = np.zeros(K.shape[1:])
+    for j in np.flatnonzero(weights):
+        out += weights[j] * K[j]
+    return out
 
 
 def _least(a: FloatArray, b: FloatArray | float) -> FloatArray:
@@ -269,16 +274,25 @@ def _least(a: FloatArray, b: FloatArray | float) -> FloatArray:
     return np.where(b < a, b, a)
 
 
+def _squares(x: FloatArray) -> FloatArray:
+    """``Σ_i x[i]²`` of each column, the rows added in order (NumPy's sum of a contiguous
+    axis would add eight at a time for one column alone and otherwise for many)."""
+    out = x[0] * x[0]
+    for row in x[1:]:
+        out += row * row
+    return out
+
+
 def _rms(x: FloatArray) -> FloatArray:
     """SciPy's ``norm`` (RMS) of each column."""
-    return np.sqrt(np.sum(x * x, axis=0) / x.shape[0])
+    return np.sqrt(_squares(x) / x.shape[0])
 
 
 def _error_norm(K: FloatArray, h: FloatArray, scale: FloatArray) -> FloatArray:
     """``DOP853._estimate_error_norm`` of each column."""
     err5 = _combine(_E5, K) / scale
     err3 = _combine(_E3, K) / scale
-    e5, e3 = np.sum(err5 * err5, axis=0), np.sum(err3 * err3, axis=0)
+    e5, e3 = _squares(err5), _squares(err3)
     denom = e5 + 0.01 * e3
     norm = np.abs(h) * e5 / np.sqrt(denom * scale.shape[0])
     return np.where((e5 == 0) & (e3 == 0), 0.0, norm)

@@ -113,7 +113,7 @@ class FourierBasis:
         out = np.empty((self.m, t.size))
         for i in range(self.m):
             block = self.block(i)
-            u = np.zeros(t.size) + lams[block.start]  # 0 + λ0 · cos(0), as :meth:`_sums` adds
+            u = np.array(lams[block.start], dtype=float)  # λ0 · cos(0) = λ0
             for c in range(block.start + 1, block.stop):
                 frequency = float(self._frequencies[c])
                 if frequency not in trig:

@@ -586,7 +586,8 @@ def simulate_stacked(
 
     def field(t: FloatArray, q: FloatArray, index: NDArray[np.intp]) -> FloatArray:
         """``G(q) u`` for the stacked states ``q`` (n, M), ``G`` (n, m, M) as a view."""
-        u = basis.controls_stacked(coefficients[:, index], t)
+        every = index.size == coefficients.shape[1]  # all running: index is 0 … N − 1
+        u = basis.controls_stacked(coefficients if every else coefficients[:, index], t)
         G = platform.G(q.T).transpose(1, 2, 0)
         out = G[:, 0] * u[0]
         for j in range(1, u.shape[0]):

@@ -438,14 +438,17 @@ def verify_many(results: Sequence[Result], *, tolerance: float = VERIFY_TOLERANC
     (:func:`mobile_ik.kinematics.simulate_stacked`: SciPy's DOP853, each record with its own
     steps and step-size control, the plain vector fields evaluated over the stack by NumPy; no
     part of the solver's compiled kernel).  The tool is placed, the limits and the clearance
-    re-checked per record as :func:`verify` does.  A record that cannot be integrated verifies
-    as NaN and leaves the others alone; one whose ``z`` is not finite, one alone in its group
-    and one whose platform's :meth:`~mobile_ik.Platform.G` takes one state only
-    (:attr:`~mobile_ik.Platform.G_broadcasts` false) are verified by :func:`verify` itself.
+    re-checked per record as :func:`verify` does.  A record's arithmetic is its own, entry by
+    entry: its verified fields are the same bits whatever else is verified with it, so a batch
+    split into calls in any way verifies identically.  A record that cannot be integrated
+    verifies as NaN and leaves the others alone; one whose ``z`` is not finite, and one whose
+    platform's :meth:`~mobile_ik.Platform.G` takes one state only
+    (:attr:`~mobile_ik.Platform.G_broadcasts` false), is verified by :func:`verify` itself.
     """
     out: list[Result | None] = [None] * len(results)
     for members in _groups(results):
-        if len(members) == 1 or not results[members[0]].problem.platform.G_broadcasts:
+        first = results[members[0]]
+        if not (first.problem.platform.G_broadcasts and np.isfinite(first.z).all()):
             for i in members:
                 out[i] = verify(results[i], tolerance=tolerance)
             continue

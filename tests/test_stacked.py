@@ -114,7 +114,7 @@ def test_problems_of_a_stack_are_independent_and_a_failure_is_isolated() -> None
         single, _, _ = integrate_stacked(
             lambda t, y, i, k=k: a[k] * y * y, np.ones((1, 1)), 1.0, times, tolerance=TOLERANCE, max_steps=100
         )
-        np.testing.assert_allclose(states[k], single[0], rtol=1e-13, atol=0)
+        np.testing.assert_array_equal(states[k], single[0])
 
 
 def test_a_problem_that_needs_too_many_steps_fails_alone() -> None:

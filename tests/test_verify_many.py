@@ -162,8 +162,15 @@ def test_a_record_that_cannot_be_integrated_is_nan_and_leaves_the_others_alone(
         assert math.isfinite(many[k].verified_error) and many[k].verified_error < 0.1
     # the good records verify exactly as in a batch without the bad ones
     clean = mi.verify_many([good[0], good[1], good[2], good[3]])
-    for a, b in zip([many[0], many[2], many[4], many[5]], clean):
-        assert a.verified_error == b.verified_error and a.verified_position_error == b.verified_position_error
+    assert [many[0], many[2], many[4], many[5]] == clean
+
+
+def test_a_record_verifies_to_the_same_bits_in_any_batch(mixed: list[mi.Result]) -> None:
+    """Whatever else is in its stack (a batch split otherwise across workers): the same result."""
+    whole = mi.verify_many(mixed)
+    alone = [mi.verify_many([record])[0] for record in mixed]
+    halves = mi.verify_many(mixed[::2]) + mi.verify_many(mixed[1::2])
+    assert whole == alone and whole[::2] + whole[1::2] == halves
 
 
 def test_a_platform_whose_fields_take_one_state_is_verified_one_by_one(mixed: list[mi.Result]) -> None:
