@@ -194,7 +194,8 @@ class _Run:
         )
         self.steps[moved] += 1
         end = np.searchsorted(self.times, t_new[accepted], side="right")
-        has = end > self.next[moved]
+        # the steps that pass a sample (of no column: only the last time's, for the whole state)
+        has = end > self.next[moved] if self.columns.size else end == self.times.size
         if has.any():
             where = np.flatnonzero(accepted)[has]
             self._sample(
@@ -262,9 +263,12 @@ def _combine(weights: FloatArray, K: FloatArray) -> FloatArray:
     """``Σ_j weights[j] K[j]`` over the stages, shape of one stage (SciPy's ``K.T @ a``), its
     non-zero terms added in order, entry by entry: a column's value does not depend on the
     others in the stack (a BLAS product's blocking would make it depend on their number)."""
-    out = np.zeros(K.shape[1:])
-    for j in np.flatnonzero(weights):
-        out += weights[j] * K[j]
+    terms = np.flatnonzero(weights)
+    out = weights[terms[0]] * K[terms[0]]
+    product = np.empty_like(out)
+    for j in terms[1:]:
+        np.multiply(K[j], weights[j], out=product)
+        out += product
     return out
 
 
