@@ -264,6 +264,8 @@ def _combine(weights: FloatArray, K: FloatArray) -> FloatArray:
     non-zero terms added in order, entry by entry: a column's value does not depend on the
     others in the stack (a BLAS product's blocking would make it depend on their number)."""
     terms = np.flatnonzero(weights)
+    if not terms.size:
+        return np.zeros(K.shape[1:])
     out = weights[terms[0]] * K[terms[0]]
     product = np.empty_like(out)
     for j in terms[1:]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -105,23 +106,28 @@ class FourierBasis:
         """``u_k = P(t_k) λ_k`` for many coefficient vectors, one a column of ``lams`` (s, M),
         each at its own time ``times[k]`` (M,): shape (m, M), a column a vector, by NumPy.
 
-        The values of :meth:`controls` (the same products, summed in the same order; each
-        harmonic's sine and cosine computed once for all the controls that have it).
+        The values of :meth:`controls` (the same products, summed in the same order, entry by
+        entry; each harmonic's sine and cosine computed once for all the controls that have it).
         """
-        t = np.asarray(times, dtype=float)
-        trig: dict[float, tuple[FloatArray, FloatArray]] = {}
-        out = np.empty((self.m, t.size))
-        for i in range(self.m):
-            block = self.block(i)
-            u = np.array(lams[block.start], dtype=float)  # λ0 · cos(0) = λ0
+        frequencies, rows = self._stacked_rows
+        phase = frequencies[:, None] * np.asarray(times, dtype=float)
+        table = np.concatenate([np.ones((1, phase.shape[1])), np.sin(phase), np.cos(phase)])
+        terms = table[rows] * lams
+        out = np.empty((self.m, phase.shape[1]))
+        for i, block in enumerate(self.blocks()):
+            out[i] = terms[block.start]
             for c in range(block.start + 1, block.stop):
-                frequency = float(self._frequencies[c])
-                if frequency not in trig:
-                    phase = frequency * t
-                    trig[frequency] = (np.sin(phase), np.cos(phase))
-                u += trig[frequency][0 if self._sine[c] else 1] * lams[c]
-            out[i] = u
+                out[i] += terms[c]
         return out
+
+    @cached_property
+    def _stacked_rows(self) -> tuple[FloatArray, NDArray[np.intp]]:
+        """:meth:`controls_stacked`'s table: the distinct frequencies ``j ω`` (j ≥ 1), and per
+        coefficient its row of ``[1, sin(j ω t)…, cos(j ω t)…]``."""
+        frequencies = np.unique(self._frequencies[self._frequencies > 0])
+        at = np.searchsorted(frequencies, self._frequencies)
+        rows = np.where(self._frequencies == 0, 0, np.where(self._sine, 1 + at, 1 + frequencies.size + at))
+        return frequencies, rows.astype(np.intp)
 
     def _sums(self, terms: FloatArray) -> FloatArray:
         """The sum of ``terms`` over each control's coefficients, shape (m,)."""
