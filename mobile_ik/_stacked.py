@@ -231,7 +231,7 @@ class _Run:
         F[0] = delta
         F[1] = h * K[0] - delta
         F[2] = 2 * delta - h * (K[_STAGES] + K[0])
-        F[3:] = h * np.array([_combine(row, K) for row in _D])
+        F[3:] = h * _combine(_D.T, K)  # the four rows of D at once, each summed as one
         start = self.next[k]
         counts = end - start
         column = np.repeat(np.arange(k.size), counts)
@@ -260,17 +260,19 @@ def _dense(F: FloatArray, y_old: FloatArray, x: FloatArray) -> FloatArray:
 
 
 def _combine(weights: FloatArray, K: FloatArray) -> FloatArray:
-    """``Σ_j weights[j] K[j]`` over the stages, shape of one stage (SciPy's ``K.T @ a``), its
-    non-zero terms added in order, entry by entry: a column's value does not depend on the
-    others in the stack (a BLAS product's blocking would make it depend on their number)."""
-    terms = np.flatnonzero(weights)
-    if not terms.size:
-        return np.zeros(K.shape[1:])
-    out = weights[terms[0]] * K[terms[0]]
-    product = np.empty_like(out)
-    for j in terms[1:]:
-        np.multiply(K[j], weights[j], out=product)
-        out += product
+    """``Σ_j weights[j] K[j]`` over the stages, shape of one stage (SciPy's ``K.T @ a``; weights
+    of shape (stages, r): r such sums, shape (r, …) — the interpolant's ``D @ K``), the
+    products added one row after another, entry by entry, so that a column's value does not
+    depend on the others in the stack: a BLAS product (its blocking, its fused multiply-adds)
+    or NumPy's reduction (pairwise, or in an order of its choosing) would round a column
+    differently according to the stack's size, measured."""
+    stages = K[: weights.shape[0]]
+    if weights.ndim == 2:
+        stages = stages[:, None]
+    products = weights.reshape(*weights.shape, *[1] * (K.ndim - 1)) * stages
+    out = products[0].copy()
+    for row in products[1:]:
+        out += row
     return out
 
 
