@@ -430,7 +430,7 @@ VERIFY_CHUNK = 1024
 
 def verify_many(results: Sequence[Result], *, tolerance: float = VERIFY_TOLERANCE) -> list[Result]:
     """:func:`verify` of many results at once: element ``i`` is ``verify(results[i])`` (the same
-    statuses, limits and clearance; the errors equal to about 1e-15), at a fraction of the cost.
+    statuses, limits and clearance; the errors equal to about 1e-14), at a fraction of the cost.
 
     Results of any problems: those whose problems share a platform (class and parameters), a
     control basis (harmonics, horizon) and whether the clearance is checked are integrated

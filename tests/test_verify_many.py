@@ -223,3 +223,26 @@ def test_a_stack_of_states_gives_each_states_fields(mixed: list[mi.Result]) -> N
     u = basis.controls_stacked(lams, times)
     for k in range(5):
         np.testing.assert_array_equal(u[:, k], basis.controls(lams[:, k], times[k]))
+
+
+def test_fields_over_a_stack_where_numpys_printer_cannot_print_them(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The generated ``fields_stacked`` falls back to ``fields`` at each state (the same values)
+    where SymPy's NumPy printer refuses an expression of the plugin's ``fields``."""
+    from mobile_ik import _codegen
+
+    printed = _codegen._rename
+
+    def refuse(d: Any, expr: Any, q: str, u: str, stacked: bool = False) -> str:
+        if stacked:
+            raise RuntimeError("unsupported by the NumPy printer")
+        return printed(d, expr, q, u, stacked)
+
+    car = mi.make_platform("car")
+    monkeypatch.setattr(_codegen, "_rename", refuse)
+    namespace: dict[str, Any] = {}
+    exec(compile(_codegen.generate_source(type(car)), "generated", "exec"), namespace)
+    qs = np.random.default_rng(8).uniform(-3, 3, size=(6, car.n))
+    stacked = np.asarray(namespace["fields_stacked"](qs.T, car.parameter_vector))
+    assert stacked.shape == (car.n, car.m, 6)
+    for k, q in enumerate(qs):
+        np.testing.assert_array_equal(stacked[:, :, k], car.G(q))
