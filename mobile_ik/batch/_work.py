@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from ..algorithms import solve
 from ..errors import MobileIKError
 from ..problem import Problem
-from ..results import Result, verify
+from ..results import Result, verify_many
 from ..settings import SolverSettings
 from ._continuation import BLOCK, solve_block
 
@@ -125,14 +125,14 @@ def _solved(
 ) -> list[Result]:
     """The results of consecutive inputs (numbers ``inputs``), in their order: each solved on its
     own, or (``continued``) their blocks by continuation (:mod:`._continuation`; whole blocks:
-    see :func:`_chunks`); each re-checked by :func:`mobile_ik.verify` where ``check``."""
+    see :func:`_chunks`); re-checked together by :func:`mobile_ik.verify_many` where ``check``."""
     if continued:
         results = []
         for block in _blocks(inputs):
             results += solve_block(problems[block], inputs[block], settings)
     else:
         results = [solve(p, settings) for p in problems]
-    return [verify(r) for r in results] if check else results
+    return verify_many(results) if check else results
 
 
 def _problem(base: Problem, item: _Item) -> Problem:

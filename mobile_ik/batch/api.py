@@ -54,7 +54,8 @@ def solve_many(
         progress: called as ``progress(done, total)`` after each chunk.
         each: called as ``each(index, result)`` with every result in input order, as soon as
             it and all before it are solved (to stream them out).
-        check: re-check each result by :func:`mobile_ik.verify` where it was solved.
+        check: re-check the results by :func:`mobile_ik.verify_many`, a chunk at a time where it
+            was solved (each as :func:`mobile_ik.verify` would).
         continuation: solve the targets of one problem and start from their neighbours'
             solutions on the shared level, the full solve only where that fails
             (:mod:`._continuation`; each continued result's ``search.origin`` names its
@@ -166,8 +167,9 @@ def _serial(
         sink.add(start, _solved(part, range(start, start + len(part)), settings, check, continued))
 
 
-#: Inputs a serial batch solves (and verifies) at a time, between its ``progress`` calls.
-SERIAL_CHUNK = 16
+#: Inputs a serial batch solves (and verifies, by :func:`mobile_ik.verify_many`) at a time,
+#: between its ``progress`` calls: a stack of 16 re-checks at 3.7 ms a record, of 256 at 0.6.
+SERIAL_CHUNK = 128
 
 #: Inputs below which a batch is solved serially by default: starting the worker processes
 #: costs about a second (each imports the package and loads the kernels), some hundreds of
