@@ -229,9 +229,13 @@ def test_cli_batch_full_writes_solve_json_objects_in_input_order(
         assert data["problem"]["task"]["target"] == row  # input order
         solo = json.loads(mi.verify(mi.solve(problem.replace(target=row), settings)).to_json())
         assert set(data) == set(solo)
-        assert {k: v for k, v in data.items() if k != "seconds"} == {
-            k: v for k, v in solo.items() if k != "seconds"
+        checked = ("verified_error", "verified_position_error", "verified_orientation_error")
+        assert {k: v for k, v in data.items() if k != "seconds" and k not in checked} == {
+            k: v for k, v in solo.items() if k != "seconds" and k not in checked
         }
+        for key in checked:  # the batch's verify_many agrees with verify to 1e-12
+            assert (data[key] is None) == (solo[key] is None)
+            assert data[key] is None or abs(data[key] - solo[key]) <= 1e-12
         expected.append(data["status"])
     assert code == (0 if expected == ["converged"] * 3 else 1)
     converged = expected.count("converged")
