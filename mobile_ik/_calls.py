@@ -12,7 +12,7 @@ from numba.extending import intrinsic
 
 from . import _compiling
 
-_compiling.listen()  # a compilation says so, once
+_compiling.listen()  # a compilation says so, once; cached under the compiled sources' stamp
 
 #: ``rhs(t, y, prm, dy, work)``: state, parameters, derivative out, scratch space.
 RHS_SIGNATURE = types.void(

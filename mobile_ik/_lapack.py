@@ -20,7 +20,7 @@ from numba.extending import get_cython_function_address, intrinsic
 
 from . import _compiling
 
-_compiling.listen()  # a compilation says so, once
+_compiling.listen()  # a compilation says so, once; cached under the compiled sources' stamp
 
 #: The LAPACK routines used here, by name: their addresses (integers, so that the compiled
 #: functions that take them are cached on disk; a ctypes function would not be).

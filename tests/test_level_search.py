@@ -91,6 +91,26 @@ def test_auto_returns_the_search_solution_where_newton_from_z0_stalls(cases) -> 
     assert searched >= 3 and unsearched >= 1  # both kinds of answer occur
 
 
+@pytest.mark.slow
+def test_auto_reaches_a_target_on_another_arm_branch_from_other_joints() -> None:
+    """Real arms seed 7, problem 31 (the Panda on a unicycle): the target lies on another branch of
+    the arm than x0's (joint 1 at -1.13 against 1.13), so the pseudo-inverse from z0, from where
+    Newton stopped and from the search's closest point stalls at task error 0.26; auto reaches it
+    from the first of its other joint starts, and the answer verifies."""
+    import real_arms
+
+    case = real_arms.random_problems(32, 7)[31]
+    assert case.label == "unicycle/Panda/(0, 0)"
+    assert not mi.solve(case.problem, algorithm="pseudoinverse").converged
+    result = mi.solve(case.problem)
+    assert result.converged and mi.verify(result).verified_error <= 1e-9
+    joints = [e for e in result.events if "pseudo-inverse from other joints" in e]
+    assert len(joints) == 1 and "pseudo-inverse from other joints (1)" in joints[0]
+    assert result.z[case.problem.basis.size] < 0.0 < case.problem.x0[0]  # on joint 1's other side
+    again = mi.solve(case.problem)  # the starts are fixed by the problem: the same iterates
+    assert np.array_equal(again.iterates, result.iterates)
+
+
 def test_the_nearest_of_the_solutions_found_is_returned(monkeypatch) -> None:
     """On a problem where the search finds several level-set solutions, each re-checked by Newton
     on the level and by verify, the one nearest to z0 by the documented metric is returned (the

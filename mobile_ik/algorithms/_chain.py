@@ -16,7 +16,10 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import _compiling
 from ..manipulator import MobileManipulator
+
+_compiling.listen()  # a compilation says so, once; cached under the compiled sources' stamp
 
 __all__ = ["PRISMATIC", "REVOLUTE", "Chain", "chain_frame", "chain_of"]
 

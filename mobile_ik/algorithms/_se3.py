@@ -16,6 +16,10 @@ import math
 import numba
 import numpy as np
 
+from .. import _compiling
+
+_compiling.listen()  # a compilation says so, once; cached under the compiled sources' stamp
+
 __all__ = ["log6_jacobian"]
 
 #: Below this angle the coefficients are their Taylor series (to ``θ⁴``).

@@ -9,7 +9,9 @@
    stopped, put on the level: the nearest solution it finds is the answer.
 3. Where it finds none, ``pseudoinverse`` reaches the target (:mod:`.pseudoinverse`) from where
    Newton stopped (near the manifold, often near the target), or failing that from ``z0``, or
-   from the search's closest point; and from there the solution of least drift is sought —
+   from the search's closest point, or from other controls (where obstacles or state bounds are
+   avoided) and other joints (the target may lie on another branch of the arm: :func:`_other_starts`);
+   and from there the solution of least drift is sought —
    ``min ½‖h‖²``, ``h = H(z) − H(z0)``, subject to ``K(z) = y_d`` — by constrained
    Gauss–Newton (SQP) steps: each solves
 
@@ -43,7 +45,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import replace
 from functools import partial
 from typing import TYPE_CHECKING, NamedTuple
@@ -55,7 +57,7 @@ from .._lapack import LAPACK
 from ..kinematics import Evaluation
 from ..results import Search
 from ..settings import DEFAULT_STARTS, REPEATABLE_DRIFT, Status
-from ._design import halton
+from ._design import design_ranges, halton
 from ._run import Run, StopError, largest_magnitude
 from ._steps import least_drift_step
 from .base import Algorithm
@@ -72,6 +74,9 @@ if TYPE_CHECKING:
 NEWTON_ITERATIONS = 30
 #: Starts of other controls the pseudo-inverse may try where obstacles or state bounds stopped it.
 RESTARTS = 8
+#: Starts of other joints (λ0's controls) it tries where every pseudo-inverse before stalled: the
+#: target may lie on another branch of the arm (elbow, wrist) than the start's.
+JOINT_RESTARTS = 8
 #: Iterations of each of those pseudo-inverses (where one converges it does in tens).
 RESTART_ITERATIONS = 60
 #: Iterations of the least-drift search.
@@ -127,7 +132,7 @@ def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
             f"pseudo-inverse {status.value} ({message}); pseudo-inverse from the search's closest point"
         )
         status, message = _reach(run, settings, [ev for ev in closest if ev is not None])
-        if status is not Status.CONVERGED and run.constrained:
+        if status is not Status.CONVERGED:
             status, message = _reach_otherwise(run, settings, status, message)
         if status is not Status.CONVERGED:
             return status, f"the target was not reached: pseudo-inverse {status.value} ({message})"
@@ -184,23 +189,16 @@ def _reach(run: Run, settings: SolverSettings, starts: list[Evaluation]) -> tupl
 
 
 def _reach_otherwise(run: Run, settings: SolverSettings, status: Status, message: str) -> tuple[Status, str]:
-    """Where obstacles or state bounds stopped every pseudo-inverse so far: the pseudo-inverse from
-    :data:`RESTARTS` other controls, ``λ0 + σ (2 h_k − 1)`` with ``h_k`` the Halton points in
-    ``[0, 1)^s`` and ``σ = max(1, ‖λ0‖/√s)``, the joints ``x0`` (another way round an obstacle
-    is another platform motion; on the obstacle benchmark the stalls are near a singular arm
-    configuration, with the footprint still inside), until one reaches the target."""
-    problem = run.problem
-    s = problem.basis.size
-    sigma = max(1.0, float(np.linalg.norm(problem.lambda0)) / math.sqrt(s))
+    """Where every pseudo-inverse so far stalled: the pseudo-inverse, at most
+    :data:`RESTART_ITERATIONS` iterations each, from the starts of :func:`_other_starts` in turn
+    until one reaches the target; else back to the attempt of least error."""
     short = replace(settings, max_iterations=min(settings.max_iterations, RESTART_ITERATIONS))
     best = _ended(run, status, message)
-    for k, h in enumerate(halton(1, RESTARTS, s)):
-        start = run.attempt(np.concatenate([problem.lambda0 + sigma * (2.0 * h - 1.0), problem.x0]))
+    for label, z in _other_starts(run):
+        start = run.attempt(z)
         if start is None:
             continue
-        run.restart(
-            f"pseudo-inverse {status.value} ({message}); pseudo-inverse from other controls ({k + 1})"
-        )
+        run.restart(f"pseudo-inverse {status.value} ({message}); pseudo-inverse from {label}")
         run.accept(start)
         status, message = _phase(run, short, pseudoinverse)
         if status is Status.CONVERGED:
@@ -210,6 +208,33 @@ def _reach_otherwise(run: Run, settings: SolverSettings, status: Status, message
         run.restart("back to the attempt of least error, task and penalty together")
         run.accept(best.evaluation)
     return best.status, best.message
+
+
+def _other_starts(run: Run) -> Iterator[tuple[str, FloatArray]]:
+    """The other starts of the pseudo-inverse, each with the label its event gives, all fixed
+    by the problem (the Halton points ``h_k``, no random draw):
+
+    - where obstacles or state bounds are avoided, :data:`RESTARTS` other controls
+      ``λ0 + σ (2 h_k − 1)`` in ``[0, 1)^s``, ``σ = max(1, ‖λ0‖/√s)``, with the joints ``x0``
+      (another way round an obstacle is another platform motion; on the obstacle benchmark the
+      stalls are near a singular arm configuration, with the footprint still inside);
+    - then :data:`JOINT_RESTARTS` other joints with the controls ``λ0``: the Halton points over
+      each joint's ``[−π, π]`` (``±PRISMATIC_RANGE`` m) cut to its limits and the enforced box
+      (:func:`._design.design_ranges`) — where the target lies on another branch of the arm
+      than ``x0``'s, the pseudo-inverse from ``x0`` stalls at a local minimum of ``‖e‖``
+      (docs/design.md §1.11).
+    """
+    problem = run.problem
+    s = problem.basis.size
+    if run.constrained:
+        sigma = max(1.0, float(np.linalg.norm(problem.lambda0)) / math.sqrt(s))
+        for k, h in enumerate(halton(1, RESTARTS, s)):
+            lam = problem.lambda0 + sigma * (2.0 * h - 1.0)
+            yield f"other controls ({k + 1})", np.concatenate([lam, problem.x0])
+    box = run.box_arrays()
+    lower, upper = design_ranges(problem, (box[0][s:], box[1][s:]))
+    for k, h in enumerate(halton(1, JOINT_RESTARTS, problem.x0.size)):
+        yield f"other joints ({k + 1})", np.concatenate([problem.lambda0, lower + h * (upper - lower)])
 
 
 class _Ended(NamedTuple):
