@@ -1,7 +1,8 @@
 """Seeded benchmark on the shipped real arms with full-pose targets: how often ``auto`` is repeatable.
 
 Run as ``python benchmarks/real_arms.py [--count N] [--seed S | --seeds 2026,7,11]
-[--algorithms a,b] [--reference-starts R] [--full-starts F] [--refresh-reference] [--json OUT.json]``
+[--algorithms a,b] [--repeat K] [--cpu] [--reference-starts R] [--full-starts F]
+[--refresh-reference] [--json OUT.json]``
 (defaults: 45 problems, seed 2026, ``auto`` and ``pseudoinverse``, a reference of 2,048 starts of
 the search and 2,048 of Newton on the full system, cached in ``benchmarks/reference/`` as
 ``robustness.py`` does; recompute it with ``--refresh-reference``).
@@ -134,11 +135,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--seeds", type=rb.seeds_argument, help="comma-separated seeds, one problem set each (e.g. 2026,7,11)"
     )
     parser.add_argument("--algorithms", help=f"comma-separated (default {','.join(DEFAULT_ALGORITHMS)})")
+    parser.add_argument(
+        "--repeat", type=int, default=1, help="runs of every solve, timed by the least (default 1)"
+    )
     rb.reference_arguments(parser, REFERENCE_STARTS)
     parser.add_argument("--json", type=Path, help="also write the figures and every solve to this JSON file")
     args = parser.parse_args(argv)
-    if args.count < 1 or args.reference_starts < 0 or args.full_starts < 0:
-        parser.error("--count must be at least 1, --reference-starts and --full-starts at least 0")
+    if args.count < 1 or args.repeat < 1 or args.reference_starts < 0 or args.full_starts < 0:
+        parser.error(
+            "--count and --repeat must be at least 1, --reference-starts and --full-starts at least 0"
+        )
     names = rb.chosen_algorithms(parser, args.algorithms, DEFAULT_ALGORITHMS)
     everything = [_one_seed(args, names, seed) for seed in args.seeds or [args.seed]]
     rb.write_seeds(args.json, everything)
@@ -150,9 +156,16 @@ def _one_seed(args: argparse.Namespace, names: Sequence[str], seed: int) -> dict
     start = time.perf_counter()
     cases = random_problems(args.count, seed)
     summaries: dict[str, rb.Summary] = {}
-    for name in names:
+    if args.cpu:  # interleaved, CPU time
         began = time.perf_counter()
-        summaries.update(rb.run(cases, [name], repeat=1))
+        summaries = rb.run(cases, names, repeat=args.repeat, cpu=True)
+        print(
+            f"{', '.join(names)}: {len(cases)} problems in {time.perf_counter() - began:.1f} s",
+            file=sys.stderr,
+        )
+    for name in [] if args.cpu else names:
+        began = time.perf_counter()
+        summaries.update(rb.run(cases, [name], repeat=args.repeat))
         print(f"{name}: {len(cases)} solves in {time.perf_counter() - began:.1f} s", file=sys.stderr)
     found = []
     if args.reference_starts:
@@ -165,6 +178,9 @@ def _one_seed(args: argparse.Namespace, names: Sequence[str], seed: int) -> dict
     print()
     print(rb.table(summaries, known))
     print()
+    if rb.ratios(summaries):
+        print(rb.ratios(summaries))
+        print()
     print(
         f"{len(cases)} random reachable pose problems, seed {seed} (UR5 + car, Panda + unicycle, "
         f"Gen3 + car; harmonics 0–1, limits enforced); a repeatable solution is known to exist on "

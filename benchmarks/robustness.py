@@ -1,7 +1,7 @@
 """Seeded robustness benchmark: every algorithm on random reachable problems.
 
 Run as ``python benchmarks/robustness.py [--count N] [--seed S | --seeds 2026,7,11] [--algorithms a,b]
-[--repeat K] [--reference-starts R] [--full-starts F] [--refresh-reference] [--json OUT.json]``
+[--repeat K] [--cpu] [--reference-starts R] [--full-starts F] [--refresh-reference] [--json OUT.json]``
 (defaults: 200 problems, seed 2026, every algorithm in :data:`mobile_ik.ALGORITHMS`, 3 runs of
 every solve, a reference of 2,048 starts of the search and 2,048 of Newton on the full system).
 ``--seeds`` gives one table per seed (issue 26 reports three: 2026 and 7, used while tuning, and
@@ -289,11 +289,15 @@ def final_drift(result: mi.Result) -> float:
     return float(drift)
 
 
-def solve_case(case: Case, algorithm: str, *, verify_all: bool = False, repeat: int = 1) -> Outcome:
+def solve_case(
+    case: Case, algorithm: str, *, verify_all: bool = False, repeat: int = 1, cpu: bool = False
+) -> Outcome:
     """Solve one case with the algorithm's defaults and verify the result.
 
     The solve is run ``repeat`` times and timed by the least ``result.seconds`` (the machine's
-    noise only adds time); every repeat must give the first one's iterates bit for bit.
+    noise only adds time), or with ``cpu`` by the least CPU time of the ``mi.solve`` call
+    (``time.process_time``: what other processes on a shared machine take is not counted);
+    every repeat must give the first one's iterates bit for bit.
     Only a converged result is verified unless ``verify_all``: the verified error of any
     other enters no count, and re-integrating a diverged iterate (λ of 1e4 to 1e5) at the
     verification accuracy takes seconds to tens of seconds.
@@ -302,16 +306,20 @@ def solve_case(case: Case, algorithm: str, *, verify_all: bool = False, repeat: 
         RuntimeError: a repeat of the solve gave other iterates than the first.
     """
     try:
+        began = time.process_time()
         result = mi.solve(case.problem, algorithm=algorithm)
+        spent = time.process_time() - began
     except mi.MobileIKError as exc:
         nan = math.nan
         return Outcome(case.label, f"refused: {type(exc).__name__}", None, nan, nan, 0, nan, False, str(exc))
-    seconds = result.seconds
+    seconds = spent if cpu else result.seconds
     for _ in range(repeat - 1):
+        began = time.process_time()
         again = mi.solve(case.problem, algorithm=algorithm)
+        spent = time.process_time() - began
         if not (again.iterations == result.iterations and np.array_equal(again.iterates, result.iterates)):
             raise RuntimeError(f"{algorithm} on {case.label}: a repeated solve gave other iterates")
-        seconds = min(seconds, again.seconds)
+        seconds = min(seconds, spent if cpu else again.seconds)
     if verify_all or result.converged:
         result = mi.verify(result)
     verified = math.nan if result.verified_error is None else float(result.verified_error)
@@ -345,18 +353,26 @@ def run(
     verify_all: bool = False,
     jobs: int = 1,
     repeat: int = 1,
+    cpu: bool = False,
 ) -> dict[str, Summary]:
     """Every algorithm (default: :data:`mobile_ik.ALGORITHMS`, read now) on every case, each
     solve run ``repeat`` times (:func:`solve_case`).
 
     With ``jobs`` > 1 the solves are spread over that many forked processes (shorter wall
     time, each solve still timed alone by ``result.seconds``, but the outcomes carry no
-    Result).
+    Result).  With ``cpu`` (one process) the algorithms take turns problem by problem and
+    each solve is timed by its CPU time, so that a change of the machine's load falls on all
+    of them alike and their ratios compare within the run.
     """
     names = tuple(mi.ALGORITHMS) if algorithms is None else tuple(algorithms)
     unknown = [a for a in names if a not in mi.ALGORITHMS]
     if unknown:
         raise ValueError(f"unknown algorithm(s) {', '.join(unknown)}; available: {', '.join(mi.ALGORITHMS)}")
+    if cpu:
+        interleaved = [
+            [solve_case(c, n, verify_all=verify_all, repeat=repeat, cpu=True) for n in names] for c in cases
+        ]
+        return {name: Summary(name, [row[k] for row in interleaved]) for k, name in enumerate(names)}
     if jobs <= 1:
         return {
             name: Summary(
@@ -581,6 +597,20 @@ def table(summaries: dict[str, Summary], known: Sequence[bool] | None = None) ->
     return "\n".join(lines)
 
 
+def ratios(summaries: dict[str, Summary], over: str = "pseudoinverse") -> str:
+    """Each algorithm's median and p99 time over ``over``'s median, one line (empty where
+    ``over`` did not run): issue 26's targets are ``auto``'s at most 3× and 10×."""
+    if over not in summaries:
+        return ""
+    base = row(summaries[over])["median_ms"]
+    parts = [
+        f"{name} {r['median_ms'] / base:.2f}× (p99 {r['p99_ms'] / base:.1f}×)"
+        for name, r in ((name, row(summary)) for name, summary in summaries.items())
+        if name != over
+    ]
+    return f"Median (and p99) time over {over}'s median: " + ", ".join(parts) + "." if parts else ""
+
+
 def fig2_rows(cases: Sequence[Case], summaries: dict[str, Summary]) -> list[dict[str, Any]]:
     """Successes, repeatable ones, median solve time and median final drift of each algorithm on
     the Fig. 2-size subset (car, RTR, harmonics (0, 0))."""
@@ -712,7 +742,12 @@ def reference_cache(kind: str, seed: int, count: int, starts: int, full_starts: 
 
 
 def reference_arguments(parser: argparse.ArgumentParser, starts: int) -> None:
-    """The reference's options, shared with ``real_arms.py``."""
+    """The reference's options and ``--cpu``, shared with ``real_arms.py``."""
+    parser.add_argument(
+        "--cpu",
+        action="store_true",
+        help="the algorithms in turn problem by problem, each solve timed by its CPU time (a shared machine)",
+    )
     parser.add_argument(
         "--reference-starts",
         type=int,
@@ -761,6 +796,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.reference_starts < 0 or args.full_starts < 0:
         parser.error("--reference-starts and --full-starts must be at least 0")
+    if args.cpu and args.jobs > 1:
+        parser.error("--cpu times the solves in one process: it takes no --jobs")
     if args.repeat < 1:
         parser.error(f"--repeat: must be at least 1, got {args.repeat}")
     names = chosen_algorithms(parser, args.algorithms, tuple(mi.ALGORITHMS))
@@ -774,7 +811,14 @@ def _one_seed(args: argparse.Namespace, names: Sequence[str], seed: int) -> dict
     start = time.perf_counter()
     cases = random_problems(args.count, seed)
     summaries: dict[str, Summary] = {}
-    for name in names:  # one at a time, each one's wall time on stderr
+    if args.cpu:  # interleaved, CPU time
+        began = time.perf_counter()
+        summaries = run(cases, names, verify_all=args.verify_all, repeat=args.repeat, cpu=True)
+        print(
+            f"{', '.join(names)}: {len(cases)} problems in {time.perf_counter() - began:.1f} s",
+            file=sys.stderr,
+        )
+    for name in [] if args.cpu else names:  # one at a time, each one's wall time on stderr
         began = time.perf_counter()
         summaries.update(run(cases, [name], verify_all=args.verify_all, jobs=args.jobs, repeat=args.repeat))
         print(f"{name}: {len(cases)} solves in {time.perf_counter() - began:.1f} s", file=sys.stderr)
@@ -792,6 +836,9 @@ def _one_seed(args: argparse.Namespace, names: Sequence[str], seed: int) -> dict
     print()
     print(table(summaries, known))
     print()
+    if ratios(summaries):
+        print(ratios(summaries))
+        print()
     print(
         f"A repeatable solution is known to exist on {sum(known)} of {len(cases)} problems (the "
         f"reference — {args.reference_starts} starts of the search, then {args.full_starts} of "
