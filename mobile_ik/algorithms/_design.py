@@ -4,6 +4,7 @@ coupled joints' in a share of the points evenly in ``log |x|`` on each side of t
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -46,11 +47,13 @@ def design(start: int, count: int, dims: int) -> FloatArray:
     return halton(start, count, dims)
 
 
+@functools.lru_cache(maxsize=256)
 def halton(start: int, count: int, dims: int) -> FloatArray:
     """Points ``start … start + count − 1`` of the Halton sequence in ``[0, 1)^dims`` (the radical
     inverses of the index in the first ``dims`` primes), as :class:`scipy.stats.qmc.Halton`
     without scrambling gives them (tested equal); computed here because importing
-    ``scipy.stats`` takes about 0.6 s, more than a whole solve process should.
+    ``scipy.stats`` takes about 0.6 s, more than a whole solve process should.  Read-only, and
+    kept for the next search of as many joints (the same blocks of points every search).
     """
     index = np.arange(start, start + count, dtype=np.int64)
     out = np.empty((count, dims))
@@ -61,6 +64,7 @@ def halton(start: int, count: int, dims: int) -> FloatArray:
             rest //= base
             scale /= base
         out[:, k] = value
+    out.setflags(write=False)
     return out
 
 
