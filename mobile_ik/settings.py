@@ -179,7 +179,9 @@ class SolverSettings:
             ``"orthogonal"`` (each iterate projected onto the initial invariant manifold).
         search_starts: ``auto`` and ``level-search``: the starts the search of the start's
             invariant level may try, a whole number in 1 … :data:`MAX_STARTS`; None: their
-            default :data:`DEFAULT_STARTS`.  Refused for the others.
+            default :data:`DEFAULT_STARTS`, or twice that where the search designs over more
+            than 4 joints (:func:`mobile_ik.algorithms.level_search.budget_of`).  Refused for
+            the others.
         tolerance: stop when ``|K(z) − y_d| < tolerance`` (Euclidean norm, metres; the pose
             error for a pose task): :meth:`reached`, the one stop rule.
         max_iterations: bound on the iterations, at most :data:`MAX_ITERATIONS`; it bounds

@@ -111,6 +111,22 @@ def test_auto_reaches_a_target_on_another_arm_branch_from_other_joints() -> None
     assert np.array_equal(again.iterates, result.iterates)
 
 
+def test_the_default_budget_doubles_where_the_design_spans_more_than_four_joints() -> None:
+    """The Panda's pose example designs over six joints: 64 starts by default (its level holds no
+    solution the search finds, so it spends them: 64 of the design, x0 and the least-drift
+    points), 32 where ``search_starts`` says so; Fig. 2's three joints keep 32."""
+    problem, settings = mi.load_problem(ROOT / "examples" / "panda_unicycle_pose.toml")
+    assert len(problem.map.free_joints) == 6 > level_search.WIDE_DESIGN
+    wide = mi.solve(problem, settings)
+    assert wide.search.budget == level_search.WIDE_STARTS == 64
+    assert wide.search.solutions == 0 and wide.search.starts == 66
+    narrow = mi.solve(problem, settings, search_starts=32)
+    assert narrow.search.budget == 32 and narrow.search.starts == 34
+    assert wide.final_drift <= narrow.final_drift  # the longer search's answer is no worse
+    fig2 = mi.load_problem(ROOT / "examples" / "paper_fig2.toml")[0]
+    assert mi.solve(fig2).search.budget == level_search.DEFAULT_STARTS == 32
+
+
 def test_the_nearest_of_the_solutions_found_is_returned(monkeypatch) -> None:
     """On a problem where the search finds several level-set solutions, each re-checked by Newton
     on the level and by verify, the one nearest to z0 by the documented metric is returned (the

@@ -56,12 +56,12 @@ from numpy.typing import NDArray
 from .._lapack import LAPACK
 from ..kinematics import Evaluation
 from ..results import Search
-from ..settings import DEFAULT_STARTS, REPEATABLE_DRIFT, Status
+from ..settings import REPEATABLE_DRIFT, Status
 from ._design import design_ranges, halton
 from ._run import Run, StopError, largest_magnitude
 from ._steps import least_drift_step
 from .base import Algorithm
-from .level_search import distance, search
+from .level_search import budget_of, distance, search
 from .level_search import prepare as prepare_level_search
 from .newton import newton
 from .pseudoinverse import prepare as prepare_pseudoinverse
@@ -170,7 +170,7 @@ def _merged(first: Search, then: Search) -> Search:
 def _unsearched(run: Run, settings: SolverSettings, how: str) -> None:
     """Report a repeatable answer found before any search of the level (:attr:`Run.search`)."""
     z = run.z
-    budget = settings.search_starts or DEFAULT_STARTS
+    budget = budget_of(run, settings)
     run.search = Search(0, 1, budget, distance(run.problem, z, run.problem.z0), f"{how}: no search")
 
 

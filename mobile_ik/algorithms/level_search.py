@@ -45,9 +45,10 @@ The search tries a deterministic, well-spread set of starts on the level (docs/d
    has a solution, it tries at most :data:`NEARER_STARTS` more starts nearer to ``z0`` than it
    (a Newton run mostly ends near its start, so a farther start rarely gives a nearer solution:
    a heuristic, not a bound), or stops when the budget is spent: ``search_starts`` starts
-   (default :data:`DEFAULT_STARTS`, ``[solver] search_starts``) and ``4 × max_iterations``
-   evaluations of ``K``.  Nothing is random: the same problem gives the same answer, bit for
-   bit, in every process.
+   (default :data:`DEFAULT_STARTS`, :data:`WIDE_STARTS` where the design spans more than
+   :data:`WIDE_DESIGN` joints; ``[solver] search_starts``: :func:`budget_of`) and
+   ``4 × max_iterations`` evaluations of ``K``.  Nothing is random: the same problem gives the
+   same answer, bit for bit, in every process.
 
 What it did is reported as a :class:`~mobile_ik.results.Search` (``Result.search``).
 """
@@ -102,6 +103,10 @@ EVALUATIONS_PER_ITERATION = 4
 SCREENED, BLOCK = 8, 4
 #: After a solution is found, at most this many of the starts nearer to ``z0`` are tried.
 NEARER_STARTS = 4
+#: Where the design spans more than ``WIDE_DESIGN`` joints (a 6-joint arm's pose task), the
+#: default budget is ``WIDE_STARTS`` starts: the design's points lie sparser in more dimensions
+#: (docs/design.md §1.10 has what was measured).
+WIDE_DESIGN, WIDE_STARTS = 4, 64
 #: The task error (metres or the pose error) to which Newton descends at the search's tolerance
 #: (:data:`._level.SEARCH_TOLERANCE`); the solution is then polished at the solve's own accuracy.
 SEARCH_ERROR = 1e-7
@@ -124,6 +129,17 @@ def distance(problem: Problem, z: FloatArray, z0: FloatArray) -> float:
     sigma = max(1.0, float(np.linalg.norm(lam0)) / math.sqrt(s))
     dx, dl = z[s:] - z0[s:], z[:s] - lam0
     return math.sqrt(float(dx @ dx) / p + float(dl @ dl) / (s * sigma * sigma))
+
+
+def budget_of(run: Run, settings: SolverSettings) -> int:
+    """The search's budget of starts: ``search_starts`` where it is set, else
+    :data:`DEFAULT_STARTS`, or :data:`WIDE_STARTS` where the design spans more than
+    :data:`WIDE_DESIGN` joints (the map's free joints; every joint for a map without them)."""
+    if settings.search_starts:
+        return settings.search_starts
+    hmap = run.hmap
+    designed = len(hmap.free_joints) if isinstance(hmap, InvariantManifold) else run.problem.arm.p
+    return WIDE_STARTS if designed > WIDE_DESIGN else DEFAULT_STARTS
 
 
 def level_search(run: Run, settings: SolverSettings) -> tuple[Status, str]:
@@ -202,7 +218,7 @@ def search(
     """
     level = Level(run)
     level.descent = descent_of(level, level.kin, level.screening, _RULES)  # None: in Python
-    budget = settings.search_starts or DEFAULT_STARTS
+    budget = budget_of(run, settings)
     level.budget = EVALUATIONS_PER_ITERATION * settings.max_iterations
     tally = _Tally()
     try:
