@@ -135,10 +135,10 @@ def test_the_nearest_of_the_solutions_found_is_returned(monkeypatch) -> None:
     original = level_search._descend
 
     def recording(run, settings, level, start):
-        usable, path = original(run, settings, level, start)
+        usable, path, deferred = original(run, settings, level, start)
         if path is not None and not run.outside(path[-1]):
             paths.append(path)
-        return usable, path
+        return usable, path, deferred
 
     monkeypatch.setattr(level_search, "_descend", recording)
     for case in robustness.random_problems(18, 2026):  # the first with two: the 18th

@@ -64,7 +64,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..kinematics import Evaluation, Kinematics
+from ..kinematics import Evaluation, IntegrationError, Kinematics
 from ..maps import InvariantManifold, StructuredSolve
 from ..problem import Problem
 from ..results import Search
@@ -178,8 +178,10 @@ def prepare(run: Run, evaluation: Evaluation) -> None:
 class _Tally:
     """What one search has found so far."""
 
-    #: (distance from z0, start number, the start and the path from it at full accuracy), nearest first
-    solutions: list[tuple[float, int, list[Evaluation]]] = field(default_factory=list)
+    #: (distance from z0, start number, the path to the root at full accuracy, and its start's
+    #: ``z`` where the path does not begin with the start's evaluation: :func:`_polished`
+    #: leaves that to the answer, :func:`_report`), nearest first
+    solutions: list[tuple[float, int, list[Evaluation], FloatArray | None]] = field(default_factory=list)
     #: starts descended from, and of them the ones nearer to z0 than a solution found
     tried: int = 0
     nearer: int = 0
@@ -190,14 +192,14 @@ class _Tally:
     #: solutions refused: the motion enters an obstacle's or an enforced bound's margin
     outside: int = 0
 
-    def keep(self, run: Run, path: list[Evaluation]) -> bool:
+    def keep(self, run: Run, path: list[Evaluation], start: FloatArray | None) -> bool:
         """Add the root ``path`` ends at to the solutions, nearest to ``z0`` first, unless its
         motion is refused (:meth:`Run.outside`, counted in :attr:`outside`)."""
         if run.outside(path[-1]):
             self.outside += 1
             return False
         problem = run.problem
-        self.solutions.append((distance(problem, path[-1].z, problem.z0), self.tried, path))
+        self.solutions.append((distance(problem, path[-1].z, problem.z0), self.tried, path, start))
         self.solutions.sort(key=lambda item: item[0])
         return True
 
@@ -245,11 +247,11 @@ def _from_priors(
     """Descend from ``x0`` on the level (``own``: 1, or 0 where it is not among ``priors``) and the
     given starts, in turn, up to the first solution."""
     for index, z in enumerate(priors, start=1 - own):
-        usable, path = _descend(run, settings, level, z)
+        usable, path, start = _descend(run, settings, level, z)
         if not usable:
             continue
         tally.tried += 1
-        if path is not None and tally.keep(run, path):
+        if path is not None and tally.keep(run, path, start):
             tally.ended = "the start's own joints led to it"
             tally.refine = index > 0  # one block of nearer starts (module docstring)
             if tally.refine:
@@ -284,11 +286,11 @@ def _from_design(
                     break
                 tally.nearer += 1
             tally.tried += 1
-            path = _descend(run, settings, level, candidate)[1]
+            _, path, start = _descend(run, settings, level, candidate)
             if path is None or any(_same_root(problem, path[-1].z, o[2][-1].z) for o in solutions):
                 continue
             first = not solutions
-            if tally.keep(run, path) and first:
+            if tally.keep(run, path, start) and first:
                 tally.ended = "the starts of its block nearer to z0 were tried"
         if tally.refine:
             return
@@ -304,9 +306,12 @@ def _report(run: Run, tally: _Tally, budget: int) -> str:
             reason += f" ({tally.outside} found whose motion enters an obstacle or leaves a state bound)"
         run.search = Search(tried, 0, budget, None, reason)
         return ""
-    near, index, path = solutions[0]
+    near, index, path, start = solutions[0]
     reason = f"{len(solutions)} solution(s) on the start's level in {tried} starts; {tally.ended}"
     run.search = Search(tried, len(solutions), budget, near, reason)
+    if start is not None:  # the answer's start at the solve's accuracy heads its path
+        head = _evaluated(run, start)
+        path = path if head is None else [head, *path]
     run.restart(f"level search: the nearest of {reason}, from start {index}")
     for ev in path:
         run.accept(ev)
@@ -315,40 +320,55 @@ def _report(run: Run, tally: _Tally, budget: int) -> str:
 
 def _descend(
     run: Run, settings: SolverSettings, level: Level, z: FloatArray
-) -> tuple[bool, list[Evaluation] | None]:
+) -> tuple[bool, list[Evaluation] | None, FloatArray | None]:
     """One start's descent to a solution on the level from ``z``: whether the platform could be
-    integrated at ``z``, and the start and the path to the solution, evaluated at the solve's
-    accuracy (the first evaluations are at the search's, cheaper one, by the compiled descent
-    where :attr:`Level.descent` serves the problem), or None."""
+    integrated at ``z``, the path to the solution evaluated at the solve's accuracy (the first
+    evaluations are at the search's, cheaper one, by the compiled descent where
+    :attr:`Level.descent` serves the problem) or None, and the start ``z`` where the path does
+    not begin with its evaluation (:func:`_polished`), else None."""
     if level.descent is not None:
         usable, rough_z = level.descend(z, START_ITERATIONS, max(settings.tolerance, SEARCH_ERROR))
         if not usable:
-            return False, None
+            return False, None, None
     else:
         start = level.evaluate(z)  # with J, for Newton's first step
         if start is None:
-            return False, None
+            return False, None, None
         if level.manifold is None:
-            return True, _full_descent(run, settings, level, start.z)
+            return True, _full_descent(run, settings, level, start.z), None
         rough = _reduced_descent(level, start, START_ITERATIONS, max(settings.tolerance, SEARCH_ERROR))
         rough_z = None if rough is None else rough.z
-    return True, None if rough_z is None else _polished(run, settings, level, z, rough_z)
+    if rough_z is None:
+        return True, None, None
+    return True, _polished(run, settings, level, rough_z), z
 
 
-def _polished(
-    run: Run, settings: SolverSettings, level: Level, z: FloatArray, rough: FloatArray
-) -> list[Evaluation] | None:
-    """The start ``z`` and the rough root ``rough`` at the solve's accuracy, then the root
-    polished there (:data:`POLISH_ITERATIONS` steps): the path, or None."""
-    first = level.evaluate(z, run.kin)
+def _polished(run: Run, settings: SolverSettings, level: Level, rough: FloatArray) -> list[Evaluation] | None:
+    """The rough root ``rough`` at the solve's accuracy, then polished there
+    (:data:`POLISH_ITERATIONS` steps): the path, or None.  The start is evaluated at the solve's
+    accuracy for the answer alone (:func:`_report`): of the several roots a search may find, one
+    is returned (on Fig. 3, 1 of 3)."""
     root = level.evaluate(rough, run.kin)
-    if first is None or root is None:
+    if root is None:
         return None
     if largest_magnitude(run.h_residual(root.z)) > REPEATABLE_DRIFT:
         return None  # a held joint off its level value (a start that was not on the level)
-    path = [first, root]
+    path = [root]
     polished = _reduced_descent(level, root, POLISH_ITERATIONS, settings.tolerance, run.kin, path)
     return None if polished is None else path
+
+
+def _evaluated(run: Run, z: FloatArray) -> Evaluation | None:
+    """The answer's start ``z`` at the solve's accuracy, counted and charged as the search's
+    evaluations are (None where it cannot be integrated: the path then begins at the root)."""
+    run.evaluations += 1
+    try:
+        evaluation = run.kin.evaluate(z)
+    except IntegrationError:
+        run.charge(run.kin.max_steps)
+        return None
+    run.charge(evaluation.steps)
+    return evaluation
 
 
 def _candidates(level: Level, count: int) -> Iterator[FloatArray]:
