@@ -378,7 +378,8 @@ class Problem:
             for name, (low, high) in self.state_bounds().items():
                 margin = BOUND_MARGIN * (high - low) if math.isfinite(high - low) else 0.0
                 rows.append((float(state.index(name)), low + margin, high - margin))
-        shapes = packed(self.obstacles, self.footprint + MARGIN)
+        reach = self.footprint + MARGIN if self.obstacles else MARGIN  # no outline to hull without obstacles
+        shapes = packed(self.obstacles, reach)
         if not len(shapes) and not rows and not self.collides:
             return None
         return shapes, np.array(rows, dtype=float).reshape(-1, 3)
