@@ -368,7 +368,9 @@ def run(
     unknown = [a for a in names if a not in mi.ALGORITHMS]
     if unknown:
         raise ValueError(f"unknown algorithm(s) {', '.join(unknown)}; available: {', '.join(mi.ALGORITHMS)}")
-    if cpu:
+    if cpu:  # each algorithm's compiled code loaded first, outside the timed solves
+        for name in names:
+            mi.solve(cases[0].problem, algorithm=name)
         interleaved = [
             [solve_case(c, n, verify_all=verify_all, repeat=repeat, cpu=True) for n in names] for c in cases
         ]

@@ -20,6 +20,7 @@ Pinocchio's to rounding, so a descent agrees with the Python one to rounding too
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -31,6 +32,7 @@ from .. import _kernel, _placement
 from .._lapack import CHECKED_LU
 from ..kinematics import Integration, Kinematics
 from ..linalg import SINGULAR_CONDITION
+from ..manipulator import MobileManipulator
 from ..maps.coupling import _free_step
 from ._chain import Chain, chain_frame, chain_of
 from ._se3 import log6_jacobian
@@ -115,7 +117,7 @@ def descent_of(
     if hmap is None or kin.penalty is not None:
         return None
     polynomial = _polynomial(hmap, problem.arm.p)
-    chain = chain_of(problem.manipulator)
+    chain = _chain(problem.manipulator)
     if polynomial is None or chain is None:
         return None
     p = problem.arm.p
@@ -146,10 +148,19 @@ def descent_of(
     )
 
 
+@functools.lru_cache(maxsize=64)
+def _chain(manipulator: MobileManipulator) -> Chain | None:
+    """:func:`._chain.chain_of`, kept per manipulator (a problem's own: the search reads it once a
+    solve or a batch, the compiled code never writes it)."""
+    return chain_of(manipulator)
+
+
+@functools.lru_cache(maxsize=64)
 def _polynomial(hmap: object, p: int) -> FloatArray | None:
     """The coupling map's weight as ``(a, b, c)`` of ``a x² + b x + c`` where it gives it
     (``weight_polynomial``) and its :meth:`weight` and :meth:`weight_derivative` agree with it
-    bit for bit at a few points, else None."""
+    bit for bit at a few points, else None (kept per map: a solve searches up to twice, a batch
+    many times; never written, like the chain)."""
     given = getattr(hmap, "weight_polynomial", None)
     coefficients = given() if callable(given) else None
     if coefficients is None:
