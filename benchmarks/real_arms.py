@@ -141,7 +141,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rb.reference_arguments(parser, REFERENCE_STARTS)
     parser.add_argument("--json", type=Path, help="also write the figures and every solve to this JSON file")
     args = parser.parse_args(argv)
-    if args.count < 1 or args.repeat < 1 or args.reference_starts < 0 or args.full_starts < 0:
+    if args.count < 1 or args.repeat < 1 or args.reference_starts < 0 or (args.full_starts or 0) < 0:
         parser.error(
             "--count and --repeat must be at least 1, --reference-starts and --full-starts at least 0"
         )
@@ -168,11 +168,12 @@ def _one_seed(args: argparse.Namespace, names: Sequence[str], seed: int) -> dict
         summaries.update(rb.run(cases, [name], repeat=args.repeat))
         print(f"{name}: {len(cases)} solves in {time.perf_counter() - began:.1f} s", file=sys.stderr)
     found = []
+    full = rb.full_starts_for("real_arms", seed, len(cases), args.reference_starts, args.full_starts)
     if args.reference_starts:
-        cache = rb.reference_cache("real_arms", seed, len(cases), args.reference_starts, args.full_starts)
+        cache = rb.reference_cache("real_arms", seed, len(cases), args.reference_starts, full)
         if args.refresh_reference and cache.is_file():
             cache.unlink()
-        found = rb.reference(cases, args.reference_starts, args.full_starts, cache)
+        found = rb.reference(cases, args.reference_starts, full, cache)
     known = rb.known_repeatable(summaries, found)
     print(f"## seed {seed}")
     print()
@@ -185,7 +186,7 @@ def _one_seed(args: argparse.Namespace, names: Sequence[str], seed: int) -> dict
         f"{len(cases)} random reachable pose problems, seed {seed} (UR5 + car, Panda + unicycle, "
         f"Gen3 + car; harmonics 0–1, limits enforced); a repeatable solution is known to exist on "
         f"{sum(known)} (the reference — {args.reference_starts} starts of the search, then "
-        f"{args.full_starts} of Newton on the full system — found one on {sum(found)}); "
+        f"{full} of Newton on the full system — found one on {sum(found)}); "
         f"wall {time.perf_counter() - start:.1f} s"
     )
     print()

@@ -11,7 +11,8 @@ The reference (:func:`reference`) is cached in ``benchmarks/reference/`` per pro
 count, starts; the problems' fingerprint checked): a run reads it where it is there and writes it
 where not.  Recompute it with ``python benchmarks/robustness.py --seeds 2026,7,11 --algorithms
 pseudoinverse --repeat 1 --refresh-reference`` (about 10 CPU minutes a seed; the cached files for
-seeds 7 and 11 were made with ``--full-starts 512``, the machine being shared).
+seeds 7 and 11 were made with ``--full-starts 512``, the machine being shared; without
+``--full-starts`` a run reads the cached reference of the most full-system starts).
 
 The problems (:func:`random_problems`): a car (``length`` = 1) or a unicycle carrying the RTR
 or the RRR arm (``urdf/``), 0 to 2 harmonics per control, a random start pose (x, y in
@@ -47,6 +48,7 @@ import math
 import multiprocessing
 import os
 import platform as host
+import re
 import statistics
 import sys
 import time
@@ -743,6 +745,16 @@ def reference_cache(kind: str, seed: int, count: int, starts: int, full_starts: 
     return REFERENCE_DIR / f"{kind}_seed{seed}_n{count}_s{starts}_f{full_starts}.json"
 
 
+def full_starts_for(kind: str, seed: int, count: int, starts: int, given: int | None) -> int:
+    """The reference's full-system starts: ``given`` (``--full-starts``), else the most of any
+    reference cached for this problem set (seeds 7 and 11 hold 512), else :data:`FULL_STARTS`."""
+    if given is not None:
+        return given
+    cached = REFERENCE_DIR.glob(f"{kind}_seed{seed}_n{count}_s{starts}_f*.json")
+    made = [int(m.group(1)) for path in cached if (m := re.fullmatch(r".*_f(\d+)\.json", path.name))]
+    return max(made, default=FULL_STARTS)
+
+
 def reference_arguments(parser: argparse.ArgumentParser, starts: int) -> None:
     """The reference's options and ``--cpu``, shared with ``real_arms.py``."""
     parser.add_argument(
@@ -759,8 +771,9 @@ def reference_arguments(parser: argparse.ArgumentParser, starts: int) -> None:
     parser.add_argument(
         "--full-starts",
         type=int,
-        default=FULL_STARTS,
-        help=f"on-level starts of the reference's full-system Newton (default {FULL_STARTS}; 0: none)",
+        default=None,
+        help=f"on-level starts of the reference's full-system Newton (default: the most of a cached "
+        f"reference of the problem set, else {FULL_STARTS}; 0: none)",
     )
     parser.add_argument(
         "--refresh-reference",
@@ -796,7 +809,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     reference_arguments(parser, REFERENCE_STARTS)
     args = parser.parse_args(argv)
-    if args.reference_starts < 0 or args.full_starts < 0:
+    if args.reference_starts < 0 or (args.full_starts or 0) < 0:
         parser.error("--reference-starts and --full-starts must be at least 0")
     if args.cpu and args.jobs > 1:
         parser.error("--cpu times the solves in one process: it takes no --jobs")
@@ -825,12 +838,13 @@ def _one_seed(args: argparse.Namespace, names: Sequence[str], seed: int) -> dict
         summaries.update(run(cases, [name], verify_all=args.verify_all, jobs=args.jobs, repeat=args.repeat))
         print(f"{name}: {len(cases)} solves in {time.perf_counter() - began:.1f} s", file=sys.stderr)
     found = []
+    full = full_starts_for("robustness", seed, len(cases), args.reference_starts, args.full_starts)
     if args.reference_starts:
-        cache = reference_cache("robustness", seed, len(cases), args.reference_starts, args.full_starts)
+        cache = reference_cache("robustness", seed, len(cases), args.reference_starts, full)
         if args.refresh_reference and cache.is_file():
             cache.unlink()
         began = time.perf_counter()
-        found = reference(cases, args.reference_starts, args.full_starts, cache)
+        found = reference(cases, args.reference_starts, full, cache)
         print(f"reference: {len(cases)} problems in {time.perf_counter() - began:.1f} s", file=sys.stderr)
     wall = time.perf_counter() - start
     known = known_repeatable(summaries, found)
@@ -843,7 +857,7 @@ def _one_seed(args: argparse.Namespace, names: Sequence[str], seed: int) -> dict
         print()
     print(
         f"A repeatable solution is known to exist on {sum(known)} of {len(cases)} problems (the "
-        f"reference — {args.reference_starts} starts of the search, then {args.full_starts} of "
+        f"reference — {args.reference_starts} starts of the search, then {full} of "
         f"Newton on the full system — found one on {sum(found)})."
     )
     print()
