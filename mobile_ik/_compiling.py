@@ -33,6 +33,7 @@ __all__ = ["COMPILED_MODULES", "announce", "listen", "stamp"]
 COMPILED_MODULES = (
     "_calls",
     "_codegen",
+    "_contacts",
     "_dop853",
     "_kernel",
     "_lapack",
