@@ -49,6 +49,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "_contacts",
             "_rhs",
             "_dop853",
+            "_stacked",
             "_kernel",
             "_placement",
             "mesh_files",
