@@ -91,6 +91,42 @@ def test_auto_returns_the_search_solution_where_newton_from_z0_stalls(cases) -> 
     assert searched >= 3 and unsearched >= 1  # both kinds of answer occur
 
 
+@pytest.mark.slow
+def test_auto_reaches_a_target_on_another_arm_branch_from_other_joints() -> None:
+    """Real arms seed 7, problem 31 (the Panda on a unicycle): the target lies on another branch of
+    the arm than x0's (joint 1 at -1.13 against 1.13), so the pseudo-inverse from z0, from where
+    Newton stopped and from the search's closest point stalls at task error 0.26; auto reaches it
+    from the first of its other joint starts, and the answer verifies."""
+    import real_arms
+
+    case = real_arms.random_problems(32, 7)[31]
+    assert case.label == "unicycle/Panda/(0, 0)"
+    assert not mi.solve(case.problem, algorithm="pseudoinverse").converged
+    result = mi.solve(case.problem)
+    assert result.converged and mi.verify(result).verified_error <= 1e-9
+    joints = [e for e in result.events if "pseudo-inverse from other joints" in e]
+    assert len(joints) == 1 and "pseudo-inverse from other joints (1)" in joints[0]
+    assert result.z[case.problem.basis.size] < 0.0 < case.problem.x0[0]  # on joint 1's other side
+    again = mi.solve(case.problem)  # the starts are fixed by the problem: the same iterates
+    assert np.array_equal(again.iterates, result.iterates)
+
+
+def test_the_default_budget_doubles_where_the_design_spans_more_than_four_joints() -> None:
+    """The Panda's pose example designs over six joints: 64 starts by default (its level holds no
+    solution the search finds, so it spends them: 64 of the design, x0 and the least-drift
+    points), 32 where ``search_starts`` says so; Fig. 2's three joints keep 32."""
+    problem, settings = mi.load_problem(ROOT / "examples" / "panda_unicycle_pose.toml")
+    assert len(problem.map.free_joints) == 6 > level_search.WIDE_DESIGN
+    wide = mi.solve(problem, settings)
+    assert wide.search.budget == level_search.WIDE_STARTS == 64
+    assert wide.search.solutions == 0 and wide.search.starts == 66
+    narrow = mi.solve(problem, settings, search_starts=32)
+    assert narrow.search.budget == 32 and narrow.search.starts == 34
+    assert wide.final_drift <= narrow.final_drift  # the longer search's answer is no worse
+    fig2 = mi.load_problem(ROOT / "examples" / "paper_fig2.toml")[0]
+    assert mi.solve(fig2).search.budget == level_search.DEFAULT_STARTS == 32
+
+
 def test_the_nearest_of_the_solutions_found_is_returned(monkeypatch) -> None:
     """On a problem where the search finds several level-set solutions, each re-checked by Newton
     on the level and by verify, the one nearest to z0 by the documented metric is returned (the
@@ -99,10 +135,10 @@ def test_the_nearest_of_the_solutions_found_is_returned(monkeypatch) -> None:
     original = level_search._descend
 
     def recording(run, settings, level, start):
-        usable, path = original(run, settings, level, start)
+        usable, path, deferred = original(run, settings, level, start)
         if path is not None and not run.outside(path[-1]):
             paths.append(path)
-        return usable, path
+        return usable, path, deferred
 
     monkeypatch.setattr(level_search, "_descend", recording)
     for case in robustness.random_problems(18, 2026):  # the first with two: the 18th
