@@ -35,6 +35,7 @@ COMPILED_MODULES = (
     "_codegen",
     "_contacts",
     "_dop853",
+    "_joints",
     "_kernel",
     "_lapack",
     "_penalty",

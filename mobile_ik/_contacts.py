@@ -25,13 +25,12 @@ import numba
 import numpy as np
 
 from ._calls import call_mount
+from ._joints import REVOLUTE, turn
 
 __all__ = ["BOX", "CAPSULE", "CYLINDER", "SPHERE", "distance", "gjk", "penalty", "place"]
 
 #: The primitive kinds of a shape row.
 SPHERE, CAPSULE, BOX, CYLINDER = 0, 1, 2, 3
-#: The chain's joint kinds (as :mod:`mobile_ik.algorithms._chain` reads Pinocchio's models).
-REVOLUTE, PRISMATIC = 0, 1
 #: GJK's iterations and its stop: ``|v|² − v·w ≤ TOLERANCE |v|²`` (``v`` the nearest point of
 #: the simplex, ``w`` the support point towards it).
 ITERATIONS = 128
@@ -385,17 +384,6 @@ def _axes(shape1, R1, t1, shape2, R2, t2, out):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _turn(axis, angle, out):  # type: ignore[no-untyped-def]
-    """``out = Rot(axis, angle)`` (Rodrigues)."""
-    c, s = math.cos(angle), math.sin(angle)
-    a0, a1, a2 = axis[0], axis[1], axis[2]
-    t = 1.0 - c
-    out[0, 0], out[0, 1], out[0, 2] = c + t * a0 * a0, t * a0 * a1 - s * a2, t * a0 * a2 + s * a1
-    out[1, 0], out[1, 1], out[1, 2] = t * a0 * a1 + s * a2, c + t * a1 * a1, t * a1 * a2 - s * a0
-    out[2, 0], out[2, 1], out[2, 2] = t * a0 * a2 - s * a1, t * a1 * a2 + s * a0, c + t * a2 * a2
-
-
-@numba.njit(cache=True, error_model="numpy")
 def _compose(R1, t1, R2, t2, R, t):  # type: ignore[no-untyped-def]
     """``(R, t) = (R1, t1) ∘ (R2, t2)``."""
     for i in range(3):
@@ -424,7 +412,7 @@ def place(  # type: ignore[no-untyped-def]
     height, given = platform
     joints = kinds.size
     base_R, base_t = np.empty((3, 3)), np.empty(3)
-    turn, R, t = np.eye(3), np.empty((3, 3)), np.empty(3)
+    rot, R, t = np.eye(3), np.empty((3, 3)), np.empty(3)
     zero = np.zeros(3)
     planar, where = np.eye(3), np.zeros(3)
     for k in range(states.shape[0]):
@@ -449,8 +437,8 @@ def place(  # type: ignore[no-untyped-def]
                 )
             value = xs[k, columns[i]]
             if kinds[i] == REVOLUTE:
-                _turn(axes[i], value, turn)
-                _compose(R, t, turn, zero, frames[k, i, :, :3], frames[k, i, :, 3])
+                turn(axes[i], value, rot)
+                _compose(R, t, rot, zero, frames[k, i, :, :3], frames[k, i, :, 3])
             else:
                 frames[k, i, :, :3] = R
                 for r in range(3):

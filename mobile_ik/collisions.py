@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _contacts
+from ._joints import joints_of
 from .errors import ProblemError
 from .obstacles import Clearance, Obstacle
 from .visuals import PlatformLook, planar_transform
@@ -512,46 +513,11 @@ def primitive(geometry: Any) -> tuple[float, float, float, float] | None:
     return None
 
 
-#: Pinocchio's joint models the compiled chain takes: revolute and prismatic about an axis.
-_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
-
-
-def _chain(model: Any) -> tuple[Any, ...] | None:
-    """``(kinds, axes, rotations, translations, parents, columns)`` of the model's joints (as
-    :mod:`mobile_ik.algorithms._chain` reads them), None where a joint is of another kind."""
-    kinds, axes = [], []
-    for j in range(1, model.njoints):
-        joint = model.joints[j]
-        name = joint.shortname().removeprefix("JointModel")
-        if name in ("RevoluteUnaligned", "PrismaticUnaligned"):
-            axis = tuple(float(a) for a in joint.extract().axis)
-        elif len(name) == 2 and name[0] in "RP" and name[1] in _AXES:
-            axis = _AXES[name[1]]
-        elif name[:3] == "RUB" and name[3:] in _AXES:
-            axis = _AXES[name[3:]]
-        else:
-            return None
-        if joint.nv != 1:
-            return None
-        kinds.append(_contacts.PRISMATIC if name[0] == "P" else _contacts.REVOLUTE)
-        axes.append(axis)
-    k = len(kinds)
-    placements = [model.jointPlacements[j] for j in range(1, model.njoints)]
-    return (
-        np.array(kinds, dtype=np.int64),
-        np.array(axes, dtype=float).reshape(k, 3),
-        np.array([np.asarray(m.rotation) for m in placements], dtype=float).reshape(k, 3, 3),
-        np.array([np.asarray(m.translation) for m in placements], dtype=float).reshape(k, 3),
-        np.array([model.parents[j] for j in range(1, model.njoints)], dtype=np.int64),
-        np.array([model.joints[j].idx_v for j in range(1, model.njoints)], dtype=np.int64),
-    )
-
-
 def _compile(scene: CollisionScene) -> Compiled | None:
     """The scene for the compiled contact work, None where a body is not a primitive or a joint
     not revolute or prismatic (then coal and Pinocchio alone: the same figures, slower)."""
     shapes = [primitive(body.geometry) for body in scene.bodies]
-    chain = _chain(scene.model)
+    chain = joints_of(scene.model)
     if chain is None or any(shape is None for shape in shapes):
         return None
     problem = scene.problem

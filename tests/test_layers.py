@@ -46,6 +46,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "urdf_checks",
             "_calls",
             "_penalty",
+            "_joints",
             "_contacts",
             "_rhs",
             "_dop853",

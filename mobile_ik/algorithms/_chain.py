@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _compiling
+from .._joints import PRISMATIC, REVOLUTE, joints_of, turn
 from ..manipulator import MobileManipulator
 
 _compiling.listen()  # a compilation says so, once; cached under the compiled sources' stamp
@@ -24,11 +25,6 @@ _compiling.listen()  # a compilation says so, once; cached under the compiled so
 __all__ = ["PRISMATIC", "REVOLUTE", "Chain", "chain_frame", "chain_of"]
 
 FloatArray = NDArray[np.float64]
-
-#: The kinds of joint of a chain.
-REVOLUTE, PRISMATIC = 0, 1
-#: Pinocchio's joint models a chain takes: the kind, and the axis where the name gives it.
-_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
 
 class Chain(NamedTuple):
@@ -50,38 +46,18 @@ class Chain(NamedTuple):
 
 def chain_of(manipulator: MobileManipulator) -> Chain | None:
     """The manipulator's arm as a :class:`Chain`, or None where a joint is of another kind than
-    Pinocchio's revolute (about an axis, unaligned, or unbounded) and prismatic models."""
+    Pinocchio's revolute (about an axis, unaligned, or unbounded) and prismatic models
+    (:func:`mobile_ik._joints.joints_of`)."""
     arm = manipulator.arm
     model = arm.model
-    kinds, axes = [], []
-    for j in range(1, model.njoints):
-        joint = model.joints[j]
-        name = joint.shortname().removeprefix("JointModel")
-        if name in ("RevoluteUnaligned", "PrismaticUnaligned"):
-            axis = tuple(float(a) for a in joint.extract().axis)
-            kind = REVOLUTE if name.startswith("R") else PRISMATIC
-        elif len(name) == 2 and name[0] in "RP" and name[1] in _AXES:
-            kind, axis = (REVOLUTE if name[0] == "R" else PRISMATIC), _AXES[name[1]]
-        elif name[:3] == "RUB" and name[3:] in _AXES:
-            kind, axis = REVOLUTE, _AXES[name[3:]]
-        else:
-            return None
-        if joint.nv != 1:
-            return None
-        kinds.append(kind)
-        axes.append(axis)
-    k = len(kinds)
-    placements = [model.jointPlacements[j] for j in range(1, model.njoints)]
+    joints = joints_of(model)
+    if joints is None:
+        return None
     frame = model.frames[arm.frame_id]
     tip = frame.parentJoint if hasattr(frame, "parentJoint") else frame.parent
     base = np.eye(3) if manipulator.mount_rotation is None else np.array(manipulator.mount_rotation)
     return Chain(
-        np.array(kinds, dtype=np.int64),
-        np.array(axes, dtype=float).reshape(k, 3),
-        np.array([np.asarray(m.rotation) for m in placements], dtype=float).reshape(k, 3, 3),
-        np.array([np.asarray(m.translation) for m in placements], dtype=float).reshape(k, 3),
-        np.array([model.parents[j] for j in range(1, model.njoints)], dtype=np.int64),
-        np.array([model.joints[j].idx_v for j in range(1, model.njoints)], dtype=np.int64),
+        *joints,
         np.ascontiguousarray(base, dtype=float),
         int(tip),
         np.array(frame.placement.rotation, dtype=float),
@@ -91,19 +67,12 @@ def chain_of(manipulator: MobileManipulator) -> Chain | None:
 
 @numba.njit(cache=True, error_model="numpy")
 def _turned(rotation, axis, angle, out):  # type: ignore[no-untyped-def]
-    """``out = rotation · Rot(axis, angle)`` (Rodrigues: ``c I + s [a]× + (1 − c) a aᵀ``)."""
-    c, s = np.cos(angle), np.sin(angle)
-    a0, a1, a2 = axis[0], axis[1], axis[2]
-    t = 1.0 - c
-    turn = np.empty((3, 3))
-    turn[0, 0], turn[0, 1], turn[0, 2] = c + t * a0 * a0, t * a0 * a1 - s * a2, t * a0 * a2 + s * a1
-    turn[1, 0], turn[1, 1], turn[1, 2] = t * a0 * a1 + s * a2, c + t * a1 * a1, t * a1 * a2 - s * a0
-    turn[2, 0], turn[2, 1], turn[2, 2] = t * a0 * a2 - s * a1, t * a1 * a2 + s * a0, c + t * a2 * a2
+    """``out = rotation · Rot(axis, angle)`` (:func:`mobile_ik._joints.turn`)."""
+    rot = np.empty((3, 3))
+    turn(axis, angle, rot)
     for i in range(3):
         for j in range(3):
-            out[i, j] = (
-                rotation[i, 0] * turn[0, j] + rotation[i, 1] * turn[1, j] + rotation[i, 2] * turn[2, j]
-            )
+            out[i, j] = rotation[i, 0] * rot[0, j] + rotation[i, 1] * rot[1, j] + rotation[i, 2] * rot[2, j]
 
 
 @numba.njit(cache=True, error_model="numpy")
