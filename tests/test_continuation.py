@@ -17,7 +17,7 @@ from mobile_ik.batch.record import BatchRecord
 from mobile_ik.cli import main
 from mobile_ik.files import batch_records
 
-from .conftest import EXAMPLES
+from .conftest import EXAMPLES, without_module
 
 FIG2 = EXAMPLES / "paper_fig2.toml"
 #: Targets near Fig. 2's start, where its level holds a solution for every one (a target 9 m
@@ -220,3 +220,77 @@ def test_a_bad_lean_file_is_one_line(tmp_path: Path, fig2: mi.Problem) -> None:
     path.write_text(json.dumps(header) + "\n{not json\n")
     with pytest.raises(mi.ResultFileError, match="line 2 is not JSON"):
         batch_records.load_batch(path)
+
+
+def same_but_time(a: BatchRecord, b: BatchRecord) -> bool:
+    """Equal field by field (NaN equal to NaN, :class:`BatchRecord`'s own equality) but the solve time."""
+    return dataclasses.replace(a, seconds=0.0) == dataclasses.replace(b, seconds=0.0)
+
+
+@pytest.fixture(scope="module")
+def parquet_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One batch of Fig. 2 (two targets near its start, one it fails on; its discrete scheme
+    fails the second too) as lean and full JSON Lines and Parquet, each written by the CLI."""
+    pytest.importorskip("pyarrow")
+    folder = tmp_path_factory.mktemp("parquet")
+    rows = [*near(2, seed=5).tolist(), [5.0, 0.0, 1.0]]
+    t = folder / "t.csv"
+    t.write_text("".join(",".join(repr(v) for v in row) + "\n" for row in rows))
+    for name, extra in (("lean", []), ("full", ["--full"])):
+        for suffix in (".jsonl", ".parquet"):
+            out = folder / f"{name}{suffix}"
+            args = ["batch", str(FIG2), "--targets", str(t), "--out", str(out), "--workers", "1", "--quiet"]
+            assert main([*args, *extra]) == 1  # the last target fails
+    return folder
+
+
+def test_a_parquet_batch_loads_as_its_json_lines(parquet_batch: Path) -> None:
+    lean = batch_records.load_batch(parquet_batch / "lean.jsonl")
+    assert lean[0].converged and not lean[2].converged  # a failed record's fields read back too
+    for name in ("lean.parquet", "full.parquet", "full.jsonl"):
+        loaded = batch_records.load_batch(parquet_batch / name)
+        assert len(loaded) == 3
+        for a, b in zip(loaded, lean):
+            assert same_but_time(a, b), (name, a.input)
+            assert np.array_equal(a.problem.target, b.problem.target) and a.settings == b.settings
+    assert not same_but_time(lean[0], lean[1])  # the comparison can fail
+
+
+def test_a_bad_parquet_batch_is_one_line(parquet_batch: Path, tmp_path: Path) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(parquet_batch / "lean.parquet")
+    path = tmp_path / "b.parquet"
+
+    def fails(bad: pa.Table | bytes) -> str:
+        if isinstance(bad, bytes):
+            path.write_bytes(bad)
+        else:
+            pq.write_table(bad, path)
+        with pytest.raises(mi.ResultFileError) as caught:
+            batch_records.load_batch(path)
+        message = str(caught.value)
+        assert "\n" not in message and message.startswith(str(path))
+        return message
+
+    no_header = fails(table.replace_schema_metadata({}))
+    assert "key 'mobile_ik.batch': missing from the table's metadata" in no_header
+    assert "is not a Parquet table" in fails(b"input,target\n0,1\n")
+    assert "row 1: key 'lambda'" in fails(table.drop_columns(["lambda"]))
+    iterations = pa.array([-1, *table.column("iterations").to_pylist()[1:]])
+    index = table.schema.get_field_index("iterations")
+    assert "row 1: key 'iterations', value -1" in fails(table.set_column(index, "iterations", iterations))
+    header = json.loads(table.schema.metadata[batch_records.HEADER_KEY])
+    short = table.replace_schema_metadata({batch_records.HEADER_KEY: json.dumps({**header, "inputs": 4})})
+    assert "the header says 4 inputs; the table holds 3 rows" in fails(short)
+
+
+def test_a_parquet_batch_without_pyarrow_names_the_extra(
+    parquet_batch: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    without_module(monkeypatch, "pyarrow")
+    with pytest.raises(ModuleNotFoundError, match=r'needs the "parquet" extra') as caught:
+        batch_records.load_batch(parquet_batch / "lean.parquet")
+    assert caught.value.name == "pyarrow"  # the CLI names the extra from it
+    assert len(batch_records.load_batch(parquet_batch / "lean.jsonl")) == 3  # JSON Lines need no pyarrow

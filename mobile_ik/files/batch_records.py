@@ -13,7 +13,9 @@ lean records) is a whole result (``mobile_ik.result/2``) a line.  :func:`load_ba
 
 As Parquet (``--out *.parquet``) a lean file is a row per record, its columns the record's keys
 flattened (:func:`~mobile_ik.files.rows.flat_record`), the header in the table's metadata
-(key :data:`HEADER_KEY`).
+(key :data:`HEADER_KEY`); a full Parquet file (``--full``) is a whole result a row, flattened
+the same way, without a header.  :func:`load_batch` reads both back (with the ``parquet``
+extra, pyarrow, imported only then), unflattening each row (:func:`_unflatten`).
 """
 
 from __future__ import annotations
@@ -27,13 +29,14 @@ from typing import Any
 
 from .._io import read_bytes
 from ..batch.record import BatchRecord
-from ..errors import ProblemError, ResultFileError
+from ..errors import ProblemError, ResultFileError, printable
 from ..problem import Problem
 from ..settings import SolverSettings, Status
 from ..validate import whole_number
 from ._common import FILE_CAPS, Reader, finite_or_none, known_keys, parse_text
 from .problem_toml import problem_json, result_problem
 from .result_json import RESULT_FORMAT, _search, _violations, clearance_from_dict, result_from_dict
+from .rows import unflat_record
 
 __all__ = [
     "BATCH_FORMAT",
@@ -169,12 +172,18 @@ def header_from_dict(data: Any, where: str, folder: Path | None) -> tuple[Proble
 
 def load_batch(path: str | Path) -> list[BatchRecord]:
     """The records of a batch file in JSON Lines, lean (:data:`BATCH_FORMAT`) or full (a
-    ``mobile_ik.result/2`` a line: ``--full``, and files written before lean records).
+    ``mobile_ik.result/2`` a line: ``--full``, and files written before lean records), or of a
+    ``.parquet`` table ``mobile-ik batch --out *.parquet`` wrote, lean (the header in the
+    table's metadata, :data:`HEADER_KEY`) or full (``--full``); a Parquet file needs the
+    ``parquet`` extra (pyarrow).  Either way the same records, field by field.
 
     Raises:
-        ResultFileError: one line naming the file, the line, the key and what is wrong.
+        ResultFileError: one line naming the file, the line (a Parquet file: the row, 1-based),
+            the key and what is wrong.
     """
     path = Path(path)
+    if path.suffix.lower() == ".parquet":
+        return _load_parquet(path)
     lines = _lines(path)
     folder = path.resolve().parent
     if not lines:
@@ -199,8 +208,80 @@ def load_batch(path: str | Path) -> list[BatchRecord]:
     return records
 
 
-def _full(data: Any, path: Path, line: int, folder: Path) -> Any:
-    return result_from_dict(data, source=f"{path}, line {line}", folder=folder)
+def _full(data: Any, path: Path, line: int, folder: Path, where: str = "line") -> Any:
+    return result_from_dict(data, source=f"{path}, {where} {line}", folder=folder)
+
+
+#: Lean keys never text: a text column of one is the writer's JSON text of mixed values.
+_NOT_TEXT = frozenset(RECORD_KEYS) - {"status", "message", "found_by"}
+
+
+def _load_parquet(path: Path) -> list[BatchRecord]:
+    """The records of a lean or full Parquet batch table (:func:`load_batch`)."""
+    rows, header = _parquet_rows(path)
+    folder = path.resolve().parent
+    if header is None:  # --full: a whole result a row
+        results = [_full(unflat_record(row), path, n, folder, "row") for n, row in enumerate(rows, start=1)]
+        return [BatchRecord.of(result, i) for i, result in enumerate(results)]
+    try:
+        problem, settings, inputs = header_from_dict(header, str(path), folder)
+    except ProblemError as exc:
+        raise _error(path, 0, exc, "metadata") from None
+    records = []
+    for n, row in enumerate(rows, start=1):
+        try:
+            records.append(record_from_dict(unflat_record(_json_columns(row)), problem, settings))
+        except ProblemError as exc:
+            raise _error(path, n, exc, "row") from None
+    if len(records) != inputs:
+        raise ResultFileError(f"{path}: the header says {inputs} inputs; the table holds {len(records)} rows")
+    return records
+
+
+def _parquet_rows(path: Path) -> tuple[list[dict[str, Any]], Any]:
+    """A Parquet table's rows (flat dicts) and its lean header (None: a full table)."""
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError as exc:  # named as the module, for the CLI's line about the extra
+        raise ModuleNotFoundError(
+            f'{path}: reading a Parquet batch file needs the "parquet" extra (pyarrow): '
+            'pip install "mobile-ik[parquet]"',
+            name="pyarrow",
+        ) from exc
+
+    def error(reason: str) -> ResultFileError:
+        return ResultFileError(f"{path}: {reason}")
+
+    raw = read_bytes(path, FILE_CAPS["batch_bytes"], error)
+    try:
+        table = pq.read_table(pa.BufferReader(raw))
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        raise error(f"is not a Parquet table ({printable(' '.join(str(exc).split()), 200)})") from None
+    metadata = table.schema.metadata or {}
+    if HEADER_KEY not in metadata:
+        rows = table.to_pylist()
+        if not rows or rows[0].get("format") != RESULT_FORMAT:  # neither lean nor full
+            key = HEADER_KEY.decode()
+            raise error(f"key '{key}': missing from the table's metadata (a lean batch table's header)")
+        return rows, None
+    try:
+        header = json.loads(metadata[HEADER_KEY])
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise error(f"key '{HEADER_KEY.decode()}' in the table's metadata is not JSON ({exc})") from None
+    return table.to_pylist(), header
+
+
+def _json_columns(row: dict[str, Any]) -> dict[str, Any]:
+    """A lean row with the writer's JSON text (a column of mixed values) decoded."""
+    out = dict(row)
+    for key, value in row.items():
+        if key in _NOT_TEXT and isinstance(value, str):
+            try:
+                out[key] = json.loads(value)
+            except json.JSONDecodeError:
+                raise ProblemError("must not be text", key=key, value=value) from None
+    return out
 
 
 def _lines(path: Path) -> list[tuple[int, Any]]:
@@ -222,6 +303,7 @@ def _not_json(line: int, exc: ValueError) -> str:
     return f"line {line} is not JSON ({exc})"
 
 
-def _error(path: Path, line: int, exc: ProblemError) -> ResultFileError:
+def _error(path: Path, line: int, exc: ProblemError, where: str = "line") -> ResultFileError:
     value = "" if exc.value is None else f", value {exc.value!r}"
-    return ResultFileError(f"{path}, line {line}: key '{exc.key}'{value}: {exc.reason}")
+    place = "the table's metadata" if where == "metadata" else f"{where} {line}"
+    return ResultFileError(f"{path}, {place}: key '{exc.key}'{value}: {exc.reason}")

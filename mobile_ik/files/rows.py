@@ -16,7 +16,15 @@ from numpy.typing import NDArray
 from .._io import atomic_writer, read_bytes
 from ..errors import ProblemError
 
-__all__ = ["MAX_ROWS", "MAX_ROWS_BYTES", "flat_record", "jsonl_text", "read_rows", "write_parquet"]
+__all__ = [
+    "MAX_ROWS",
+    "MAX_ROWS_BYTES",
+    "flat_record",
+    "jsonl_text",
+    "read_rows",
+    "unflat_record",
+    "write_parquet",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -217,6 +225,43 @@ def flat_record(record: dict[str, Any]) -> dict[str, Any]:
 
     walk("", record)
     return out
+
+
+def unflat_record(row: dict[str, Any]) -> dict[str, Any]:
+    """A table row of :func:`flat_record`'s keys as its JSON record again: dotted keys nested,
+    a clearance's distance back under its own key in the clearance object.  A null under a
+    dotted key is kept only inside an object the row holds (a non-null value under it): the
+    other nulls are the table's, where a record had no such object (``search`` null); so are
+    the null fields of the objects in a list (a list of structs has every object's fields)."""
+    held: set[str] = set()
+    for key, value in row.items():
+        if value is not None:
+            parts = key.split(".")
+            held.update(".".join(parts[:i]) for i in range(1, len(parts) + (key in _HEADLINES)))
+    out: dict[str, Any] = {}
+    for key, value in row.items():
+        *parents, leaf = key.split(".")
+        if value is None and parents and ".".join(parents) not in held:
+            continue
+        node = out
+        for part in parents:
+            if not isinstance(node.get(part), dict):  # its headline (a null one) came first
+                node[part] = {}
+            node = node[part]
+        if key in _HEADLINES and key in held:  # the headline of an object the row holds
+            node.setdefault(leaf, {})[_HEADLINES[key]] = value
+        elif not isinstance(node.get(leaf), dict):
+            node[leaf] = _without_struct_nulls(value)
+    return out
+
+
+def _without_struct_nulls(value: Any) -> Any:
+    """A list column's value with the null fields of its objects (the struct's, not the record's) left out."""
+    if isinstance(value, list):
+        return [_without_struct_nulls(item) for item in value]
+    if isinstance(value, dict):
+        return {k: _without_struct_nulls(v) for k, v in value.items() if v is not None}
+    return value
 
 
 def jsonl_text(records: Sequence[dict[str, Any]]) -> str:
