@@ -81,6 +81,11 @@ def listen() -> None:
         _STATE["listening"] = True
     from numba.core import event
 
+    from ._scipy import linalg_extension
+
+    # numba's context set-up (before it loads any cached function) imports this to learn that
+    # BLAS is there: loaded from its file, it costs no import of scipy.linalg (mobile_ik._scipy)
+    linalg_extension("cython_blas")
     _stamp_caches()
 
     class _FirstPass(event.Listener):  # type: ignore[misc]

@@ -4,7 +4,8 @@ A wrapper call from Python costs about 0.5–2 µs, mostly argument checking; on
 systems of a step that is most of the work.  numba functions call the same Fortran routines
 through their addresses in :mod:`scipy.linalg.cython_lapack` (integers, so that the compiled
 callers are cached on disk; a ctypes function would not be), and so compute what the wrappers
-compute, bit for bit.
+compute, bit for bit.  That module is loaded without ``scipy.linalg``'s ``__init__``
+(:func:`mobile_ik._scipy.linalg_extension`).
 """
 
 from __future__ import annotations
@@ -19,13 +20,14 @@ from numba.core import cgutils
 from numba.extending import get_cython_function_address, intrinsic
 
 from . import _compiling
+from ._scipy import linalg_extension
 
 _compiling.listen()  # a compilation says so, once; cached under the compiled sources' stamp
 
 #: The LAPACK routines used here, by name: their addresses (integers, so that the compiled
 #: functions that take them are cached on disk; a ctypes function would not be).
 LAPACK = {
-    name: get_cython_function_address("scipy.linalg.cython_lapack", name)
+    name: get_cython_function_address(linalg_extension("cython_lapack").__name__, name)
     for name in ("dposv", "dgesv", "dgetrf", "dgecon", "dgetrs")
 }
 #: The routines of :func:`checked_lu_solve`, in its order of arguments.

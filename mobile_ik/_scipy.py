@@ -1,4 +1,5 @@
-"""SciPy's DOP853 — its Butcher tableau and its solver — without importing ``scipy.integrate``.
+"""SciPy's DOP853 — its Butcher tableau and its solver — without importing ``scipy.integrate``,
+and SciPy's LAPACK for compiled code without importing ``scipy.linalg``.
 
 The compiled integrator takes the tableau from SciPy and :func:`mobile_ik.verify` re-checks
 every solve with SciPy's DOP853 (docs/design.md §4.1, §4.2).  Importing either through
@@ -12,10 +13,20 @@ from ``scipy.integrate`` as before.
 
     dop853_coefficients: the module of the tableau (``A``, ``B``, ``C``, ``E3``, ``E5``, …);
     DOP853: SciPy's solver class (loaded on first use: ``scipy.sparse`` comes with it).
+
+:func:`linalg_extension` loads ``scipy.linalg.cython_lapack``, whose routines' addresses the
+compiled linear algebra calls (:mod:`mobile_ik._lapack`), and ``scipy.linalg.cython_blas``,
+which numba's context set-up imports to learn that BLAS is there (``numba.np.arraymath``):
+importing either by name runs ``scipy.linalg``'s ``__init__`` first (0.17–0.19 s on this
+project's machine, most of it ``scipy._lib``'s array-API layer importing NumPy's test, f2py and
+masked-array modules), so each extension module is loaded from its file instead, under its own
+name, with nothing of ``scipy.linalg`` run; a later import of either, or of ``scipy.linalg``,
+finds it in :data:`sys.modules` (docs/design.md §4.1).
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.machinery
 import importlib.util
@@ -25,7 +36,7 @@ import types
 from pathlib import Path
 from typing import Any
 
-__all__ = ["dop853_coefficients"]  # and DOP853, loaded on first use (module __getattr__)
+__all__ = ["dop853_coefficients", "linalg_extension"]  # and DOP853, loaded on first use (__getattr__)
 
 #: Name of the private package that holds SciPy's ``_ivp`` files.
 PACKAGE = "mobile_ik._scipy_ivp"
@@ -71,6 +82,69 @@ def _load(name: str) -> types.ModuleType:
 
 
 dop853_coefficients = _load("dop853_coefficients")
+
+
+def linalg_extension(name: str) -> types.ModuleType:
+    """``scipy.linalg.<name>`` (``cython_lapack``, ``cython_blas``), loaded from its file without
+    running ``scipy.linalg``'s ``__init__`` (module docstring); imported by name where
+    ``scipy.linalg`` is already loaded or the file is not where SciPy's layout puts it."""
+    full = f"scipy.linalg.{name}"
+    with _LOCK:
+        module = sys.modules.get(full)
+        if module is not None or "scipy.linalg" in sys.modules:
+            return module or importlib.import_module(full)
+        spec = importlib.util.find_spec("scipy")
+        for location in () if spec is None else spec.submodule_search_locations or ():
+            for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+                path = Path(location) / "linalg" / f"{name}{suffix}"
+                if path.is_file():
+                    return _extension(full, path)
+    return importlib.import_module(full)
+
+
+def _extension(full: str, path: Path) -> types.ModuleType:
+    """The extension module at ``path`` imported as ``full``, its parent package left alone until
+    it is imported, which then finds it as its attribute (:class:`_Adopter`)."""
+    loader = importlib.machinery.ExtensionFileLoader(full, str(path))
+    spec = importlib.util.spec_from_file_location(full, path, loader=loader)
+    assert spec is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[full] = module
+    try:
+        loader.exec_module(module)
+    except BaseException:
+        sys.modules.pop(full, None)
+        raise
+    if not any(isinstance(finder, _Adopter) for finder in sys.meta_path):
+        sys.meta_path.insert(0, _Adopter())
+    return module
+
+
+class _Adopter:
+    """A finder of ``scipy.linalg`` alone, once: the spec the other finders give, whose module,
+    once run, gets the extension modules loaded here as its attributes, as an import of them
+    through it would have set (``scipy.linalg.cython_lapack`` after ``import scipy.linalg``)."""
+
+    def find_spec(self, fullname: str, path: Any, target: Any = None) -> Any:
+        if fullname != "scipy.linalg":
+            return None
+        with contextlib.suppress(ValueError):
+            sys.meta_path.remove(self)
+        spec = importlib.util.find_spec(fullname)
+        loader = None if spec is None else spec.loader
+        if loader is None or not hasattr(loader, "exec_module"):
+            return spec
+        run = loader.exec_module
+
+        def exec_module(module: types.ModuleType) -> None:
+            run(module)
+            for name in ("cython_lapack", "cython_blas"):
+                child = sys.modules.get(f"{fullname}.{name}")
+                if child is not None and not hasattr(module, name):
+                    setattr(module, name, child)
+
+        loader.exec_module = exec_module  # type: ignore[method-assign]  # this spec's loader only
+        return spec
 
 
 def __getattr__(name: str) -> Any:

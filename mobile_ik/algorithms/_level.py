@@ -8,7 +8,6 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import lstsq
 
 from ..kinematics import Evaluation, IntegrationError, Kinematics
 from ..linalg import SingularError, solve_checked
@@ -280,6 +279,8 @@ def newton_step(E: FloatArray, e: FloatArray) -> FloatArray:
     try:
         return -solve_checked(E, e, "the matrix E of eq. (16)")
     except SingularError:
+        from scipy.linalg import lstsq  # here: scipy.linalg's import is 0.19 s of a command's start
+
         return -lstsq(E, e, check_finite=False)[0]
 
 

@@ -13,7 +13,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import LinAlgError, solve
 
 from ..engine import SingularError, extended_jacobian
 from ..kinematics import Evaluation
@@ -145,6 +144,8 @@ def _direction(run: Run, ev: Evaluation, F: FloatArray) -> tuple[FloatArray, Flo
         return run.solve_extended(ev, minus[:h_size], minus[h_size:]), minus
     except SingularError:
         pass
+    from scipy.linalg import LinAlgError, solve  # here: its import is 0.19 s of a command's start
+
     jbar = extended_jacobian(run.hmap, ev)
     normal = jbar.T @ jbar
     mu = 1e-8 * max(float(np.max(np.diag(normal))), 1e-300)
