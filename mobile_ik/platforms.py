@@ -530,6 +530,6 @@ def _load_module(cls: type[Platform], harmonics: tuple[int, ...] | None = None) 
             fh.write(text.encode("utf-8"))
     with contextlib.suppress(OSError):  # numba's folder, before numba makes it with the umask's mode
         (path.parent / "__pycache__").mkdir(mode=0o700, exist_ok=True)
-    module = _exec_source(f"mobile_ik_generated.{path.stem}", path, text)
+    module = _exec_source(f"{_compiling.GENERATED}.{path.stem}", path, text)
     _keep_private(path)
     return module
