@@ -141,10 +141,7 @@ def _stamp_caches() -> None:
 
             @classmethod
             def from_function(cls, py_func: Any, py_file: str) -> Any:
-                try:
-                    inside = Path(py_file).resolve().is_relative_to(PACKAGE)
-                except (OSError, ValueError):
-                    inside = False
+                inside = _in_package(py_file, PACKAGE)
                 generated = str(getattr(py_func, "__module__", "")).startswith(f"{GENERATED}.")
                 locator = super().from_function(py_func, py_file) if inside or generated else None
                 if locator is not None:
@@ -159,6 +156,16 @@ def _stamp_caches() -> None:
     if not any(getattr(cls, "__module__", "") == __name__ for cls in classes):
         classes[:0] = [stamped(base) for base in bases]
         _load_lazily()
+
+
+@functools.lru_cache(maxsize=256)
+def _in_package(py_file: str, package: Path) -> bool:
+    """Whether ``py_file`` lies in ``package`` (asked for each compiled function as its module
+    is imported: resolved once a file)."""
+    try:
+        return Path(py_file).resolve().is_relative_to(package)
+    except (OSError, ValueError):
+        return False
 
 
 def _ours(impl: Any) -> bool:

@@ -352,7 +352,7 @@ def _class_fingerprint(cls: type[Platform]) -> str | None:
     reads files only: SymPy is imported when a kernel is generated, never on a cache hit.
     """
     try:
-        parts = [_generator_key(), cls.__module__, cls.__qualname__, inspect.getsource(cls)]
+        parts = [_generator_key(), cls.__module__, cls.__qualname__, _class_source(cls)]
     except (OSError, TypeError):
         return None
     modules = dict.fromkeys(
@@ -364,6 +364,13 @@ def _class_fingerprint(cls: type[Platform]) -> str | None:
             return None
         parts += [name, source]
     return _digest("\n".join(parts))
+
+
+@cache
+def _class_source(cls: type[Platform]) -> str:
+    """``inspect.getsource(cls)``, read once a process (it tokenizes the class's whole file: 10 ms
+    each for the generic and the unrolled module of one platform)."""
+    return inspect.getsource(cls)
 
 
 @cache
