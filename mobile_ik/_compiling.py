@@ -214,7 +214,7 @@ def _load_lazily() -> None:
         code._engine._defined_symbols.update(defined)
         return library
 
-    codegen.CPUCodeLibrary._unserialize = classmethod(_unserialize)
+    codegen.CPUCodeLibrary._unserialize = classmethod(_unserialize)  # type: ignore[method-assign, assignment]
     stock_load = caching.Cache.load_overload
 
     def load_overload(self: Any, sig: Any, target_context: Any) -> Any:
@@ -222,8 +222,8 @@ def _load_lazily() -> None:
             return stock_load(self, sig, target_context)
         return _load_overload(self, sig, target_context)
 
-    caching.Cache.load_overload = load_overload
-    caching.FunctionCache._impl_class = _lazy_impl(caching.CompileResultCacheImpl)
+    caching.Cache.load_overload = load_overload  # type: ignore[method-assign]
+    caching.FunctionCache._impl_class = _lazy_impl(caching.CompileResultCacheImpl)  # type: ignore[assignment]
 
 
 #: The kind of a cached library of the package's (numba's own are ``"object"`` and ``"bitcode"``):

@@ -8,11 +8,14 @@ stiff solvers, ``scipy.special`` and ``scipy.optimize``, about 0.3 s of a comman
 Both live in ``scipy/integrate/_ivp``, in three modules that need only NumPy and
 ``scipy.sparse`` (``base``, ``common``, ``rk``) and one that needs NumPy alone
 (``dop853_coefficients``); this module loads those files, SciPy's own code unchanged, as the
-private package ``mobile_ik._scipy_ivp``.  If SciPy lays its files out otherwise, both come
+private package ``mobile_ik._scipy_ivp``, but for one line: ``common``'s import of
+``scipy.sparse``, whose two names only the implicit solvers' sparse Jacobian calls, is read as
+two functions that import it when called (:data:`LAZY_SPARSE`), so that a ``verify`` does not
+import ``scipy.sparse`` (0.1–0.2 s).  If SciPy lays its files out otherwise, both come
 from ``scipy.integrate`` as before.
 
     dop853_coefficients: the module of the tableau (``A``, ``B``, ``C``, ``E3``, ``E5``, …);
-    DOP853: SciPy's solver class (loaded on first use: ``scipy.sparse`` comes with it).
+    DOP853: SciPy's solver class (loaded on first use).
 
 :func:`linalg_extension` loads ``scipy.linalg.cython_lapack``, whose routines' addresses the
 compiled linear algebra calls (:mod:`mobile_ik._lapack`), and ``scipy.linalg.cython_blas``,
@@ -71,10 +74,54 @@ def _package() -> types.ModuleType | None:
         return package
 
 
+#: The line of SciPy's ``common.py`` importing ``scipy.sparse`` (0.1–0.2 s) for the sparse
+#: finite-difference Jacobian of the implicit solvers, which DOP853 never calls; and the line
+#: it is read as here: the same two names, importing ``scipy.sparse`` when called.
+SPARSE_IMPORT = "from scipy.sparse import find, coo_matrix\n"
+LAZY_SPARSE = (
+    'find, coo_matrix = (lambda *a, **k: __import__("scipy.sparse").sparse.find(*a, **k)), '
+    '(lambda *a, **k: __import__("scipy.sparse").sparse.coo_matrix(*a, **k))\n'
+)
+
+
+class _SparseOnUse(importlib.machinery.SourceFileLoader):
+    """SciPy's ``common.py`` compiled from its text with :data:`SPARSE_IMPORT` read as
+    :data:`LAZY_SPARSE` (one line for one: the line numbers stay SciPy's); no bytecode file is
+    read or written.  A text without that line exactly once is compiled as it is."""
+
+    def get_code(self, fullname: str) -> Any:
+        source = self.get_source(fullname)
+        if source is None or source.count(SPARSE_IMPORT) != 1:
+            return super().get_code(fullname)
+        return compile(source.replace(SPARSE_IMPORT, LAZY_SPARSE), self.path, "exec", dont_inherit=True)
+
+
+def _common(package: types.ModuleType) -> None:
+    """Load ``common`` of the private package with :class:`_SparseOnUse` (``rk`` imports it)."""
+    full = f"{PACKAGE}.common"
+    with _LOCK:
+        if full in sys.modules:
+            return
+        path = Path(package.__path__[0]) / "common.py"
+        loader = _SparseOnUse(full, str(path))
+        spec = importlib.util.spec_from_file_location(full, path, loader=loader)
+        assert spec is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[full] = module
+        try:
+            loader.exec_module(module)
+        except BaseException:
+            sys.modules.pop(full, None)
+            raise
+
+
 def _load(name: str) -> types.ModuleType:
     """SciPy's ``scipy.integrate._ivp.<name>``, from its file when possible."""
-    if _package() is not None:
+    package = _package()
+    if package is not None:
         try:
+            if name in ("rk", "common"):
+                _common(package)
             return importlib.import_module(f"{PACKAGE}.{name}")
         except Exception:  # a SciPy whose files import otherwise: its public package below
             sys.modules.pop(f"{PACKAGE}.{name}", None)

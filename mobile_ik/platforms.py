@@ -352,7 +352,7 @@ def _class_fingerprint(cls: type[Platform]) -> str | None:
     reads files only: SymPy is imported when a kernel is generated, never on a cache hit.
     """
     try:
-        parts = [_generator_key(), cls.__module__, cls.__qualname__, _class_source(cls)]
+        parts = [_generator_key(), cls.__module__, cls.__qualname__, _class_source(cls)]  # type: ignore[arg-type]
     except (OSError, TypeError):
         return None
     modules = dict.fromkeys(

@@ -12,7 +12,7 @@ import sys
 import threading
 import warnings
 from collections.abc import Callable, Iterator
-from importlib.metadata import EntryPoints, entry_points
+from importlib.metadata import entry_points
 from typing import Any, Generic, TypeVar
 
 from .errors import ProblemError, UnknownNameError, printable
@@ -40,10 +40,10 @@ class RegistryError(ProblemError):
 
 
 @functools.lru_cache(maxsize=4)
-def _entry_points(path: tuple[str, ...]) -> EntryPoints:
+def _entry_points(path: tuple[str, ...]) -> Any:
     """Every entry point of the distributions on ``path`` (``sys.path``): one scan of their
     metadata (6–9 ms with 143 distributions) for all the registries a command asks."""
-    return entry_points()
+    return entry_points()  # a SelectableGroups before Python 3.12, EntryPoints after: both select
 
 
 def _qualified(obj: Any) -> str:
