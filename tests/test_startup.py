@@ -22,9 +22,12 @@ from mobile_ik.cli import main
 from .conftest import EXAMPLES, RTR
 
 #: Modules the solve path never needs: the viewer, figures, the cluster, the progress bar,
-#: code generation (a warm cache) and URDF validation (a text validated before).
+#: code generation (a warm cache), URDF validation (a text validated before), and SciPy's
+#: ``linalg`` and ``sparse`` packages (LAPACK and DOP853 are loaded without them, ``_scipy``).
 NOT_ON_THE_SOLVE_PATH = (
     "scipy.integrate",
+    "scipy.linalg",
+    "scipy.sparse",
     "yourdfpy",
     "trimesh",
     "sympy",
@@ -157,6 +160,165 @@ def test_the_tableau_and_the_solver_are_scipys() -> None:
         assert (ours.t, ours.y.tolist()) == (theirs.t, theirs.y.tolist())  # bit for bit
     assert theirs.status == ours.status == "finished"
     assert steps > 10
+
+
+#: Run in a fresh Python: a command (``sys.argv[1:]``), counting what numba does meanwhile — its
+#: context's set-up (``refresh``), compiler passes, LLVM bitcode parsed, and the package's
+#: functions loaded from the cache — and which SciPy packages it imported.
+_COUNTED = """
+import json, sys
+import llvmlite.binding as ll
+from numba.core import base, event
+
+counts = {"refresh": 0, "passes": 0, "bitcode": 0, "loaded": 0}
+refresh, parse = base.BaseContext.refresh, ll.parse_bitcode
+
+
+def counted_refresh(self):
+    counts["refresh"] += 1
+    return refresh(self)
+
+
+def counted_parse(data):
+    counts["bitcode"] += 1
+    return parse(data)
+
+
+class Passes(event.Listener):
+    def on_start(self, _event):
+        counts["passes"] += 1
+
+    def on_end(self, _event):
+        pass
+
+
+base.BaseContext.refresh, ll.parse_bitcode = counted_refresh, counted_parse
+event.register("numba:run_pass", Passes())
+from mobile_ik import _compiling
+
+load = _compiling._load_overload
+
+
+def counted_load(cache, sig, context):
+    found = load(cache, sig, context)
+    counts["loaded"] += found is not None
+    return found
+
+
+_compiling._load_overload = counted_load
+from mobile_ik.cli import main
+
+status = main(sys.argv[1:])
+counts.update(status=status, **{name: name in sys.modules for name in ("scipy.linalg", "scipy.sparse")})
+print(json.dumps(counts))
+"""
+
+
+def _counted(*args: str) -> dict[str, Any]:
+    proc = subprocess.run(
+        [sys.executable, "-c", _COUNTED, *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=EXAMPLES.parent,
+    )
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.splitlines()[-1])  # type: ignore[no-any-return]
+
+
+@pytest.mark.slow
+def test_a_warm_batch_and_solve_load_their_compiled_code_and_compile_nothing(tmp_path: Path) -> None:
+    """The package's cached functions and the platform's generated ones are loaded without a
+    compilation, without numba's context set-up and without parsing any LLVM bitcode
+    (docs/design.md §4.1): if the cache missed or the lazy loading regressed, a count rises."""
+    text = (EXAMPLES / "paper_fig2.toml").read_text().replace('"../urdf/rtr.urdf"', repr(str(RTR)))
+    problem = tmp_path / "fig2_auto.toml"
+    problem.write_text(text[: text.index("[solver]")] + '[solver]\nalgorithm = "auto"\n')
+    targets = tmp_path / "targets.csv"
+    targets.write_text("x,y,z\n-8.7,0.2,1.2\n-8.5,0.4,1.1\n-9.1,0.0,1.3\n")
+    batch = ["batch", str(problem), "--targets", str(targets), "--out", str(tmp_path / "r.jsonl")]
+    batch += ["--quiet", "--workers", "1"]
+    _counted(*batch)  # fills the caches
+    counts = _counted(*batch)
+    assert counts["status"] == 0
+    assert {k: counts[k] for k in ("refresh", "passes", "bitcode")} == {
+        "refresh": 0,
+        "passes": 0,
+        "bitcode": 0,
+    }
+    assert counts["loaded"] >= 10  # the continuation's, the search's and the least drift's steps
+    assert not counts["scipy.linalg"] and not counts["scipy.sparse"]
+    solve = _counted("solve", str(EXAMPLES / "paper_fig2.toml"), "--quiet")
+    assert {k: solve[k] for k in ("refresh", "passes", "bitcode")} == {
+        "refresh": 0,
+        "passes": 0,
+        "bitcode": 0,
+    }
+    assert solve["loaded"] >= 3 and not solve["scipy.linalg"] and not solve["scipy.sparse"]
+
+
+#: Run in a fresh Python: LAPACK's LU solve loaded from the cache, then a function compiled now
+#: that calls it (which links the loaded library's bitcode, parsed only then).
+_LINKED = """
+import json
+import numba
+import numpy as np
+from mobile_ik._lapack import LAPACK, lu_solve
+
+A = np.array([[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]])
+b = np.array([1.0, -2.0, 0.5])
+loaded, ok = lu_solve(LAPACK["dgesv"], A, b)
+kind = type(next(iter(lu_solve.overloads.values())).library).__name__
+
+
+@numba.njit
+def twice(address, matrix, rhs):
+    solution, ok = lu_solve(address, matrix, rhs)
+    return 2.0 * solution
+
+
+print(json.dumps({"kind": kind, "loaded": loaded.tolist(), "twice": twice(LAPACK["dgesv"], A, b).tolist(),
+                  "numpy": np.linalg.solve(A, b).tolist(), "hits": sum(lu_solve.stats.cache_hits.values())}))
+"""
+
+
+@pytest.mark.slow
+def test_a_function_compiled_later_links_a_lazily_loaded_one() -> None:
+    def run() -> dict[str, Any]:
+        proc = subprocess.run([sys.executable, "-c", _LINKED], capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stderr
+        return json.loads(proc.stdout.splitlines()[-1])  # type: ignore[no-any-return]
+
+    run()  # fills the cache
+    out = run()
+    assert out["hits"] == 1 and out["kind"] == "LazyLibrary"  # loaded, its bitcode unparsed
+    np.testing.assert_allclose(out["loaded"], out["numpy"], rtol=1e-13, atol=1e-15)
+    assert out["twice"] == [2.0 * v for v in out["loaded"]]  # the linked callee's very numbers
+
+
+def test_lapack_and_blas_are_loaded_without_scipy_linalg_and_adopted_by_it() -> None:
+    code = """
+        import sys
+        from mobile_ik import _scipy
+        lapack, blas = _scipy.linalg_extension("cython_lapack"), _scipy.linalg_extension("cython_blas")
+        assert "scipy.linalg" not in sys.modules and "scipy.sparse" not in sys.modules
+        from numba.extending import get_cython_function_address as address
+        from mobile_ik._lapack import LAPACK
+        import scipy.linalg, scipy.linalg.cython_lapack
+        assert scipy.linalg.cython_lapack is lapack and scipy.linalg.cython_blas is blas
+        assert lapack.__file__.startswith(scipy.linalg.__file__.removesuffix("__init__.py"))
+        assert LAPACK == {name: address("scipy.linalg.cython_lapack", name) for name in LAPACK}
+        from mobile_ik._scipy_ivp import common
+        from scipy.integrate._ivp import common as theirs
+        import numpy as np
+        structure = np.array([[1, 0], [1, 1]])
+        assert [a.tolist() for a in common.find(structure)] == [a.tolist() for a in theirs.find(structure)]
+        assert common.select_initial_step.__code__.co_code == theirs.select_initial_step.__code__.co_code
+    """
+    proc = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr
 
 
 @pytest.mark.slow
