@@ -96,6 +96,21 @@ class _SparseOnUse(importlib.machinery.SourceFileLoader):
         return compile(source.replace(SPARSE_IMPORT, LAZY_SPARSE), self.path, "exec", dont_inherit=True)
 
 
+def _run(full: str, path: Path, loader: Any) -> types.ModuleType:
+    """The module ``full`` of the file ``path`` run by ``loader``, in :data:`sys.modules` (not
+    left there if it fails)."""
+    spec = importlib.util.spec_from_file_location(full, path, loader=loader)
+    assert spec is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[full] = module
+    try:
+        loader.exec_module(module)
+    except BaseException:
+        sys.modules.pop(full, None)
+        raise
+    return module
+
+
 def _common(package: types.ModuleType) -> None:
     """Load ``common`` of the private package with :class:`_SparseOnUse` (``rk`` imports it)."""
     full = f"{PACKAGE}.common"
@@ -103,16 +118,7 @@ def _common(package: types.ModuleType) -> None:
         if full in sys.modules:
             return
         path = Path(package.__path__[0]) / "common.py"
-        loader = _SparseOnUse(full, str(path))
-        spec = importlib.util.spec_from_file_location(full, path, loader=loader)
-        assert spec is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[full] = module
-        try:
-            loader.exec_module(module)
-        except BaseException:
-            sys.modules.pop(full, None)
-            raise
+        _run(full, path, _SparseOnUse(full, str(path)))
 
 
 def _load(name: str) -> types.ModuleType:
@@ -152,16 +158,7 @@ def linalg_extension(name: str) -> types.ModuleType:
 def _extension(full: str, path: Path) -> types.ModuleType:
     """The extension module at ``path`` imported as ``full``, its parent package left alone until
     it is imported, which then finds it as its attribute (:class:`_Adopter`)."""
-    loader = importlib.machinery.ExtensionFileLoader(full, str(path))
-    spec = importlib.util.spec_from_file_location(full, path, loader=loader)
-    assert spec is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[full] = module
-    try:
-        loader.exec_module(module)
-    except BaseException:
-        sys.modules.pop(full, None)
-        raise
+    module = _run(full, path, importlib.machinery.ExtensionFileLoader(full, str(path)))
     if not any(isinstance(finder, _Adopter) for finder in sys.meta_path):
         sys.meta_path.insert(0, _Adopter())
     return module
