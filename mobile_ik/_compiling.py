@@ -173,9 +173,25 @@ def _ours(impl: Any) -> bool:
     return getattr(type(getattr(impl, "locator", None)), "__module__", "") == __name__
 
 
+#: The numba releases (major, minor) whose cache internals the lazy load was checked against
+#: (its tests, ``tests/test_startup.py``); any other loads its cache as numba does.  A new
+#: release is added once those tests pass on it.
+LAZY_NUMBA = frozenset({(0, 68)})
+
+
+def lazy_numba(version: str) -> bool:
+    """Whether numba ``version`` (``"0.68.1"``) is one the lazy load serves (:data:`LAZY_NUMBA`)."""
+    try:
+        major, minor = (int(part) for part in version.split(".")[:2])
+    except ValueError:
+        return False
+    return (major, minor) in LAZY_NUMBA
+
+
 def _load_lazily() -> None:
     """Have numba load the package's cached functions without the work only a compilation needs
-    (docs/design.md §4.1), where this numba has the internals it relies on (else as before).
+    (docs/design.md §4.1), where this numba is one of :data:`LAZY_NUMBA` and has the internals
+    it relies on (else as before: the stock load, slower to start, the same machine code).
 
     numba caches a function as its machine code and its LLVM bitcode (for inlining into a later
     compilation that calls it) and, loading it, parses the bitcode and lists the symbols it
@@ -186,8 +202,11 @@ def _load_lazily() -> None:
     compilation links it (:func:`_lazy_library_class`), and sets up the context only if a symbol the
     code needs is not yet defined (:func:`_load_overload`): the same machine code, loaded.
     """
+    import numba
     from numba.core import caching, codegen
 
+    if not lazy_numba(numba.__version__):
+        return
     needed = (
         (codegen.CPUCodeLibrary, ("_unserialize", "_get_module_for_linking", "_set_compiled_object")),
         (codegen.JitEngine, ("_load_defined_symbols",)),

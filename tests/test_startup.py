@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gc
 import importlib
+import importlib.metadata
 import json
 import os
 import subprocess
@@ -17,9 +18,22 @@ import pytest
 
 import mobile_ik as mi
 from mobile_ik import _scipy
+from mobile_ik._compiling import lazy_numba
 from mobile_ik.cli import main
 
 from .conftest import EXAMPLES, RTR
+
+#: The tests of the lazy cache load: they apply where this numba is one it serves.
+LAZY = pytest.mark.skipif(
+    not lazy_numba(importlib.metadata.version("numba")), reason="numba's cache is loaded as numba does"
+)
+
+
+def test_the_lazy_load_serves_the_numba_releases_it_was_checked_against() -> None:
+    assert lazy_numba("0.68.1") and lazy_numba("0.68.0rc1")
+    assert not lazy_numba("0.69.0") and not lazy_numba("0.59.1") and not lazy_numba("1.0")
+    assert not lazy_numba("dev")
+
 
 #: Modules the solve path never needs: the viewer, figures, the cluster, the progress bar,
 #: code generation (a warm cache), URDF validation (a text validated before), and SciPy's
@@ -227,6 +241,7 @@ def _counted(*args: str) -> dict[str, Any]:
 
 
 @pytest.mark.slow
+@LAZY
 def test_a_warm_batch_and_solve_load_their_compiled_code_and_compile_nothing(tmp_path: Path) -> None:
     """The package's cached functions and the platform's generated ones are loaded without a
     compilation, without numba's context set-up and without parsing any LLVM bitcode
@@ -283,6 +298,7 @@ print(json.dumps({"kind": kind, "loaded": loaded.tolist(), "twice": twice(LAPACK
 
 
 @pytest.mark.slow
+@LAZY
 def test_a_function_compiled_later_links_a_lazily_loaded_one() -> None:
     def run() -> dict[str, Any]:
         proc = subprocess.run([sys.executable, "-c", _LINKED], capture_output=True, text=True, timeout=600)
