@@ -42,6 +42,7 @@ COMPILED_MODULES = (
     "_placement",
     "_rhs",
     "algorithms._chain",
+    "algorithms._continue",
     "algorithms._descent",
     "algorithms._se3",
     "algorithms._steps",

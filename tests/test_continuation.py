@@ -174,7 +174,8 @@ def test_lean_records_round_trip_and_full_files_load(
     assert set(records[0]) == set(batch_records.RECORD_KEYS)
     assert "iterates" not in records[0] and "problem" not in records[0]
     longest = max(len(line) for line in lines[1:])  # the problem and iterates are in the header only
-    assert 4 * longest < min(len(line) for line in full.read_text().splitlines())
+    # (a continued whole result keeps two iterates, its start and its root)
+    assert 3 * longest < min(len(line) for line in full.read_text().splitlines())
     # a file written before lean records and continuation: whole results, no search origin
     older = [json.loads(line) for line in full.read_text().splitlines()]
     for record in older:

@@ -26,13 +26,15 @@ differ (docs/design.md §1.13).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..algorithms import ALGORITHM_REGISTRY, limits_mode, solve
+from ..algorithms._continue import Continuation
 from ..algorithms.level_search import distance
 from ..errors import ProblemError
 from ..kinematics import IntegrationError, Kinematics
@@ -41,16 +43,17 @@ from ..results import Result, Search
 from ..settings import DEFAULT_STARTS, SolverSettings
 from ..validate import flag
 
-__all__ = ["BLOCK", "ITERATIONS", "continues", "solve_block", "spanning_order"]
+__all__ = ["BLOCK", "NEWTON_ITERATIONS", "continues", "solve_block", "spanning_order"]
 
 FloatArray = NDArray[np.float64]
 
 #: Inputs per block of the continuation, in input order (fixed: the records must not depend on
 #: how many workers share the batch).
 BLOCK = 128
-#: Newton iterations a continuation may take before its target is solved from ``z0`` instead
-#: (the continued answers on Fig. 2's level took 3–6; a failed continuation costs them all).
-ITERATIONS = 6
+#: Iterations of the continuation by Newton from Python, where the compiled step does not
+#: serve the problem (the continued answers on Fig. 2's level took 3–6; a failed continuation
+#: costs them all).
+NEWTON_ITERATIONS = 6
 
 
 def continues(problems: Sequence[Problem], settings: SolverSettings, asked: Any, single: bool) -> bool:
@@ -111,13 +114,54 @@ def _squared(points: FloatArray, point: FloatArray) -> FloatArray:
     return (d * d).sum(axis=1)  # no BLAS: the same bits wherever it runs
 
 
-def solve_block(problems: Sequence[Problem], inputs: Sequence[int], settings: SolverSettings) -> list[Result]:
+def solve_block(
+    problems: Sequence[Problem], inputs: Sequence[int], settings: SolverSettings, compiled: bool = True
+) -> list[Result]:
     """The results of one block's ``problems`` (input numbers ``inputs``), in their order, by
-    continuation (module docstring)."""
+    continuation (module docstring); ``compiled``: by the compiled step where it serves the
+    problem (else by Newton from Python, as for a problem it does not serve)."""
     targets = np.array([p.target for p in problems], dtype=float)
     first = problems[0]
     assert first.map is not None
     level = np.asarray(first.map.value(first.z0), dtype=float)
+    step = _compiled_step(first, settings, level) if compiled else None
+    if step is None:
+        step = _newton_step(first, settings, level)
+    results: list[Result | None] = [None] * len(problems)
+    on_level: list[int] = []  # the positions whose answers lie on the level, in the order solved
+    for k in spanning_order(targets):
+        result = None
+        if on_level:
+            near = on_level[int(np.argmin(_squared(targets[on_level], targets[k])))]
+            neighbour = results[near]
+            assert neighbour is not None
+            result = step(problems[k], neighbour, inputs[near])
+        if result is None:
+            result = solve(problems[k], settings)
+        if result.converged and result.repeatable:
+            on_level.append(k)
+        results[k] = result
+    return results  # type: ignore[return-value]
+
+
+#: ``step(problem, neighbour, origin)``: ``problem``'s answer continued from ``neighbour``'s (the
+#: answer of input ``origin``), or None where the continuation fails.
+_Step = Callable[[Problem, Result, int], "Result | None"]
+
+
+def _compiled_step(first: Problem, settings: SolverSettings, level: FloatArray) -> _Step | None:
+    """The compiled continuation step (:class:`mobile_ik.algorithms._continue.Continuation`) of
+    ``first``'s block, None where it does not serve the problem (or its start cannot be
+    integrated: every target is then solved, and refused, on its own)."""
+    try:
+        continuation = Continuation.of(first, settings, level)
+    except IntegrationError:
+        return None
+    return None if continuation is None else continuation.step
+
+
+def _newton_step(first: Problem, settings: SolverSettings, level: FloatArray) -> _Step:
+    """The continuation step by ``newton`` from Python (:func:`_continued`)."""
     bounded = limits_mode(first, settings) == "enforce" and first.penalty(True) is not None
     # the penalty of the enforced state bounds' margins: auto refuses an answer where it is not 0
     margins = (
@@ -128,31 +172,18 @@ def solve_block(problems: Sequence[Problem], inputs: Sequence[int], settings: So
     newton = SolverSettings(
         algorithm="newton",
         tolerance=settings.tolerance,
-        max_iterations=min(settings.max_iterations, ITERATIONS),
+        max_iterations=min(settings.max_iterations, NEWTON_ITERATIONS),
         rtol=settings.rtol,
         atol=settings.atol,
     )
-    results: list[Result | None] = [None] * len(problems)
-    on_level: list[int] = []  # the positions whose answers lie on the level, in the order solved
-    for k in spanning_order(targets):
-        result = None
-        if on_level:
-            near = on_level[int(np.argmin(_squared(targets[on_level], targets[k])))]
-            neighbour = results[near]
-            assert neighbour is not None
-            result = _continued(problems[k], neighbour, inputs[near], settings, newton, level, margins)
-        if result is None:
-            result = solve(problems[k], settings)
-        if result.converged and result.repeatable:
-            on_level.append(k)
-        results[k] = result
-    return results  # type: ignore[return-value]
+    return functools.partial(_continued, settings=settings, newton=newton, level=level, margins=margins)
 
 
 def _continued(
     problem: Problem,
     neighbour: Result,
     origin: int,
+    *,
     settings: SolverSettings,
     newton: SolverSettings,
     level: FloatArray,
