@@ -132,11 +132,14 @@ class Reader:
 
 
 def finite_or_none(obj: Any) -> Any:
+    """``obj`` (dicts, lists and scalars) with every non-finite float replaced by None, copied."""
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
         return {k: finite_or_none(v) for k, v in obj.items()}
     if isinstance(obj, list):
+        if all(type(v) is float for v in obj) and math.isfinite(sum(obj)):
+            return list(obj)  # all finite (where the sum overflows, they are checked one by one)
         return [finite_or_none(v) for v in obj]
     return obj
 

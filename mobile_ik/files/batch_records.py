@@ -31,6 +31,7 @@ from .._io import read_bytes
 from ..batch.record import BatchRecord
 from ..errors import ProblemError, ResultFileError, printable
 from ..problem import Problem
+from ..results import Search
 from ..settings import SolverSettings, Status
 from ..validate import whole_number
 from ._common import FILE_CAPS, Reader, finite_or_none, known_keys, parse_text
@@ -62,6 +63,8 @@ RECORD_KEYS = (
     *("limits", "clearance", "verified_clearance", "seconds", "message"),
 )
 _HEADER_KEYS = ("format", "inputs", "problem", "solver")
+#: A record's search, as :func:`dataclasses.asdict` writes it (its fields are plain values).
+_SEARCH_FIELDS = tuple(f.name for f in dataclasses.fields(Search))
 
 
 def batch_header(problem: Problem, settings: SolverSettings, inputs: int) -> dict[str, Any]:
@@ -97,7 +100,7 @@ def record_to_dict(record: BatchRecord) -> dict[str, Any]:
         "manifold_drift": record.manifold_drift,
         "repeatable": record.repeatable,
         "found_by": record.found_by,
-        "search": None if search is None else dataclasses.asdict(search),
+        "search": None if search is None else {name: getattr(search, name) for name in _SEARCH_FIELDS},
         "limits": [violation.to_dict() for violation in record.limits],
         "clearance": None if record.clearance is None else record.clearance.to_dict(),
         "verified_clearance": None
