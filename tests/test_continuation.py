@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import mobile_ik as mi
+from mobile_ik.algorithms import _continue, _descent
 from mobile_ik.batch import _continuation
 from mobile_ik.batch.record import BatchRecord
 from mobile_ik.cli import main
@@ -295,3 +296,102 @@ def test_a_parquet_batch_without_pyarrow_names_the_extra(
         batch_records.load_batch(parquet_batch / "lean.parquet")
     assert caught.value.name == "pyarrow"  # the CLI names the extra from it
     assert len(batch_records.load_batch(parquet_batch / "lean.jsonl")) == 3  # JSON Lines need no pyarrow
+
+
+# -- the compiled step ----------------------------------------------------------------------
+
+
+def _block(problem: mi.Problem, targets: np.ndarray, compiled: bool) -> list[mi.Result]:
+    problems = [problem.replace(target=t) for t in targets]
+    return _continuation.solve_block(problems, range(len(problems)), mi.SolverSettings(), compiled=compiled)
+
+
+def test_the_compiled_step_finds_the_newton_continuations_roots(fig2: mi.Problem) -> None:
+    """The compiled step (the level search's descent on the level) against the continuation by
+    ``newton`` on ``F`` from Python it replaces: where both continued a target from the same
+    neighbour, the same root to 1e-9; every compiled answer on the level and verified."""
+    targets = near(40, seed=4)
+    compiled, newton = _block(fig2, targets, True), _block(fig2, targets, False)
+    both = [
+        i
+        for i, (a, b) in enumerate(zip(compiled, newton))
+        if a.search is not None and b.search is not None and a.search.origin is not None
+        and a.search.origin == b.search.origin
+    ]  # fmt: skip
+    assert len(both) >= 30
+    for i in both:
+        a, b = compiled[i], newton[i]
+        assert "one compiled descent" in a.message and "newton" in b.message
+        assert np.abs(a.z - b.z).max() <= 1e-9
+    tolerance = mi.SolverSettings().tolerance
+    checked = mi.verify_many(compiled)
+    for r, v in zip(compiled, checked):
+        assert r.converged and r.repeatable and level_drift(fig2, r) <= 1e-9
+        assert v.verified_error is not None and v.verified_error <= 10 * tolerance
+        assert abs(v.verified_error - r.error) <= 1e-12 and v.status is r.status
+
+
+def test_a_continued_answer_is_the_solves_evaluation_at_its_accuracy(fig2: mi.Problem) -> None:
+    """What a continued record reports is what the solve's kinematics (Pinocchio's placement, the
+    solve's integration tolerances) evaluate at its answer and at its start, the neighbour's."""
+    targets = near(12, seed=5)
+    results = _block(fig2, targets, True)
+    settings = mi.SolverSettings()
+    continued = [r for r in results if r.search is not None and r.search.origin is not None]
+    assert len(continued) >= 8
+    for r in continued:
+        kin = r.problem.kinematics(rtol=settings.rtol, atol=settings.atol)
+        at, start = kin.evaluate(r.z), kin.evaluate(r.iterates[0])
+        neighbour = results[r.search.origin]  # type: ignore[union-attr,index]
+        assert np.array_equal(r.iterates[0], neighbour.z) and r.iterations == 1
+        assert r.error < settings.tolerance
+        assert abs(r.error - float(np.linalg.norm(at.e))) <= 1e-13
+        assert abs(r.error_history[0] - float(np.linalg.norm(start.e))) <= 1e-12
+        assert np.abs(r.q_final - at.q_final).max() <= 1e-13
+        assert abs(r.position_error - float(np.linalg.norm(at.y - r.problem.target))) <= 1e-13
+        assert r.drift_history.tolist() == [level_drift(fig2, neighbour), level_drift(fig2, r)]
+        assert r.limits == () and r.limits_mode == "enforce"
+
+
+def test_the_compiled_step_keeps_out_of_enforced_state_bounds_margins(fig2: mi.Problem) -> None:
+    """With a bound on the platform's x that some targets' motions cross, the compiled step
+    accepts exactly the answers whose penalty integral the solve's penalised kinematics finds
+    zero (the rule of auto, §1.13)."""
+    bounded = mi.Problem.create(
+        platform="car",
+        platform_options={"bounds": {"x": [-9.6, -8.75]}},
+        urdf=fig2.arm.path,
+        tip=fig2.arm.tip,
+        harmonics=fig2.basis.harmonics,
+        horizon=fig2.basis.horizon,
+        q0=fig2.q0,
+        x0=fig2.x0,
+        lambda0=fig2.lambda0,
+        target=CENTRE,
+        map=fig2.map,
+    )
+    settings = mi.SolverSettings()
+    targets = near(30, seed=6, radius=0.6)
+    results = _block(bounded, targets, True)
+    margins = bounded.kinematics(rtol=settings.rtol, atol=settings.atol, avoid=True, bounded=True)
+    continuation = _continue.Continuation.of(bounded, settings, np.asarray(bounded.map.value(bounded.z0)))  # type: ignore[union-attr]
+    assert continuation is not None
+    penalised = clear = 0
+    for i, r in enumerate(results):
+        if r.search is not None and r.search.origin is not None:
+            assert margins.evaluate(r.z).penalty == 0.0
+        for j, neighbour in enumerate(results[:i]):  # every earlier answer on the level as a start
+            if not (neighbour.converged and neighbour.repeatable):
+                continue
+            descent = continuation.descent._replace(target=r.problem.target.copy())
+            found = _continue.step(
+                descent, neighbour.z, neighbour.q_final, continuation._limits, continuation._final
+            )
+            if found.status != _descent.ROOT:
+                continue
+            assert (found.penalty > 0.0) == (margins.evaluate(found.z).penalty > 0.0)
+            penalised += found.penalty > 0.0
+            clear += found.penalty == 0.0
+            if found.penalty > 0.0:
+                assert continuation.step(r.problem, neighbour, j) is None
+    assert penalised >= 5 and clear >= 100
