@@ -699,11 +699,11 @@ def test_the_default_worker_count_is_the_idle_cores(
     assert batch.default_workers(inputs) == workers
 
 
-@pytest.mark.parametrize(("inputs", "workers"), [(1000, 1), (2047, 1), (2048, 2), (4000, 2)])
+@pytest.mark.parametrize(("inputs", "workers"), [(1000, 1), (4000, 1), (6143, 1), (6144, 2), (9000, 2)])
 def test_a_continued_batch_is_parallel_only_where_the_workers_pay(
     monkeypatch: pytest.MonkeyPatch, inputs: int, workers: int
 ) -> None:
-    """A continued input costs a few milliseconds: a worker's start pays beyond about 1,100."""
+    """A continued input costs about a millisecond: a worker's start pays beyond about 5,500."""
     monkeypatch.setattr(os, "sched_getaffinity", lambda _pid: {0, 1}, raising=False)
     monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))
     assert batch.default_workers(inputs, continued=True) == workers

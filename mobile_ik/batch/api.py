@@ -175,10 +175,11 @@ SERIAL_CHUNK = 128
 #: costs about a second (each imports the package and loads the kernels), some hundreds of
 #: solves' worth.
 MIN_PARALLEL_INPUTS = 256
-#: The same for a batch solved by continuation, whose solves cost a few milliseconds in all: a
-#: worker's start costs 2.5 s of CPU and each input about 0.9 ms more than serially (its result
-#: pickled back), so 2 workers gain on 1 beyond about 1,100 inputs (docs/guide/batch.md).
-MIN_PARALLEL_CONTINUED = 2048
+#: The same for a batch solved by continuation, whose inputs cost about 0.9 ms each, solved and
+#: verified, in one process (the compiled continuation step, issue 27): each worker's start costs
+#: about 2.5 s of CPU (measured: 2 workers took 4.9 s more CPU than 1 on 4,000 such inputs), so
+#: on 2 idle cores 2 workers gain on 1 beyond about 5,500 inputs (docs/guide/batch.md).
+MIN_PARALLEL_CONTINUED = 6144
 
 
 def default_workers(inputs: int, *, continued: bool = False) -> int:
