@@ -1,5 +1,5 @@
 """One continuation step compiled: a neighbour's solution on the level taken to another target
-(docs/design.md §1.13, §4.6).
+(docs/design.md §1.13, §4.1).
 
 The targets of a batch that share a start share its level ``H = c``; from a solved neighbour's
 ``z`` (on the level) the level search's compiled descent (:func:`._descent.descend`: the

@@ -7,11 +7,11 @@ it and every one before it are solved (records stream out in input order).
 
 By default the targets of one problem with a shared start are solved by *continuation on the
 shared level* (:mod:`._continuation`): in blocks of :data:`CONTINUATION_BLOCK` inputs, each target
-from the solution of its nearest solved neighbour on the start's level by Newton on the full
-system, the full solve only where that fails; the result's ``search.origin`` names the
-neighbour.  The blocks, the order and the neighbours follow from the inputs alone, so the
-results are the same for any number of workers and on Dask.  ``continuation=False`` solves
-every input on its own, as :func:`mobile_ik.solve` does.
+from the solution of its nearest solved neighbour on the start's level by the level search's
+descent on it, compiled (one call a target), the full solve only where that fails; the result's
+``search.origin`` names the neighbour.  The blocks, the order and the neighbours follow from
+the inputs alone, so the results are the same for any number of workers and on Dask.
+``continuation=False`` solves every input on its own, as :func:`mobile_ik.solve` does.
 
 Work is shipped in chunks of inputs.  Problems are not sent whole with every input: the
 problems of a batch share a few *bases* (platform, arm, controls, mount, task orientation

@@ -6,13 +6,17 @@ solution is a start a few Newton steps from the answer.  The inputs are cut into
 :data:`BLOCK` in input order (the last one shorter); nothing crosses a block.  Within a block
 the targets are taken in the order of a nearest-neighbour spanning tree (Prim's, from the
 block's first input; ties to the lowest input): each next target is the one nearest to those
-taken before it.  A target is solved by Newton on the full system ``F(z) = (H(z) − c, K(z) −
-y_d)`` (:func:`mobile_ik.algorithms.newton.newton`, the level kept at ``c``) from the solution
-of the nearest target taken before it whose answer lies on the level; that answer is accepted
-where Newton converges within :data:`ITERATIONS` iterations (on the level to 1e-9, the task
-error below the tolerance, within the joint limits and, where the state bounds are enforced,
-with a motion outside their margins: the penalty integral that ``auto`` keeps at zero is zero
-there too, :mod:`mobile_ik.algorithms.auto`).  Any other target — the block's first,
+taken before it.  A target is solved from the solution of the nearest target taken before it
+whose answer lies on the level, by the level search's descent on the level compiled
+(:class:`mobile_ik.algorithms._continue.Continuation`: one call a target, one
+:class:`~mobile_ik.algorithms._descent.Descent` a block); that answer is accepted where the
+descent reaches the tolerance within :data:`~mobile_ik.algorithms._continue.ITERATIONS` steps
+(on the level to 1e-9, within the joint limits and, where the state bounds are enforced, with a
+motion outside their margins: the penalty integral that ``auto`` keeps at zero is zero there
+too, :mod:`mobile_ik.algorithms.auto`).  For a problem the compiled descent does not serve it is
+Newton on the full system ``F(z) = (H(z) − c, K(z) − y_d)`` from Python
+(:func:`mobile_ik.algorithms.newton.newton`, the level kept at ``c``, :data:`NEWTON_ITERATIONS`
+iterations).  Any other target — the block's first,
 one with no solved neighbour, one whose continuation fails — gets the batch's own solve, from
 ``z0``.  Block, order and neighbours follow from the inputs alone, so the records are the same
 bit for bit for any number of workers and on a Dask cluster.
