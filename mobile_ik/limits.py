@@ -92,9 +92,12 @@ class Violation:
 def joint_violations(arm: Arm, x: FloatArray) -> list[Violation]:
     """The joints of ``x`` outside the arm's limits, in joint order."""
     names, lower, upper = arm.joint_names, arm.lower, arm.upper
+    outside = (x < lower) | (x > upper)
+    if not outside.any():  # mostly: a few µs less than the empty list below (a batch checks thousands)
+        return []
     return [
         Violation("joint", names[j], float(x[j]), float(lower[j]), float(upper[j]))
-        for j in np.flatnonzero((x < lower) | (x > upper))
+        for j in np.flatnonzero(outside)
     ]
 
 

@@ -28,7 +28,6 @@ search's rough descent's are not, :mod:`.level_search`).
 
 from __future__ import annotations
 
-import operator
 import time
 from typing import NamedTuple
 
@@ -37,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _kernel, _penalty, _placement
-from ..limits import Violation, extreme_violations, violations
+from ..limits import violations
 from ..problem import Problem
 from ..results import Result, Search, outside_bounds
 from ..settings import DEFAULT_STARTS, REPEATABLE_DRIFT, SolverSettings, Status
@@ -127,7 +126,6 @@ class Continuation:
         self.problem, self.settings, self.level, self.mode = problem, settings, level, mode
         self.descent, self.run = descent, run
         self.bounds = problem.state_bounds()
-        self._joints = (problem.arm.lower.tolist(), problem.arm.upper.tolist())
         g = descent.integration
         self._final: Final = (g.rhs, g.y0)
         #: where the state bounds are enforced, the answer's motion must keep out of their margins
@@ -180,7 +178,11 @@ class Continuation:
         if drift[1] > REPEATABLE_DRIFT:
             return None
         x = reported_joints(problem, z)
-        limits = () if self.mode == "ignore" else self._violations(problem, x, found.extremes)
+        limits = (
+            ()
+            if self.mode == "ignore"
+            else violations(problem.arm, problem.platform, x, found.extremes, self.bounds)
+        )
         how = f"continued from input {origin}'s solution on the start's level"
         message = f"{how}: converged in one compiled descent ({found.evaluations} evaluations)"
         status, message = outside_bounds(
@@ -213,15 +215,6 @@ class Continuation:
             limits_mode=self.mode,
             search=Search(0, 1, budget, distance(problem, z, problem.z0), f"{how}: no search", origin),
         )
-
-    def _violations(self, problem: Problem, x: FloatArray, extremes: FloatArray) -> tuple[Violation, ...]:
-        """:func:`mobile_ik.limits.violations` of the answer ``x`` (the joints compared in plain
-        Python first: they are mostly inside their limits)."""
-        values = x.tolist()
-        lower, upper = self._joints
-        if all(map(operator.le, lower, values)) and all(map(operator.le, values, upper)):
-            return tuple(extreme_violations(problem.platform.state, self.bounds, extremes))
-        return violations(problem.arm, problem.platform, x, extremes, self.bounds)
 
 
 # -- compiled ---------------------------------------------------------------------------------
