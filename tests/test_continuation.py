@@ -395,3 +395,19 @@ def test_the_compiled_step_keeps_out_of_enforced_state_bounds_margins(fig2: mi.P
             if found.penalty > 0.0:
                 assert continuation.step(r.problem, neighbour, j) is None
     assert penalised >= 5 and clear >= 100
+
+
+def test_a_problem_the_compiled_descent_does_not_serve_is_continued_by_newton(
+    fig2: mi.Problem, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Where the compiled descent does not serve the problem (:func:`descent_of` gives None: a map
+    without a polynomial weight, an arm that is not a chain), the continuation is Newton's from
+    Python, the same records as asked for by ``compiled=False``."""
+    targets = near(12, seed=7)
+    newton = _block(fig2, targets, False)
+    monkeypatch.setattr(_continue, "descent_of", lambda *args: None)
+    fallen = _block(fig2, targets, True)
+    continued = [r for r in fallen if r.search is not None and r.search.origin is not None]
+    assert len(continued) >= 6 and all(": newton converged" in r.message for r in continued)
+    for a, b in zip(fallen, newton):
+        assert a == dataclasses.replace(b, seconds=a.seconds)
