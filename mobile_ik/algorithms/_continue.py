@@ -134,14 +134,12 @@ class Continuation:
         if self._penalised:
             shapes, bounds = problem.penalty(True)  # type: ignore[misc]
             n, s = problem.platform.n, problem.basis.size
+            # its scratch space is this object's: one block's steps run one after another
             rhs = _penalty.penalised(g.rhs, g.mount, g.platform_prm, shapes, bounds, n)
             self._final = (rhs, np.concatenate([g.y0, np.zeros(1 + s)]))
-        self._limits = (
-            min(settings.max_iterations, ITERATIONS),
-            settings.tolerance,
-            EVALUATIONS_PER_ITERATION * ITERATIONS,
-            WORK_BOUND // run._states,
-        )
+        iterations = min(settings.max_iterations, ITERATIONS)
+        budget = EVALUATIONS_PER_ITERATION * iterations
+        self._limits = (iterations, settings.tolerance, budget, WORK_BOUND // run._states)
 
     @classmethod
     def of(cls, problem: Problem, settings: SolverSettings, level: FloatArray) -> Continuation | None:
