@@ -6,13 +6,17 @@ solution is a start a few Newton steps from the answer.  The inputs are cut into
 :data:`BLOCK` in input order (the last one shorter); nothing crosses a block.  Within a block
 the targets are taken in the order of a nearest-neighbour spanning tree (Prim's, from the
 block's first input; ties to the lowest input): each next target is the one nearest to those
-taken before it.  A target is solved by Newton on the full system ``F(z) = (H(z) − c, K(z) −
-y_d)`` (:func:`mobile_ik.algorithms.newton.newton`, the level kept at ``c``) from the solution
-of the nearest target taken before it whose answer lies on the level; that answer is accepted
-where Newton converges within :data:`ITERATIONS` iterations (on the level to 1e-9, the task
-error below the tolerance, within the joint limits and, where the state bounds are enforced,
-with a motion outside their margins: the penalty integral that ``auto`` keeps at zero is zero
-there too, :mod:`mobile_ik.algorithms.auto`).  Any other target — the block's first,
+taken before it.  A target is solved from the solution of the nearest target taken before it
+whose answer lies on the level, by the level search's descent on the level compiled
+(:class:`mobile_ik.algorithms._continue.Continuation`: one call a target, one
+:class:`~mobile_ik.algorithms._descent.Descent` a block); that answer is accepted where the
+descent reaches the tolerance within :data:`~mobile_ik.algorithms._continue.ITERATIONS` steps
+(on the level to 1e-9, within the joint limits and, where the state bounds are enforced, with a
+motion outside their margins: the penalty integral that ``auto`` keeps at zero is zero there
+too, :mod:`mobile_ik.algorithms.auto`).  For a problem the compiled descent does not serve it is
+Newton on the full system ``F(z) = (H(z) − c, K(z) − y_d)`` from Python
+(:func:`mobile_ik.algorithms.newton.newton`, the level kept at ``c``, :data:`NEWTON_ITERATIONS`
+iterations).  Any other target — the block's first,
 one with no solved neighbour, one whose continuation fails — gets the batch's own solve, from
 ``z0``.  Block, order and neighbours follow from the inputs alone, so the records are the same
 bit for bit for any number of workers and on a Dask cluster.
@@ -26,13 +30,15 @@ differ (docs/design.md §1.13).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..algorithms import ALGORITHM_REGISTRY, limits_mode, solve
+from ..algorithms._continue import Continuation
 from ..algorithms.level_search import distance
 from ..errors import ProblemError
 from ..kinematics import IntegrationError, Kinematics
@@ -41,16 +47,17 @@ from ..results import Result, Search
 from ..settings import DEFAULT_STARTS, SolverSettings
 from ..validate import flag
 
-__all__ = ["BLOCK", "ITERATIONS", "continues", "solve_block", "spanning_order"]
+__all__ = ["BLOCK", "NEWTON_ITERATIONS", "continues", "solve_block", "spanning_order"]
 
 FloatArray = NDArray[np.float64]
 
 #: Inputs per block of the continuation, in input order (fixed: the records must not depend on
 #: how many workers share the batch).
 BLOCK = 128
-#: Newton iterations a continuation may take before its target is solved from ``z0`` instead
-#: (the continued answers on Fig. 2's level took 3–6; a failed continuation costs them all).
-ITERATIONS = 6
+#: Iterations of the continuation by Newton from Python, where the compiled step does not
+#: serve the problem (the continued answers on Fig. 2's level took 3–6; a failed continuation
+#: costs them all).
+NEWTON_ITERATIONS = 6
 
 
 def continues(problems: Sequence[Problem], settings: SolverSettings, asked: Any, single: bool) -> bool:
@@ -111,13 +118,54 @@ def _squared(points: FloatArray, point: FloatArray) -> FloatArray:
     return (d * d).sum(axis=1)  # no BLAS: the same bits wherever it runs
 
 
-def solve_block(problems: Sequence[Problem], inputs: Sequence[int], settings: SolverSettings) -> list[Result]:
+def solve_block(
+    problems: Sequence[Problem], inputs: Sequence[int], settings: SolverSettings, compiled: bool = True
+) -> list[Result]:
     """The results of one block's ``problems`` (input numbers ``inputs``), in their order, by
-    continuation (module docstring)."""
+    continuation (module docstring); ``compiled``: by the compiled step where it serves the
+    problem (else by Newton from Python, as for a problem it does not serve)."""
     targets = np.array([p.target for p in problems], dtype=float)
     first = problems[0]
     assert first.map is not None
     level = np.asarray(first.map.value(first.z0), dtype=float)
+    step = _compiled_step(first, settings, level) if compiled else None
+    if step is None:
+        step = _newton_step(first, settings, level)
+    results: list[Result | None] = [None] * len(problems)
+    on_level: list[int] = []  # the positions whose answers lie on the level, in the order solved
+    for k in spanning_order(targets):
+        result = None
+        if on_level:
+            near = on_level[int(np.argmin(_squared(targets[on_level], targets[k])))]
+            neighbour = results[near]
+            assert neighbour is not None
+            result = step(problems[k], neighbour, inputs[near])
+        if result is None:
+            result = solve(problems[k], settings)
+        if result.converged and result.repeatable:
+            on_level.append(k)
+        results[k] = result
+    return results  # type: ignore[return-value]
+
+
+#: ``step(problem, neighbour, origin)``: ``problem``'s answer continued from ``neighbour``'s (the
+#: answer of input ``origin``), or None where the continuation fails.
+_Step = Callable[[Problem, Result, int], "Result | None"]
+
+
+def _compiled_step(first: Problem, settings: SolverSettings, level: FloatArray) -> _Step | None:
+    """The compiled continuation step (:class:`mobile_ik.algorithms._continue.Continuation`) of
+    ``first``'s block, None where it does not serve the problem (or its start cannot be
+    integrated: every target is then solved, and refused, on its own)."""
+    try:
+        continuation = Continuation.of(first, settings, level)
+    except IntegrationError:
+        return None
+    return None if continuation is None else continuation.step
+
+
+def _newton_step(first: Problem, settings: SolverSettings, level: FloatArray) -> _Step:
+    """The continuation step by ``newton`` from Python (:func:`_continued`)."""
     bounded = limits_mode(first, settings) == "enforce" and first.penalty(True) is not None
     # the penalty of the enforced state bounds' margins: auto refuses an answer where it is not 0
     margins = (
@@ -128,31 +176,18 @@ def solve_block(problems: Sequence[Problem], inputs: Sequence[int], settings: So
     newton = SolverSettings(
         algorithm="newton",
         tolerance=settings.tolerance,
-        max_iterations=min(settings.max_iterations, ITERATIONS),
+        max_iterations=min(settings.max_iterations, NEWTON_ITERATIONS),
         rtol=settings.rtol,
         atol=settings.atol,
     )
-    results: list[Result | None] = [None] * len(problems)
-    on_level: list[int] = []  # the positions whose answers lie on the level, in the order solved
-    for k in spanning_order(targets):
-        result = None
-        if on_level:
-            near = on_level[int(np.argmin(_squared(targets[on_level], targets[k])))]
-            neighbour = results[near]
-            assert neighbour is not None
-            result = _continued(problems[k], neighbour, inputs[near], settings, newton, level, margins)
-        if result is None:
-            result = solve(problems[k], settings)
-        if result.converged and result.repeatable:
-            on_level.append(k)
-        results[k] = result
-    return results  # type: ignore[return-value]
+    return functools.partial(_continued, settings=settings, newton=newton, level=level, margins=margins)
 
 
 def _continued(
     problem: Problem,
     neighbour: Result,
     origin: int,
+    *,
     settings: SolverSettings,
     newton: SolverSettings,
     level: FloatArray,
