@@ -56,9 +56,7 @@ class MobileManipulator:
         """4 × 4 world transform of the arm base at platform state ``q``."""
         px, py, heading = (float(v) for v in self.platform.mount_pose(q))
         c, s = math.cos(heading), math.sin(heading)
-        out = np.eye(4)
-        out[:2, :2] = ((c, -s), (s, c))
-        out[:3, 3] = (px, py, 0.0)
+        out = np.array(((c, -s, 0.0, px), (s, c, 0.0, py), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0)))
         out[:3, 3] += out[:3, :3] @ self.mount
         if self.mount_rotation is not None:
             out[:3, :3] = out[:3, :3] @ self.mount_rotation
@@ -133,10 +131,9 @@ class MobileManipulator:
         """Tool orientations (k × 3 × 3) and positions (k × 3) for platform states ``qs`` and
         fixed joints ``x``."""
         rotation, local = self.arm.placement(x)
-        transforms = [self.base_transform(q) for q in qs]
-        rotations = np.array([T[:3, :3] @ rotation for T in transforms]).reshape(len(transforms), 3, 3)
-        positions = np.array([T[:3, :3] @ local + T[:3, 3] for T in transforms]).reshape(len(transforms), 3)
-        return rotations, positions
+        transforms = np.array([self.base_transform(q) for q in qs]).reshape(-1, 4, 4)
+        turns = transforms[:, :3, :3]
+        return turns @ rotation, turns @ local + transforms[:, :3, 3]
 
     def tool_positions(self, qs: FloatArray, x: FloatArray) -> FloatArray:
         """Tool positions for platform states ``qs`` (k × n) and fixed joints ``x``, shape (k, 3)."""
