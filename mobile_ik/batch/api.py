@@ -159,17 +159,18 @@ def _rows(value: Any, key: str, width: int) -> FloatArray | None:
 def _serial(
     problems: list[Problem], settings: SolverSettings, check: bool, continued: bool, sink: _Sink
 ) -> None:
-    """The results in this process, handed to ``sink`` a chunk at a time: a continuation block, or
-    :data:`SERIAL_CHUNK` inputs (verified together)."""
-    step = BLOCK if continued else SERIAL_CHUNK
-    for start in range(0, len(problems), step):
-        part = problems[start : start + step]
+    """The results in this process, handed to ``sink`` a chunk at a time: :data:`SERIAL_CHUNK`
+    inputs (whole continuation blocks where ``continued``), verified together."""
+    for start in range(0, len(problems), SERIAL_CHUNK):
+        part = problems[start : start + SERIAL_CHUNK]
         sink.add(start, _solved(part, range(start, start + len(part)), settings, check, continued))
 
 
 #: Inputs a serial batch solves (and verifies, by :func:`mobile_ik.verify_many`) at a time,
-#: between its ``progress`` calls: a stack of 16 re-checks at 3.7 ms a record, of 256 at 0.6.
-SERIAL_CHUNK = 128
+#: between its ``progress`` calls, a whole number of continuation blocks: a stack of 16
+#: re-checks at 3.7 ms a record, of 256 at 0.6; of 128 continued records at 0.32 ms, of 512 at
+#: 0.22 (a record's verified fields are the same bits in any stack).
+SERIAL_CHUNK = 4 * BLOCK
 
 #: Inputs below which a batch is solved serially by default: starting the worker processes
 #: costs about a second (each imports the package and loads the kernels), some hundreds of
