@@ -77,7 +77,7 @@ SPREAD = 0.9
 PLATFORMS = {"car": 4, "unicycle": 3}
 SEEDS = (2026, 7, 11)
 SCENES = 20
-MAX_DRAWS = 200
+MAX_DRAWS = 2000  # draws of a known motion for the RTR arm (200 ran out on seed 7 scene 15)
 #: The arms of a run by default.
 DEFAULT_ARMS = ("RTR",)
 #: Draws of a known motion of the UR5 or the Panda (most fold into the body or themselves), and

@@ -27,7 +27,7 @@ import numpy as np
 from ._calls import call_mount
 from ._joints import REVOLUTE, turn
 
-__all__ = ["BOX", "CAPSULE", "CYLINDER", "SPHERE", "distance", "gjk", "penalty", "place"]
+__all__ = ["BOX", "CAPSULE", "CYLINDER", "SPHERE", "distance", "gjk", "least", "penalty", "place"]
 
 #: The primitive kinds of a shape row.
 SPHERE, CAPSULE, BOX, CYLINDER = 0, 1, 2, 3
@@ -634,3 +634,308 @@ def penalty(  # type: ignore[no-untyped-def]
                     k, b, out[4:7], g, factors[k], body_joint, chain, frames, mounts, states, gradient
                 )
     return value, flagged
+
+
+#: :func:`least` bounds a pair's distance over blocks of this many samples first, from the
+#: block's ends (the bound is 1-Lipschitz in the pair's motion), and only in a block that may
+#: come below the least found at every sample.
+STRIDE = 16
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _bound(centres, radii, obstacles, obstacle_rotations, obstacle_translations, a, other, k):  # type: ignore[no-untyped-def]
+    """A lower bound of a pair's distance at sample ``k``: the bounding centre's closed-form
+    distance to the obstacle (or the two centres' distance) less the bounding radii."""
+    if other >= 0:
+        bound = _point_distance(
+            obstacles[other], obstacle_rotations[other], obstacle_translations[other], centres[k, a]
+        )
+        return bound - radii[a]
+    b = -other - 1
+    d0 = centres[k, a, 0] - centres[k, b, 0]
+    d1 = centres[k, a, 1] - centres[k, b, 1]
+    d2 = centres[k, a, 2] - centres[k, b, 2]
+    return math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - radii[a] - radii[b]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _low(  # type: ignore[no-untyped-def]
+    poses,
+    centres,
+    radii,
+    steps,
+    obstacles,
+    obstacle_rotations,
+    obstacle_translations,
+    a,
+    other,
+    low,
+    allowance,
+    along,
+    threshold,
+):
+    """One pair's lower bounds at every sample less its sweep allowance (``low``; +∞ in a block
+    of :data:`STRIDE` samples that cannot come below ``threshold``), the allowance (half the
+    larger of the pair's two steps, as :class:`mobile_ik.collisions.CollisionScene`'s pairs have
+    it) and how far the pair has moved by each sample (``along``), as :func:`least` reads them;
+    returns the least bound computed (the allowance not taken off).  Two of the robot's bodies
+    have moved by what the second's points moved in the first's frame (:func:`_relative_steps`):
+    their distance depends on that alone."""
+    samples = centres.shape[0]
+    b = -other - 1
+    along[0] = 0.0
+    for k in range(samples):
+        step = 0.0
+        if k < samples - 1:
+            step = steps[k, a] + (steps[k, b] if other < 0 else 0.0)
+            along[k + 1] = along[k] + step
+        before = along[k] - along[k - 1] if k > 0 else 0.0
+        allowance[k] = 0.5 * max(step, before)
+    lowest, needed = math.inf, False
+    for j in range(0, samples, STRIDE):
+        stop = min(j + STRIDE, samples)
+        end = stop - 1
+        first = _bound(centres, radii, obstacles, obstacle_rotations, obstacle_translations, a, other, j)
+        last = _bound(centres, radii, obstacles, obstacle_rotations, obstacle_translations, a, other, end)
+        lowest = min(lowest, first, last)
+        widest = 0.0
+        for i in range(j, stop):
+            widest = max(widest, allowance[i])
+        if 0.5 * (first + last - (along[end] - along[j])) - widest >= threshold:  # the block is clear
+            for i in range(j, stop):
+                low[i] = math.inf
+            continue
+        needed = True
+        for i in range(j, stop):
+            bound = _bound(centres, radii, obstacles, obstacle_rotations, obstacle_translations, a, other, i)
+            low[i] = bound - allowance[i]
+            lowest = min(lowest, bound)
+    if other < 0 and needed:
+        _relative_steps(poses, centres, radii, a, b, along)
+    return lowest
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _relative_steps(poses, centres, radii, a, b, along):  # type: ignore[no-untyped-def]
+    """How far any point of body ``b`` has moved in body ``a``'s frame by each sample
+    (cumulative): ``|Δc| + r·Δφ`` of ``b``'s bounding sphere centre ``c`` and rotation in that
+    frame, as :func:`_steps` bounds a body's own motion."""
+    previous, current = np.empty(3), np.empty(3)
+    Q0, Q1 = np.empty((3, 3)), np.empty((3, 3))
+    along[0] = 0.0
+    for k in range(centres.shape[0]):
+        for i in range(3):
+            current[i] = 0.0
+            for r in range(3):
+                current[i] += poses[k, a, r, i] * (centres[k, b, r] - poses[k, a, r, 3])
+                Q1[i, r] = 0.0
+                for j in range(3):
+                    Q1[i, r] += poses[k, a, j, i] * poses[k, b, j, r]
+        if k > 0:
+            moved, trace = 0.0, 0.0
+            for i in range(3):
+                d = current[i] - previous[i]
+                moved += d * d
+                for j in range(3):
+                    trace += Q0[i, j] * Q1[i, j]
+            cosine = min(max((trace - 1.0) / 2.0, -1.0), 1.0)
+            along[k] = along[k - 1] + math.sqrt(moved) + radii[b] * math.acos(cosine)
+        previous[:] = current
+        Q0[:, :] = Q1
+
+
+@numba.njit(cache=True, error_model="numpy")
+def least(  # type: ignore[no-untyped-def]
+    poses,
+    local_centres,
+    radii,
+    shapes,
+    obstacles,
+    obstacle_rotations,
+    obstacle_translations,
+    pairs,
+    keys,
+    best,
+    at,
+    handed,
+    stop,
+):
+    """The clearance of the placed bodies (:func:`place`) over the samples, as
+    :meth:`mobile_ik.collisions.CollisionScene.clearances` computes it by coal: for each key
+    (``keys[m]``: the pair's), the least over its pairs and the samples of the distance less the
+    sweep allowance, into ``best[key]`` (in: a bound already known, +∞ for none) and the pair and
+    sample where it is into ``at[key]``.  ``pairs`` rows as :func:`penalty`'s.
+
+    Each pair's exact distance is taken first at its sample of least lower bound (which makes
+    ``best`` near its final value at once), then along the samples wherever the lower bound is
+    below ``best``: each exact distance ``d`` at sample ``k`` bounds the later ones from below by
+    ``d`` less how far the pair has moved since (1-Lipschitz), so few are computed.  A sample
+    where the cores overlap (a depth: the separating axes', :func:`_axes`, is a lower bound for a
+    cylinder, not coal's EPA) or GJK stops without converging is left to coal: ``handed[m, k]``
+    (NaN in) gets its sweep allowance.  It returns at once when a key's
+    least falls below ``stop`` (−∞: never; a check of whether the motion comes that near).
+    """
+    samples, count = poses.shape[0], poses.shape[1]
+    centres = np.empty((samples, count, 3))
+    for k in range(samples):
+        for b in range(count):
+            for i in range(3):
+                centres[k, b, i] = (
+                    poses[k, b, i, 0] * local_centres[b, 0]
+                    + poses[k, b, i, 1] * local_centres[b, 1]
+                    + poses[k, b, i, 2] * local_centres[b, 2]
+                    + poses[k, b, i, 3]
+                )
+    steps = np.zeros((max(samples - 1, 0), count))
+    _steps(poses, centres, radii, steps)
+    pairs_count = pairs.shape[0]
+    lows = np.empty((pairs_count, samples))
+    allowances = np.empty((pairs_count, samples))
+    alongs = np.empty((pairs_count, samples))
+    first = np.empty(pairs_count)
+    out = np.empty(10)
+    work, scalars = np.empty((27, 3)), np.empty(15)
+    if samples == 0:
+        return
+    for m in range(pairs_count):  # the exact distance where a coarse bound is least: best near its value
+        a, other, key = pairs[m, 0], pairs[m, 1], keys[m]
+        first[m], k = math.inf, 0
+        for j in range(0, samples, STRIDE):
+            bound = _bound(centres, radii, obstacles, obstacle_rotations, obstacle_translations, a, other, j)
+            if bound < first[m]:
+                first[m], k = bound, j
+        if first[m] < best[key] and _exact(
+            poses,
+            shapes,
+            obstacles,
+            obstacle_rotations,
+            obstacle_translations,
+            a,
+            other,
+            k,
+            out,
+            work,
+            scalars,
+        ):
+            before = steps[k - 1, a] + (steps[k - 1, -other - 1] if other < 0 else 0.0) if k > 0 else 0.0
+            step = steps[k, a] + (steps[k, -other - 1] if other < 0 else 0.0) if k < samples - 1 else 0.0
+            if out[0] - 0.5 * max(before, step) < best[key]:
+                best[key] = out[0] - 0.5 * max(before, step)
+                at[key, 0], at[key, 1] = m, k
+                if best[key] < stop:
+                    return
+    for m in range(pairs_count):
+        first[m] = _low(
+            poses,
+            centres,
+            radii,
+            steps,
+            obstacles,
+            obstacle_rotations,
+            obstacle_translations,
+            pairs[m, 0],
+            pairs[m, 1],
+            lows[m],
+            allowances[m],
+            alongs[m],
+            best[keys[m]],
+        )
+    for m in np.argsort(first, kind="mergesort"):
+        key, low = keys[m], lows[m]
+        for k in range(samples):
+            if low[k] < best[key]:
+                _visit(
+                    poses,
+                    shapes,
+                    obstacles,
+                    obstacle_rotations,
+                    obstacle_translations,
+                    pairs,
+                    keys,
+                    m,
+                    k,
+                    low,
+                    allowances[m],
+                    alongs[m],
+                    best,
+                    at,
+                    handed,
+                    out,
+                    work,
+                    scalars,
+                )
+                if best[key] < stop:
+                    return
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _exact(  # type: ignore[no-untyped-def]
+    poses, shapes, obstacles, obstacle_rotations, obstacle_translations, a, other, k, out, work, scalars
+):
+    """GJK's distance of body ``a`` and ``other`` (an obstacle, or ``−other − 1`` a body) at
+    sample ``k`` into ``out`` (:func:`gjk`); whether the cores were apart and it converged."""
+    Ra, ta = poses[k, a, :3, :3], poses[k, a, :3, 3]
+    if other >= 0:
+        status = gjk(
+            shapes[a],
+            Ra,
+            ta,
+            obstacles[other],
+            obstacle_rotations[other],
+            obstacle_translations[other],
+            out,
+            work,
+            scalars,
+        )
+    else:
+        b = -other - 1
+        status = gjk(
+            shapes[a], Ra, ta, shapes[b], poses[k, b, :3, :3], poses[k, b, :3, 3], out, work, scalars
+        )
+    return status == APART
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _visit(  # type: ignore[no-untyped-def]
+    poses,
+    shapes,
+    obstacles,
+    obstacle_rotations,
+    obstacle_translations,
+    pairs,
+    keys,
+    m,
+    k,
+    low,
+    allowance,
+    along,
+    best,
+    at,
+    handed,
+    out,
+    work,
+    scalars,
+):
+    """:func:`least`'s exact distance of pair ``m`` at sample ``k``: the key's least kept, the
+    pair's lower bounds lifted on both sides as far as they can still rule a sample out, sample
+    ``k`` marked done (its bound +∞); a sample GJK hands back gets its allowance in ``handed``."""
+    a, other, key = pairs[m, 0], pairs[m, 1], keys[m]
+    if not _exact(
+        poses, shapes, obstacles, obstacle_rotations, obstacle_translations, a, other, k, out, work, scalars
+    ):
+        handed[m, k] = allowance[k]
+        low[k] = math.inf
+        return
+    raw = out[0]
+    if raw - allowance[k] < best[key]:
+        best[key] = raw - allowance[k]
+        at[key, 0], at[key, 1] = m, k
+    low[k] = math.inf
+    for step in (1, -1):
+        i = k + step
+        while 0 <= i < low.size:
+            lifted = raw - abs(along[i] - along[k])
+            if not lifted > best[key]:  # no later sample can be ruled out by it
+                break
+            low[i] = max(low[i], lifted - allowance[i])
+            i += step

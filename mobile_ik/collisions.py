@@ -285,18 +285,103 @@ class CollisionScene:
         return pairs
 
     def clearances(
-        self, times: FloatArray, qs: FloatArray, xs: FloatArray, *, per_body: bool = True
+        self,
+        times: FloatArray,
+        qs: FloatArray,
+        xs: FloatArray,
+        *,
+        per_body: bool = True,
+        compiled: bool = False,
     ) -> dict[str, Clearance]:
         """Each body's :class:`Clearance` over the samples (the least over the obstacles and the
         bodies it is paired with, the sweep allowance included); bodies with nothing to check are
         left out.  ``per_body=False``: only the least of all, under the key ``""`` (far fewer
-        exact distances: one threshold for every pair)."""
-        poses, centres, steps = self.motion(qs, xs)
+        exact distances: one threshold for every pair).
+
+        ``compiled``: the primitive pairs' distances by the compiled contacts
+        (:func:`mobile_ik._contacts.least`: the same bounds and order, GJK's distances, equal to
+        coal's to about 1e-12 m), coal's only where a pair's cores overlap, GJK hands it back or
+        an obstacle is a mesh — the solver's own check (:meth:`mobile_ik.Problem.clearance_of`);
+        the default, coal's distances alone, is the independent re-check's
+        (:func:`mobile_ik.verify`).
+        """
         best: dict[str, Clearance] = {}
-        pairs = self.pairs_of(poses, centres, steps)
+        if compiled and self.compiled is not None:
+            self._compiled_least(best, times, qs, xs, per_body)
+            if not self.compiled.python:
+                return best
+        poses, centres, steps = self.motion(qs, xs)
+        pairs = self.pairs_of(poses, centres, steps, uncompiled=compiled and self.compiled is not None)
         for pair in sorted(pairs, key=lambda pair: float(pair.bound.min(initial=math.inf))):
             self._least(best, self.bodies[pair.body].name if per_body else "", pair, poses, times, qs)
         return best
+
+    def nearer_than(
+        self, times: FloatArray, qs: FloatArray, xs: FloatArray, distance: float
+    ) -> Clearance | None:
+        """Whether the motion comes nearer than ``distance``: a :class:`Clearance` under it (the
+        first found, not the least), or None where it keeps that far — by the compiled contacts
+        with ``distance`` the threshold from the start, which rules most samples out: a quick
+        check of a whole motion."""
+        best: dict[str, Clearance] = {}
+        if self.compiled is None or self.compiled.python:
+            found = self.nearest(times, qs, xs, compiled=True)
+        else:
+            self._compiled_least(best, times, qs, xs, False, bound=distance)
+            found = best.get("")
+        return found if found is not None and found.distance < distance else None
+
+    def _compiled_least(
+        self,
+        best: dict[str, Clearance],
+        times: FloatArray,
+        qs: FloatArray,
+        xs: FloatArray,
+        per_body: bool,
+        bound: float = math.inf,
+    ) -> None:
+        """:meth:`clearances`' compiled share (:func:`mobile_ik._contacts.least`) into ``best``:
+        its primitive pairs, coal's distance at the samples it hands back; a finite ``bound``: only
+        whether something comes nearer than it (the first found, not the least)."""
+        compiled = self.compiled
+        assert compiled is not None
+        poses = self.placed(np.asarray(qs, dtype=float), xs)[0]
+        names = [body.name if per_body else "" for body in self.bodies]
+        index = {name: i for i, name in enumerate(dict.fromkeys(names))}
+        keys = np.array([index[names[a]] for a in compiled.pairs[:, 0]], dtype=np.int64)
+        least = np.full(len(index), bound)
+        at = np.full((len(index), 2), -1, dtype=np.int64)
+        handed = np.full((len(compiled.pairs), len(times)), np.nan)
+        _contacts.least(
+            poses,
+            compiled.centres,
+            compiled.radii,
+            compiled.shapes,
+            compiled.obstacles,
+            compiled.obstacle_rotations,
+            compiled.obstacle_translations,
+            compiled.pairs,
+            keys,
+            least,
+            at,
+            handed,
+            -math.inf if math.isinf(bound) else bound,
+        )
+        for m, k in zip(*np.nonzero(~np.isnan(handed))):  # coal's, where GJK handed them back
+            pair = self.compiled_pair(int(m))
+            # coal's EPA fails on some deep overlaps (−1.8e308): never below the bounding spheres'
+            distance = max(self.witness(pair, poses, int(k))[0], self._sphere_bound(pair, poses[k]))
+            distance -= handed[m, k]
+            key = keys[m]
+            if distance < least[key]:
+                least[key], at[key] = distance, (m, k)
+        for name, key in index.items():
+            m, k = (int(v) for v in at[key])
+            if m >= 0:
+                pair = self.compiled_pair(m)
+                x, y, _ = self.problem.platform.mount_pose(qs[k])
+                found = (float(least[key]), pair.obstacle, float(times[k]), (float(x), float(y)))
+                best[name] = Clearance(*found, int(times.size), self.bodies[pair.body].name, pair.other)
 
     def series(self, qs: FloatArray, xs: FloatArray) -> dict[str, FloatArray]:
         """Each body's least distance to what it is checked against at every sample (k,), coal's
@@ -372,6 +457,21 @@ class CollisionScene:
             local.at = key
         return local.data
 
+    def _sphere_bound(self, pair: _Pair, poses: FloatArray) -> float:
+        """A lower bound of ``pair``'s distance with the bodies at ``poses`` (bodies × 4 × 4): its
+        first body's bounding sphere against the obstacle (:meth:`_bound`) or the other's sphere."""
+
+        def centre(b: int) -> FloatArray:
+            return poses[b, :3, :3] @ self.bodies[b].centre + poses[b, :3, 3]
+
+        first = self.bodies[pair.body]
+        if isinstance(pair.other_pose, int):
+            other = self.bodies[pair.other_pose]
+            gap = float(np.linalg.norm(centre(pair.body) - centre(pair.other_pose)))
+            return gap - first.radius - other.radius
+        o = next(o for o, (j, _, _) in enumerate(self.obstacles) if j == pair.obstacle)
+        return float(self._bound(o, centre(pair.body)[None, :])[0]) - first.radius
+
     def _bound(self, o: int, points: FloatArray) -> FloatArray:
         """A lower bound of the distance from the points to obstacle ``o``: its closed form where
         it has one, else the distance to its bounding sphere."""
@@ -421,9 +521,11 @@ class CollisionScene:
             np.maximum(low, raw - np.abs(along - along[k]) - allowance, out=low)
             low[k] = math.inf
 
-    def nearest(self, times: FloatArray, qs: FloatArray, xs: FloatArray) -> Clearance | None:
-        """The least of :meth:`clearances` (None: nothing to check)."""
-        return self.clearances(times, qs, xs, per_body=False).get("")
+    def nearest(
+        self, times: FloatArray, qs: FloatArray, xs: FloatArray, *, compiled: bool = False
+    ) -> Clearance | None:
+        """The least of :meth:`clearances` (None: nothing to check; ``compiled`` as there)."""
+        return self.clearances(times, qs, xs, per_body=False, compiled=compiled).get("")
 
 
 @dataclass(frozen=True)

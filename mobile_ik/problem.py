@@ -283,16 +283,30 @@ class Problem:
         """The robot's bodies and the obstacles in space, built on first use (coal loaded then)."""
         return CollisionScene(self)
 
-    def clearance_of(self, times: FloatArray, qs: FloatArray, xs: FloatArray) -> Clearance | None:
+    def clearance_of(
+        self,
+        times: FloatArray,
+        qs: FloatArray,
+        xs: FloatArray,
+        *,
+        compiled: bool = False,
+        below: float | None = None,
+    ) -> Clearance | None:
         """The least clearance of the motion sampled at ``times``: platform states ``qs``
         (k × n), joints ``xs`` (k × p): the footprint's and, where :attr:`collides`, every
-        checked body's (:mod:`mobile_ik.collisions`); None where nothing is checked."""
+        checked body's (:mod:`mobile_ik.collisions`); None where nothing is checked.
+        ``compiled``: the bodies' distances by the compiled contacts where they serve (the
+        solver's check; :meth:`CollisionScene.clearances`), else coal's (the re-check's).
+        ``below``: only whether the motion comes nearer than this (by the compiled contacts):
+        a clearance under it, None where it keeps that far (:meth:`CollisionScene.nearer_than`)."""
         found = []
         if self.obstacles:
             found.append(clearance(self.obstacles, self.footprint, times, centres(self.platform, qs)))
-        if self.collides:
-            found.append(self.collision_scene.nearest(times, qs, xs))
-        present = [c for c in found if c is not None]
+        if self.collides and below is not None:
+            found.append(self.collision_scene.nearer_than(times, qs, xs, below))
+        elif self.collides:
+            found.append(self.collision_scene.nearest(times, qs, xs, compiled=compiled))
+        present = [c for c in found if c is not None and (below is None or c.distance < below)]
         return min(present, key=lambda c: c.distance) if present else None
 
     @cached_property
@@ -350,13 +364,18 @@ class Problem:
         atol: float = DEFAULT_ATOL,
         avoid: bool = False,
         bounded: bool = False,
+        obstacles: bool = True,
+        bodies: bool = True,
     ) -> Kinematics:
         """The kinematics of this problem at the given integrator accuracy; ``avoid``: with the
         penalty integral of the obstacles (and, where :attr:`collides`, the whole-body penalty of
         :mod:`mobile_ik.collision_penalty`), and ``bounded`` of the state bounds too (what a solve
-        that keeps clear of them needs, docs/design.md §1.11)."""
-        penalty = self.penalty(bounded) if avoid else None
-        bodies = BodyPenalty(self.collision_scene, self.x0) if avoid and self.collides else None
+        that keeps clear of them needs, docs/design.md §1.11); ``obstacles=False``: as if the
+        problem had none (the state bounds' penalty alone: what the obstacle-free solve evaluates);
+        ``bodies=False``: the footprint's penalty alone, not the whole body's."""
+        penalty = self.penalty(bounded, obstacles=obstacles) if avoid else None
+        collides = self.collides and obstacles and bodies
+        bodies = BodyPenalty(self.collision_scene, self.x0) if avoid and collides else None
         return Kinematics(
             self.manipulator,
             self.basis,
@@ -368,19 +387,21 @@ class Problem:
             bodies=bodies,
         )
 
-    def penalty(self, bounded: bool) -> tuple[FloatArray, FloatArray] | None:
+    def penalty(self, bounded: bool, *, obstacles: bool = True) -> tuple[FloatArray, FloatArray] | None:
         """What the penalty integral keeps out of (:class:`~mobile_ik.Kinematics`): the obstacles
-        inflated by the footprint and :data:`~mobile_ik.obstacles.MARGIN`, and, where ``bounded``,
-        the state bounds narrowed by :data:`BOUND_MARGIN` of their width; None where neither is."""
+        inflated by the footprint and :data:`~mobile_ik.obstacles.MARGIN` (``obstacles=False``:
+        none, nor the whole body), and, where ``bounded``, the state bounds narrowed by
+        :data:`BOUND_MARGIN` of their width; None where neither is."""
         rows = []
         if bounded:
             state = self.platform.state
             for name, (low, high) in self.state_bounds().items():
                 margin = BOUND_MARGIN * (high - low) if math.isfinite(high - low) else 0.0
                 rows.append((float(state.index(name)), low + margin, high - margin))
-        reach = self.footprint + MARGIN if self.obstacles else MARGIN  # no outline to hull without obstacles
-        shapes = packed(self.obstacles, reach)
-        if not len(shapes) and not rows and not self.collides:
+        kept = self.obstacles if obstacles else ()
+        reach = self.footprint + MARGIN if kept else MARGIN  # no outline to hull without obstacles
+        shapes = packed(kept, reach)
+        if not len(shapes) and not rows and not (self.collides and obstacles):
             return None
         return shapes, np.array(rows, dtype=float).reshape(-1, 3)
 

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import operator
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -130,6 +131,8 @@ class Run:
         self._bounds: tuple[tuple[FloatArray, FloatArray], list[float], list[float]] | None = None
         #: :attr:`box` (or None) and its arrays (:meth:`box_arrays`)
         self._box_arrays: tuple[Box | None, Box] | None = None
+        #: the last :meth:`clearance` and the controls and joints it was of
+        self._checked: tuple[tuple[bytes, bytes], Clearance | None] | None = None
         #: the states one integration carries: ``q`` and its sensitivity to each coefficient
         n, s = self.problem.platform.n, self.problem.basis.size
         self._states = n * (1 + s) + (0 if self.kin.penalty is None else 1 + s)
@@ -384,6 +387,21 @@ class Run:
         self.looseness = 0
         return status, message
 
+    @contextlib.contextmanager
+    def evaluating_by(self, kin: Kinematics) -> Iterator[None]:
+        """Evaluate by ``kin`` within the block (at its accuracy as the solve's forcing asks,
+        :attr:`accuracy`), and by the solve's own kinematics again after it: ``auto``'s
+        obstacle-free answer first (:mod:`.auto`)."""
+        saved = self.kin, self.accuracy, self._states
+        n, s = self.problem.platform.n, self.problem.basis.size
+        self.kin, self._states = kin, n * (1 + s) + (0 if kin.penalty is None else 1 + s)
+        if saved[1] is not None:
+            self.accuracy = Accuracy(kin, saved[1].tolerance, guarded=saved[1].guarded)
+        try:
+            yield
+        finally:
+            self.kin, self.accuracy, self._states = saved
+
     def restart(self, event: str) -> None:
         """A new phase starts from another point: no pole crossing is implied by the jump."""
         self.previous = None
@@ -456,6 +474,18 @@ class Run:
             clearance=gap,
         )
 
+    def nearer_than(self, lam: FloatArray, x: FloatArray, distance: float) -> tuple[bool, Clearance | None]:
+        """Whether the motion at ``lam``, ``x`` can be integrated, and a clearance under
+        ``distance`` where it comes that near an obstacle or itself (None: it keeps that far),
+        sampled as :meth:`clearance` samples it (:meth:`mobile_ik.Problem.clearance_of`'s ``below``)."""
+        problem = self.problem
+        times = np.linspace(0.0, problem.basis.horizon, CLEARANCE_SAMPLES)
+        try:
+            qs = self.kin.sample(lam, times)
+        except IntegrationError:
+            return False, None
+        return True, problem.clearance_of(times, qs, joints_along(problem.x0, x, times), below=distance)
+
     def clearance(self, lam: FloatArray, x: FloatArray) -> Clearance | None:
         """The clearance of the motion at controls ``lam`` and joints ``x`` (reached linearly in
         time from ``x0``) from the problem's obstacles and, where the problem checks collisions,
@@ -464,12 +494,17 @@ class Run:
         problem = self.problem
         if not problem.obstacles and not problem.collides:
             return None
+        key = (lam.tobytes(), x.tobytes())
+        if self._checked is not None and self._checked[0] == key:  # auto's check, then the result's
+            return self._checked[1]
         times = np.linspace(0.0, problem.basis.horizon, CLEARANCE_SAMPLES)
         try:
             qs = self.kin.sample(lam, times)
         except IntegrationError:
             return None
-        return problem.clearance_of(times, qs, joints_along(problem.x0, x, times))
+        found = problem.clearance_of(times, qs, joints_along(problem.x0, x, times), compiled=True)
+        self._checked = (key, found)
+        return found
 
 
 def reported_joints(problem: Problem, z: FloatArray) -> FloatArray:

@@ -55,10 +55,11 @@ from numpy.typing import NDArray
 
 from .._lapack import LAPACK
 from ..kinematics import Evaluation
+from ..obstacles import MARGIN
 from ..results import Search
 from ..settings import REPEATABLE_DRIFT, Status
 from ._design import design_ranges, halton
-from ._run import Run, StopError, largest_magnitude
+from ._run import Run, StopError, largest_magnitude, reported_joints
 from ._steps import least_drift_step
 from .base import Algorithm
 from .level_search import budget_of, distance, search
@@ -70,6 +71,9 @@ from .pseudoinverse import pseudoinverse
 if TYPE_CHECKING:
     from . import SolverSettings
 
+#: The least clearance (metres, the dense check's, every body and the footprint) at which the
+#: obstacle-free answer is taken where the problem checks whole-body collisions (:func:`_free_first`).
+FREE_MARGIN = MARGIN
 #: Iterations of each Newton phase (it converges in a handful where it converges).
 NEWTON_ITERATIONS = 30
 #: Starts of other controls the pseudo-inverse may try where obstacles or state bounds stopped it.
@@ -103,18 +107,101 @@ FloatArray = NDArray[np.float64]
 
 def auto(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     """Newton; if it stalls, the least drift along the target, and the search of the start's level
-    from there where that is not repeatable (module docstring)."""
+    from there where that is not repeatable (module docstring); where the problem checks
+    whole-body collisions, the obstacle-free answer first (:func:`_free_first`)."""
+    if run.problem.collides and run.constrained:
+        return _free_first(run, settings)
+    ended, done = _newton_first(run, settings)
+    return done if done is not None else _after_newton(run, settings, ended)
+
+
+class _Newton(NamedTuple):
+    """How ``auto``'s Newton from ``z0`` ended: the start's evaluation, where it stopped, how."""
+
+    start: Evaluation
+    stopped: Evaluation
+    status: Status
+    message: str
+
+
+def _newton_first(run: Run, settings: SolverSettings) -> tuple[_Newton, tuple[Status, str] | None]:
+    """Newton from ``z0`` (step 1): how it ended, and the answer where it is one (converged, its
+    motion not refused by :meth:`Run.outside`)."""
     short = replace(settings, max_iterations=min(settings.max_iterations, NEWTON_ITERATIONS))
     start = run.evaluate(run.problem.z0)
     run.accept(start)
     status, message = _phase(run, short, partial(newton, impatient=True))
-    if status is Status.CONVERGED and run.evaluation is not None and run.outside(run.evaluation):
-        status, message = Status.STALLED, "its motion enters an obstacle or leaves a state bound"
+    stopped = run.accepted
+    if status is Status.CONVERGED and run.outside(stopped):
+        status, message = Status.STALLED, _REFUSED
     elif status is Status.CONVERGED:
         _unsearched(run, settings, "newton from z0 reached the target on the start's level")
-        return status, f"newton: {message}"
-    stopped = run.evaluation
-    assert stopped is not None
+        return _Newton(start, stopped, status, message), (status, f"newton: {message}")
+    return _Newton(start, stopped, status, message), None
+
+
+#: Why a converged motion is refused (:meth:`Run.outside`).
+_REFUSED = "its motion enters an obstacle or leaves a state bound"
+
+
+def _free_first(run: Run, settings: SolverSettings) -> tuple[Status, str]:
+    """With whole-body collisions: ``auto`` as if the problem had no obstacles (the compiled level
+    search, no penalty to evaluate: the obstacle-free solve, the state bounds kept), then, where
+    its answer is refused and obstacles stand on the floor, ``auto`` keeping the footprint clear
+    alone (the penalty integrated with the platform, :mod:`mobile_ik._penalty`); each answer
+    checked as the result's clearance is (:data:`~._run.CLEARANCE_SAMPLES` instants, every body
+    and the footprint, :meth:`Run.nearer_than`): the first that converged and keeps
+    :data:`FREE_MARGIN` from everything is the answer.  Otherwise ``auto`` avoiding the whole
+    body, Newton from ``z0`` not repeated (the penalty does not enter it: the same iterates).
+    (The pseudo-inverse from the refused answer instead of where Newton stopped was tried: the
+    benchmark's obstacle-free answers lie 0.1–0.5 m deep in a box, and undoing that cost it up to
+    137 evaluations where the other took 6.)"""
+    problem = run.problem
+    budget, guarded = run.budget, run.guard_domain
+    stages = [("obstacle-free", False)]
+    if problem.penalty(False) is not None and len(problem.penalty(False)[0]):  # floor obstacles
+        stages.append(("footprint-only", True))
+    refusals = []
+    for label, footprint in stages:
+        kin = problem.kinematics(
+            rtol=run.kin.rtol,
+            atol=run.kin.atol,
+            avoid=True,
+            bounded=run.box is not None,
+            obstacles=footprint,
+            bodies=False,
+        )
+        kin.max_steps = run.kin.max_steps
+        run.budget, run.guard_domain = budget, guarded
+        with run.evaluating_by(kin):
+            ended, done = _newton_first(run, settings)
+            status, message = done if done is not None else _after_newton(run, settings, ended)
+            answer = run.accepted
+            refused = run.outside(answer)
+        why = _REFUSED if status is Status.CONVERGED else f"{status.value} ({message})"
+        if status is Status.CONVERGED and not refused:
+            lam, x = answer.z[: problem.basis.size], reported_joints(problem, answer.z)
+            usable, near = run.nearer_than(lam, x, FREE_MARGIN)
+            if usable and near is None:
+                gap = run.clearance(lam, x)  # the result's (kept by the run)
+                assert gap is not None
+                return status, f"{message}; the {label} answer, clear by {gap.distance:.3g} m"
+            why = "its motion cannot be integrated" if near is None else near.describe(problem.obstacles)
+        refusals.append(f"the {label} answer is refused ({why})")
+        run.restart(refusals[-1])
+    run.restart(f"{'; '.join(refusals)}: the whole body avoided")
+    run.budget, run.guard_domain = budget, guarded
+    start = run.evaluate(problem.z0)
+    stopped = run.attempt(ended.stopped.z)
+    stopped = start if stopped is None else stopped
+    if ended.status is Status.CONVERGED:
+        ended = _Newton(start, stopped, Status.STALLED, _REFUSED)
+    return _after_newton(run, settings, ended._replace(start=start, stopped=stopped))
+
+
+def _after_newton(run: Run, settings: SolverSettings, ended: _Newton) -> tuple[Status, str]:
+    """Steps 2–4 of the module docstring after Newton from ``z0`` ended (``ended``)."""
+    start, stopped, status, message = ended
     s = run.problem.basis.size
     run.restart(f"newton {status.value} ({message}); a search of the start's level, from where it stopped")
     found = search(run, settings, extra=[stopped.z[s:]])
