@@ -365,16 +365,16 @@ class Problem:
         avoid: bool = False,
         bounded: bool = False,
         obstacles: bool = True,
-        bodies: bool = True,
+        whole_body: bool = True,
     ) -> Kinematics:
         """The kinematics of this problem at the given integrator accuracy; ``avoid``: with the
         penalty integral of the obstacles (and, where :attr:`collides`, the whole-body penalty of
         :mod:`mobile_ik.collision_penalty`), and ``bounded`` of the state bounds too (what a solve
         that keeps clear of them needs, docs/design.md §1.11); ``obstacles=False``: as if the
         problem had none (the state bounds' penalty alone: what the obstacle-free solve evaluates);
-        ``bodies=False``: the footprint's penalty alone, not the whole body's."""
+        ``whole_body=False``: the footprint's penalty alone, not the whole body's."""
         penalty = self.penalty(bounded, obstacles=obstacles) if avoid else None
-        collides = self.collides and obstacles and bodies
+        collides = self.collides and obstacles and whole_body
         bodies = BodyPenalty(self.collision_scene, self.x0) if avoid and collides else None
         return Kinematics(
             self.manipulator,

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import mobile_ik as mi
+from mobile_ik.algorithms import auto
 from mobile_ik.collisions import CollisionScene, joints_along
 from mobile_ik.obstacles import KINDS, ObstacleKind
 
@@ -185,6 +186,51 @@ def test_only_the_arm_could_hit_and_the_answer_keeps_clear() -> None:
     assert result.status is mi.Status.CONVERGED and result.verified_error < 1e-9
     checked = result.verified_clearance
     assert checked is not None and checked.samples == 2001 and checked.distance > 0.0
+    # the obstacle-free answer (auto's first) drives the arm through the sphere: refused, and the
+    # answer is the whole-body avoiding search's (the sphere is in space: no footprint-only stage)
+    assert any("the obstacle-free answer is refused" in event for event in result.events)
+    assert not any("footprint-only" in event for event in result.events)
+    assert "obstacle-free answer, clear" not in result.message
+
+
+def test_a_clear_obstacle_free_answer_is_the_answer() -> None:
+    """A sphere beside the route: ``auto``'s obstacle-free answer keeps clear, so it is the answer
+    — the solve of the same problem without obstacles, to 1e-12 — and the independent re-check
+    (2,001 instants, coal) finds it clear by the margin it was taken at, less 1 mm (the
+    re-check's sweep allowance and integration differ from the solver's check)."""
+    sphere = mi.Sphere((1.5, 1.6, 1.0), 0.3)
+    result = mi.verify(mi.solve(problem([sphere])))
+    free = mi.solve(problem([]))
+    assert result.status is mi.Status.CONVERGED and result.verified_error < 1e-9
+    assert "the obstacle-free answer, clear by" in result.message
+    np.testing.assert_allclose(result.z, free.z, rtol=0, atol=1e-12)
+    checked = result.verified_clearance
+    assert checked is not None and checked.distance >= auto.FREE_MARGIN - 1e-3
+    assert result.clearance is not None and result.clearance.distance >= auto.FREE_MARGIN
+
+
+def test_a_footprint_only_answer_that_keeps_the_body_clear_is_the_answer() -> None:
+    """A low box on the floor across the straight route: the obstacle-free answer drives the
+    footprint through it (refused); the footprint-only answer goes round and keeps every body
+    1 cm clear, so it is the answer, and the re-check agrees."""
+    box = mi.Box((1.4, -0.5, 0.0), (1.8, 0.5, 0.2))
+    result = mi.verify(mi.solve(problem([box])))
+    assert result.status is mi.Status.CONVERGED and result.verified_error < 1e-9
+    assert any("the obstacle-free answer is refused" in event for event in result.events)
+    assert "the footprint-only answer, clear by" in result.message
+    checked = result.verified_clearance
+    assert checked is not None and checked.distance >= auto.FREE_MARGIN - 1e-3
+
+
+def test_auto_ends_blocked_at_a_wall_it_cannot_reach_over() -> None:
+    """The default, at the wall of the next test: every stage refused, the whole-body search ends
+    ``blocked`` naming the body, the obstacle, the depth and the time; verify agrees."""
+    wall = mi.Box((0.8, -10.0, 0.0), (1.0, 10.0, 5.0))
+    result = mi.solve(problem([wall]))
+    assert result.status is mi.Status.BLOCKED
+    assert result.clearance is not None and result.clearance.obstacle == 0
+    assert "obstacle 0" in result.message and "t = " in result.message and " m at " in result.message
+    assert mi.verify(result).status is mi.Status.BLOCKED
 
 
 def test_a_wall_the_arm_cannot_reach_over_ends_blocked() -> None:

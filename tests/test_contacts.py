@@ -185,3 +185,59 @@ def test_the_compiled_penalty_gradient_against_central_differences() -> None:
         (kin.evaluate(z + h * e).penalty - kin.evaluate(z - h * e).penalty) / (2 * h) for e in np.eye(z.size)
     ]
     np.testing.assert_allclose(evaluation.penalty_gradient, differences, rtol=1e-6, atol=1e-9)
+
+
+#: Motions of :data:`SCENE`'s problem and of a UR5-like clear one: the controls and joints of z0
+#: moved by these (seeded) amounts.
+MOTIONS = 6
+
+
+@pytest.mark.parametrize("per_body", [False, True])
+def test_the_compiled_clearance_is_coals(per_body: bool) -> None:
+    """The clearance by the compiled contacts (:func:`mobile_ik._contacts.least`, the solver's
+    check) equals coal's alone (the re-check's), body by body, on clear and colliding motions of
+    a scene with a ball, a table top and a cylinder leg: the distance to 1e-9 m, the same body,
+    obstacle and other body (the instant may be a neighbour of coal's where the least is flat)."""
+    p = problem([*SCENE, mi.Cylinder((2.5, 0.8), 0.05, 1.0)])
+    scene = p.collision_scene
+    rng = np.random.default_rng(5)
+    times = np.linspace(0.0, 1.0, 1001)
+    kin = p.kinematics()
+    compared = colliding = 0
+    for _ in range(MOTIONS):
+        z = p.z0 + rng.normal(scale=0.5, size=p.z0.size)
+        qs = kin.sample(z[: p.basis.size], times)
+        xs = mi.collisions.joints_along(p.x0, z[p.basis.size :], times)
+        by_coal = scene.clearances(times, qs, xs, per_body=per_body)
+        compiled_ = scene.clearances(times, qs, xs, per_body=per_body, compiled=True)
+        assert by_coal.keys() == compiled_.keys()
+        for key, expected in by_coal.items():
+            got = compiled_[key]
+            assert abs(got.distance - expected.distance) < 1e-9, key
+            assert (got.body, got.obstacle, got.other) == (expected.body, expected.obstacle, expected.other)
+            assert abs(got.time - expected.time) <= 0.002
+            compared += 1
+            colliding += expected.distance < 0
+    assert compared >= MOTIONS and colliding >= 1  # both kinds of motion were compared
+
+
+def test_nearer_than_answers_as_the_least_distance_does() -> None:
+    """:meth:`CollisionScene.nearer_than` (the obstacle-free answer's quick check) is None exactly
+    where coal's least distance is at least the threshold, else a clearance below it."""
+    p = problem(SCENE)
+    scene = p.collision_scene
+    rng = np.random.default_rng(8)
+    times = np.linspace(0.0, 1.0, 1001)
+    kin = p.kinematics()
+    for _ in range(MOTIONS):
+        z = p.z0 + rng.normal(scale=0.5, size=p.z0.size)
+        qs = kin.sample(z[: p.basis.size], times)
+        xs = mi.collisions.joints_along(p.x0, z[p.basis.size :], times)
+        least = scene.nearest(times, qs, xs)
+        assert least is not None
+        for threshold in (least.distance - 1e-6, least.distance + 1e-6):
+            found = scene.nearer_than(times, qs, xs, threshold)
+            if threshold <= least.distance:
+                assert found is None
+            else:
+                assert found is not None and found.distance < threshold

@@ -32,6 +32,12 @@
    solution); where neither does, the least-drift point is the answer, and the message says so
    ("no solution on the start's level found in N starts").
 
+Where the problem checks whole-body collisions (:attr:`mobile_ik.Problem.collides`), these phases
+run first as if it had no obstacles, then as if only the footprint were checked, and the first
+answer whose motion keeps :data:`FREE_MARGIN` from everything at the dense check is the answer;
+only where both are refused do they run with the whole-body penalty (:func:`_free_first`,
+docs/design.md §1.11): an avoiding evaluation costs 20–35 obstacle-free ones.
+
 Searching before the pseudo-inverse and the least drift spares them wherever the level holds a
 solution the search finds (docs/design.md §1.10 has the figures).
 
@@ -159,7 +165,8 @@ def _free_first(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     problem = run.problem
     budget, guarded = run.budget, run.guard_domain
     stages = [("obstacle-free", False)]
-    if problem.penalty(False) is not None and len(problem.penalty(False)[0]):  # floor obstacles
+    floor = problem.penalty(False)
+    if floor is not None and len(floor[0]):  # obstacles standing on the floor
         stages.append(("footprint-only", True))
     refusals = []
     for label, footprint in stages:
@@ -169,7 +176,7 @@ def _free_first(run: Run, settings: SolverSettings) -> tuple[Status, str]:
             avoid=True,
             bounded=run.box is not None,
             obstacles=footprint,
-            bodies=False,
+            whole_body=False,
         )
         kin.max_steps = run.kin.max_steps
         run.budget, run.guard_domain = budget, guarded
