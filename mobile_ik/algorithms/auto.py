@@ -78,8 +78,11 @@ if TYPE_CHECKING:
     from . import SolverSettings
 
 #: The least clearance (metres, the dense check's, every body and the footprint) at which the
-#: obstacle-free answer is taken where the problem checks whole-body collisions (:func:`_free_first`).
-FREE_MARGIN = MARGIN
+#: obstacle-free or footprint-only answer is taken where the problem checks whole-body collisions
+#: (:func:`_free_first`): half the footprint's margin (a footprint-only answer keeps about that
+#: margin); the re-check at 2,001 instants may find up to a quarter of a step of the solver's
+#: samples less between them (a millimetre at the benchmark's speeds).
+FREE_MARGIN = MARGIN / 2.0
 #: Iterations of each Newton phase (it converges in a handful where it converges).
 NEWTON_ITERATIONS = 30
 #: Starts of other controls the pseudo-inverse may try where obstacles or state bounds stopped it.
@@ -168,7 +171,11 @@ def _free_first(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     floor = problem.penalty(False)
     if floor is not None and len(floor[0]):  # obstacles standing on the floor
         stages.append(("footprint-only", True))
-    refusals = []
+    refusals: list[str] = []
+    #: the footprint-only search's, where it found nothing: the whole body's would refuse at
+    #: least its roots (the same starts and descents; a motion the footprint's penalty refuses,
+    #: the whole body's does too), so it is not repeated
+    searched: list[_Searched] = []
     for label, footprint in stages:
         kin = problem.kinematics(
             rtol=run.kin.rtol,
@@ -182,7 +189,8 @@ def _free_first(run: Run, settings: SolverSettings) -> tuple[Status, str]:
         run.budget, run.guard_domain = budget, guarded
         with run.evaluating_by(kin):
             ended, done = _newton_first(run, settings)
-            status, message = done if done is not None else _after_newton(run, settings, ended)
+            record = searched if footprint else None
+            status, message = done if done is not None else _after_newton(run, settings, ended, record)
             answer = run.accepted
             refused = run.outside(answer)
         why = _REFUSED if status is Status.CONVERGED else f"{status.value} ({message})"
@@ -203,21 +211,40 @@ def _free_first(run: Run, settings: SolverSettings) -> tuple[Status, str]:
     stopped = start if stopped is None else stopped
     if ended.status is Status.CONVERGED:
         ended = _Newton(start, stopped, Status.STALLED, _REFUSED)
-    return _after_newton(run, settings, ended._replace(start=start, stopped=stopped))
+    return _after_newton(run, settings, ended._replace(start=start, stopped=stopped), searched)
 
 
-def _after_newton(run: Run, settings: SolverSettings, ended: _Newton) -> tuple[Status, str]:
-    """Steps 2–4 of the module docstring after Newton from ``z0`` ended (``ended``)."""
+class _Searched(NamedTuple):
+    """A first search of the level that found no solution, and its closest point (:attr:`Run.closest`)."""
+
+    search: Search
+    closest: FloatArray | None
+
+
+def _after_newton(
+    run: Run, settings: SolverSettings, ended: _Newton, searched: list[_Searched] | None = None
+) -> tuple[Status, str]:
+    """Steps 2–4 of the module docstring after Newton from ``z0`` ended (``ended``).  ``searched``:
+    where it holds a first search that found nothing, that search is not repeated (one that refused
+    no more roots: :func:`_free_first`); where it is empty, this first search is put in it when it
+    finds nothing."""
     start, stopped, status, message = ended
     s = run.problem.basis.size
     run.restart(f"newton {status.value} ({message}); a search of the start's level, from where it stopped")
-    found = search(run, settings, extra=[stopped.z[s:]])
-    if found:
-        return Status.CONVERGED, f"converged {found} (repeatable)"
-    searched = run.search
-    assert searched is not None
+    if searched:
+        run.search, run.closest = searched[0]
+        run.restart(f"{searched[0].search.reason} (the footprint-only search's, not repeated)")
+    else:
+        found = search(run, settings, extra=[stopped.z[s:]])
+        if found:
+            return Status.CONVERGED, f"converged {found} (repeatable)"
+        assert run.search is not None
+        if searched is not None:
+            searched.append(_Searched(run.search, run.closest))
+    searched_ = run.search
+    assert searched_ is not None
     run.guard_domain = False
-    run.restart(f"{searched.reason}; pseudo-inverse from where newton stopped")
+    run.restart(f"{searched_.reason}; pseudo-inverse from where newton stopped")
     run.accept(stopped)
     status, message = _reach(run, settings, [stopped, start])
     if status is not Status.CONVERGED:  # from the search's closest point, then other controls
@@ -235,14 +262,14 @@ def _after_newton(run: Run, settings: SolverSettings, ended: _Newton) -> tuple[S
     along.advance(run, settings, LEAST_DRIFT_ITERATIONS)
     drift = along.finish(run, settings)
     if drift <= REPEATABLE_DRIFT:
-        return Status.CONVERGED, _least_drift_message(drift, searched.reason)
+        return Status.CONVERGED, _least_drift_message(drift, searched_.reason)
     answer = run.evaluation
     assert answer is not None
     run.restart("not repeatable; the least-drift points put on the start's level and descended from")
     given = [ev.z[s:] for ev in (answer, early) if ev is not None]
     found = search(run, settings, extra=given, given_only=True)
     assert run.search is not None
-    run.search = _merged(searched, run.search)
+    run.search = _merged(searched_, run.search)
     if found:
         return Status.CONVERGED, f"converged {found} (repeatable)"
     run.restart(f"{run.search.reason}; back to the least-drift point")
