@@ -22,6 +22,9 @@ floor-standing boxes (a wall or a shelf, 0.1–1 m a side, 0.5–1.8 m tall) wit
 each obstacle kept only where the known motion keeps ≥ 0.05 m from it (its links, its body and its
 footprint), so a clear solution exists.
 
+A known motion is drawn up to :data:`MAX_DRAWS` times for the RTR arm (200, the first bound,
+ran out on seed 7's 16th scene of ``--arms RTR UR5 Panda``; the scenes before it are unchanged).
+
 Each scene is solved by ``auto`` at its defaults three ways: with whole-body collisions (the
 default), footprint only (``collisions = False``: what the library did before), and without
 obstacles; each answer verified (:func:`mobile_ik.verify`). *Solved clear*: converged, verified
@@ -253,6 +256,7 @@ def run(seed: int, count: int, arms: Sequence[str] = tuple(ARMS)) -> dict[str, A
                 "arm": name,
                 "obstacles": len(problem.obstacles),
                 "status": whole.status.value,
+                "how": _how(whole),
                 "clear": bool(
                     whole.converged
                     and (whole.verified_error or math.inf) <= SUCCESS_ERROR
@@ -271,6 +275,15 @@ def run(seed: int, count: int, arms: Sequence[str] = tuple(ARMS)) -> dict[str, A
             }
         )
     return {"seed": seed, "scenes": rows}
+
+
+def _how(result: mi.Result) -> str:
+    """Which of ``auto``'s stages gave the answer (docs/design.md §1.11): the obstacle-free
+    solve's, the footprint-only one's, or the whole-body avoiding search's."""
+    for stage in ("obstacle-free", "footprint-only"):
+        if f"the {stage} answer, clear by" in result.message:
+            return stage
+    return "avoided"
 
 
 def _spread(values: Sequence[float]) -> str:
@@ -303,12 +316,15 @@ def report(run_: dict[str, Any]) -> list[str]:
         f"maxima {_ratio(rows, 100):.2f}; scene by scene median "
         f"{np.median([r['seconds'] / r['free_seconds'] for r in rows]):.2f}",
     ]
+    hows = Counter(r.get("how", "avoided") for r in rows)
+    lines.append(f"  answers: {dict(hows)} (the stage of auto that gave each)")
     for name in sorted({r["arm"] for r in rows}):
         mine = [r for r in rows if r["arm"] == name]
         lines.append(
             f"  {name}: {sum(r['clear'] for r in mine)}/{len(mine)} clear, refuted "
             f"{sum(r['refuted'] for r in mine)}; time {_spread([r['seconds'] for r in mine])}; "
-            f"no obstacles {_spread([r['free_seconds'] for r in mine])}"
+            f"no obstacles {_spread([r['free_seconds'] for r in mine])}; ratio of the medians "
+            f"{_ratio(mine, 50):.2f}"
         )
     return lines
 
