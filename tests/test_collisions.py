@@ -212,7 +212,8 @@ def test_a_clear_obstacle_free_answer_is_the_answer() -> None:
 def test_a_footprint_only_answer_that_keeps_the_body_clear_is_the_answer() -> None:
     """A low box on the floor across the straight route: the obstacle-free answer drives the
     footprint through it (refused); the footprint-only answer goes round and keeps every body
-    1 cm clear, so it is the answer, and the re-check agrees."""
+    :data:`~mobile_ik.algorithms.auto.FREE_MARGIN` clear, so it is the answer, and the re-check
+    agrees to 1 mm."""
     box = mi.Box((1.4, -0.5, 0.0), (1.8, 0.5, 0.2))
     result = mi.verify(mi.solve(problem([box])))
     assert result.status is mi.Status.CONVERGED and result.verified_error < 1e-9
