@@ -535,6 +535,26 @@ def _steps(poses, centres, radii, steps):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _bounding(poses, local_centres, radii):  # type: ignore[no-untyped-def]
+    """The bodies' bounding centres at each sample (samples × bodies × 3, placed by ``poses``)
+    and how far each body moves from one sample to the next (:func:`_steps`)."""
+    samples, count = poses.shape[0], poses.shape[1]
+    centres = np.empty((samples, count, 3))
+    for k in range(samples):
+        for b in range(count):
+            for i in range(3):
+                centres[k, b, i] = (
+                    poses[k, b, i, 0] * local_centres[b, 0]
+                    + poses[k, b, i, 1] * local_centres[b, 1]
+                    + poses[k, b, i, 2] * local_centres[b, 2]
+                    + poses[k, b, i, 3]
+                )
+    steps = np.zeros((max(samples - 1, 0), count))
+    _steps(poses, centres, radii, steps)
+    return centres, steps
+
+
+@numba.njit(cache=True, error_model="numpy")
 def penalty(  # type: ignore[no-untyped-def]
     poses,
     frames,
@@ -566,19 +586,8 @@ def penalty(  # type: ignore[no-untyped-def]
     bounding radii, and the earlier exact distances and bounds less how far the pair has moved since (both are
     1-Lipschitz in the pair's motion, whose steps bound it), so a far pair costs few samples.
     """
-    samples, count = poses.shape[0], poses.shape[1]
-    centres = np.empty((samples, count, 3))
-    for k in range(samples):
-        for b in range(count):
-            for i in range(3):
-                centres[k, b, i] = (
-                    poses[k, b, i, 0] * local_centres[b, 0]
-                    + poses[k, b, i, 1] * local_centres[b, 1]
-                    + poses[k, b, i, 2] * local_centres[b, 2]
-                    + poses[k, b, i, 3]
-                )
-    steps = np.zeros((max(samples - 1, 0), count))
-    _steps(poses, centres, radii, steps)
+    samples = poses.shape[0]
+    centres, steps = _bounding(poses, local_centres, radii)
     out = np.empty(10)
     g = np.empty(3)
     work, scalars = np.empty((27, 3)), np.empty(15)
@@ -775,19 +784,8 @@ def least(  # type: ignore[no-untyped-def]
     (NaN in) gets its sweep allowance.  It returns at once when a key's
     least falls below ``stop`` (−∞: never; a check of whether the motion comes that near).
     """
-    samples, count = poses.shape[0], poses.shape[1]
-    centres = np.empty((samples, count, 3))
-    for k in range(samples):
-        for b in range(count):
-            for i in range(3):
-                centres[k, b, i] = (
-                    poses[k, b, i, 0] * local_centres[b, 0]
-                    + poses[k, b, i, 1] * local_centres[b, 1]
-                    + poses[k, b, i, 2] * local_centres[b, 2]
-                    + poses[k, b, i, 3]
-                )
-    steps = np.zeros((max(samples - 1, 0), count))
-    _steps(poses, centres, radii, steps)
+    samples = poses.shape[0]
+    centres, steps = _bounding(poses, local_centres, radii)
     pairs_count = pairs.shape[0]
     lows = np.empty((pairs_count, samples))
     allowances = np.empty((pairs_count, samples))
