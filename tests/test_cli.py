@@ -498,10 +498,12 @@ def test_follow_progress_counts_samples_on_a_terminal(
 
 
 def _long_problem(tmp_path: Path) -> Path:
-    """A problem that iterates for seconds (an unreachable target, small steps)."""
+    """A problem that iterates for seconds (an unreachable target, small steps: with γ = 0.01 its
+    controls ran away and the solve ended ``diverged`` after about 3,000 iterations, before the
+    test's signals once the start-up got shorter)."""
     tables = paper_tables(
         task={"target": [3.0, 3.0, 1.0]},
-        solver={"max_iterations": 100_000, "tolerance": 1e-14, "gamma": 0.01},
+        solver={"max_iterations": 100_000, "tolerance": 1e-14, "gamma": 0.001},
     )
     path = tmp_path / "long.toml"
     path.write_text(toml_text(**tables))
